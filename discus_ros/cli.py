@@ -1,0 +1,71 @@
+"""
+The ``discus`` command line: offline modal analysis of station models.
+
+Each sub-command lives in :mod:`discus_ros.commands` as a module with
+``add_arguments(parser)`` and ``run(args) -> int``; heavy imports happen inside
+``run`` so that ``discus --help`` stays fast. Errors of the core
+(:class:`~discus_ros.core.errors.DiscusError`) are printed as one line on
+stderr with exit status 2, never as a traceback.
+"""
+
+import argparse
+import importlib
+import sys
+
+from discus_ros import __version__
+from discus_ros.core.errors import DiscusError
+
+#: name -> (module, one-line help). Modules that are not present are left out.
+COMMANDS = {
+    'modes': ('discus_ros.commands.modes', 'free-free modes of a station (table or JSON)'),
+    'simulate': ('discus_ros.commands.simulate', 'forced response to constant wrenches'),
+    'plot': ('discus_ros.commands.plot', 'mode-shape, spectrum and energy pictures'),
+    'calibrate': ('discus_ros.commands.calibrate', 'fit model parameters to target frequencies'),
+    'run': ('discus_ros.commands.run', 'run a node, as ros2 run discus_ros NODE would'),
+    'launch': ('discus_ros.commands.launch', 'start both nodes with config/discus.yaml'),
+}
+
+
+def build_parser():
+    """Return the argument parser of ``discus`` with every available sub-command."""
+    parser = argparse.ArgumentParser(
+        prog='discus', description='Modal synthesis of space stations (the DISCUS method).')
+    parser.add_argument('--version', action='version', version=f'discus_ros {__version__}')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    sub.required = True
+    for name, (module_name, help_text) in COMMANDS.items():
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name == module_name:
+                continue
+            raise
+        cmd = sub.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(cmd)
+        cmd.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``discus`` console script; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser()
+    if argv and argv[0] in ('run', 'launch'):
+        # Everything after the node name belongs to ROS (--ros-args ...): keep it unparsed.
+        args, rest = parser.parse_known_args(argv)
+        args.ros_args = rest
+    else:
+        args = parser.parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except DiscusError as exc:
+        print(f'discus: error: {exc}', file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 0
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

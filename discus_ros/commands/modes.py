@@ -1,0 +1,48 @@
+"""``discus modes``: the free-free modes of a station, as a table like the paper's Table 2."""
+
+from discus_ros.commands.common import add_model_argument, load, positive_float, positive_int
+
+
+def add_arguments(parser):
+    """Add the arguments of ``discus modes``."""
+    add_model_argument(parser)
+    parser.add_argument('--count', '-n', type=positive_int, metavar='N',
+                        help='number of elastic modes (default: all, or 100 for large models)')
+    parser.add_argument('--max-frequency', type=positive_float, metavar='HZ',
+                        help='only modes up to this frequency (Hz)')
+    parser.add_argument('--json', action='store_true', help='print the result as JSON')
+    parser.add_argument('--method', choices=('auto', 'dense', 'sparse'), default='auto',
+                        help='eigen-solver (default: dense up to 800 DOF, else sparse)')
+
+
+def format_table(result):
+    """Return the text table of a :class:`~discus_ros.core.modes.ModalResult`."""
+    st = result.system.station
+    lines = [f'{st.name}: {result.system.dof} DOF, {result.rigid_body_modes} rigid-body modes, '
+             f'{result.count} elastic modes ({result.method} solver)',
+             '',
+             f'{"Mode":>4}  {"Frequency (Hz)":>14}  {"Description":<36}  {"KE %":>5}  '
+             f'{"PE %":>5}']
+    for d in result.descriptions():
+        group = [c.name for c in result.system.components if c.group == d.dominant]
+        ke = 100.0 * sum(d.kinetic_energy[c] for c in group)
+        pe = 100.0 * sum(d.strain_energy[c] for c in group)
+        lines.append(f'{d.mode:>4}  {d.frequency_hz:>14.4f}  {d.description:<36}  {ke:>5.1f}  '
+                     f'{pe:>5.1f}')
+    lines.append('')
+    lines.append('KE %, PE %: share of the kinetic and strain energy in the dominant group.')
+    return '\n'.join(lines)
+
+
+def run(args):
+    """Run ``discus modes``."""
+    import json
+    from discus_ros.core.modes import solve_modes
+    station = load(args)
+    result = solve_modes(station, count=args.count, max_frequency_hz=args.max_frequency,
+                         method=args.method)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        print(format_table(result))
+    return 0

@@ -1,0 +1,313 @@
+r"""
+Free-free modes of an assembled station and their energy-based identification.
+
+The generalised eigenproblem :math:`K u = \omega^2 M u` (the paper's Eq. 4) is
+solved for the lowest modes:
+
+* dense path (``dof <= DENSE_LIMIT``): LAPACK ``eigh`` on M and K in the
+  paper's coordinates, as the paper's Householder solution did;
+* sparse path: shift-invert Lanczos (ARPACK) with a negative shift on the
+  absolute-coordinate matrices, whose factorisation has almost no fill (the
+  appendage modes couple only to their parent's 6 DOF and the modules form a
+  tree). A shift of exactly zero would be singular for a free station.
+
+The number of zero-frequency (rigid-body) modes is known exactly from the
+structure: 6 for the free primary plus the null space of each interface
+stiffness (a mechanism, e.g. a pin). They are reported apart; elastic modes
+are numbered from 1 as in the paper's Table 2. Shapes are mass-normalised:
+:math:`U^T M U = I`, :math:`U^T K U = \mathrm{diag}(\omega^2)`.
+
+Each elastic mode is named as the paper does: the fractions of kinetic and of
+strain energy in each component are computed; the dominant *group* is the one
+holding the largest share of the total vibration energy (kinetic plus strain);
+its dominant motion is the label of the cantilever mode holding most of the
+group's strain energy (appendages) or the relative DOF holding most of the
+interface strain energy (rigid modules: ``X-Translation``, ``Y-Translation``,
+``Z-Translation``, ``Twisting`` about the module's longitudinal axis,
+``Rotation`` about the others).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .assembly import assemble, System
+from .errors import SolverError
+from .frames import inertia_about_com
+
+#: Models with at most this many DOF use the dense solver.
+DENSE_LIMIT = 800
+
+_TRANSLATION_LABELS = ('X-Translation', 'Y-Translation', 'Z-Translation')
+
+
+@dataclass(frozen=True)
+class ModeDescription:
+    """Energy split and name of one elastic mode."""
+
+    mode: int                 # elastic mode number, from 1
+    frequency_hz: float
+    description: str
+    dominant: str             # dominant group
+    kinetic_energy: dict      # component -> fraction (sums to 1)
+    strain_energy: dict       # component -> fraction (sums to 1)
+
+
+@dataclass
+class ModalResult:
+    """
+    Free-free modes of a station.
+
+    Attributes
+    ----------
+    system : System
+        The assembled station.
+    frequencies_hz : ndarray (k,)
+        Elastic natural frequencies, ascending (Hz).
+    shapes : ndarray (n, k)
+        Mass-normalised elastic mode shapes in the paper's coordinates.
+    rigid_body_shapes : ndarray (n, n0)
+        Mass-normalised basis of the zero-frequency modes.
+    method : str
+        ``'dense'`` or ``'sparse'``.
+
+    """
+
+    system: System
+    frequencies_hz: np.ndarray
+    shapes: np.ndarray
+    rigid_body_shapes: np.ndarray
+    method: str
+    _descriptions: list = None
+
+    @property
+    def omega_rad_s(self):
+        """Elastic circular frequencies (rad/s)."""
+        return 2.0 * np.pi * self.frequencies_hz
+
+    @property
+    def rigid_body_modes(self):
+        """Number of zero-frequency modes (6, plus one per mechanism DOF)."""
+        return self.rigid_body_shapes.shape[1]
+
+    @property
+    def count(self):
+        """Number of elastic modes computed."""
+        return len(self.frequencies_hz)
+
+    def descriptions(self):
+        """Return the :class:`ModeDescription` of every elastic mode."""
+        if self._descriptions is None:
+            self._descriptions = describe_modes(self.system, self.frequencies_hz, self.shapes)
+        return self._descriptions
+
+    def to_dict(self):
+        """Return the ``discus modes --json`` document."""
+        return {
+            'model': self.system.station.name,
+            'dof': self.system.dof,
+            'rigid_body_modes': self.rigid_body_modes,
+            'modes': [{
+                'mode': d.mode,
+                'frequency_hz': d.frequency_hz,
+                'description': d.description,
+                'dominant': d.dominant,
+                'kinetic_energy': d.kinetic_energy,
+                'strain_energy': d.strain_energy,
+            } for d in self.descriptions()],
+        }
+
+
+def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
+    """
+    Compute the lowest free-free elastic modes of a station.
+
+    Parameters
+    ----------
+    model : Station or System
+        The station (assembled here if needed).
+    count : int, optional
+        Number of elastic modes wanted (default: all for the dense path, 100
+        for the sparse path); fewer are returned if the model has fewer.
+    max_frequency_hz : float, optional
+        Keep only modes up to this frequency (Hz); with ``count`` both apply.
+    method : {'auto', 'dense', 'sparse'}
+        Solver; ``'auto'`` picks dense up to :data:`DENSE_LIMIT` DOF.
+
+    Returns
+    -------
+    ModalResult
+
+    """
+    system = model if isinstance(model, System) else assemble(model)
+    n = system.dof
+    null = system.zero_mode_basis()
+    n0 = null.shape[1]
+    n_elastic = n - n0
+    if count is not None:
+        if count < 0:
+            raise ValueError('count must be >= 0')
+        n_elastic = min(n_elastic, int(count))
+    if method == 'auto':
+        method = 'dense' if n <= DENSE_LIMIT else 'sparse'
+    if method == 'dense':
+        lam, shapes = _solve_dense(system, n0, n_elastic, max_frequency_hz)
+    elif method == 'sparse':
+        if count is None and max_frequency_hz is None:
+            n_elastic = min(n_elastic, 100)
+        lam, shapes = _solve_sparse(system, n0, n_elastic, max_frequency_hz)
+    else:
+        raise ValueError(f'unknown method {method!r}')
+    freqs = np.sqrt(np.maximum(lam, 0.0)) / (2.0 * np.pi)
+    if max_frequency_hz is not None:
+        keep = freqs <= max_frequency_hz
+        freqs, shapes = freqs[keep], shapes[:, keep]
+    # Deterministic sign: the largest-magnitude coordinate of each shape is positive.
+    if shapes.size:
+        big = np.argmax(np.abs(shapes), axis=0)
+        shapes = shapes * np.sign(shapes[big, np.arange(shapes.shape[1])])
+    rigid = _mass_orthonormalise(null, system.mass)
+    return ModalResult(system, freqs, shapes, rigid, method)
+
+
+def _solve_dense(system, n0, k, max_frequency_hz):
+    m = system.mass.toarray()
+    kk = system.stiffness.toarray()
+    if k == 0:
+        return np.zeros(0), np.zeros((system.dof, 0))
+    hi = n0 + k - 1
+    try:
+        lam, vec = sla.eigh(kk, m, subset_by_index=[0, hi])
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(f'dense eigen-solution failed: {exc}') from None
+    return lam[n0:], vec[:, n0:]
+
+
+def _shift(system):
+    """Negative shift of the order of the lowest elastic eigenvalue (never exactly 0)."""
+    kd = system.stiffness_absolute.diagonal()
+    md = system.mass_absolute.diagonal()
+    ratios = kd[kd > 0] / md[kd > 0]
+    scale = np.min(ratios) if ratios.size else 1.0
+    return -0.01 * scale
+
+
+def _solve_sparse(system, n0, k, max_frequency_hz):
+    n = system.dof
+    if k == 0:
+        return np.zeros(0), np.zeros((n, 0))
+    kabs = system.stiffness_absolute.tocsc()
+    mabs = system.mass_absolute.tocsc()
+    sigma = _shift(system)
+    try:
+        lu = spla.splu((kabs - sigma * mabs).tocsc(), permc_spec='MMD_AT_PLUS_A',
+                       diag_pivot_thresh=0.0, options={'SymmetricMode': True})
+    except RuntimeError as exc:
+        raise SolverError(f'factorisation of K - sigma M failed: {exc}') from None
+    opinv = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
+    want = n0 + k
+    while True:
+        nev = min(want, n - 1)
+        ncv = min(n, max(2 * nev + 1, nev + 32))
+        rng = np.random.default_rng(12345)
+        try:
+            lam, vec = spla.eigsh(kabs, k=nev, M=mabs, sigma=sigma, which='LM', OPinv=opinv,
+                                  ncv=ncv, v0=rng.standard_normal(n), tol=0.0)
+        except spla.ArpackError as exc:
+            raise SolverError(f'Lanczos eigen-solution failed: {exc}') from None
+        order = np.argsort(lam)
+        lam, vec = lam[order], vec[:, order]
+        lam, vec = lam[n0:], vec[:, n0:]
+        # With a frequency cut-off, ask for more until the cut-off is passed.
+        if (max_frequency_hz is None or nev >= n - 1 or
+                np.sqrt(max(lam[-1], 0.0)) / (2 * np.pi) > max_frequency_hz):
+            break
+        want = min(n - 1, 2 * want)
+    shapes = system.from_absolute(vec)
+    return lam, shapes
+
+
+def _mass_orthonormalise(basis, mass):
+    """Return basis @ L^-T so that the result is M-orthonormal."""
+    gram = basis.T @ (mass @ basis)
+    chol = np.linalg.cholesky(0.5 * (gram + gram.T))
+    return sla.solve_triangular(chol, basis.T, lower=True).T
+
+
+# ---------------------------------------------------------------------------- identification
+
+def _rigid_labels(module, q, weights):
+    """Label energies of a rigid module's relative DOF: dict label -> energy."""
+    axis = module.longitudinal_axis
+    out = {}
+    for d in range(3):
+        out[_TRANSLATION_LABELS[d]] = out.get(_TRANSLATION_LABELS[d], 0.0) + weights[d]
+    for d in range(3):
+        label = 'Twisting' if axis == d else 'Rotation'
+        out[label] = out.get(label, 0.0) + weights[3 + d]
+    return out
+
+
+def describe_modes(system, frequencies_hz, shapes):
+    """
+    Name each mode by where its energy lies (the paper's method).
+
+    Returns a list of :class:`ModeDescription`, one per column of ``shapes``.
+    """
+    st = system.station
+    kin, strain = system.component_energies(shapes)
+    kin = np.maximum(kin, 0.0)
+    strain = np.maximum(strain, 0.0)
+    ksum = kin.sum(axis=0)
+    ssum = strain.sum(axis=0)
+    ksum[ksum == 0] = 1.0
+    ssum[ssum == 0] = 1.0
+    kfrac = kin / ksum
+    sfrac = strain / ssum
+    names = system.component_names
+    group_of = np.array([system.groups.index(c.group) for c in system.components])
+    n_groups = len(system.groups)
+    motion = system.module_motion(shapes)
+
+    out = []
+    for k in range(shapes.shape[1]):
+        score = np.zeros(n_groups)
+        np.add.at(score, group_of, kfrac[:, k] + sfrac[:, k])
+        g = int(np.argmax(score))
+        labels = {}
+        for c, info in enumerate(system.components):
+            if group_of[c] != g:
+                continue
+            if info.kind == 'appendage':
+                a = st.appendages[info.index]
+                amp = shapes[info.dofs, k]
+                energy = a.modal_masses * a.omega_rad_s ** 2 * amp ** 2
+                for lab, e in zip(a.labels, energy):
+                    labels[lab] = labels.get(lab, 0.0) + e / ssum[k]
+            elif info.index > 0:
+                m = st.modules[info.index]
+                q = shapes[info.dofs, k]
+                w = np.diag(m.interface.stiffness) * q ** 2 / ssum[k]
+                for lab, e in _rigid_labels(m, q, w).items():
+                    labels[lab] = labels.get(lab, 0.0) + e
+        if sum(labels.values()) < 1e-9 and group_of[0] == g:
+            # Only the primary (no interface) moves: name its motion by kinetic energy at its
+            # centre of mass.
+            m = st.modules[0]
+            v = motion[0, :, k]
+            vc = v[:3] + np.cross(v[3:], m.center_of_mass)
+            ic = inertia_about_com(m.mass, m.center_of_mass, m.inertia)
+            w = np.concatenate([m.mass * vc ** 2, np.diag(ic) * v[3:] ** 2])
+            labels = _rigid_labels(m, v, w)
+        label = max(labels, key=labels.get) if labels else ''
+        group = system.groups[g]
+        description = f'{group} {label}'.strip()
+        out.append(ModeDescription(
+            mode=k + 1, frequency_hz=float(frequencies_hz[k]), description=description,
+            dominant=group,
+            kinetic_energy={n: float(v) for n, v in zip(names, kfrac[:, k])},
+            strain_energy={n: float(v) for n, v in zip(names, sfrac[:, k])}))
+    return out
