@@ -377,7 +377,9 @@ class System:
         null space of each singular interface (a mechanism, e.g. a pin); the
         appendage modal stiffnesses are positive.
         """
-        cols = [np.eye(self.dof)[:, :6]]
+        first = np.zeros((self.dof, 6))
+        first[:6] = np.eye(6)
+        cols = [first]
         for i, m in enumerate(self.station.modules[1:], start=1):
             null = interface_null_space(m.interface.stiffness)
             if null.shape[1]:

@@ -169,7 +169,8 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
     if shapes.size:
         big = np.argmax(np.abs(shapes), axis=0)
         shapes = shapes * np.sign(shapes[big, np.arange(shapes.shape[1])])
-    rigid = _mass_orthonormalise(null, system.mass)
+    rigid = system.from_absolute(_mass_orthonormalise(system.to_absolute(null),
+                                                      system.mass_absolute))
     return ModalResult(system, freqs, shapes, rigid, method)
 
 
@@ -195,6 +196,30 @@ def _shift(system):
     return -0.01 * scale
 
 
+def _factorise(matrix):
+    """Sparse LU of a symmetric matrix with symmetric (diagonal) pivoting."""
+    try:
+        return spla.splu(matrix.tocsc(), permc_spec='MMD_AT_PLUS_A', diag_pivot_thresh=0.0,
+                         options={'SymmetricMode': True})
+    except RuntimeError as exc:
+        raise SolverError(f'sparse factorisation failed: {exc}') from None
+
+
+def count_below(system, lam):
+    """
+    Count the eigenvalues of (K, M) below ``lam`` (Sylvester's law of inertia).
+
+    The number of negative pivots of a symmetric factorisation of
+    :math:`K - \lambda M` equals the number of eigenvalues below
+    :math:`\lambda`. Returns None if the factorisation pivoted off the
+    diagonal (then the pivots do not give the inertia).
+    """
+    lu = _factorise(system.stiffness_absolute - lam * system.mass_absolute)
+    if not np.array_equal(lu.perm_r, lu.perm_c):
+        return None
+    return int(np.count_nonzero(lu.U.diagonal() < 0.0))
+
+
 def _solve_sparse(system, n0, k, max_frequency_hz):
     n = system.dof
     if k == 0:
@@ -202,17 +227,13 @@ def _solve_sparse(system, n0, k, max_frequency_hz):
     kabs = system.stiffness_absolute.tocsc()
     mabs = system.mass_absolute.tocsc()
     sigma = _shift(system)
-    try:
-        lu = spla.splu((kabs - sigma * mabs).tocsc(), permc_spec='MMD_AT_PLUS_A',
-                       diag_pivot_thresh=0.0, options={'SymmetricMode': True})
-    except RuntimeError as exc:
-        raise SolverError(f'factorisation of K - sigma M failed: {exc}') from None
+    lu = _factorise(kabs - sigma * mabs)
     opinv = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
-    want = n0 + k
-    while True:
-        nev = min(want, n - 1)
+    want, extra = n0 + k, 0
+    for _attempt in range(6):
+        nev = min(want + extra, n - 1)
         ncv = min(n, max(2 * nev + 1, nev + 32))
-        rng = np.random.default_rng(12345)
+        rng = np.random.default_rng(12345 + _attempt)
         try:
             lam, vec = spla.eigsh(kabs, k=nev, M=mabs, sigma=sigma, which='LM', OPinv=opinv,
                                   ncv=ncv, v0=rng.standard_normal(n), tol=0.0)
@@ -220,14 +241,22 @@ def _solve_sparse(system, n0, k, max_frequency_hz):
             raise SolverError(f'Lanczos eigen-solution failed: {exc}') from None
         order = np.argsort(lam)
         lam, vec = lam[order], vec[:, order]
-        lam, vec = lam[n0:], vec[:, n0:]
+        # A single-vector Lanczos can miss copies of a repeated eigenvalue: count the
+        # eigenvalues below the highest one found (Sturm sequence) and ask for more if needed.
+        top = lam[min(want, nev) - 1]
+        below = count_below(system, top * (1.0 - 1e-8)) if top > 0 else None
+        found = int(np.count_nonzero(lam < top * (1.0 - 1e-8)))
+        if below is not None and below > found:
+            extra += below - found + 8
+            continue
+        lam, vec = lam[n0:want], vec[:, n0:want]
         # With a frequency cut-off, ask for more until the cut-off is passed.
-        if (max_frequency_hz is None or nev >= n - 1 or
+        if (max_frequency_hz is None or want >= n - 1 or
                 np.sqrt(max(lam[-1], 0.0)) / (2 * np.pi) > max_frequency_hz):
-            break
+            return lam, system.from_absolute(vec)
         want = min(n - 1, 2 * want)
-    shapes = system.from_absolute(vec)
-    return lam, shapes
+    raise SolverError('Lanczos eigen-solution did not find every eigenvalue below '
+                      f'{np.sqrt(max(top, 0.0)) / (2 * np.pi):.6g} Hz')
 
 
 def _mass_orthonormalise(basis, mass):
