@@ -1,0 +1,241 @@
+"""
+The ``modal_server`` node: free-free modes of a station model on request.
+
+Node name ``modal_server``. All names are relative (namespaces and remaps
+apply), except the standard ``/diagnostics``.
+
+Parameters
+    ``model_file`` (string, default: the packaged Skylab model),
+    ``max_modes`` (int, 0 = all), ``max_frequency_hz`` (double, 0 = no limit).
+    Changing any of them at run time loads the new model, or rejects the
+    change with the one-line error and keeps the old one.
+Services (std_srvs/srv/Trigger)
+    ``get_modes``: ``message`` is the JSON document of ``discus modes --json``.
+    ``reload_model``: re-read ``model_file``; on error the old model stays in
+    service and the answer is ``success=false`` with the one-line error.
+Topics (reliable, transient local, depth 1: late joiners get the last value)
+    ``mode_frequencies``, ``mode_shapes`` (std_msgs/Float64MultiArray, layouts
+    in :mod:`discus_ros.ros_convert`), republished on every (re)load;
+    ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz).
+
+A loaded model is one immutable snapshot (result, JSON, messages) swapped in
+by a single reference assignment, so a service call never sees half of it.
+"""
+
+import json
+import math
+import sys
+import threading
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from discus_ros import ros_convert
+from discus_ros.core.errors import DiscusError
+
+#: QoS of the latched topics: late subscribers get the last message.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def default_model_file():
+    """Return the packaged default model path as a string."""
+    from discus_ros.core.resources import default_model_path
+    return str(default_model_path())
+
+
+def error_line(exc):
+    """Return the one-line message of an exception (core errors carry their own)."""
+    if isinstance(exc, DiscusError):
+        text = str(exc)
+    else:
+        text = f'{type(exc).__name__}: {exc}'
+    return ' '.join(text.split())
+
+
+class ModalSnapshot:
+    """
+    One loaded model: modal result, JSON document and the latched messages.
+
+    Parameters
+    ----------
+    model_file : str
+        Station model file (YAML).
+    max_modes : int
+        Number of elastic modes (0: all).
+    max_frequency_hz : float
+        Frequency cut-off (Hz, 0: none).
+
+    """
+
+    def __init__(self, model_file, max_modes, max_frequency_hz):
+        from discus_ros.core.model import load_model
+        from discus_ros.core.modes import solve_modes
+        station = load_model(model_file)
+        self.model_file = model_file
+        self.result = solve_modes(station, count=max_modes or None,
+                                  max_frequency_hz=max_frequency_hz or None)
+        # Byte for byte what `discus modes --json` prints.
+        self.json = json.dumps(self.result.to_dict(), indent=2)
+        self.frequencies_msg = ros_convert.frequencies_message(self.result.frequencies_hz)
+        self.shapes_msg = ros_convert.shapes_message(self.result.shapes)
+
+
+class ModalServer(Node):
+    """Node serving the free-free modes of a station model."""
+
+    def __init__(self, **kwargs):
+        super().__init__('modal_server', **kwargs)
+        self._load_lock = threading.Lock()
+        self._reloads = 0
+        self._failures = 0
+        self._last_error = ''
+        self.declare_parameter(
+            'model_file', default_model_file(),
+            ParameterDescriptor(description='Station model file (YAML); default: the packaged '
+                                            'Skylab model'))
+        self.declare_parameter(
+            'max_modes', 0,
+            ParameterDescriptor(description='Number of elastic modes computed (0: all)'))
+        self.declare_parameter(
+            'max_frequency_hz', 0.0,
+            ParameterDescriptor(description='Only modes up to this frequency in Hz (0: no limit)'))
+        # Fails loudly at start (a node without a model is useless); later loads never do.
+        self._snapshot = ModalSnapshot(*self._settings({}))
+        self._freq_pub = self.create_publisher(Float64MultiArray, 'mode_frequencies',
+                                               LATCHED_QOS)
+        self._shape_pub = self.create_publisher(Float64MultiArray, 'mode_shapes', LATCHED_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # get_modes may answer while a reload runs (it reads one snapshot reference).
+        self._query_group = ReentrantCallbackGroup()
+        self._load_group = MutuallyExclusiveCallbackGroup()
+        self.create_service(Trigger, 'get_modes', self.on_get_modes,
+                            callback_group=self._query_group)
+        self.create_service(Trigger, 'reload_model', self.on_reload,
+                            callback_group=self._load_group)
+        self.create_timer(1.0, self.on_diagnostics, callback_group=self._query_group)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self._publish_model()
+        self.get_logger().info(
+            f'{self._snapshot.result.system.station.name}: {self._snapshot.result.count} '
+            f'elastic modes from {self._snapshot.model_file}')
+
+    @property
+    def snapshot(self):
+        """The model in service (:class:`ModalSnapshot`)."""
+        return self._snapshot
+
+    def _settings(self, changes):
+        """Return (model_file, max_modes, max_frequency_hz) with ``changes`` applied."""
+        values = {name: self.get_parameter(name).value
+                  for name in ('model_file', 'max_modes', 'max_frequency_hz')}
+        values.update(changes)
+        return values['model_file'], values['max_modes'], values['max_frequency_hz']
+
+    def _load(self, changes):
+        """Load a snapshot with ``changes``; return None on success or the error line."""
+        with self._load_lock:
+            try:
+                snapshot = ModalSnapshot(*self._settings(changes))
+            except Exception as exc:  # noqa: B902 - nothing may escape into spin
+                self._failures += 1
+                self._last_error = error_line(exc)
+                self.get_logger().error(f'model not loaded: {self._last_error}')
+                return self._last_error
+            self._snapshot = snapshot
+            self._reloads += 1
+            self._last_error = ''
+            self._publish_model()
+        self.get_logger().info(f'loaded {snapshot.model_file}: {snapshot.result.count} modes')
+        return None
+
+    def _publish_model(self):
+        snap = self._snapshot
+        self._freq_pub.publish(snap.frequencies_msg)
+        self._shape_pub.publish(snap.shapes_msg)
+
+    def on_set_parameters(self, params):
+        """Validate parameter changes and load the model they describe."""
+        changes = {}
+        for p in params:
+            if p.name == 'max_modes':
+                if not isinstance(p.value, int) or p.value < 0:
+                    return SetParametersResult(successful=False,
+                                               reason='max_modes must be an integer >= 0')
+            elif p.name == 'max_frequency_hz':
+                if not isinstance(p.value, float) or not math.isfinite(p.value) or p.value < 0:
+                    return SetParametersResult(
+                        successful=False, reason='max_frequency_hz must be a finite number >= 0')
+            elif p.name == 'model_file':
+                if not isinstance(p.value, str) or not p.value:
+                    return SetParametersResult(successful=False,
+                                               reason='model_file must be a file name')
+            else:
+                continue
+            changes[p.name] = p.value
+        if not changes:
+            return SetParametersResult(successful=True)
+        error = self._load(changes)
+        return SetParametersResult(successful=error is None, reason=error or '')
+
+    def on_get_modes(self, request, response):
+        """Answer ``get_modes`` with the JSON of ``discus modes --json``."""
+        response.success = True
+        response.message = self._snapshot.json
+        return response
+
+    def on_reload(self, request, response):
+        """Re-read ``model_file``; keep the old model when it fails."""
+        error = self._load({})
+        response.success = error is None
+        response.message = error or f'loaded {self._snapshot.model_file}'
+        return response
+
+    def on_diagnostics(self):
+        """Publish the node status on /diagnostics."""
+        snap = self._snapshot
+        res = snap.result
+        level = ros_convert.WARN if self._last_error else ros_convert.OK
+        message = f'last load failed: {self._last_error}' if self._last_error else 'model loaded'
+        freqs = ', '.join(f'{f:.4g}' for f in res.frequencies_hz[:6])
+        status = ros_convert.diagnostic_status(
+            f'{self.get_fully_qualified_name()}: model', level, message,
+            res.system.station.name,
+            {'model_file': snap.model_file, 'dof': res.system.dof,
+             'rigid_body_modes': res.rigid_body_modes, 'elastic_modes': res.count,
+             'first_frequencies_hz': freqs, 'reloads': self._reloads,
+             'failed_loads': self._failures})
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [status]
+        self._diag_pub.publish(msg)
+
+
+def main(args=None):
+    """Run the ``modal_server`` node until shutdown."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ModalServer()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except DiscusError as exc:
+        print(f'modal_server: error: {error_line(exc)}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

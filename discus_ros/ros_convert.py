@@ -1,0 +1,230 @@
+"""
+Conversions between numpy arrays and ROS 2 messages: the one edge where messages enter.
+
+The nodes (:mod:`discus_ros.modal_server`, :mod:`discus_ros.response_node`)
+call only these functions; everything behind them is numpy and the core.
+
+Array layouts (std_msgs/Float64MultiArray, row-major, ``data_offset`` 0):
+
+* ``mode_frequencies``: one dimension ``mode`` of size k; ``data[j]`` is the
+  frequency of elastic mode j + 1 in Hz, ascending.
+* ``mode_shapes``: two dimensions ``mode`` (size k, stride k n) and ``dof``
+  (size n, stride n); ``data[j * n + i]`` is coordinate i of the
+  mass-normalised shape of elastic mode j + 1, in the paper's generalised
+  coordinates (:mod:`discus_ros.core.assembly`: primary module's 6 DOF, then
+  6 relative DOF per secondary module, then the cantilever mode amplitudes).
+* ``modal_state``: one dimension ``state`` of size 2 n0 + 2 k with
+  ``[q (n0), q_dot (n0), eta (k), eta_dot (k)]``: rigid-body modal
+  coordinates and rates, then elastic modal coordinates and rates (SI).
+
+Wrenches are ``[Fx, Fy, Fz, Mx, My, Mz]`` (N, N m) in the frame named by
+``header.frame_id``; quaternions are ``[x, y, z, w]``.
+"""
+
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Pose, PoseArray, WrenchStamped
+import numpy as np
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+#: DiagnosticStatus levels by name.
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+
+
+def array_to_multiarray(values, labels):
+    """
+    Return a row-major Float64MultiArray of an n-dimensional array.
+
+    Parameters
+    ----------
+    values : array_like
+        The array; its number of dimensions must match ``labels``.
+    labels : sequence of str
+        One label per dimension, outermost first.
+
+    Returns
+    -------
+    std_msgs.msg.Float64MultiArray
+
+    """
+    arr = np.ascontiguousarray(values, dtype=np.float64)
+    if arr.ndim != len(labels):
+        raise ValueError(f'expected {len(labels)} dimensions, got shape {arr.shape}')
+    msg = Float64MultiArray()
+    stride = arr.size
+    dims = []
+    for label, size in zip(labels, arr.shape):
+        dims.append(MultiArrayDimension(label=label, size=int(size), stride=int(stride)))
+        stride = stride // size if size else 0
+    msg.layout.dim = dims
+    msg.layout.data_offset = 0
+    msg.data = arr.ravel().tolist()
+    return msg
+
+
+def multiarray_to_array(msg):
+    """
+    Return the numpy array held by a Float64MultiArray (inverse of array_to_multiarray).
+
+    Parameters
+    ----------
+    msg : std_msgs.msg.Float64MultiArray
+        A message with a row-major layout and ``data_offset`` 0.
+
+    Returns
+    -------
+    ndarray
+        Shaped by the layout's dimension sizes (1-D when the layout is empty).
+
+    """
+    data = np.asarray(msg.data, dtype=np.float64)
+    shape = tuple(int(d.size) for d in msg.layout.dim)
+    if not shape:
+        return data
+    return data[msg.layout.data_offset:].reshape(shape)
+
+
+def frequencies_message(frequencies_hz):
+    """Return the ``mode_frequencies`` message (Hz, ascending)."""
+    return array_to_multiarray(np.asarray(frequencies_hz, dtype=np.float64), ['mode'])
+
+
+def shapes_message(shapes):
+    """Return the ``mode_shapes`` message of shapes given as (n dof, k modes) columns."""
+    return array_to_multiarray(np.asarray(shapes, dtype=np.float64).T, ['mode', 'dof'])
+
+
+def state_message(state):
+    """Return the ``modal_state`` message of a 1-D state vector."""
+    return array_to_multiarray(np.asarray(state, dtype=np.float64), ['state'])
+
+
+def wrench_from_message(msg):
+    """
+    Return the frame id and the 6-vector of a WrenchStamped.
+
+    Returns
+    -------
+    frame : str
+        ``header.frame_id``.
+    wrench : ndarray (6,)
+        ``[Fx, Fy, Fz, Mx, My, Mz]``.
+
+    """
+    f = msg.wrench.force
+    t = msg.wrench.torque
+    return msg.header.frame_id, np.array([f.x, f.y, f.z, t.x, t.y, t.z])
+
+
+def wrench_message(wrench, frame_id, stamp):
+    """
+    Return a WrenchStamped of a 6-vector.
+
+    Parameters
+    ----------
+    wrench : array_like (6,)
+        ``[Fx, Fy, Fz, Mx, My, Mz]`` (N, N m).
+    frame_id : str
+        Frame the wrench is expressed in (and acts at).
+    stamp : builtin_interfaces.msg.Time
+        Header stamp.
+
+    Returns
+    -------
+    geometry_msgs.msg.WrenchStamped
+
+    """
+    msg = WrenchStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    w = [float(v) for v in wrench]
+    f = msg.wrench.force
+    t = msg.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = w
+    return msg
+
+
+def pose_message(position, quaternion):
+    """Return a Pose of a position (3,) and a quaternion ``[x, y, z, w]``."""
+    pose = Pose()
+    p = pose.position
+    q = pose.orientation
+    p.x, p.y, p.z = (float(v) for v in position)
+    q.x, q.y, q.z, q.w = (float(v) for v in quaternion)
+    return pose
+
+
+def pose_array_message(poses, names, frame_id, stamp):
+    """
+    Return a PoseArray of the poses named by ``names``, in that order.
+
+    Parameters
+    ----------
+    poses : dict
+        Name -> (position (3,), quaternion ``[x, y, z, w]``).
+    names : sequence of str
+        Order of the poses in the message.
+    frame_id : str
+        Frame the poses are given in.
+    stamp : builtin_interfaces.msg.Time
+        Header stamp.
+
+    Returns
+    -------
+    geometry_msgs.msg.PoseArray
+
+    """
+    msg = PoseArray()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.poses = [pose_message(*poses[name]) for name in names]
+    return msg
+
+
+def stamp_seconds(stamp):
+    """Return a builtin_interfaces/Time as float seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def seconds_stamp(seconds):
+    """Return float seconds as a builtin_interfaces/Time."""
+    sec = math.floor(seconds)
+    nanosec = int(round((seconds - sec) * 1e9))
+    if nanosec >= 1000000000:
+        sec, nanosec = sec + 1, nanosec - 1000000000
+    return Time(sec=int(sec), nanosec=nanosec)
+
+
+def diagnostic_status(name, level, message, hardware_id, values):
+    """
+    Return a DiagnosticStatus.
+
+    Parameters
+    ----------
+    name : str
+        Status name (the node's fully qualified name and a topic word).
+    level : int
+        :data:`OK`, :data:`WARN` or :data:`ERROR`.
+    message : str
+        One-line summary.
+    hardware_id : str
+        The station model's name.
+    values : dict
+        Key -> value, converted with ``str``.
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticStatus
+
+    """
+    status = DiagnosticStatus()
+    status.name = name
+    status.level = bytes([level]) if isinstance(level, int) else level
+    status.message = message
+    status.hardware_id = hardware_id
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    return status

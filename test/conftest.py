@@ -1,0 +1,158 @@
+"""
+Test isolation and ROS fixtures.
+
+At import (before any test creates a ROS context) every test run gets its own
+random ``ROS_DOMAIN_ID``, localhost-only discovery and a private
+``ROS_LOG_DIR``, inherited by the node subprocesses, so parallel runs on one
+machine never see each other's nodes.
+"""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import pytest
+
+os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 100))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.pop('ROS_LOCALHOST_ONLY', None)
+os.environ['ROS_LOG_DIR'] = tempfile.mkdtemp(prefix='discus-ros-log-')
+os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+EXAMPLE_MODEL = os.path.join(ROOT, 'config', 'example_station.yaml')
+
+
+def wait_for(predicate, timeout=10.0, interval=0.005):
+    """Poll ``predicate`` until it is true; return its last value (False on timeout)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value or time.monotonic() > deadline:
+            return value
+        time.sleep(interval)
+
+
+class RosHarness:
+    """A private ROS context with a MultiThreadedExecutor spinning in a thread."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import MultiThreadedExecutor
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        self.nodes = []
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        from rclpy.executors import ExternalShutdownException
+        try:
+            self.executor.spin()
+        except (ExternalShutdownException, KeyboardInterrupt):
+            pass
+
+    def add(self, node):
+        """Add ``node`` to the executor and return it."""
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def node(self, name):
+        """Create, add and return a plain helper node."""
+        from rclpy.node import Node
+        return self.add(Node(name, context=self.context))
+
+    def call(self, client, request, timeout=10.0):
+        """Call a service and return the response (fails the test on timeout)."""
+        assert wait_for(client.service_is_ready, timeout), f'{client.srv_name} not available'
+        future = client.call_async(request)
+        done = threading.Event()
+        future.add_done_callback(lambda _: done.set())
+        assert done.wait(timeout), f'{client.srv_name}: no answer within {timeout} s'
+        return future.result()
+
+    def close(self):
+        """Shut everything down and join the spin thread."""
+        import rclpy
+        self.executor.shutdown(timeout_sec=5.0)
+        for node in self.nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=10.0)
+
+
+@pytest.fixture
+def ros():
+    """Yield a :class:`RosHarness`; tear it down afterwards."""
+    harness = RosHarness()
+    try:
+        yield harness
+    finally:
+        harness.close()
+
+
+def discus_command():
+    """Return the command starting ``discus`` from this environment."""
+    script = os.path.join(os.path.dirname(sys.executable), 'discus')
+    if os.path.exists(script):
+        return [script]
+    return [sys.executable, '-m', 'discus_ros.cli']
+
+
+def stop_process(proc, timeout=10.0):
+    """Stop a process: SIGINT, then SIGKILL after ``timeout``; return its exit status."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=timeout)
+    return proc.returncode
+
+
+class Processes:
+    """Start ``discus ...`` subprocesses and always reap them."""
+
+    def __init__(self, tmp_path):
+        self._tmp = tmp_path
+        self.procs = []
+
+    def start(self, *args):
+        """Start ``discus ARGS`` with output to a log file; return the Popen."""
+        log = open(self._tmp / f'proc{len(self.procs)}.log', 'w+b')
+        proc = subprocess.Popen(discus_command() + [str(a) for a in args], stdout=log,
+                                stderr=subprocess.STDOUT, env=dict(os.environ))
+        proc.log = log
+        self.procs.append(proc)
+        return proc
+
+    @staticmethod
+    def output(proc):
+        """Return what ``proc`` printed so far."""
+        proc.log.flush()
+        proc.log.seek(0)
+        return proc.log.read().decode(errors='replace')
+
+    def close(self):
+        """Stop and reap every process."""
+        for proc in self.procs:
+            stop_process(proc)
+            proc.log.close()
+
+
+@pytest.fixture
+def processes(tmp_path):
+    """Yield a :class:`Processes`; every process is stopped afterwards."""
+    procs = Processes(tmp_path)
+    try:
+        yield procs
+    finally:
+        procs.close()
