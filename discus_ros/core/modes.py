@@ -268,12 +268,10 @@ def _mass_orthonormalise(basis, mass):
 
 # ---------------------------------------------------------------------------- identification
 
-def _rigid_labels(module, q, weights):
-    """Label energies of a rigid module's relative DOF: dict label -> energy."""
+def _rigid_labels(module, weights):
+    """Sum per-DOF energies ``weights`` (6,) of a rigid module into motion labels."""
     axis = module.longitudinal_axis
-    out = {}
-    for d in range(3):
-        out[_TRANSLATION_LABELS[d]] = out.get(_TRANSLATION_LABELS[d], 0.0) + weights[d]
+    out = dict(zip(_TRANSLATION_LABELS, weights[:3]))
     for d in range(3):
         label = 'Twisting' if axis == d else 'Rotation'
         out[label] = out.get(label, 0.0) + weights[3 + d]
@@ -320,7 +318,7 @@ def describe_modes(system, frequencies_hz, shapes):
                 m = st.modules[info.index]
                 q = shapes[info.dofs, k]
                 w = np.diag(m.interface.stiffness) * q ** 2 / ssum[k]
-                for lab, e in _rigid_labels(m, q, w).items():
+                for lab, e in _rigid_labels(m, w).items():
                     labels[lab] = labels.get(lab, 0.0) + e
         if sum(labels.values()) < 1e-9 and group_of[0] == g:
             # Only the primary (no interface) moves: name its motion by kinetic energy at its
@@ -330,7 +328,7 @@ def describe_modes(system, frequencies_hz, shapes):
             vc = v[:3] + np.cross(v[3:], m.center_of_mass)
             ic = inertia_about_com(m.mass, m.center_of_mass, m.inertia)
             w = np.concatenate([m.mass * vc ** 2, np.diag(ic) * v[3:] ** 2])
-            labels = _rigid_labels(m, v, w)
+            labels = _rigid_labels(m, w)
         label = max(labels, key=labels.get) if labels else ''
         group = system.groups[g]
         description = f'{group} {label}'.strip()
