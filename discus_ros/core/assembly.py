@@ -255,17 +255,33 @@ class System:
     def stiffness(self):
         """System stiffness matrix K in the paper's coordinates (block diagonal)."""
         if self._stiffness is None:
-            g = self.kinematic_map
-            self._stiffness = _symmetrise((g.T @ self.stiffness_absolute @ g).tocsr())
+            self._stiffness = self._block_diagonal(
+                lambda m: m.interface.stiffness,
+                lambda a: a.modal_masses * a.omega_rad_s ** 2)
         return self._stiffness
 
     @property
     def component_damping(self):
         """Component damping matrix in the paper's coordinates (block diagonal)."""
         if self._damping is None:
-            g = self.kinematic_map
-            self._damping = _symmetrise((g.T @ self.damping_absolute @ g).tocsr())
+            self._damping = self._block_diagonal(
+                lambda m: m.interface.damping,
+                lambda a: (None if a.damping_ratios is None else
+                           2.0 * a.damping_ratios * a.modal_masses * a.omega_rad_s))
         return self._damping
+
+    def _block_diagonal(self, interface_block, modal_diagonal):
+        """Assemble a block-diagonal matrix: 6x6 per interface, a diagonal per appendage."""
+        blocks = [sp.csr_matrix((6, 6))]
+        for m in self.station.modules[1:]:
+            blk = interface_block(m)
+            blocks.append(sp.csr_matrix(blk) if blk is not None else sp.csr_matrix((6, 6)))
+        for a in self.station.appendages:
+            diag = modal_diagonal(a)
+            blocks.append(sp.diags(diag if diag is not None else np.zeros(a.mode_count)))
+        out = sp.block_diag(blocks, format='csr')
+        out.eliminate_zeros()
+        return out
 
     def to_absolute(self, x):
         """Map paper coordinates (n,) or (n, k) to absolute coordinates."""

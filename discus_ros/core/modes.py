@@ -206,7 +206,7 @@ def _factorise(matrix):
 
 
 def count_below(system, lam):
-    """
+    r"""
     Count the eigenvalues of (K, M) below ``lam`` (Sylvester's law of inertia).
 
     The number of negative pivots of a symmetric factorisation of

@@ -1,0 +1,62 @@
+"""Component contributions and coordinate maps of the assembled system."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from discus_ros.core.assembly import assemble
+from discus_ros.core.model import load_model
+from discus_ros.core.modes import count_below, solve_modes
+
+EXAMPLE = Path(__file__).resolve().parents[1] / 'config' / 'example_station.yaml'
+
+
+@pytest.fixture(scope='module')
+def system():
+    return assemble(load_model(EXAMPLE))
+
+
+def test_component_matrices_sum_to_system_matrices(system):
+    m_sum = sum(system.component_mass(n) for n in system.component_names)
+    k_sum = sum(system.component_stiffness(n) for n in system.component_names)
+    assert np.allclose(m_sum.toarray(), system.mass.toarray(), rtol=0, atol=1e-9)
+    assert np.allclose(k_sum.toarray(), system.stiffness.toarray(), rtol=0, atol=1e-3)
+
+
+def test_component_energies_are_quadratic_forms_of_component_matrices(system):
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((system.dof, 4))
+    kin, strain = system.component_energies(x)
+    for c, name in enumerate(system.component_names):
+        mc = system.component_mass(name).toarray()
+        kc = system.component_stiffness(name).toarray()
+        assert np.allclose(kin[c], np.einsum('ik,ij,jk->k', x, mc, x), rtol=1e-10)
+        assert np.allclose(strain[c], np.einsum('ik,ij,jk->k', x, kc, x), rtol=1e-10)
+        # Each contribution is a mass or stiffness of its own: positive semi-definite.
+        assert np.linalg.eigvalsh(mc).min() > -1e-8 * np.abs(mc).max()
+
+
+def test_absolute_coordinates_are_a_congruence_with_the_paper_coordinates(system):
+    g = system.kinematic_map
+    assert np.allclose((g.T @ system.mass_absolute @ g).toarray(), system.mass.toarray())
+    x = np.random.default_rng(4).standard_normal(system.dof)
+    assert np.allclose(system.to_absolute(x), g @ x)
+    assert np.allclose(system.from_absolute(system.to_absolute(x)), x)
+
+
+def test_stiffness_is_block_diagonal_in_paper_coordinates(system):
+    k = system.stiffness.toarray()
+    mask = np.zeros_like(k, dtype=bool)
+    for info in system.components:
+        mask[info.dofs, info.dofs] = True
+    assert np.all(k[~mask] == 0.0)
+
+
+def test_sturm_count_matches_the_spectrum(system):
+    result = solve_modes(system)
+    lam = result.omega_rad_s ** 2
+    for k in (0, 3, 10):
+        # Eigenvalues below a point between mode k and k+1: 6 rigid-body modes + k + 1.
+        mid = 0.5 * (lam[k] + lam[k + 1])
+        assert count_below(system, mid) == 6 + k + 1
