@@ -4,7 +4,7 @@ The ``modal_server`` node: free-free modes of a station model on request.
 Node name ``modal_server``. All names are relative (namespaces and remaps
 apply), except the standard ``/diagnostics``.
 
-Parameters
+Node parameters
     ``model_file`` (string, default: the packaged Skylab model),
     ``max_modes`` (int, 0 = all), ``max_frequency_hz`` (double, 0 = no limit).
     Changing any of them at run time loads the new model, or rejects the
@@ -28,17 +28,17 @@ import sys
 import threading
 
 from diagnostic_msgs.msg import DiagnosticArray
+from discus_ros import ros_convert
+from discus_ros.core.errors import DiscusError
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
-
-from discus_ros import ros_convert
-from discus_ros.core.errors import DiscusError
 
 #: QoS of the latched topics: late subscribers get the last message.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -120,7 +120,8 @@ class ModalServer(Node):
                             callback_group=self._query_group)
         self.create_service(Trigger, 'reload_model', self.on_reload,
                             callback_group=self._load_group)
-        self.create_timer(1.0, self.on_diagnostics, callback_group=self._query_group)
+        self.create_timer(1.0, self.on_diagnostics, callback_group=self._query_group,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self._publish_model()
         self.get_logger().info(
@@ -129,7 +130,7 @@ class ModalServer(Node):
 
     @property
     def snapshot(self):
-        """The model in service (:class:`ModalSnapshot`)."""
+        """Return the model in service (:class:`ModalSnapshot`)."""
         return self._snapshot
 
     def _settings(self, changes):
@@ -224,7 +225,10 @@ def main(args=None):
     node = None
     try:
         node = ModalServer()
-        rclpy.spin(node)
+        # Several threads: get_modes answers while a reload is running.
+        executor = MultiThreadedExecutor(num_threads=2)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except DiscusError as exc:

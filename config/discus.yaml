@@ -1,0 +1,19 @@
+# Shared ROS 2 parameter file of the discus_ros nodes (launch/discus.launch.py, `discus launch`).
+# `/**/name` matches the node in any namespace. model_file is left out on purpose: each node then
+# uses the packaged Skylab model; set it here (absolute path) or with -p model_file:=...
+# Every parameter is described in docs/ros.md (and by `ros2 param describe`).
+/**/modal_server:
+  ros__parameters:
+    max_modes: 0               # elastic modes computed (0: all)
+    max_frequency_hz: 0.0      # cut-off in Hz (0: none)
+
+/**/modal_response:
+  ros__parameters:
+    rate_hz: 100.0             # integration rate on the node clock (Hz)
+    publish_rate_hz: 0.0       # output rate (Hz; 0: rate_hz)
+    damping_ratio: -1.0        # modal damping ratio (negative: the model file's, else 0.005)
+    max_modes: 0               # retained elastic modes (0: all)
+    max_frequency_hz: 0.0      # retained up to this frequency (Hz; 0: no limit)
+    residual_correction: true  # static contribution of the truncated modes in the loads
+    wrench_timeout_s: 1.0      # a wrench older than this stops acting (s)
+    max_stamp_lead_s: 1.0      # wrenches stamped further ahead than this are dropped (s)

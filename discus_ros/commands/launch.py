@@ -1,0 +1,95 @@
+"""
+``discus launch [--params-file FILE] [--ros-args ...]``: start both nodes, as the launch file does.
+
+For machines without ``ros2 launch``: the modal_server and response_node run
+as ``discus run`` subprocesses with the shared parameter file
+config/discus.yaml (or ``--params-file``); extra ``--ros-args`` go to both
+(``-r __ns:=/skylab``, ``-p use_sim_time:=true``). Ctrl-C (SIGINT) or SIGTERM
+stops both; when one node exits, the other is stopped too. Nothing is left
+running: each child gets SIGINT, then SIGKILL after a timeout.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+#: (executable, node name) of the nodes started, as in launch/discus.launch.py.
+NODES = (('modal_server', 'modal_server'), ('response_node', 'modal_response'))
+#: Seconds a node gets to exit after SIGINT before it is killed.
+STOP_TIMEOUT_S = 10.0
+
+
+def add_arguments(parser):
+    """Add the arguments of ``discus launch``."""
+    parser.add_argument('--params-file', metavar='FILE',
+                        help='ROS parameter file of both nodes (default: config/discus.yaml)')
+
+
+def default_params_file():
+    """Return the packaged config/discus.yaml."""
+    from discus_ros.core.resources import config_file
+    return str(config_file('discus.yaml'))
+
+
+def node_command(executable, params_file, ros_args=()):
+    """Return the command line running one node through ``discus run``."""
+    ros_args = list(ros_args)
+    if ros_args and ros_args[0] == '--ros-args':
+        ros_args = ros_args[1:]
+    return [sys.executable, '-m', 'discus_ros.cli', 'run', executable, '--ros-args',
+            '--params-file', params_file] + ros_args
+
+
+def stop(procs, timeout=STOP_TIMEOUT_S):
+    """SIGINT every running process, SIGKILL those still running after ``timeout``."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    for proc in procs:
+        try:
+            proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def start(params_file, ros_args=(), env=None, **popen_kwargs):
+    """Start both nodes; return their Popen objects."""
+    env = dict(os.environ if env is None else env)
+    procs = []
+    try:
+        for executable, _ in NODES:
+            procs.append(subprocess.Popen(node_command(executable, params_file, ros_args),
+                                          env=env, **popen_kwargs))
+    except OSError:
+        stop(procs)
+        raise
+    return procs
+
+
+def run(args):
+    """Run ``discus launch`` until a signal or until a node exits."""
+    from discus_ros.core.errors import InputError
+    params_file = args.params_file or default_params_file()
+    if not os.path.isfile(params_file):
+        raise InputError(f'{params_file}: parameter file not found')
+    stopping = []
+
+    def on_signal(signum, frame):
+        stopping.append(signum)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    procs = start(params_file, getattr(args, 'ros_args', None) or ())
+    try:
+        while not stopping and all(p.poll() is None for p in procs):
+            time.sleep(0.1)
+    finally:
+        stop(procs)
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    if stopping:
+        return 0
+    return max(abs(p.returncode or 0) for p in procs)

@@ -1,0 +1,383 @@
+"""
+The ``response_node`` executable (node ``modal_response``): forced response to wrench topics.
+
+All names are relative (namespaces and remaps apply), except the standard
+``/diagnostics``. The numerical work is done by
+:class:`discus_ros.core.response.ResponseSimulator`; this node only moves
+messages in and out and keeps time.
+
+Node parameters
+    ``model_file`` (string, default: the packaged Skylab model);
+    ``rate_hz`` (double, 100): integration rate; ``publish_rate_hz`` (double,
+    0 = same as ``rate_hz``): output rate, at most ``rate_hz``;
+    ``damping_ratio`` (double, -1 = the model file's damping, else 0.005);
+    ``max_modes`` (int, 0 = all) and ``max_frequency_hz`` (double, 0 = no
+    limit): retained elastic modes; ``residual_correction`` (bool, true);
+    ``wrench_timeout_s`` (double, 1): a wrench older than this stops acting;
+    ``max_stamp_lead_s`` (double, 1): a wrench stamped further than this in
+    the future is dropped.
+Subscription
+    ``wrench`` (geometry_msgs/WrenchStamped): ``header.frame_id`` names the
+    module, appendage node (``<appendage>/<node>``) or load point it acts at,
+    in that frame's axes. Each frame keeps its latest message; all act at once.
+    The age of a wrench counts from its stamp (from its arrival when the stamp
+    is zero).
+Publications (at ``publish_rate_hz``, stamped with the node clock)
+    ``interface_loads/<child>`` (geometry_msgs/WrenchStamped, frame ``<child>``):
+    wrench the parent exerts on each non-primary module and appendage at its
+    interface point, in the child's frame; ``module_poses``
+    (geometry_msgs/PoseArray, frame: the primary module): elastic poses in the
+    order of ``ResponseModel.pose_names``, listed on /diagnostics;
+    ``modal_state`` (std_msgs/Float64MultiArray, layout in
+    :mod:`discus_ros.ros_convert`); ``/diagnostics`` (1 Hz, steady clock).
+Service
+    ``reset`` (std_srvs/srv/Trigger): state at rest, held wrenches cleared.
+
+Integration runs on the node clock: with ``use_sim_time`` and a /clock
+publisher it follows simulated time; each tick steps by the clock time since
+the previous tick (zero-order hold on the wrenches held at the tick).
+"""
+
+import math
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from discus_ros import ros_convert
+from discus_ros.core.errors import DiscusError
+from discus_ros.modal_server import default_model_file, error_line
+from geometry_msgs.msg import PoseArray, WrenchStamped
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+#: Parameters that define the response model (a change rebuilds it).
+MODEL_PARAMETERS = ('model_file', 'damping_ratio', 'max_modes', 'max_frequency_hz',
+                    'residual_correction')
+#: Reasons a wrench message is dropped (keys of the drop counters on /diagnostics).
+DROP_REASONS = ('unknown_frame', 'non_finite', 'future_stamp', 'stale')
+#: Seconds between two warnings about the same frame and reason.
+WARN_PERIOD_S = 1.0
+
+
+def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual_correction):
+    """Load a station; return it and its :class:`~discus_ros.core.response.ResponseModel`."""
+    from discus_ros.core.model import load_model
+    from discus_ros.core.response import ResponseModel
+    station = load_model(model_file)
+    model = ResponseModel(station,
+                          damping_ratio=None if damping_ratio < 0 else damping_ratio,
+                          max_modes=max_modes or None,
+                          max_frequency_hz=max_frequency_hz or None,
+                          residual_correction=residual_correction)
+    return station, model
+
+
+def _check(name, value):
+    """Return the reason a parameter value is invalid, or None."""
+    finite = isinstance(value, float) and math.isfinite(value)
+    if name == 'rate_hz' and not (finite and value > 0):
+        return 'rate_hz must be a finite number > 0'
+    if name == 'publish_rate_hz' and not (finite and value >= 0):
+        return 'publish_rate_hz must be a finite number >= 0 (0: same as rate_hz)'
+    if name == 'damping_ratio' and not finite:
+        return 'damping_ratio must be a finite number (negative: from the model file)'
+    if name == 'max_modes' and not (isinstance(value, int) and value >= 0):
+        return 'max_modes must be an integer >= 0 (0: all)'
+    if name == 'max_frequency_hz' and not (finite and value >= 0):
+        return 'max_frequency_hz must be a finite number >= 0 (0: no limit)'
+    if name in ('wrench_timeout_s', 'max_stamp_lead_s') and not (finite and value > 0):
+        return f'{name} must be a finite number > 0'
+    if name == 'model_file' and not (isinstance(value, str) and value):
+        return 'model_file must be a file name'
+    return None
+
+
+class ResponseNode(Node):
+    """Node integrating the station response to wrench messages."""
+
+    def __init__(self, **kwargs):
+        super().__init__('modal_response', **kwargs)
+        declare = [
+            ('model_file', default_model_file(),
+             'Station model file (YAML); default: the packaged Skylab model'),
+            ('rate_hz', 100.0, 'Integration rate (Hz, node clock)'),
+            ('publish_rate_hz', 0.0, 'Output rate (Hz, at most rate_hz; 0: rate_hz)'),
+            ('damping_ratio', -1.0,
+             "Modal damping ratio of every elastic mode (negative: the model file's damping)"),
+            ('max_modes', 0, 'Number of retained elastic modes (0: all)'),
+            ('max_frequency_hz', 0.0, 'Retain modes up to this frequency in Hz (0: no limit)'),
+            ('residual_correction', True,
+             'Add the static (residual) contribution of the truncated modes to the loads'),
+            ('wrench_timeout_s', 1.0, 'A wrench older than this (s) stops acting'),
+            ('max_stamp_lead_s', 1.0,
+             'A wrench stamped further than this (s) ahead of the node clock is dropped'),
+        ]
+        for name, default, description in declare:
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        self._params = {name: self.get_parameter(name).value for name, _, _ in declare}
+        for name, value in self._params.items():
+            reason = _check(name, value)
+            if reason:
+                raise DiscusError(f'parameter {name}: {reason}')
+        if self._params['publish_rate_hz'] > self._params['rate_hz']:
+            raise DiscusError('parameter publish_rate_hz: must not exceed rate_hz')
+        self._drops = dict.fromkeys(DROP_REASONS, 0)
+        self._drops_reported = 0
+        self._accepted = 0
+        self._ticks = 0
+        self._missed_ticks = 0
+        self._step_errors = 0
+        self._last_warning = {}
+        self._load_pubs = {}
+        self._timer = None
+        self._install(build_model(*(self._params[n] for n in MODEL_PARAMETERS)))
+        self._pose_pub = self.create_publisher(PoseArray, 'module_poses', 10)
+        self._state_pub = self.create_publisher(Float64MultiArray, 'modal_state', 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(WrenchStamped, 'wrench', self.on_wrench, 100)
+        self.create_service(Trigger, 'reset', self.on_reset)
+        self._start_timer()
+        self.create_timer(1.0, self.on_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.get_logger().info(
+            f'{self._station_name}: {self._model.mode_count} elastic modes, '
+            f'{self._params["rate_hz"]:g} Hz integration, {self._publish_rate():g} Hz output, '
+            f'frames: {", ".join(self._model.frame_names)}')
+
+    # ------------------------------------------------------------------ setup
+
+    def _install(self, loaded):
+        """Put a (station, model) in service with a simulator at rest and load publishers."""
+        from discus_ros.core.response import ResponseSimulator
+        station, model = loaded
+        self._model = model
+        self._sim = ResponseSimulator(model)
+        self._frames = frozenset(model.frame_names)
+        self._primary = station.primary.name
+        self._station_name = station.name
+        self._wrenches = {}
+        self._last_tick_ns = None
+        self._last_publish_ns = None
+        for child in list(self._load_pubs):
+            if child not in model.interface_names:
+                self.destroy_publisher(self._load_pubs.pop(child))
+        for child in model.interface_names:
+            if child not in self._load_pubs:
+                self._load_pubs[child] = self.create_publisher(
+                    WrenchStamped, f'interface_loads/{child}', 10)
+
+    def _publish_rate(self):
+        return self._params['publish_rate_hz'] or self._params['rate_hz']
+
+    def _start_timer(self):
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        self._period_ns = int(round(1e9 / self._params['rate_hz']))
+        self._publish_period_ns = int(round(1e9 / self._publish_rate()))
+        self._timer = self.create_timer(1.0 / self._params['rate_hz'], self.on_tick)
+
+    @property
+    def model(self):
+        """Return the :class:`~discus_ros.core.response.ResponseModel` in service."""
+        return self._model
+
+    @property
+    def simulator(self):
+        """Return the :class:`~discus_ros.core.response.ResponseSimulator` in service."""
+        return self._sim
+
+    @property
+    def counters(self):
+        """Return the counters reported on /diagnostics (dict)."""
+        out = {f'dropped_{k}': v for k, v in self._drops.items()}
+        out.update(accepted=self._accepted, ticks=self._ticks, missed_ticks=self._missed_ticks,
+                   step_errors=self._step_errors)
+        return out
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _warn(self, reason, frame, text):
+        """Log a warning at most every WARN_PERIOD_S per (reason, frame)."""
+        now = time.monotonic()
+        key = (reason, frame)
+        if now - self._last_warning.get(key, -math.inf) >= WARN_PERIOD_S:
+            self._last_warning[key] = now
+            self.get_logger().warning(text)
+
+    def _drop(self, reason, frame, text):
+        self._drops[reason] += 1
+        self._warn(reason, frame, f'wrench dropped ({self._drops[reason]} so far): {text}')
+
+    def on_wrench(self, msg):
+        """Hold a valid wrench for its frame; drop and count an invalid one."""
+        try:
+            frame, wrench = ros_convert.wrench_from_message(msg)
+            if frame not in self._frames:
+                self._drop('unknown_frame', frame, f'unknown frame {frame!r} (frames: '
+                           + ', '.join(self._model.frame_names) + ')')
+                return
+            if not all(math.isfinite(v) for v in wrench):
+                self._drop('non_finite', frame, f'frame {frame!r}: non-finite component')
+                return
+            now_ns = self.get_clock().now().nanoseconds
+            stamp_ns = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+            if stamp_ns == 0:
+                stamp_ns = now_ns
+            lead_s = (stamp_ns - now_ns) * 1e-9
+            if lead_s > self._params['max_stamp_lead_s']:
+                self._drop('future_stamp', frame,
+                           f'frame {frame!r}: stamp {lead_s:.3f} s ahead of the node clock')
+                return
+            if -lead_s > self._params['wrench_timeout_s']:
+                self._drop('stale', frame,
+                           f'frame {frame!r}: stamp {-lead_s:.3f} s old, older than '
+                           f'wrench_timeout_s')
+                return
+            self._wrenches[frame] = (wrench, stamp_ns)
+            self._accepted += 1
+        except Exception as exc:  # noqa: B902 - the node never dies on input
+            self._warn('error', '', f'wrench ignored: {error_line(exc)}')
+
+    def _active_wrenches(self, now_ns):
+        timeout_ns = self._params['wrench_timeout_s'] * 1e9
+        expired = [f for f, (_, t) in self._wrenches.items() if now_ns - t > timeout_ns]
+        for frame in expired:
+            del self._wrenches[frame]
+            self.get_logger().info(f'wrench at {frame!r} timed out')
+        return {f: w for f, (w, _) in self._wrenches.items()}
+
+    def on_tick(self):
+        """Advance the response by the clock time since the last tick; publish when due."""
+        try:
+            now = self.get_clock().now()
+            now_ns = now.nanoseconds
+            if now_ns == 0:
+                return  # use_sim_time before the first /clock message
+            last = self._last_tick_ns
+            self._last_tick_ns = now_ns
+            if last is None or now_ns < last:
+                # First tick, or the clock jumped back (a restarted simulation).
+                self._last_publish_ns = None
+                return
+            if now_ns == last:
+                return
+            self._ticks += 1
+            if now_ns - last > 1.5 * self._period_ns:
+                self._missed_ticks += int(round((now_ns - last) / self._period_ns)) - 1
+            try:
+                self._sim.step((now_ns - last) * 1e-9, self._active_wrenches(now_ns))
+            except DiscusError as exc:
+                self._step_errors += 1
+                self._warn('step', '', f'step skipped: {error_line(exc)}')
+                return
+            due = self._last_publish_ns is None or (
+                now_ns - self._last_publish_ns >= self._publish_period_ns - self._period_ns // 2)
+            if due:
+                self._last_publish_ns = now_ns
+                self._publish(now.to_msg())
+        except Exception as exc:  # noqa: B902 - nothing may escape into spin
+            self._step_errors += 1
+            self._warn('tick', '', f'tick failed: {error_line(exc)}')
+
+    def _publish(self, stamp):
+        sim = self._sim
+        for child, wrench in sim.interface_loads().items():
+            pub = self._load_pubs.get(child)
+            if pub is not None:
+                pub.publish(ros_convert.wrench_message(wrench, child, stamp))
+        self._pose_pub.publish(ros_convert.pose_array_message(
+            sim.poses(), self._model.pose_names, self._primary, stamp))
+        self._state_pub.publish(ros_convert.state_message(sim.modal_state))
+
+    def on_reset(self, request, response):
+        """Put the station at rest and forget the held wrenches."""
+        self._sim.reset()
+        self._wrenches.clear()
+        self._last_publish_ns = None
+        response.success = True
+        response.message = 'state reset'
+        return response
+
+    def on_set_parameters(self, params):
+        """Validate parameter changes; rebuild the model or the timer as needed."""
+        new = dict(self._params)
+        for p in params:
+            if p.name in new:
+                reason = _check(p.name, p.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+                new[p.name] = p.value
+        publish_rate = new['publish_rate_hz'] or new['rate_hz']
+        if publish_rate > new['rate_hz']:
+            return SetParametersResult(successful=False,
+                                       reason='publish_rate_hz must not exceed rate_hz')
+        model = None
+        if any(new[n] != self._params[n] for n in MODEL_PARAMETERS):
+            try:
+                model = build_model(*(new[n] for n in MODEL_PARAMETERS))
+            except Exception as exc:  # noqa: B902 - rejected, the old model stays
+                reason = error_line(exc)
+                self.get_logger().error(f'model not changed: {reason}')
+                return SetParametersResult(successful=False, reason=reason)
+        timing = any(new[n] != self._params[n] for n in ('rate_hz', 'publish_rate_hz'))
+        self._params = new
+        if model is not None:
+            self._install(model)
+            self.get_logger().info(f'model in service: {new["model_file"]}, '
+                                   f'{self._model.mode_count} elastic modes')
+        if timing:
+            self._start_timer()
+        return SetParametersResult(successful=True)
+
+    def on_diagnostics(self):
+        """Publish the status and the counters on /diagnostics."""
+        drops = sum(self._drops.values())
+        fresh = drops - self._drops_reported
+        self._drops_reported = drops
+        level = ros_convert.WARN if fresh or self._step_errors else ros_convert.OK
+        message = f'{fresh} wrenches dropped in the last second' if fresh else 'running'
+        values = {'model_file': self._params['model_file'],
+                  'elastic_modes': self._model.mode_count,
+                  'sim_time_s': f'{self._sim.time:.6f}',
+                  'active_wrenches': ', '.join(sorted(self._wrenches)),
+                  'frames': ', '.join(self._model.frame_names),
+                  'pose_order': ', '.join(self._model.pose_names)}
+        values.update(self.counters)
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [ros_convert.diagnostic_status(
+            f'{self.get_fully_qualified_name()}: response', level, message,
+            self._station_name, values)]
+        self._diag_pub.publish(msg)
+
+
+def main(args=None):
+    """Run the ``response_node`` executable until shutdown."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ResponseNode()
+        # Every callback shares the node's default group: one thread is all it can use.
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except DiscusError as exc:
+        print(f'response_node: error: {error_line(exc)}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
