@@ -23,6 +23,7 @@ COMMANDS = {
     'calibrate': ('discus_ros.commands.calibrate', 'fit model parameters to target frequencies'),
     'run': ('discus_ros.commands.run', 'run a node, as ros2 run discus_ros NODE would'),
     'launch': ('discus_ros.commands.launch', 'start both nodes with config/discus.yaml'),
+    'demo': ('discus_ros.commands.demo', 'both nodes on Skylab: modes, a docking impulse, loads'),
 }
 
 

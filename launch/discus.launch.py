@@ -18,7 +18,7 @@ def default_params_file():
         path = os.path.join(get_package_share_directory('discus_ros'), 'config', 'discus.yaml')
         if os.path.isfile(path):
             return path
-    except (ImportError, LookupError):
+    except (ImportError, LookupError, OSError):
         pass
     from discus_ros.core.resources import config_file
     return str(config_file('discus.yaml'))

@@ -1,0 +1,203 @@
+"""
+``discus demo``: both nodes on the packaged Skylab model, a docking impulse, the loads it causes.
+
+Starts ``modal_server`` and ``response_node`` as subprocesses (``discus run``)
+on a private ROS domain (random ``ROS_DOMAIN_ID``, localhost discovery),
+asks ``get_modes`` for the modes and prints the first ones, applies a demo
+wrench (by default a docking impulse at the docking port: a force along the
+port frame's x axis held for half a second), prints the peak and final
+interface loads seen on ``interface_loads/<child>``, and stops everything
+(SIGINT, then SIGKILL). Every wait has a timeout; the demo never hangs.
+"""
+
+import argparse
+import json
+import os
+import random
+import tempfile
+import time
+
+#: Docking impulse of the demo: -1000 lbf (4448 N) along the port's x axis, for 0.5 s.
+DEFAULT_FORCE_N = -4448.0
+DEFAULT_DURATION_S = 0.5
+
+
+def add_arguments(parser):
+    """Add the arguments of ``discus demo``."""
+    from discus_ros.commands.common import positive_float, positive_int
+    parser.add_argument('model', nargs='?', metavar='MODEL',
+                        help='station model file (YAML); default: the packaged Skylab model')
+    parser.add_argument('--frame', help='frame the wrench acts at (default: the docking port, '
+                                        'else the first load point, else the primary module)')
+    parser.add_argument('--force', type=float, default=DEFAULT_FORCE_N, metavar='N',
+                        help=f'force along the frame\'s x axis (N, default {DEFAULT_FORCE_N:g})')
+    parser.add_argument('--duration', type=positive_float, default=DEFAULT_DURATION_S,
+                        metavar='S', help='how long the force acts (s, default 0.5)')
+    parser.add_argument('--observe', type=positive_float, default=3.0, metavar='S',
+                        help='how long the loads are watched after the impulse (s, default 3)')
+    parser.add_argument('--modes', type=positive_int, default=10, metavar='N',
+                        help='number of modes printed (default 10)')
+    parser.add_argument('--domain-id', type=int, metavar='ID',
+                        help='ROS_DOMAIN_ID of the demo (default: a random free-looking one)')
+    parser.add_argument('--timeout', type=positive_float, default=60.0, metavar='S',
+                        help=argparse.SUPPRESS)
+
+
+def choose_frame(station, frame=None):
+    """Return the frame of the demo wrench: ``frame``, a docking port or a fallback."""
+    from discus_ros.core.errors import InputError
+    names = [m.name for m in station.modules] + [p.name for p in station.load_points]
+    if frame is not None:
+        if frame not in names and '/' not in frame:
+            raise InputError(f'unknown frame {frame!r} (frames: {", ".join(names)})')
+        return frame
+    points = [p.name for p in station.load_points]
+    for key in ('mda', 'dock', 'port'):
+        for name in points:
+            if key in name.lower():
+                return name
+    return points[0] if points else station.primary.name
+
+
+class _Demo:
+    """The demo's own ROS node, spun by hand (spin_once) with deadlines."""
+
+    def __init__(self, children):
+        import rclpy
+        from geometry_msgs.msg import WrenchStamped
+        from rclpy.executors import SingleThreadedExecutor
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('discus_demo', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.loads = {}
+        self.peak = {c: (0.0, 0.0) for c in children}
+        self.watching = False
+        for child in children:
+            self.node.create_subscription(WrenchStamped, f'interface_loads/{child}',
+                                          lambda msg, c=child: self._on_load(c, msg), 10)
+        self.wrench_pub = self.node.create_publisher(WrenchStamped, 'wrench', 10)
+
+    def _on_load(self, child, msg):
+        from discus_ros.ros_convert import wrench_from_message
+        import numpy as np
+        wrench = wrench_from_message(msg)[1]
+        self.loads[child] = wrench
+        if self.watching:
+            f, m = self.peak[child]
+            self.peak[child] = (max(f, float(np.linalg.norm(wrench[:3]))),
+                                max(m, float(np.linalg.norm(wrench[3:]))))
+
+    def spin_until(self, predicate, timeout, what):
+        """Spin until ``predicate()``; raise SolverError naming ``what`` on timeout."""
+        from discus_ros.core.errors import SolverError
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise SolverError(f'demo: timed out after {timeout:g} s waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def spin_for(self, seconds):
+        """Spin for ``seconds``."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.005)
+
+    def call_trigger(self, name, timeout):
+        """Call a std_srvs/Trigger service; return the response."""
+        from std_srvs.srv import Trigger
+        client = self.node.create_client(Trigger, name)
+        self.spin_until(client.service_is_ready, timeout, f'service {name}')
+        future = client.call_async(Trigger.Request())
+        self.spin_until(future.done, timeout, f'the answer of {name}')
+        return future.result()
+
+    def send(self, frame, wrench):
+        """Publish a wrench at ``frame`` stamped now."""
+        from discus_ros.ros_convert import wrench_message
+        self.wrench_pub.publish(wrench_message(
+            wrench, frame, self.node.get_clock().now().to_msg()))
+
+    def close(self):
+        """Destroy the node and shut the private context down."""
+        import rclpy
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def print_modes(doc, count):
+    """Print the first ``count`` modes of a ``get_modes`` document."""
+    print(f'{doc["model"]}: {doc["dof"]} DOF, {doc["rigid_body_modes"]} rigid-body modes, '
+          f'{len(doc["modes"])} elastic modes (from get_modes)')
+    print(f'{"Mode":>4}  {"Frequency (Hz)":>14}  Description')
+    for mode in doc['modes'][:count]:
+        print(f'{mode["mode"]:>4}  {mode["frequency_hz"]:>14.4f}  {mode["description"]}')
+
+
+def run(args):
+    """Run ``discus demo``."""
+    from discus_ros.commands import launch
+    from discus_ros.core.errors import SolverError
+    from discus_ros.core.model import load_model
+    from discus_ros.core.resources import default_model_path
+    model_file = os.path.abspath(args.model) if args.model else str(default_model_path())
+    station = load_model(model_file)
+    frame = choose_frame(station, args.frame)
+    children = [m.name for m in station.modules[1:]] + [a.name for a in station.appendages]
+    domain = args.domain_id if args.domain_id is not None else random.randint(1, 100)
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='discus-demo-log-'))
+    print(f'discus demo: {station.name} ({model_file}), ROS_DOMAIN_ID={domain}')
+    log = tempfile.TemporaryFile()
+    procs = launch.start(launch.default_params_file(),
+                         ['-p', f'model_file:={model_file}', '-p', 'rate_hz:=200.0',
+                          '-p', 'publish_rate_hz:=50.0'], stdout=log, stderr=log)
+    demo = None
+    try:
+        demo = _Demo(children)
+        answer = demo.call_trigger('get_modes', args.timeout)
+        if not answer.success:
+            raise SolverError(f'demo: get_modes failed: {answer.message}')
+        print()
+        print_modes(json.loads(answer.message), args.modes)
+        demo.spin_until(lambda: len(demo.loads) == len(children), args.timeout,
+                        'the interface loads')
+        demo.spin_until(lambda: demo.wrench_pub.get_subscription_count() > 0, args.timeout,
+                        'the response node to subscribe to wrench')
+        print()
+        print(f'Demo wrench: Fx = {args.force:g} N in frame {frame!r} for {args.duration:g} s')
+        demo.watching = True
+        wrench = [args.force, 0.0, 0.0, 0.0, 0.0, 0.0]
+        end = time.monotonic() + args.duration
+        while time.monotonic() < end:
+            demo.send(frame, wrench)
+            demo.spin_for(0.02)
+        demo.send(frame, [0.0] * 6)
+        demo.spin_for(args.observe)
+        print()
+        print(f'Interface loads over {args.duration + args.observe:g} s (parent on child, '
+              f'child frame)')
+        print(f'{"Interface":<24} {"peak |F| (N)":>13} {"peak |M| (N m)":>15} '
+              f'{"final Fx, Fy, Fz (N)":>30}')
+        for child in children:
+            f_peak, m_peak = demo.peak[child]
+            final = demo.loads[child]
+            print(f'{child:<24} {f_peak:>13.1f} {m_peak:>15.1f} '
+                  f'{final[0]:>10.1f}{final[1]:>10.1f}{final[2]:>10.1f}')
+    except Exception:
+        log.seek(0)
+        tail = log.read().decode(errors='replace').strip().splitlines()[-20:]
+        if tail:
+            print('node output:\n  ' + '\n  '.join(tail))
+        raise
+    finally:
+        if demo is not None:
+            demo.close()
+        launch.stop(procs)
+        log.close()
+    print()
+    print('Both nodes stopped.')
+    return 0

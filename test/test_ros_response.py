@@ -1,0 +1,359 @@
+"""
+Tests of the response_node (node ``modal_response``), in-process and as subprocesses.
+
+The reference for the loads is a closed form written here from the model
+data alone: a constant force F whose line of action passes through the
+station's centre of mass accelerates the station rigidly, a = F / m_total,
+once the elastic transient has died out. Every interface then carries the
+inertial load of everything outboard of it: the parent exerts on the child
+the force m_o a and, about the interface point p, the moment
+(c_o - p) x m_o a, where m_o and c_o are the mass and centre of mass of the
+child's subtree (secondary modules and appendages beyond the interface).
+"""
+
+import math
+import threading
+
+from conftest import EXAMPLE_MODEL, stop_process, wait_for
+import numpy as np
+import pytest
+import yaml
+
+FORCE = np.array([300.0, -500.0, 800.0])     # N, primary frame
+
+
+def rot(rpy):
+    """Return R = Rz(yaw) Ry(pitch) Rx(roll) (URDF fixed axes), written out independently."""
+    r, p, y = rpy
+    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
+    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def closed_form_loads(path, force):
+    """
+    Return the wrench at the primary origin equivalent to ``force`` through the CoM and loads.
+
+    Returns
+    -------
+    applied : ndarray (6,)
+        ``[F, c x F]`` at the primary frame origin, primary axes.
+    loads : dict
+        Child name -> (6,) wrench of the parent on the child at its interface, child axes.
+    poses : dict
+        Module name -> (position (3,), rotation (3, 3)) in the primary frame.
+
+    """
+    with open(path) as f:
+        data = yaml.safe_load(f)
+    num = np.asarray
+    pose = {}                                # name -> (origin, rotation) in the primary frame
+    mods = {m['name']: m for m in data['modules']}
+    parent = {m['name']: m.get('parent') for m in data['modules']}
+
+    def module_pose(name):
+        if name not in pose:
+            if parent[name] is None:
+                pose[name] = (np.zeros(3), np.eye(3))
+            else:
+                itf = mods[name]['interface']
+                po, pr = module_pose(parent[name])
+                pose[name] = (po + pr @ num(itf['position'], dtype=float),
+                              pr @ rot(num(itf.get('rpy', [0, 0, 0]), dtype=float)))
+        return pose[name]
+
+    bodies = {}                              # name -> (mass, com, origin, rotation, parent)
+    for name, m in mods.items():
+        origin, rotation = module_pose(name)
+        bodies[name] = (float(m['mass']), origin + rotation @ num(m['center_of_mass'], dtype=float),
+                        origin, rotation, parent[name])
+    for a in data.get('appendages', []):
+        po, pr = module_pose(a['parent'])
+        origin = po + pr @ num(a['mount']['position'], dtype=float)
+        rotation = pr @ rot(num(a['mount'].get('rpy', [0, 0, 0]), dtype=float))
+        bodies[a['name']] = (float(a['mass']),
+                             origin + rotation @ num(a['center_of_mass'], dtype=float),
+                             origin, rotation, a['parent'])
+
+    def outboard(name):
+        names = [name]
+        for other, body in bodies.items():
+            if body[4] == name:
+                names += outboard(other)
+        return names
+
+    total = sum(b[0] for b in bodies.values())
+    com = sum(b[0] * b[1] for b in bodies.values()) / total
+    accel = force / total
+    loads = {}
+    for name, (_, _, origin, rotation, par) in bodies.items():
+        if par is None:
+            continue
+        sub = outboard(name)
+        m_o = sum(bodies[n][0] for n in sub)
+        c_o = sum(bodies[n][0] * bodies[n][1] for n in sub) / m_o
+        f = m_o * accel
+        moment = np.cross(c_o - origin, f)
+        loads[name] = np.concatenate([rotation.T @ f, rotation.T @ moment])
+    applied = np.concatenate([force, np.cross(com, force)])
+    return applied, loads, pose
+
+
+class Station:
+    """In-process response node on simulated time, with the test's /clock and probes."""
+
+    def __init__(self, ros, **params):
+        from rclpy.parameter import Parameter
+        from rclpy.qos import QoSProfile
+        from geometry_msgs.msg import PoseArray, WrenchStamped
+        from rosgraph_msgs.msg import Clock
+        from discus_ros.response_node import ResponseNode
+        params.setdefault('model_file', EXAMPLE_MODEL)
+        params.setdefault('use_sim_time', True)
+        self.ros = ros
+        self.node = ros.add(ResponseNode(
+            context=ros.context,
+            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]))
+        self.probe = ros.node('probe')
+        self.clock_pub = self.probe.create_publisher(Clock, '/clock', QoSProfile(depth=10))
+        self.wrench_pub = self.probe.create_publisher(WrenchStamped, 'wrench', 10)
+        self.loads, self.poses = {}, []
+        self._lock = threading.Lock()
+        for child in self.node.model.interface_names:
+            self.probe.create_subscription(
+                WrenchStamped, f'interface_loads/{child}',
+                lambda msg, c=child: self._store(c, msg), 10)
+        self.probe.create_subscription(PoseArray, 'module_poses', self.poses.append, 10)
+        self.now_ns = 0
+        assert wait_for(lambda: self.wrench_pub.get_subscription_count() > 0, 10.0)
+
+    def _store(self, child, msg):
+        with self._lock:
+            self.loads[child] = msg
+
+    def load(self, child):
+        """Return the last interface load of ``child`` as (stamp ns, (6,))."""
+        from discus_ros.ros_convert import wrench_from_message
+        with self._lock:
+            msg = self.loads[child]
+        stamp = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+        return stamp, wrench_from_message(msg)[1]
+
+    def advance_to(self, seconds):
+        """Publish /clock = ``seconds`` and wait until the node has ticked at that time."""
+        from rosgraph_msgs.msg import Clock
+        from discus_ros.ros_convert import seconds_stamp
+        self.now_ns = int(round(seconds * 1e9))
+        self.clock_pub.publish(Clock(clock=seconds_stamp(seconds)))
+        assert wait_for(lambda: self.node._last_tick_ns == self.now_ns, 10.0), \
+            f'no tick at t = {seconds} s'
+
+    def send(self, frame, wrench, stamp_s=None):
+        """Publish a wrench (stamped with the current simulated time unless told)."""
+        from discus_ros.ros_convert import seconds_stamp, wrench_message
+        stamp = seconds_stamp(self.now_ns * 1e-9 if stamp_s is None else stamp_s)
+        self.wrench_pub.publish(wrench_message(wrench, frame, stamp))
+
+    def wait_accepted(self, count):
+        assert wait_for(lambda: self.node.counters['accepted'] >= count, 10.0)
+
+
+def test_constant_wrench_through_com_gives_inertial_loads(ros):
+    applied, expected, module_poses = closed_form_loads(EXAMPLE_MODEL, FORCE)
+    st = Station(ros, damping_ratio=0.5, rate_hz=100.0, publish_rate_hz=20.0,
+                 wrench_timeout_s=2.0)
+    assert sorted(st.node.model.interface_names) == sorted(expected)
+    st.advance_to(1.0)
+    t = 1.0
+    for i in range(120):                      # 12 s of simulated time, wrench renewed each 1 s
+        if i % 10 == 0:
+            st.send('Core', applied)
+            st.wait_accepted(i // 10 + 1)
+        t = 1.0 + 0.1 * (i + 1)
+        st.advance_to(t)
+    # use_sim_time: the integration followed the simulated clock, not the wall clock.
+    assert st.node.simulator.time == pytest.approx(t - 1.0, abs=1e-9)
+    assert wait_for(lambda: all(c in st.loads and st.load(c)[0] == st.now_ns
+                                for c in expected), 10.0)
+    scale = np.linalg.norm(FORCE)
+    for child, want in expected.items():
+        got = st.load(child)[1]
+        np.testing.assert_allclose(got[:3], want[:3], atol=1e-6 * scale, err_msg=child)
+        np.testing.assert_allclose(got[3:], want[3:], atol=1e-5 * scale, err_msg=child)
+    assert abs(expected['Lab'][0]) > 10.0     # the check is not vacuous
+    # Lab sits on the primary: its frame is displaced by q = -K^-1 w (spring force -K q).
+    msg = st.poses[-1]
+    assert msg.header.frame_id == 'Core'
+    assert len(msg.poses) == len(st.node.model.pose_names)
+    lab = msg.poses[st.node.model.pose_names.index('Lab')]
+    with open(EXAMPLE_MODEL) as f:
+        k_lab = np.diag(np.array(yaml.safe_load(f)['modules'][1]['interface']['stiffness'],
+                                 dtype=float))
+    q = -np.linalg.solve(k_lab, expected['Lab'])
+    want = module_poses['Lab'][0] + q[:3]
+    got = np.array([lab.position.x, lab.position.y, lab.position.z])
+    np.testing.assert_allclose(got - module_poses['Lab'][0], want - module_poses['Lab'][0],
+                               atol=1e-3 * np.abs(q[:3]).max())
+    # The wrench is no longer renewed: after wrench_timeout_s it stops acting.
+    for i in range(1, 81):
+        st.advance_to(t + 0.1 * i)
+    assert wait_for(lambda: st.load('Lab')[0] == st.now_ns, 10.0)
+    assert np.abs(st.load('Lab')[1][:3]).max() < 1e-6 * scale
+
+
+def test_bad_wrenches_dropped_counted_and_harmless(ros):
+    from diagnostic_msgs.msg import DiagnosticArray
+    st = Station(ros, rate_hz=50.0)
+    diagnostics = []
+    st.probe.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, 10)
+    st.advance_to(10.0)
+    st.advance_to(10.1)
+    bad = [('NoSuchModule', np.ones(6), None), ('Lab', [1.0, math.nan, 0, 0, 0, 0], None),
+           ('Lab', [0, 0, math.inf, 0, 0, 0], None), ('Lab', np.ones(6), 1000.0),
+           ('', np.ones(6), None)]
+    for frame, wrench, stamp in bad:
+        st.send(frame, wrench, stamp)
+
+    def dropped():
+        return sum(v for k, v in st.node.counters.items() if k.startswith('dropped'))
+    assert wait_for(lambda: dropped() == 5, 10.0)
+    counters = st.node.counters
+    assert counters['dropped_unknown_frame'] == 2
+    assert counters['dropped_non_finite'] == 2
+    assert counters['dropped_future_stamp'] == 1
+    assert counters['accepted'] == 0
+    st.advance_to(10.2)
+    assert not np.any(st.node.simulator.modal_state)      # state untouched
+    # Counted on /diagnostics too.
+
+    def reported():
+        for msg in diagnostics:
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if values.get('dropped_non_finite') == '2':
+                    return status
+        return None
+    status = wait_for(reported, 10.0)
+    assert status and 'modal_response' in status.name
+    # The node still works: a valid wrench at an appendage node moves the station.
+    st.send('WingA/tip', [0.0, 0.0, 50.0, 0.0, 0.0, 0.0])
+    st.wait_accepted(1)
+    st.advance_to(10.3)
+    assert np.any(st.node.simulator.modal_state)
+
+
+def test_reset_and_parameters(ros, tmp_path):
+    from rclpy.parameter import Parameter
+    from std_srvs.srv import Trigger
+    st = Station(ros, rate_hz=50.0)
+    st.advance_to(1.0)
+    st.send('docking_port', [-2000.0, 0, 0, 0, 0, 0])
+    st.wait_accepted(1)
+    st.advance_to(1.5)
+    assert np.any(st.node.simulator.modal_state)
+    answer = ros.call(st.probe.create_client(Trigger, 'reset'), Trigger.Request())
+    assert answer.success
+    assert not np.any(st.node.simulator.modal_state) and st.node.simulator.time == 0.0
+    st.advance_to(2.0)
+    assert not np.any(st.node.simulator.modal_state)      # the held wrench was cleared
+    # Invalid parameter values are rejected with a reason; the model stays.
+    for name, value in [('rate_hz', 0.0), ('publish_rate_hz', 500.0), ('wrench_timeout_s', -1.0),
+                        ('max_modes', -3), ('damping_ratio', math.nan)]:
+        res = st.node.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful and name in res.reason, (name, res.reason)
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('format_version: 1\nname: Bad\nmodules: []\n')
+    model = st.node.model
+    res = st.node.set_parameters([Parameter('model_file', value=str(bad))])[0]
+    assert not res.successful and 'bad.yaml' in res.reason
+    assert st.node.model is model
+    res = st.node.set_parameters([Parameter('max_modes', value=4)])[0]
+    assert res.successful, res.reason
+    assert st.node.model.mode_count == 4
+    st.advance_to(2.5)
+    st.advance_to(2.6)
+
+
+def test_discus_run_subprocess_latency_path(ros, processes):
+    """A wrench published here reaches the subprocess node and shows in its loads."""
+    from geometry_msgs.msg import WrenchStamped
+    from discus_ros.ros_convert import wrench_message
+    proc = processes.start('run', 'response_node', '--ros-args', '-p',
+                           f'model_file:={EXAMPLE_MODEL}', '-p', 'rate_hz:=200.0',
+                           '-p', 'publish_rate_hz:=50.0', '-r', '__ns:=/skylab')
+    probe = ros.node('probe')
+    got = []
+    probe.create_subscription(WrenchStamped, '/skylab/interface_loads/Lab', got.append, 10)
+    pub = probe.create_publisher(WrenchStamped, '/skylab/wrench', 10)
+    assert wait_for(lambda: got, 20.0), processes.output(proc)
+    assert got[-1].header.frame_id == 'Lab'
+    assert not any(abs(v) > 0 for v in (got[-1].wrench.force.x, got[-1].wrench.force.y))
+    assert wait_for(lambda: pub.get_subscription_count() > 0, 20.0)
+
+    def moved():
+        pub.publish(wrench_message([0.0, 0.0, 0.0, 0.0, 0.0, 0.0], 'Core',
+                                   probe.get_clock().now().to_msg()))
+        pub.publish(wrench_message([5000.0, 0.0, 0.0, 0.0, 0.0, 0.0], 'Core',
+                                   probe.get_clock().now().to_msg()))
+        return abs(got[-1].wrench.force.x) > 1.0
+    assert wait_for(moved, 20.0, interval=0.05), processes.output(proc)
+    assert stop_process(proc) == 0, processes.output(proc)
+
+
+def test_bad_model_at_start_exits_with_one_line(processes, tmp_path):
+    missing = tmp_path / 'missing.yaml'
+    proc = processes.start('run', 'response_node', '--ros-args', '-p', f'model_file:={missing}')
+    proc.wait(timeout=30.0)
+    out = processes.output(proc)
+    assert proc.returncode == 2, out
+    assert 'missing.yaml' in out and 'Traceback' not in out
+
+
+def test_discus_launch_starts_both(ros, processes):
+    from geometry_msgs.msg import WrenchStamped
+    from std_srvs.srv import Trigger
+    proc = processes.start('launch', '--ros-args', '-p', f'model_file:={EXAMPLE_MODEL}',
+                           '-r', '__ns:=/launched')
+    probe = ros.node('probe')
+    got = []
+    probe.create_subscription(WrenchStamped, '/launched/interface_loads/Lab', got.append, 10)
+    answer = ros.call(probe.create_client(Trigger, '/launched/get_modes'), Trigger.Request(),
+                      timeout=30.0)
+    assert answer.success and '"model": "Example station"' in answer.message
+    assert wait_for(lambda: got, 20.0), processes.output(proc)
+    assert stop_process(proc) == 0, processes.output(proc)
+
+
+def test_launch_file_and_parameter_file_agree_with_nodes(ros):
+    import importlib.util
+    import os
+    from conftest import ROOT
+    from discus_ros.commands import launch as launch_command
+    from discus_ros.modal_server import ModalServer
+    from discus_ros.response_node import ResponseNode
+    spec = importlib.util.spec_from_file_location(
+        'discus_launch', os.path.join(ROOT, 'launch', 'discus.launch.py'))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert tuple(module.NODES) == tuple(launch_command.NODES)
+    assert os.path.samefile(module.default_params_file(),
+                            os.path.join(ROOT, 'config', 'discus.yaml'))
+    with open(os.path.join(ROOT, 'setup.py')) as f:
+        setup_text = f.read()
+    for executable, _ in module.NODES:
+        assert f"'{executable} = discus_ros.{executable}:main'" in setup_text
+    with open(os.path.join(ROOT, 'config', 'discus.yaml')) as f:
+        params = yaml.safe_load(f)
+    nodes = {'modal_server': ModalServer(context=ros.context),
+             'modal_response': ResponseNode(context=ros.context,
+                                            parameter_overrides=[])}
+    try:
+        for key, section in params.items():
+            node = nodes[key.split('/')[-1]]
+            for name, value in section['ros__parameters'].items():
+                assert node.has_parameter(name), (key, name)
+                assert node.get_parameter(name).value == value, (key, name)
+    finally:
+        for node in nodes.values():
+            node.destroy_node()
