@@ -66,8 +66,8 @@ def closed_form_loads(path, force):
     bodies = {}                              # name -> (mass, com, origin, rotation, parent)
     for name, m in mods.items():
         origin, rotation = module_pose(name)
-        bodies[name] = (float(m['mass']), origin + rotation @ num(m['center_of_mass'], dtype=float),
-                        origin, rotation, parent[name])
+        com = origin + rotation @ num(m['center_of_mass'], dtype=float)
+        bodies[name] = (float(m['mass']), com, origin, rotation, parent[name])
     for a in data.get('appendages', []):
         po, pr = module_pose(a['parent'])
         origin = po + pr @ num(a['mount']['position'], dtype=float)

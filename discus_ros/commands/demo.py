@@ -30,7 +30,7 @@ def add_arguments(parser):
     parser.add_argument('--frame', help='frame the wrench acts at (default: the docking port, '
                                         'else the first load point, else the primary module)')
     parser.add_argument('--force', type=float, default=DEFAULT_FORCE_N, metavar='N',
-                        help=f'force along the frame\'s x axis (N, default {DEFAULT_FORCE_N:g})')
+                        help=f"force along the frame's x axis (N, default {DEFAULT_FORCE_N:g})")
     parser.add_argument('--duration', type=positive_float, default=DEFAULT_DURATION_S,
                         metavar='S', help='how long the force acts (s, default 0.5)')
     parser.add_argument('--observe', type=positive_float, default=3.0, metavar='S',
