@@ -5,11 +5,10 @@ Each expected value is a textbook closed form written in the test's comment
 (or a published number from ../shared/benchmarks.md), never captured output.
 """
 
-import numpy as np
-import pytest
-
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import solve_modes
+import numpy as np
+import pytest
 
 TWO_PI = 2.0 * np.pi
 

@@ -14,17 +14,16 @@ reduction of the FE model, so:
 * with every cantilever mode kept the reduction is exact (to rounding).
 """
 
-import numpy as np
-import pytest
-
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import solve_modes
 from fe_reference import (beam_matrices, block_rotation, body_mass_matrix, Cantilever,
                           generalized_eigh, inertia_matrix, point_rigid_map, rpy_matrix)
+import numpy as np
+import pytest
 
 # Aluminium-like beams (SI): distinct Iy, Iz so that the mount rotation matters.
-PROPS = dict(e_mod=7.0e10, g_mod=2.6e10, area=2.0e-3, iy=4.0e-7, iz=9.0e-7,
-             j_torsion=6.0e-7, rho=2700.0)
+PROPS = {'e_mod': 7.0e10, 'g_mod': 2.6e10, 'area': 2.0e-3, 'iy': 4.0e-7, 'iz': 9.0e-7,
+         'j_torsion': 6.0e-7, 'rho': 2700.0}
 HUB = {'mass': 60.0, 'center_of_mass': [0.1, -0.05, 0.08],
        'inertia': [9.0, 11.0, 13.0, 0.4, -0.3, 0.2]}
 # (name, mount position in the hub frame, mount rpy, length): along x, along y with a rolled
@@ -220,8 +219,8 @@ def pinned_beam(elements=20):
     ei = 5.974 ** 2 * rho_a
     tip = 5.18 * rho_a * length
     # Out-of-plane, axial and torsion properties only keep the mode families apart.
-    props = dict(e_mod=ei, g_mod=0.37 * ei, area=1.0, iy=3.7, iz=1.0, j_torsion=1.0,
-                 rho=rho_a, ip=1e-2)
+    props = {'e_mod': ei, 'g_mod': 0.37 * ei, 'area': 1.0, 'iy': 3.7, 'iz': 1.0,
+             'j_torsion': 1.0, 'rho': rho_a, 'ip': 1e-2}
     pts = np.outer(np.linspace(0.0, length, elements + 1), [1.0, 0.0, 0.0])
     k, m = beam_matrices(pts, [0.0, 1.0, 0.0], props, tip_mass=tip)
     cant = Cantilever(k, m, pts)

@@ -11,14 +11,13 @@ Properties every free station must have, whatever its description.
 
 import copy
 
-import numpy as np
-import pytest
-
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
 from discus_ros.core.resources import default_model_path
 from fe_reference import (AbsoluteStation, inertia_components, inertia_matrix, matrix_rpy,
                           random_station, rpy_matrix)
+import numpy as np
+import pytest
 
 
 def null_dimension(stiffness, rtol=1e-9):
@@ -102,8 +101,8 @@ def models():
     return {'example': example_data(), 'random': random_station(31, 6, 4)}
 
 
-def renamed(data, prefix='Zz'):
-    """Return ``data`` with every component renamed (parents follow)."""
+def rename_all(data, prefix='Zz'):
+    """Return a copy with every component renamed (parents follow)."""
     data = copy.deepcopy(data)
     new = {}
     for comp in data['modules'] + data.get('appendages', []) + data.get('load_points', []):
@@ -159,8 +158,8 @@ def moved(data, rot, shift):
     return data
 
 
-def frequencies(data):
-    """Return the elastic frequencies (Hz) of a model dict."""
+def elastic_frequencies(data):
+    """Compute the elastic frequencies (Hz) of a model dict."""
     return solve_modes(model_from_dict(data)).frequencies_hz
 
 
@@ -177,8 +176,8 @@ def test_rpy_helpers_round_trip():
 @pytest.mark.parametrize('name', ['example', 'random'])
 def test_renaming(name):
     data = models()[name]
-    other, new = renamed(data)
-    np.testing.assert_allclose(frequencies(other), frequencies(data), rtol=1e-10)
+    other, new = rename_all(data)
+    np.testing.assert_allclose(elastic_frequencies(other), elastic_frequencies(data), rtol=1e-10)
 
 
 @pytest.mark.parametrize('seed', [0, 1, 2])
@@ -186,13 +185,13 @@ def test_renaming(name):
 def test_reordering(name, seed):
     data = models()[name]
     other = reordered(data, seed)
-    np.testing.assert_allclose(frequencies(other), frequencies(data), rtol=1e-9)
+    np.testing.assert_allclose(elastic_frequencies(other), elastic_frequencies(data), rtol=1e-9)
 
 
 def test_energy_fractions_follow_the_components():
     # Renamed and reordered, each (well separated) mode keeps its energy split per component.
     data = random_station(32, 5, 3)
-    other, new = renamed(reordered(data, 4))
+    other, new = rename_all(reordered(data, 4))
     a = solve_modes(model_from_dict(data))
     b = solve_modes(model_from_dict(other))
     f = a.frequencies_hz
@@ -217,7 +216,7 @@ def test_energy_fractions_follow_the_components():
 def test_rotating_and_translating_the_whole_model(name, rpy, shift):
     data = models()[name]
     other = moved(data, rpy_matrix(rpy), np.asarray(shift, dtype=float))
-    np.testing.assert_allclose(frequencies(other), frequencies(data), rtol=1e-9)
+    np.testing.assert_allclose(elastic_frequencies(other), elastic_frequencies(data), rtol=1e-9)
 
 
 def test_moving_only_a_child_changes_the_frequencies():
@@ -225,7 +224,7 @@ def test_moving_only_a_child_changes_the_frequencies():
     data = models()['random']
     other = copy.deepcopy(data)
     other['appendages'][0]['mount']['rpy'][0] += 0.3
-    assert np.max(np.abs(frequencies(other) / frequencies(data) - 1)) > 1e-4
+    assert np.max(np.abs(elastic_frequencies(other) / elastic_frequencies(data) - 1)) > 1e-4
 
 
 # ----------------------------------------------------------------------------- solvers

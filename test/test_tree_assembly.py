@@ -7,14 +7,13 @@ axes, each spring B^T K B between the two bodies' motions at the interface
 point), independent of discus_ros.core.assembly.
 """
 
-import numpy as np
-import pytest
-
 from discus_ros.core.assembly import assemble
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import solve_modes
 from fe_reference import (AbsoluteStation, block_rotation, point_rigid_map, random_body,
                           random_spd)
+import numpy as np
+import pytest
 
 
 def three_module_tree(seed, shape):
