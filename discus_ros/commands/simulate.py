@@ -1,0 +1,190 @@
+"""``discus simulate``: forced response of a station to constant wrenches applied from t = 0."""
+
+import math
+
+from discus_ros.commands.common import add_model_argument, load
+
+
+def add_arguments(parser):
+    """Add the arguments of ``discus simulate``."""
+    add_model_argument(parser)
+    parser.add_argument('--wrench', action='append', default=[], metavar='FRAME=fx,fy,fz,tx,ty,tz',
+                        help='constant wrench (N, N m) at a frame, in its axes (repeatable); '
+                             'frames: modules, <appendage>/<node>, load points')
+    parser.add_argument('--duration', required=True, metavar='T', help='simulated time (s)')
+    parser.add_argument('--dt', default='0.01', metavar='DT',
+                        help='output step (s); the integration is exact for any step '
+                             '(default: 0.01)')
+    parser.add_argument('--damping', metavar='Z',
+                        help="modal damping ratio of every elastic mode (default: the model "
+                             "file's damping, else 0.005)")
+    parser.add_argument('--modes', metavar='N', help='retained elastic modes (default: all)')
+    parser.add_argument('--no-residual', action='store_true',
+                        help='no static correction for the truncated modes')
+    parser.add_argument('--json', action='store_true', help='print the final state as JSON')
+    parser.add_argument('--csv', metavar='FILE', help='write the time series to FILE')
+    parser.add_argument('--every', default='1', metavar='K',
+                        help='write every K-th step to the CSV file (default: 1)')
+
+
+def _number(text, option, positive=False, nonnegative=False):
+    from discus_ros.core.errors import InputError
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f'{option}: expected a number, got {text!r}') from None
+    if not math.isfinite(value):
+        raise InputError(f'{option}: not a finite number: {text!r}')
+    if positive and value <= 0:
+        raise InputError(f'{option}: must be > 0, got {text}')
+    if nonnegative and value < 0:
+        raise InputError(f'{option}: must be >= 0, got {text}')
+    return value
+
+
+def _count(text, option):
+    from discus_ros.core.errors import InputError
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        raise InputError(f'{option}: expected a whole number, got {text!r}') from None
+    if value < 1:
+        raise InputError(f'{option}: must be >= 1, got {text}')
+    return value
+
+
+def parse_wrench(text):
+    """Parse ``FRAME=fx,fy,fz,tx,ty,tz``; return (frame, list of 6 floats)."""
+    from discus_ros.core.errors import InputError
+    frame, sep, values = text.partition('=')
+    frame = frame.strip()
+    if not sep or not frame:
+        raise InputError(f'--wrench {text!r}: expected FRAME=fx,fy,fz,tx,ty,tz')
+    parts = values.split(',')
+    if len(parts) != 6:
+        raise InputError(f'--wrench {frame}: expected 6 comma-separated numbers, '
+                         f'got {len(parts)}')
+    out = [_number(p, f'--wrench {frame}') for p in parts]
+    return frame, out
+
+
+def _header(model):
+    cols = ['time', 'rigid_x', 'rigid_y', 'rigid_z', 'rigid_qx', 'rigid_qy', 'rigid_qz',
+            'rigid_qw']
+    for child in model.interface_names:
+        cols += [f'{child}.{c}' for c in ('fx', 'fy', 'fz', 'tx', 'ty', 'tz')]
+    for frame in model.pose_names:
+        cols += [f'{frame}.{c}' for c in ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw')]
+    return cols
+
+
+def run(args):
+    """Run ``discus simulate``."""
+    import json
+
+    import numpy as np
+
+    from discus_ros.core.errors import InputError
+    from discus_ros.core.response import ResponseModel, ResponseSimulator
+
+    duration = _number(args.duration, '--duration', positive=True)
+    dt = _number(args.dt, '--dt', positive=True)
+    damping = None if args.damping is None else _number(args.damping, '--damping',
+                                                        nonnegative=True)
+    modes = None if args.modes is None else _count(args.modes, '--modes')
+    every = _count(args.every, '--every')
+    wrenches = {}
+    for text in args.wrench:
+        frame, values = parse_wrench(text)
+        if frame in wrenches:
+            raise InputError(f'--wrench {frame}: given twice')
+        wrenches[frame] = values
+    station = load(args)
+    model = ResponseModel(station, damping_ratio=damping, max_modes=modes,
+                          residual_correction=not args.no_residual)
+    for frame in wrenches:
+        model.frame_index(frame)
+    sim = ResponseSimulator(model)
+
+    steps = int(math.floor(duration / dt + 1e-9))
+    last = duration - steps * dt
+    if last <= 1e-12 * duration:
+        last = 0.0
+    peaks = np.zeros((len(model.interface_names), 6))
+    drift = None
+    csv_file = open(args.csv, 'w') if args.csv else None
+    try:
+        if csv_file:
+            csv_file.write(','.join(_header(model)) + '\n')
+
+        def record(times, loads, pos, quat):
+            np.maximum(peaks, np.abs(loads).max(axis=0), out=peaks)
+            if csv_file is None:
+                return
+            # Rigid-body drift at the sample times (exact: constant modal input).
+            rig = drift(times)
+            rows = np.hstack([times[:, None], rig, loads.reshape(len(times), -1),
+                              np.concatenate([pos, quat], axis=2).reshape(len(times), -1)])
+            np.savetxt(csv_file, rows, fmt='%.10g', delimiter=',')
+
+        if csv_file:
+            drift = _drift_function(sim, wrenches)
+        sim.run(dt, steps, wrenches, every=every if csv_file else 1, callback=record)
+        if last:
+            sim.step(last, wrenches)
+            loads = sim.interface_load_array()
+            np.maximum(peaks, np.abs(loads), out=peaks)
+            if csv_file:
+                pos, quat = sim.pose_arrays()
+                record(np.array([sim.time]), loads[None], pos[None], quat[None])
+    finally:
+        if csv_file:
+            csv_file.close()
+    loads = sim.interface_loads()
+    poses = sim.poses()
+    rpos, rquat = sim.rigid_body()
+    if args.json:
+        doc = {
+            'time': sim.time,
+            'interface_loads': {c: {'force': w[:3].tolist(), 'torque': w[3:].tolist()}
+                                for c, w in loads.items()},
+            'poses': {f: {'position': p.tolist(), 'orientation': q.tolist()}
+                      for f, (p, q) in poses.items()},
+            'rigid_body': {'position': rpos.tolist(), 'orientation': rquat.tolist()},
+        }
+        print(json.dumps(doc, indent=2))
+        return 0
+    print(f'{station.name}: {model.mode_count} elastic modes, t = {sim.time:g} s')
+    print('rigid-body drift of the primary: position '
+          + ' '.join(f'{v:.6g}' for v in rpos) + ' m, quaternion '
+          + ' '.join(f'{v:.6g}' for v in rquat))
+    print('')
+    print(f'{"interface load (N, N m)":<24} {"fx":>11} {"fy":>11} {"fz":>11} {"tx":>11} '
+          f'{"ty":>11} {"tz":>11}')
+    for (child, w), peak in zip(loads.items(), peaks):
+        print(f'{child + " final":<24} ' + ' '.join(f'{v:>11.4g}' for v in w))
+        print(f'{child + " peak |.|":<24} ' + ' '.join(f'{v:>11.4g}' for v in peak))
+    print('')
+    print(f'{"pose (primary frame)":<24} {"x":>11} {"y":>11} {"z":>11} {"qx":>11} {"qy":>11} '
+          f'{"qz":>11} {"qw":>11}')
+    for frame, (p, q) in poses.items():
+        print(f'{frame:<24} ' + ' '.join(f'{v:>11.6g}' for v in p) + ' '
+              + ' '.join(f'{v:>11.6g}' for v in q))
+    return 0
+
+
+def _drift_function(sim, wrenches):
+    """Return t -> (L, 7) rigid-body drift [position, quaternion] for constant wrenches from rest."""
+    import numpy as np
+
+    from discus_ros.core.response import small_rotation_quaternions
+
+    accel = sim.model.rigid_body_acceleration(wrenches)
+    identity = np.array([[0.0, 0.0, 0.0, 1.0]])
+
+    def drift(times):
+        d = 0.5 * times[:, None] ** 2 * accel[None, :]
+        quat = small_rotation_quaternions(identity, d[:, None, 3:])[:, 0]
+        return np.hstack([d[:, :3], quat])
+
+    return drift
