@@ -257,7 +257,7 @@ def _matrix(value, rows, cols, ctx, fld):
     try:
         arr = np.array(value, dtype=float)
         ok = arr.ndim == 2 and arr.shape[1] == cols and all(
-            not isinstance(v, bool) for row in value for v in row)
+            not isinstance(v, bool) and v is not None for row in value for v in row)
     except (TypeError, ValueError):
         ok = False
     if not ok:
@@ -310,13 +310,77 @@ def _axis(value, ctx, fld):
     return _AXES[value]
 
 
+_GEOMETRY_KEYS = {
+    'cylinder': ({'type', 'radius', 'length', 'axis', 'position', 'color'},
+                 ('radius', 'length')),
+    'box': ({'type', 'size', 'position', 'rpy', 'color'}, ('size',)),
+    'panel': ({'type', 'outline', 'color'}, ('outline',)),
+}
+
+
 def _geometry(value, ctx):
+    """
+    Check a drawing-only ``geometry``: one primitive (a mapping) or a list of them.
+
+    Returns a normalised copy (numbers as floats, defaults filled in): a dict for
+    a mapping, a tuple of dicts for a list; see docs/model-format.md.
+    """
     if value is None:
         return None
-    if not isinstance(value, dict) or not isinstance(value.get('type'), str):
-        raise ctx.error('geometry', "expected a mapping with a 'type' (cylinder, box, panel)")
-    # Geometry is only used for drawing; its own fields are checked by the plotting code.
-    return copy.deepcopy(value)
+    if isinstance(value, list):
+        if not value:
+            raise ctx.error('geometry', 'empty list (leave geometry out for a stick figure)')
+        return tuple(_primitive(v, ctx, f'geometry[{i}]') for i, v in enumerate(value))
+    return _primitive(value, ctx, 'geometry')
+
+
+def _primitive(value, ctx, fld):
+    if not isinstance(value, dict) or value.get('type') not in _GEOMETRY_KEYS:
+        raise ctx.error(fld + ('.type' if isinstance(value, dict) else ''),
+                        'expected a mapping with type cylinder, box or panel')
+    kind = value['type']
+    allowed, required = _GEOMETRY_KEYS[kind]
+    _check_keys(value, allowed, required, ctx, fld + '.')
+    out = {'type': kind}
+    if kind == 'cylinder':
+        out['radius'] = _number(value['radius'], ctx, fld + '.radius', positive=True)
+        out['length'] = _number(value['length'], ctx, fld + '.length', positive=True)
+        axis = value.get('axis', 'x')
+        if axis in _AXES:
+            vec = np.eye(3)[_AXES[axis]]
+        elif isinstance(axis, (list, tuple)):
+            vec = _vector(axis, 3, ctx, fld + '.axis')
+            if np.linalg.norm(vec) == 0.0:
+                raise ctx.error(fld + '.axis', 'must not be the zero vector')
+        else:
+            raise ctx.error(fld + '.axis', f'expected x, y, z or a 3-vector, got {axis!r}')
+        out['axis'] = [float(v) for v in vec / np.linalg.norm(vec)]
+    elif kind == 'box':
+        out['size'] = _vector(value['size'], 3, ctx, fld + '.size', positive=True).tolist()
+        out['rpy'] = _vector(value.get('rpy', [0.0] * 3), 3, ctx, fld + '.rpy').tolist()
+    else:
+        pts = value['outline']
+        if not isinstance(pts, list) or len(pts) < 3:
+            raise ctx.error(fld + '.outline', 'expected a list of at least 3 points [x, y, z]')
+        arr = np.array([_vector(p, 3, ctx, f'{fld}.outline[{i}]') for i, p in enumerate(pts)])
+        edges = arr - arr[0]
+        span = max(np.max(np.linalg.norm(edges, axis=1)), 1e-300)
+        if np.linalg.norm(np.cross(edges[:, None], edges[None, :]), axis=2).max() \
+                <= 1e-9 * span ** 2:
+            raise ctx.error(fld + '.outline', 'points are collinear (a panel needs an area)')
+        out['outline'] = arr.tolist()
+    if kind != 'panel':
+        out['position'] = _vector(value.get('position', [0.0] * 3), 3, ctx,
+                                  fld + '.position').tolist()
+    if 'color' in value:
+        col = value['color']
+        if not isinstance(col, list) or len(col) not in (3, 4):
+            raise ctx.error(fld + '.color', 'expected [r, g, b] or [r, g, b, a] in 0..1')
+        col = _vector(col, len(col), ctx, fld + '.color', nonnegative=True)
+        if np.any(col > 1.0):
+            raise ctx.error(fld + '.color', f'components must be in 0..1, got {col.tolist()}')
+        out['color'] = col.tolist() + [1.0] * (4 - len(col))
+    return out
 
 
 def _mass_properties(data, ctx):
