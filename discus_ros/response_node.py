@@ -34,8 +34,14 @@ Service
     ``reset`` (std_srvs/srv/Trigger): state at rest, held wrenches cleared.
 
 Integration runs on the node clock: with ``use_sim_time`` and a /clock
-publisher it follows simulated time; each tick steps by the clock time since
-the previous tick (zero-order hold on the wrenches held at the tick).
+publisher it follows simulated time. Each tick advances the response by the
+clock time since the previous tick, as a whole number of periods on the
+timer's grid (origin + n / ``rate_hz``): a callback running late is latency,
+not simulated time, the integrated time stays within half a period of the
+clock, and every step reuses one cached exact discretisation. The wrenches
+held at the tick act over the step (zero-order hold). A tick that finds more
+than one period elapsed counts the skipped periods as missed ticks (wall
+clock only), reported on /diagnostics.
 """
 
 import math
@@ -135,6 +141,7 @@ class ResponseNode(Node):
         self._last_warning = {}
         self._load_pubs = {}
         self._timer = None
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._install(build_model(*(self._params[n] for n in MODEL_PARAMETERS)))
         self._pose_pub = self.create_publisher(PoseArray, 'module_poses', 10)
         self._state_pub = self.create_publisher(Float64MultiArray, 'modal_state', 10)
@@ -162,8 +169,8 @@ class ResponseNode(Node):
         self._primary = station.primary.name
         self._station_name = station.name
         self._wrenches = {}
+        self._origin_ns = None
         self._last_tick_ns = None
-        self._last_publish_ns = None
         for child in list(self._load_pubs):
             if child not in model.interface_names:
                 self.destroy_publisher(self._load_pubs.pop(child))
@@ -178,6 +185,7 @@ class ResponseNode(Node):
     def _start_timer(self):
         if self._timer is not None:
             self.destroy_timer(self._timer)
+        self._origin_ns = None
         self._period_ns = int(round(1e9 / self._params['rate_hz']))
         self._publish_period_ns = int(round(1e9 / self._publish_rate()))
         self._timer = self.create_timer(1.0 / self._params['rate_hz'], self.on_tick)
@@ -253,33 +261,40 @@ class ResponseNode(Node):
         return {f: w for f, (w, _) in self._wrenches.items()}
 
     def on_tick(self):
-        """Advance the response by the clock time since the last tick; publish when due."""
+        """Advance the response to the clock time of this tick; publish when due."""
         try:
             now = self.get_clock().now()
             now_ns = now.nanoseconds
             if now_ns == 0:
                 return  # use_sim_time before the first /clock message
-            last = self._last_tick_ns
+            if self._origin_ns is None or now_ns < self._last_tick_ns:
+                # First tick, or the clock jumped back (a restarted simulation): new time grid.
+                self._origin_ns = now_ns
+                self._grid_index = 0
+                self._last_tick_ns = now_ns
+                self._next_publish_ns = now_ns
+                return
             self._last_tick_ns = now_ns
-            if last is None or now_ns < last:
-                # First tick, or the clock jumped back (a restarted simulation).
-                self._last_publish_ns = None
+            # Ticks sit on the timer's grid origin + n * period; a late callback is latency, not
+            # simulated time. Stepping whole periods keeps the one cached discretisation exact.
+            index = int(round((now_ns - self._origin_ns) / self._period_ns))
+            steps = index - self._grid_index
+            if steps <= 0:
                 return
-            if now_ns == last:
-                return
+            self._grid_index = index
             self._ticks += 1
-            if now_ns - last > 1.5 * self._period_ns:
-                self._missed_ticks += int(round((now_ns - last) / self._period_ns)) - 1
+            if not self._sim_time:
+                self._missed_ticks += steps - 1
+            grid_ns = self._origin_ns + index * self._period_ns
             try:
-                self._sim.step((now_ns - last) * 1e-9, self._active_wrenches(now_ns))
+                self._sim.step(steps * self._period_ns * 1e-9, self._active_wrenches(now_ns))
             except DiscusError as exc:
                 self._step_errors += 1
                 self._warn('step', '', f'step skipped: {error_line(exc)}')
                 return
-            due = self._last_publish_ns is None or (
-                now_ns - self._last_publish_ns >= self._publish_period_ns - self._period_ns // 2)
-            if due:
-                self._last_publish_ns = now_ns
+            if grid_ns + self._period_ns // 2 >= self._next_publish_ns:
+                self._next_publish_ns = max(self._next_publish_ns + self._publish_period_ns,
+                                            grid_ns + self._period_ns)
                 self._publish(now.to_msg())
         except Exception as exc:  # noqa: B902 - nothing may escape into spin
             self._step_errors += 1
@@ -287,19 +302,17 @@ class ResponseNode(Node):
 
     def _publish(self, stamp):
         sim = self._sim
-        for child, wrench in sim.interface_loads().items():
-            pub = self._load_pubs.get(child)
-            if pub is not None:
-                pub.publish(ros_convert.wrench_message(wrench, child, stamp))
+        for child, wrench in zip(self._model.interface_names, sim.interface_load_array()):
+            self._load_pubs[child].publish(ros_convert.wrench_message(wrench, child, stamp))
+        positions, quaternions = sim.pose_arrays()
         self._pose_pub.publish(ros_convert.pose_array_message(
-            sim.poses(), self._model.pose_names, self._primary, stamp))
+            positions, quaternions, self._primary, stamp))
         self._state_pub.publish(ros_convert.state_message(sim.modal_state))
 
     def on_reset(self, request, response):
         """Put the station at rest and forget the held wrenches."""
         self._sim.reset()
         self._wrenches.clear()
-        self._last_publish_ns = None
         response.success = True
         response.message = 'state reset'
         return response

@@ -158,16 +158,16 @@ def pose_message(position, quaternion):
     return pose
 
 
-def pose_array_message(poses, names, frame_id, stamp):
+def pose_array_message(positions, quaternions, frame_id, stamp):
     """
-    Return a PoseArray of the poses named by ``names``, in that order.
+    Return a PoseArray of poses given as arrays.
 
     Parameters
     ----------
-    poses : dict
-        Name -> (position (3,), quaternion ``[x, y, z, w]``).
-    names : sequence of str
-        Order of the poses in the message.
+    positions : array_like (P, 3)
+        Positions (m).
+    quaternions : array_like (P, 4)
+        Orientations ``[x, y, z, w]``.
     frame_id : str
         Frame the poses are given in.
     stamp : builtin_interfaces.msg.Time
@@ -181,7 +181,8 @@ def pose_array_message(poses, names, frame_id, stamp):
     msg = PoseArray()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
-    msg.poses = [pose_message(*poses[name]) for name in names]
+    msg.poses = [pose_message(p, q) for p, q in zip(np.asarray(positions).tolist(),
+                                                     np.asarray(quaternions).tolist())]
     return msg
 
 

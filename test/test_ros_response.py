@@ -182,18 +182,23 @@ def test_constant_wrench_through_com_gives_inertial_loads(ros):
         np.testing.assert_allclose(got[:3], want[:3], atol=1e-6 * scale, err_msg=child)
         np.testing.assert_allclose(got[3:], want[3:], atol=1e-5 * scale, err_msg=child)
     assert abs(expected['Lab'][0]) > 10.0     # the check is not vacuous
-    # Lab sits on the primary: its frame is displaced by q = -K^-1 w (spring force -K q).
+    # Lab sits on the primary: relative to the (elastically moving) Core frame, its frame is
+    # displaced by q = -K^-1 w (spring force -K q). Poses are small motions in the Core frame:
+    # p_Lab = p_nominal + u_Core + theta_Core x p_nominal + q_t (Core axes = Lab axes here).
     msg = st.poses[-1]
     assert msg.header.frame_id == 'Core'
-    assert len(msg.poses) == len(st.node.model.pose_names)
-    lab = msg.poses[st.node.model.pose_names.index('Lab')]
+    names = st.node.model.pose_names
+    assert len(msg.poses) == len(names)
+    core, lab = msg.poses[names.index('Core')], msg.poses[names.index('Lab')]
     with open(EXAMPLE_MODEL) as f:
         k_lab = np.diag(np.array(yaml.safe_load(f)['modules'][1]['interface']['stiffness'],
                                  dtype=float))
     q = -np.linalg.solve(k_lab, expected['Lab'])
-    want = module_poses['Lab'][0] + q[:3]
+    nominal = module_poses['Lab'][0]
+    u_core = np.array([core.position.x, core.position.y, core.position.z])
+    theta_core = 2.0 * np.array([core.orientation.x, core.orientation.y, core.orientation.z])
     got = np.array([lab.position.x, lab.position.y, lab.position.z])
-    np.testing.assert_allclose(got - module_poses['Lab'][0], want - module_poses['Lab'][0],
+    np.testing.assert_allclose(got - nominal - u_core - np.cross(theta_core, nominal), q[:3],
                                atol=1e-3 * np.abs(q[:3]).max())
     # The wrench is no longer renewed: after wrench_timeout_s it stops acting.
     for i in range(1, 81):

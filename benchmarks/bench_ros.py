@@ -1,0 +1,322 @@
+"""
+Benchmark of the ROS 2 nodes (issue 5, point 6); prints figures, asserts nothing.
+
+Measured, each node running as a ``discus run`` subprocess on a private ROS
+domain (localhost discovery), this process being the client:
+
+1. ``get_modes`` round trip (std_srvs/Trigger, ``call_async`` + ``spin_once``);
+2. the floor: bare rclpy WrenchStamped publish-to-callback latency from another
+   process publishing at 1 kHz (stamp to arrival, same machine clock);
+3. latency from a wrench published here to the first ``interface_loads``
+   message reflecting it (station at rest, loads exactly zero, then a wrench;
+   ``reset`` between samples), at 1 kHz integration with 100 Hz and 1 kHz
+   output;
+4. sustained rates: integration and output rates held for a few seconds with
+   a wrench acting, counting missed ticks (node counter on /diagnostics: a tick
+   later than 1.5 periods) and output messages received, for the Skylab model
+   and a synthetic 1,000-mode model.
+
+Usage: ``python benchmarks/bench_ros.py [--quick]``.
+"""
+
+import argparse
+import os
+import platform
+import random
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import yaml
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+FLOOR_PUBLISHER = r'''
+import sys, rclpy
+from rclpy.executors import ExternalShutdownException
+from geometry_msgs.msg import WrenchStamped
+rclpy.init()
+node = rclpy.create_node('floor_publisher')
+pub = node.create_publisher(WrenchStamped, 'floor', 10)
+def tick():
+    msg = WrenchStamped()
+    msg.header.stamp = node.get_clock().now().to_msg()
+    msg.wrench.force.x = 1.0
+    pub.publish(msg)
+node.create_timer(0.001, tick)
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+finally:
+    node.destroy_node()
+    rclpy.try_shutdown()
+'''
+
+
+def percentiles(samples_s):
+    """Return (p50, p99, n) in milliseconds."""
+    arr = 1e3 * np.asarray(samples_s)
+    return float(np.percentile(arr, 50)), float(np.percentile(arr, 99)), len(arr)
+
+
+def discus(*args):
+    """Return the command running ``discus ARGS`` in this environment."""
+    return [sys.executable, '-m', 'discus_ros.cli'] + [str(a) for a in args]
+
+
+def stop(proc, timeout=10.0):
+    """SIGINT, then SIGKILL."""
+    import signal
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+class Client:
+    """This process's node, spun by hand."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        rclpy.init()
+        self.node = rclpy.create_node('bench_client')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, timeout, what):
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'timed out waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.0002)
+
+    def spin_for(self, seconds):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.001)
+
+    def close(self):
+        import rclpy
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def bench_get_modes(client, model, calls):
+    from std_srvs.srv import Trigger
+    proc = subprocess.Popen(discus('run', 'modal_server', '--ros-args', '-p',
+                                   f'model_file:={model}', '-r', '__ns:=/gm'),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        cli = client.node.create_client(Trigger, '/gm/get_modes')
+        client.spin_until(cli.service_is_ready, 60.0, 'get_modes')
+        samples, size = [], 0
+        for i in range(calls + 10):
+            t0 = time.perf_counter()
+            future = cli.call_async(Trigger.Request())
+            client.spin_until(future.done, 10.0, 'get_modes answer')
+            if i >= 10:
+                samples.append(time.perf_counter() - t0)
+            size = len(future.result().message)
+        client.node.destroy_client(cli)
+        return percentiles(samples), size
+    finally:
+        stop(proc)
+
+
+def bench_floor(client, seconds):
+    from geometry_msgs.msg import WrenchStamped
+    samples = []
+
+    def on_msg(msg):
+        now = client.node.get_clock().now().nanoseconds
+        sent = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+        samples.append((now - sent) * 1e-9)
+
+    sub = client.node.create_subscription(WrenchStamped, 'floor', on_msg, 10)
+    proc = subprocess.Popen([sys.executable, '-c', FLOOR_PUBLISHER],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        client.spin_until(lambda: len(samples) > 100, 60.0, 'floor messages')
+        samples.clear()
+        client.spin_for(seconds)
+        received = len(samples)
+        return percentiles(samples), received / seconds
+    finally:
+        stop(proc)
+        client.node.destroy_subscription(sub)
+
+
+def start_response(model, rate_hz, publish_rate_hz, ns):
+    return subprocess.Popen(discus('run', 'response_node', '--ros-args',
+                                   '-p', f'model_file:={model}', '-p', f'rate_hz:={rate_hz}',
+                                   '-p', f'publish_rate_hz:={publish_rate_hz}',
+                                   '-p', 'wrench_timeout_s:=1000.0', '-r', f'__ns:={ns}'),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def first_child(model):
+    with open(model) as f:
+        data = yaml.safe_load(f)
+    return data['modules'][1]['name'], data['modules'][0]['name']
+
+
+def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted):
+    from geometry_msgs.msg import WrenchStamped
+    from std_srvs.srv import Trigger
+    from discus_ros.ros_convert import wrench_message
+    child, primary = first_child(model)
+    ns = f'/lat{int(publish_rate_hz)}'
+    proc = start_response(model, rate_hz, publish_rate_hz, ns)
+    state = {'last': None, 't': None, 'arrival': None}
+
+    def on_load(msg):
+        f = msg.wrench.force
+        value = abs(f.x) + abs(f.y) + abs(f.z)
+        state['last'] = value
+        if state['t'] is not None and state['arrival'] is None and value > 0.0:
+            state['arrival'] = time.perf_counter()
+
+    sub = client.node.create_subscription(WrenchStamped, f'{ns}/interface_loads/{child}',
+                                          on_load, 10)
+    pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
+    reset = client.node.create_client(Trigger, f'{ns}/reset')
+    try:
+        client.spin_until(lambda: state['last'] is not None and pub.get_subscription_count()
+                          and reset.service_is_ready(), 60.0, 'the response node')
+        samples = []
+        for _ in range(samples_wanted + 5):
+            future = reset.call_async(Trigger.Request())
+            client.spin_until(future.done, 10.0, 'reset')
+            state['last'] = None
+            client.spin_until(lambda: state['last'] == 0.0, 10.0, 'loads at rest')
+            client.spin_for(random.uniform(0.0, 2.0 / publish_rate_hz))
+            state['arrival'] = None
+            msg = wrench_message([1000.0, 0.0, 0.0, 0.0, 0.0, 0.0], primary,
+                                 client.node.get_clock().now().to_msg())
+            state['t'] = time.perf_counter()
+            pub.publish(msg)
+            client.spin_until(lambda: state['arrival'] is not None, 10.0, 'loads')
+            samples.append(state['arrival'] - state['t'])
+            state['t'] = None
+        return percentiles(samples[5:])
+    finally:
+        stop(proc)
+        client.node.destroy_subscription(sub)
+        client.node.destroy_publisher(pub)
+        client.node.destroy_client(reset)
+
+
+def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag):
+    """Return (missed ticks, ticks, outputs received, outputs expected) over ``seconds``."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import WrenchStamped
+    from discus_ros.ros_convert import wrench_message
+    child, primary = first_child(model)
+    ns = f'/rate{tag}'
+    proc = start_response(model, rate_hz, publish_rate_hz, ns)
+    diag, outputs = [], [0]
+
+    def on_diag(msg):
+        for status in msg.status:
+            if status.name.startswith(f'{ns}/modal_response'):
+                values = {kv.key: kv.value for kv in status.values}
+                diag.append((int(values['ticks']), int(values['missed_ticks'])))
+
+    def on_load(msg):
+        outputs[0] += 1
+
+    subs = [client.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10),
+            client.node.create_subscription(WrenchStamped, f'{ns}/interface_loads/{child}',
+                                            on_load, 100)]
+    pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
+    try:
+        client.spin_until(lambda: pub.get_subscription_count() and outputs[0] > 0, 120.0,
+                          'the response node')
+        pub.publish(wrench_message([1000.0, 0.0, 0.0, 0.0, 0.0, 0.0], primary,
+                                   client.node.get_clock().now().to_msg()))
+        client.spin_for(1.0)
+        diag.clear()
+        client.spin_until(lambda: diag, 10.0, 'diagnostics')
+        start_out, start_diag, t0 = outputs[0], diag[-1], time.monotonic()
+        client.spin_for(seconds)
+        n = len(diag)
+        client.spin_until(lambda: len(diag) > n, 10.0, 'diagnostics')
+        elapsed = time.monotonic() - t0
+        ticks = diag[-1][0] - start_diag[0]
+        missed = diag[-1][1] - start_diag[1]
+        return missed, ticks, outputs[0] - start_out, publish_rate_hz * elapsed
+    finally:
+        stop(proc)
+        for sub in subs:
+            client.node.destroy_subscription(sub)
+        client.node.destroy_publisher(pub)
+
+
+def machine():
+    cpu = platform.processor() or 'unknown CPU'
+    try:
+        with open('/proc/cpuinfo') as f:
+            for line in f:
+                if line.startswith('model name'):
+                    cpu = line.split(':', 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f'{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}'
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--quick', action='store_true', help='fewer samples, shorter runs')
+    args = parser.parse_args()
+    os.environ['ROS_DOMAIN_ID'] = str(random.randint(1, 100))
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='bench-ros-log-'))
+    from discus_ros.core.resources import default_model_path
+    from synthetic import synthetic_station
+    skylab = str(default_model_path())
+    tmp = tempfile.mkdtemp(prefix='bench-ros-')
+    big = os.path.join(tmp, 'synthetic_1000.yaml')
+    with open(big, 'w') as f:
+        yaml.safe_dump(synthetic_station(1030, seed=3), f)
+    n_lat = 60 if args.quick else 300
+    seconds = 3.0 if args.quick else 6.0
+    print(f'# bench_ros: {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}, {machine()}')
+    print(f'models: {skylab}; synthetic 1,000-mode station ({big})')
+    client = Client()
+    try:
+        (p50, p99, n), size = bench_get_modes(client, skylab, 100 if args.quick else 500)
+        print(f'get_modes round trip (Skylab, {size} B JSON): p50 {p50:.3f} ms, '
+              f'p99 {p99:.3f} ms (n={n})')
+        (p50, p99, n), rate = bench_floor(client, seconds)
+        print(f'floor: bare rclpy WrenchStamped publish-to-callback at 1 kHz: p50 {p50:.3f} ms, '
+              f'p99 {p99:.3f} ms (n={n}, {rate:.0f} msg/s received)')
+        for pub_rate in (100.0, 1000.0):
+            p50, p99, n = bench_latency(client, skylab, 1000.0, pub_rate, n_lat)
+            print(f'wrench -> first interface_loads reflecting it (Skylab, 1 kHz integration, '
+                  f'{pub_rate:g} Hz output, output period {1e3 / pub_rate:g} ms): '
+                  f'p50 {p50:.3f} ms, p99 {p99:.3f} ms (n={n})')
+        cases = [('Skylab', skylab, [(500, 50), (1000, 100), (1000, 1000), (2000, 100),
+                                     (4000, 100)]),
+                 ('1,000 modes', big, [(100, 100), (250, 50), (500, 50), (1000, 100)])]
+        for label, model, rates in cases:
+            for i, (rate, pub_rate) in enumerate(rates):
+                missed, ticks, got, want = bench_rate(client, model, float(rate),
+                                                      float(pub_rate), seconds, f'{i}')
+                print(f'sustained ({label}): {rate} Hz integration, {pub_rate} Hz output: '
+                      f'{ticks} ticks, {missed} missed; outputs {got} of {want:.0f} expected')
+    finally:
+        client.close()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
