@@ -34,7 +34,7 @@ import yaml
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-FLOOR_PUBLISHER = r'''
+FLOOR_PUBLISHER = r"""
 import sys, rclpy
 from rclpy.executors import ExternalShutdownException
 from geometry_msgs.msg import WrenchStamped
@@ -54,7 +54,7 @@ except (KeyboardInterrupt, ExternalShutdownException):
 finally:
     node.destroy_node()
     rclpy.try_shutdown()
-'''
+"""
 
 
 def percentiles(samples_s):

@@ -181,8 +181,8 @@ def pose_array_message(positions, quaternions, frame_id, stamp):
     msg = PoseArray()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
-    msg.poses = [pose_message(p, q) for p, q in zip(np.asarray(positions).tolist(),
-                                                     np.asarray(quaternions).tolist())]
+    pairs = zip(np.asarray(positions).tolist(), np.asarray(quaternions).tolist())
+    msg.poses = [pose_message(p, q) for p, q in pairs]
     return msg
 
 
