@@ -16,8 +16,8 @@ def add_arguments(parser):
                         help='output step (s); the integration is exact for any step '
                              '(default: 0.01)')
     parser.add_argument('--damping', metavar='Z',
-                        help="modal damping ratio of every elastic mode (default: the model "
-                             "file's damping, else 0.005)")
+                        help='modal damping ratio of every elastic mode (default: the damping '
+                             'given in the model file, else 0.005)')
     parser.add_argument('--modes', metavar='N', help='retained elastic modes (default: all)')
     parser.add_argument('--no-residual', action='store_true',
                         help='no static correction for the truncated modes')
@@ -174,7 +174,7 @@ def run(args):
 
 
 def _drift_function(sim, wrenches):
-    """Return t -> (L, 7) rigid-body drift [position, quaternion] for constant wrenches from rest."""
+    """Return t -> (L, 7) rigid-body drift [position, quaternion] under constant wrenches."""
     import numpy as np
 
     from discus_ros.core.response import small_rotation_quaternions

@@ -676,7 +676,7 @@ class ResponseSimulator:
                 small_rotation_quaternions(m.nominal_quaternions, d[:, 3:]))
 
     def interface_loads(self):
-        """Return dict child -> (6,) wrench the parent exerts on it (interface point, child axes)."""
+        """Return dict child -> (6,) wrench the parent exerts on it (interface, child axes)."""
         return dict(zip(self.model.interface_names, self.interface_load_array()))
 
     def poses(self):
