@@ -346,7 +346,7 @@ def _primitive(value, ctx, fld):
         out['radius'] = _number(value['radius'], ctx, fld + '.radius', positive=True)
         out['length'] = _number(value['length'], ctx, fld + '.length', positive=True)
         axis = value.get('axis', 'x')
-        if axis in _AXES:
+        if isinstance(axis, str) and axis in _AXES:
             vec = np.eye(3)[_AXES[axis]]
         elif isinstance(axis, (list, tuple)):
             vec = _vector(axis, 3, ctx, fld + '.axis')
