@@ -1,0 +1,143 @@
+"""
+``discus plot``: pictures of mode shapes, the spectrum and the energy maps.
+
+Exactly one of ``--mode N``, ``--all DIR``, ``--spectrum`` and ``--energy``.
+The format follows the output file's suffix (``.png`` or ``.svg``). Errors in
+the arguments (a mode number out of range, a bad size, an unknown format) are
+one line on stderr with exit status 2. Needs matplotlib (Agg canvas, no
+display).
+"""
+
+import os
+
+from discus_ros.commands.common import add_model_argument, load, positive_int
+
+
+def add_arguments(parser):
+    """Add the arguments of ``discus plot``."""
+    add_model_argument(parser)
+    what = parser.add_argument_group('picture (exactly one)')
+    what.add_argument('--mode', metavar='N',
+                      help='draw elastic mode N (numbered from 1, as in the paper) in 3 views')
+    what.add_argument('--all', metavar='DIR',
+                      help='draw every computed mode into DIR/mode_NN.png (or --format)')
+    what.add_argument('--spectrum', action='store_true',
+                      help='chart of the frequencies coloured by dominant group')
+    what.add_argument('--energy', action='store_true',
+                      help='heat maps of the kinetic and strain energy fractions')
+    parser.add_argument('-o', '--output', metavar='FILE',
+                        help='output file, .png or .svg (default: mode_NN.png, spectrum.png, '
+                             'energy.png in the current directory)')
+    parser.add_argument('--scale', metavar='S',
+                        help='magnification of the mass-normalised mode shape (default: the '
+                             'largest displacement is 12%% of the station size)')
+    parser.add_argument('--size', metavar='WxH', default='1200x900',
+                        help='picture size in pixels (default 1200x900)')
+    parser.add_argument('--format', choices=('png', 'svg'), default='png',
+                        help='picture format of --all (default png)')
+    parser.add_argument('--count', '-n', type=positive_int, metavar='N',
+                        help='number of elastic modes (default: all, or 100 for large models)')
+    parser.add_argument('--by', choices=('component', 'group'), default='component',
+                        help='columns of --energy (default: component)')
+
+
+def _size(text):
+    from discus_ros.core.errors import InputError
+    parts = str(text).lower().split('x')
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise InputError(f'--size: expected WIDTHxHEIGHT in pixels (e.g. 1200x900), '
+                         f'got {text!r}')
+    from discus_ros.plotting import check_size
+    return check_size((int(parts[0]), int(parts[1])))
+
+
+def _scale(text):
+    import math
+    from discus_ros.core.errors import InputError
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f'--scale: expected a number, got {text!r}') from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise InputError(f'--scale: must be a finite number > 0, got {text}')
+    return value
+
+
+def _mode_number(text):
+    from discus_ros.core.errors import InputError
+    try:
+        return int(text)
+    except ValueError:
+        raise InputError(f'--mode: expected a whole number, got {text!r}') from None
+
+
+def _output(path, default):
+    from discus_ros.core.errors import InputError
+    from discus_ros.plotting import FORMATS
+    path = path or default
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix not in FORMATS:
+        raise InputError(f'{path}: unsupported picture format {suffix or "(none)"!r} '
+                         '(use .png or .svg)')
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise InputError(f'{path}: directory {folder} does not exist')
+    return path
+
+
+def run(args):
+    """Run ``discus plot``."""
+    from discus_ros.core.errors import InputError
+    chosen = [name for name, on in (('--mode', args.mode is not None),
+                                    ('--all', args.all is not None),
+                                    ('--spectrum', args.spectrum), ('--energy', args.energy))
+              if on]
+    if len(chosen) != 1:
+        raise InputError('choose exactly one of --mode N, --all DIR, --spectrum, --energy'
+                         + (f' (got {", ".join(chosen)})' if chosen else ''))
+    size = _size(args.size)
+    scale = _scale(args.scale)
+    mode = _mode_number(args.mode) if args.mode is not None else None
+    if args.all is not None:
+        if args.output:
+            raise InputError('--all writes DIR/mode_NN.FORMAT; -o does not apply')
+        if not os.path.isdir(args.all):
+            raise InputError(f'--all: {args.all} is not a directory')
+    else:
+        default = (f'mode_{mode:02d}.png' if mode is not None and mode >= 0 else
+                   'spectrum.png' if args.spectrum else 'energy.png')
+        output = _output(args.output, default)
+
+    from discus_ros import plotting
+    from discus_ros.core.modes import solve_modes
+    from discus_ros.scene import Scene
+    station = load(args)
+    count = args.count
+    if mode is not None:
+        if mode < 1:
+            raise InputError(f'--mode: elastic modes are numbered from 1, got {mode}')
+        count = max(mode, count or 0)
+    result = solve_modes(station, count=count)
+    if mode is not None and mode > result.count:
+        raise InputError(f'--mode {mode}: out of range, {station.source} has '
+                         f'{result.count} elastic modes')
+    written = []
+    if args.all is not None:
+        scene = Scene(result.system)
+        for k in range(1, result.count + 1):
+            path = os.path.join(args.all, f'mode_{k:02d}.{args.format}')
+            plotting.save_figure(plotting.mode_figure(result, k, scale, size, scene), path)
+            written.append(path)
+    elif mode is not None:
+        written.append(plotting.save_figure(
+            plotting.mode_figure(result, mode, scale, size), output))
+    elif args.spectrum:
+        written.append(plotting.save_figure(plotting.spectrum_figure(result, size), output))
+    else:
+        written.append(plotting.save_figure(
+            plotting.energy_figure(result, size, args.by), output))
+    for path in written:
+        print(path)
+    return 0
