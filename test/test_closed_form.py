@@ -182,3 +182,19 @@ def test_nasa42_two_mode_body():
     # The modal stiffness K_55 = diag(mu omega^2) is what the file gave.
     k = res.system.stiffness.toarray()
     np.testing.assert_allclose(np.diag(k)[6:], stiff, rtol=1e-12)
+
+
+@pytest.mark.parametrize('arm', [0.5, 3.0])
+def test_mode_carrying_all_the_mass_is_accepted(arm):
+    # A small sphere (mass m, radius r) at x = l on a massless cantilever, one mode in z
+    # with phi = 1 / sqrt(m): L = [0, 0, sqrt(m), 0, -l sqrt(m), 0] exactly uses up the
+    # mass (the residual mass is singular, not indefinite), so the model is valid; on a
+    # very heavy primary the system frequency is the cantilever one.
+    m, r = 40.0, 0.1
+    i_s = 0.4 * m * r * r
+    root = np.sqrt(m)
+    data = single_appendage(1e12, [0.0, 0.0, root, 0.0, -arm * root, 0.0], 1.7, mass=m,
+                            com=(arm, 0.0, 0.0),
+                            inertia=(i_s, i_s + m * arm * arm, i_s + m * arm * arm, 0, 0, 0))
+    res = solve_modes(model_from_dict(data))
+    np.testing.assert_allclose(res.frequencies_hz, [1.7], rtol=1e-9)

@@ -275,3 +275,29 @@ def test_dense_and_sparse_agree_with_a_frequency_cut_off():
     assert dense.count > 100
     assert dense.frequencies_hz[-1] <= cut
     np.testing.assert_allclose(sparse.frequencies_hz, dense.frequencies_hz, rtol=1e-8)
+
+
+def test_sparse_finds_a_huge_multiplicity():
+    # Forty identical one-mode appendages on one mount (multiplicity 39) among 30-mode
+    # appendages: a single-vector Lanczos alone would find few copies of the eigenvalue.
+    data = random_station(9, 8, 1, n_modes=1, copies=40)
+    fc = 0.3
+    for app in data['appendages']:
+        app['modes'] = dict(app['modes'], frequencies_hz=[fc])
+    filler = random_station(10, 8, 25, n_modes=30)
+    data['appendages'] += filler['appendages']
+    station = model_from_dict(data)
+    dense = solve_modes(station, count=90, method='dense')
+    sparse = solve_modes(station, count=90, method='sparse')
+    assert np.sum(np.abs(dense.frequencies_hz - fc) < 1e-9 * fc) == 39
+    np.testing.assert_allclose(sparse.frequencies_hz, dense.frequencies_hz, rtol=1e-8)
+
+
+def test_sparse_returns_every_mode_of_a_small_model():
+    # Asking the sparse path for all elastic modes must return all of them, as dense does.
+    station = load_model(default_model_path())
+    dense = solve_modes(station, method='dense')
+    for count in (None, dense.count, dense.count + 5):
+        sparse = solve_modes(station, count=count, method='sparse')
+        assert sparse.count == dense.count == 18, count
+        np.testing.assert_allclose(sparse.frequencies_hz, dense.frequencies_hz, rtol=1e-8)
