@@ -198,3 +198,28 @@ def test_mode_carrying_all_the_mass_is_accepted(arm):
                             inertia=(i_s, i_s + m * arm * arm, i_s + m * arm * arm, 0, 0, 0))
     res = solve_modes(model_from_dict(data))
     np.testing.assert_allclose(res.frequencies_hz, [1.7], rtol=1e-9)
+
+
+def test_two_body_mode_descriptions_and_energy_split():
+    # The six decoupled two-body modes: the child's interface holds all the strain energy and
+    # the kinetic energy splits as the inverse of the masses (inertias): the child's share
+    # is m1 / (m1 + m2). Names follow the relative DOF (x is the longitudinal axis).
+    m1, m2 = 1200.0, 300.0
+    i1, i2 = (500.0, 800.0, 900.0), (40.0, 70.0, 90.0)
+    k6 = (2.0e5, 3.1e5, 4.7e5, 1.3e5, 2.9e5, 3.7e5)
+    data = two_body(m1, i1, m2, i2, k6)
+    data['modules'][1]['longitudinal_axis'] = 'x'
+    data['modules'][1]['group'] = 'Boom'
+    res = solve_modes(model_from_dict(data))
+    w2 = [k6[d] * (1 / m1 + 1 / m2) for d in range(3)]
+    w2 += [k6[3 + d] * (1 / i1[d] + 1 / i2[d]) for d in range(3)]
+    names = ['X-Translation', 'Y-Translation', 'Z-Translation', 'Twisting', 'Rotation',
+             'Rotation']
+    share = [m1 / (m1 + m2)] * 3 + [i1[d] / (i1[d] + i2[d]) for d in range(3)]
+    order = np.argsort(w2)
+    for desc, d in zip(res.descriptions(), order):
+        assert desc.dominant == 'Boom'
+        assert desc.description == f'Boom {names[d]}'
+        assert desc.strain_energy['B'] == pytest.approx(1.0, abs=1e-12)
+        assert desc.kinetic_energy['B'] == pytest.approx(share[d], rel=1e-9)
+        assert desc.kinetic_energy['A'] == pytest.approx(1.0 - share[d], rel=1e-9)
