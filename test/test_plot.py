@@ -39,7 +39,7 @@ def read_png(path):
 
 
 def assert_not_blank(img):
-    """A picture has ink: a fair share of non-white pixels and several colours."""
+    """Check that a picture has ink: a fair share of non-white pixels and several colours."""
     ink = np.any(img < 0.95, axis=2)
     assert ink.mean() > 0.02
     assert len(np.unique((img * 255).astype(int).reshape(-1, 3), axis=0)) > 20
