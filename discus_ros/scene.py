@@ -30,7 +30,8 @@ whole package):
   \times x + y(x))`.
 
 The elastic field comes from the node shapes ``[t, r]``: the nodes are chained
-into a spine starting at the (clamped) root; along each spine segment the
+into a spine starting at the root (clamped, unless a node sits at the mount
+point: then that node's shapes give the root's motion); along each spine segment the
 displacement is a cubic Hermite interpolation whose end slopes are
 :math:`r \times e` (``e`` the segment direction), and the rotation is linear; a
 point off the spine takes the spine's motion at its closest spine point ``c``
@@ -309,7 +310,10 @@ class _Spine:
 
     def __init__(self, appendage):
         nodes = list(appendage.nodes)
-        # Chain the nodes from the root, always to the nearest remaining node.
+        # A node at the mount point gives the root's motion (else the root is clamped).
+        extent = max([np.linalg.norm(nd.position) for nd in nodes] + [1e-300])
+        roots = [nd for nd in nodes if np.linalg.norm(nd.position) <= 1e-9 * extent]
+        nodes = [nd for nd in nodes if all(nd is not r for r in roots)]
         chain, here = [], np.zeros(3)
         while nodes:
             k = int(np.argmin([np.linalg.norm(nd.position - here) for nd in nodes]))
@@ -319,7 +323,7 @@ class _Spine:
         self.points = np.vstack([np.zeros(3)] + [nd.position for nd in chain])
         self.t = np.zeros((len(self.points), n_modes, 3))
         self.r = np.zeros_like(self.t)
-        for k, nd in enumerate(chain, start=1):
+        for k, nd in enumerate(roots[:1] + chain, start=0 if roots else 1):
             self.t[k] = nd.shapes[:, :3]
             self.r[k] = nd.shapes[:, 3:]
         # Slopes du/ds at both ends of each segment: r x e, or (for a node whose shapes give
@@ -332,9 +336,7 @@ class _Spine:
         has_rot = np.any(self.r != 0.0, axis=(1, 2))
         for s in range(n_seg):
             for end, k in ((0, s), (1, s + 1)):
-                if k == 0:
-                    continue        # clamped root: zero slope
-                if has_rot[k]:
+                if has_rot[k] or k == 0:    # a clamped root has zero slope
                     self.slope[s, end] = np.cross(self.r[k], self.dir[s])
                 else:
                     lo, hi = max(k - 1, 0), min(k + 1, len(self.points) - 1)

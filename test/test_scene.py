@@ -318,6 +318,19 @@ def test_cubic_deflection_and_linear_twist_are_reproduced():
     assert root.any() and np.allclose(u[root], 0.0)
 
 
+def test_a_node_at_the_mount_frees_the_root():
+    """Nodes with the shapes of a rigid motion (one at the mount) give that rigid motion."""
+    t0, r0 = np.array([0.1, -0.2, 0.3]), np.array([0.02, 0.05, -0.04])
+    data = example_data()
+    data['appendages'][0]['nodes'] = [
+        {'name': f'n{i}', 'position': [x, 0.0, 0.0],
+         'shapes': [list(t0 + np.cross(r0, [x, 0.0, 0.0])) + list(r0)] * 3}
+        for i, x in enumerate((4.0, 0.0, 10.0))]
+    scene = Scene(model_from_dict(data, 'wing.yaml'))
+    local, u = wing_field(scene, 1)
+    assert np.allclose(u, t0 + np.cross(r0, local), atol=1e-12)
+
+
 def test_node_frames_follow_their_shapes_exactly():
     rng = np.random.default_rng(7)
     table = {x: rng.standard_normal((3, 6)).tolist() for x in (10.0, 2.5, 7.5, 5.0)}
