@@ -270,7 +270,8 @@ def machine():
                     break
     except OSError:
         pass
-    return f'{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}'
+    load = ', '.join(f'{v:.2f}' for v in os.getloadavg())
+    return f'{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, load {load}'
 
 
 def main():

@@ -46,6 +46,7 @@ clock only), reported on /diagnostics.
 
 import math
 import sys
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -141,6 +142,10 @@ class ResponseNode(Node):
         self._last_warning = {}
         self._load_pubs = {}
         self._timer = None
+        self._thread = None
+        self._stop = threading.Event()
+        # Guards the simulator, the held wrenches and the parameters (the integration thread).
+        self._lock = threading.RLock()
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._install(build_model(*(self._params[n] for n in MODEL_PARAMETERS)))
         self._pose_pub = self.create_publisher(PoseArray, 'module_poses', 10)
@@ -183,12 +188,48 @@ class ResponseNode(Node):
         return self._params['publish_rate_hz'] or self._params['rate_hz']
 
     def _start_timer(self):
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-        self._origin_ns = None
-        self._period_ns = int(round(1e9 / self._params['rate_hz']))
-        self._publish_period_ns = int(round(1e9 / self._publish_rate()))
-        self._timer = self.create_timer(1.0 / self._params['rate_hz'], self.on_tick)
+        """Start (or re-time) the integration: a ROS timer on sim time, else a thread."""
+        with self._lock:
+            self._origin_ns = None
+            self._period_ns = int(round(1e9 / self._params['rate_hz']))
+            self._publish_period_ns = int(round(1e9 / self._publish_rate()))
+        if self._sim_time:
+            if self._timer is not None:
+                self.destroy_timer(self._timer)
+            self._timer = self.create_timer(1.0 / self._params['rate_hz'], self.on_tick)
+        elif self._thread is None:
+            # On the wall clock a plain thread sleeping to the next grid time keeps the rate far
+            # better than an rclpy timer (executor overhead and jitter per wake-up).
+            self._thread = threading.Thread(target=self._run, name='integration', daemon=True)
+            self._thread.start()
+
+    def _run(self):
+        """Integration thread: tick on the grid of the monotonic clock until stopped."""
+        next_ns = None
+        period = None
+        while not self._stop.is_set():
+            p = self._period_ns
+            now = time.monotonic_ns()
+            if next_ns is None or p != period:
+                period, next_ns = p, now
+            delay = next_ns - now
+            if delay > 0:
+                time.sleep(delay * 1e-9)
+                continue
+            if not self.context.ok():
+                break
+            self._tick(time.monotonic_ns(), self.get_clock().now())
+            now = time.monotonic_ns()
+            next_ns += period
+            if now >= next_ns:      # late by a whole period or more: skip to the grid
+                next_ns += ((now - next_ns) // period + 1) * period
+
+    def destroy_node(self):
+        """Stop the integration thread, then destroy the node."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        return super().destroy_node()
 
     @property
     def model(self):
@@ -247,8 +288,9 @@ class ResponseNode(Node):
                            f'frame {frame!r}: stamp {-lead_s:.3f} s old, older than '
                            f'wrench_timeout_s')
                 return
-            self._wrenches[frame] = (wrench, stamp_ns)
-            self._accepted += 1
+            with self._lock:
+                self._wrenches[frame] = (wrench, stamp_ns)
+                self._accepted += 1
         except Exception as exc:  # noqa: B902 - the node never dies on input
             self._warn('error', '', f'wrench ignored: {error_line(exc)}')
 
@@ -261,10 +303,17 @@ class ResponseNode(Node):
         return {f: w for f, (w, _) in self._wrenches.items()}
 
     def on_tick(self):
-        """Advance the response to the clock time of this tick; publish when due."""
+        """Advance the response to the (simulated) clock time of this tick."""
+        now = self.get_clock().now()
+        self._tick(now.nanoseconds, now)
+
+    def _tick(self, now_ns, now):
+        """Advance the response to grid time ``now_ns``; publish when due (stamp ``now``)."""
+        with self._lock:
+            self._tick_locked(now_ns, now)
+
+    def _tick_locked(self, now_ns, now):
         try:
-            now = self.get_clock().now()
-            now_ns = now.nanoseconds
             if now_ns == 0:
                 return  # use_sim_time before the first /clock message
             if self._origin_ns is None or now_ns < self._last_tick_ns:
@@ -287,7 +336,8 @@ class ResponseNode(Node):
                 self._missed_ticks += steps - 1
             grid_ns = self._origin_ns + index * self._period_ns
             try:
-                self._sim.step(steps * self._period_ns * 1e-9, self._active_wrenches(now_ns))
+                self._sim.step(steps * self._period_ns * 1e-9,
+                               self._active_wrenches(now.nanoseconds))
             except DiscusError as exc:
                 self._step_errors += 1
                 self._warn('step', '', f'step skipped: {error_line(exc)}')
@@ -311,8 +361,9 @@ class ResponseNode(Node):
 
     def on_reset(self, request, response):
         """Put the station at rest and forget the held wrenches."""
-        self._sim.reset()
-        self._wrenches.clear()
+        with self._lock:
+            self._sim.reset()
+            self._wrenches.clear()
         response.success = True
         response.message = 'state reset'
         return response
@@ -339,9 +390,11 @@ class ResponseNode(Node):
                 self.get_logger().error(f'model not changed: {reason}')
                 return SetParametersResult(successful=False, reason=reason)
         timing = any(new[n] != self._params[n] for n in ('rate_hz', 'publish_rate_hz'))
-        self._params = new
+        with self._lock:
+            self._params = new
+            if model is not None:
+                self._install(model)
         if model is not None:
-            self._install(model)
             self.get_logger().info(f'model in service: {new["model_file"]}, '
                                    f'{self._model.mode_count} elastic modes')
         if timing:
@@ -350,6 +403,10 @@ class ResponseNode(Node):
 
     def on_diagnostics(self):
         """Publish the status and the counters on /diagnostics."""
+        with self._lock:
+            self._diagnostics()
+
+    def _diagnostics(self):
         drops = sum(self._drops.values())
         fresh = drops - self._drops_reported
         self._drops_reported = drops
@@ -376,7 +433,9 @@ def main(args=None):
     node = None
     try:
         node = ResponseNode()
-        # Every callback shares the node's default group: one thread is all it can use.
+        # Callbacks share the node's default group (integration has its own thread); a short
+        # GIL switch interval keeps that thread on time while a callback runs.
+        sys.setswitchinterval(0.0002)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
