@@ -129,7 +129,8 @@ def run(args):
 
         if csv_file:
             drift = _drift_function(sim, wrenches)
-        sim.run(dt, steps, wrenches, every=every if csv_file else 1, callback=record)
+        sim.run(dt, steps, wrenches, every=every if csv_file else 1, callback=record,
+                poses=csv_file is not None)
         if last:
             sim.step(last, wrenches)
             loads = sim.interface_load_array()

@@ -244,6 +244,10 @@ class ResponseModel:
         Add the model's interface and appendage damping (projected on the modes).
     modes : ModalResult, optional
         Reuse an eigen-solution (its lowest modes are retained).
+    recovery_dtype : numpy dtype
+        Precision of the recovery maps from the modal state (``float64``;
+        ``float32`` halves the memory traffic of a step for large models at a
+        relative cost of about 1e-7 in the elastic part of loads and poses).
 
     Attributes
     ----------
@@ -268,7 +272,8 @@ class ResponseModel:
     """
 
     def __init__(self, station, damping_ratio=None, max_modes=None, max_frequency_hz=None,
-                 residual_correction=True, component_damping=True, modes=None):
+                 residual_correction=True, component_damping=True, modes=None,
+                 recovery_dtype=np.float64):
         if modes is None:
             modes = solve_modes(station, count=max_modes, max_frequency_hz=max_frequency_hz)
         elif max_modes is not None or max_frequency_hz is not None:
@@ -285,6 +290,7 @@ class ResponseModel:
         self.modes = modes
         self.residual_correction = bool(residual_correction)
         self.component_damping = bool(component_damping)
+        self.recovery_dtype = np.dtype(recovery_dtype)
         self.frequencies_hz = np.array(modes.frequencies_hz)
         self.mode_count = len(self.frequencies_hz)
         self.rigid_body_modes = modes.rigid_body_modes
@@ -356,6 +362,7 @@ class ResponseModel:
         self.nominal_positions = np.array(pose_pos).reshape(-1, 3)
         self.nominal_quaternions = np.array([matrix_to_quaternion(r)
                                              for r in self.nominal_rotations]).reshape(-1, 4)
+        self._quaternion_left = quaternion_left_matrices(self.nominal_quaternions)
         self.interface_names = ([m.name for m in st.modules[1:]]
                                 + [a.name for a in st.appendages])
 
@@ -456,10 +463,11 @@ class ResponseModel:
         self.n_modal = n_modes
         self.n_load_rows = n_out
         # One matrix for every output driven by the modal displacements.
-        self.output_map = np.ascontiguousarray(np.vstack([lx, pose_x]))
+        dtype = self.recovery_dtype
+        self.output_map = np.ascontiguousarray(np.vstack([lx, pose_x]), dtype=dtype)
         vrows = np.flatnonzero(np.any(lv != 0.0, axis=1))
         self.velocity_rows = vrows
-        self.velocity_map = np.ascontiguousarray(lv[vrows])
+        self.velocity_map = np.ascontiguousarray(lv[vrows], dtype=dtype)
         # Per frame: modal input, load feed-through and pose feed-through of its wrench.
         full = np.vstack([b, lw, pose_w])                           # (N + outputs) x 6F
         self.input_maps = np.ascontiguousarray(
@@ -533,25 +541,38 @@ def _check_dt(dt):
     return h
 
 
-def small_rotation_quaternions(base, theta):
+def quaternion_left_matrices(base):
+    """Return (P, 4, 4) matrices L with L @ p = base * p (Hamilton product, [x, y, z, w])."""
+    b = np.asarray(base, dtype=float).reshape(-1, 4)
+    x, y, z, w = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    return np.stack([np.stack([w, -z, y, x], axis=-1),
+                     np.stack([z, w, -x, y], axis=-1),
+                     np.stack([-y, x, w, z], axis=-1),
+                     np.stack([-x, -y, -z, w], axis=-1)], axis=1)
+
+
+def small_rotation_quaternions(base, theta, left=None):
     """
     Return base * q(theta): quaternions [x, y, z, w] of R_base exp([theta]x).
 
     ``base`` is (P, 4), ``theta`` (..., P, 3) rotation vectors in the rotated
-    frame's own axes; the result has w >= 0.
+    frame's own axes; ``left`` optionally the precomputed
+    :func:`quaternion_left_matrices` of ``base``. The result has w >= 0.
     """
+    theta = np.asarray(theta, dtype=float)
+    if left is None:
+        left = quaternion_left_matrices(base)
     angle = np.sqrt(np.einsum('...i,...i->...', theta, theta))
-    # sin(angle / 2) / angle, stable at 0.
-    k = 0.5 * np.sinc(angle / (2.0 * np.pi))
-    qv = theta * k[..., None]
-    qw = np.cos(0.5 * angle)
-    bx, by, bz, bw = base[:, 0], base[:, 1], base[:, 2], base[:, 3]
-    x, y, z = qv[..., 0], qv[..., 1], qv[..., 2]
-    out = np.stack([bw * x + bx * qw + by * z - bz * y,
-                    bw * y - bx * z + by * qw + bz * x,
-                    bw * z + bx * y - by * x + bz * qw,
-                    bw * qw - bx * x - by * y - bz * z], axis=-1)
-    return out * np.where(out[..., 3:] < 0.0, -1.0, 1.0)
+    half = 0.5 * angle
+    q = np.empty(theta.shape[:-1] + (4, 1))
+    # sin(angle / 2) / angle; at angle 0 theta is 0 and the factor does not matter.
+    k = np.sin(half)
+    k /= np.maximum(angle, 1e-300)
+    np.multiply(theta, k[..., None], out=q[..., :3, 0])
+    np.cos(half, out=q[..., 3, 0])
+    out = np.matmul(left, q)[..., 0]
+    out *= np.copysign(1.0, out[..., 3:])
+    return out
 
 
 # ---------------------------------------------------------------------------- simulator
@@ -657,10 +678,13 @@ class ResponseSimulator:
     def _outputs(self):
         if self._out is None:
             m = self.model
-            out = m.output_map @ self._x
-            out += self._feed[self._n:]
+            x, v = self._x, self._v
+            if m.recovery_dtype != x.dtype:
+                x, v = x.astype(m.recovery_dtype), v.astype(m.recovery_dtype)
+            out = m.output_map @ x
+            out = out + self._feed[self._n:]
             if len(m.velocity_rows):
-                out[m.velocity_rows] += m.velocity_map @ self._v
+                out[m.velocity_rows] += m.velocity_map @ v
             self._out = out
         return self._out
 
@@ -673,7 +697,8 @@ class ResponseSimulator:
         m = self.model
         d = self._outputs()[m.n_load_rows:].reshape(-1, 6)
         return (m.nominal_positions + d[:, :3],
-                small_rotation_quaternions(m.nominal_quaternions, d[:, 3:]))
+                small_rotation_quaternions(m.nominal_quaternions, d[:, 3:],
+                                           m._quaternion_left))
 
     def interface_loads(self):
         """Return dict child -> (6,) wrench the parent exerts on it (interface, child axes)."""
@@ -692,7 +717,7 @@ class ResponseSimulator:
 
     # ------------------------------------------------------------------ batch runs
 
-    def run(self, dt, steps, wrenches=None, every=1, chunk=2048, callback=None):
+    def run(self, dt, steps, wrenches=None, every=1, chunk=2048, callback=None, poses=True):
         """
         Advance ``steps`` steps of ``dt`` under constant wrenches, vectorised over time.
 
@@ -714,6 +739,9 @@ class ResponseSimulator:
         callback : callable, optional
             Called per chunk as ``callback(times, loads, positions, quaternions)``
             with arrays (L,), (L, children, 6), (L, P, 3) and (L, P, 4).
+        poses : bool
+            Recover the poses at every sample (else ``positions`` and
+            ``quaternions`` are None).
 
         """
         h = _check_dt(dt)
@@ -738,14 +766,21 @@ class ResponseSimulator:
                 x, v = self._x, self._v
                 xs = a11 * x + a12 * v + g1 * u
                 vs = a21 * x + a22 * v + g2 * u
-                out = xs @ m.output_map.T
-                out += feed[n:]
-                if len(m.velocity_rows):
-                    out[:, m.velocity_rows] += vs @ m.velocity_map.T
+                rows = m.output_map if poses else m.output_map[:m.n_load_rows]
+                out = xs.astype(m.recovery_dtype, copy=False) @ rows.T
+                out += feed[n:n + rows.shape[0]]
+                vr = m.velocity_rows if poses else m.velocity_rows[
+                    m.velocity_rows < m.n_load_rows]
+                if len(vr):
+                    out[:, vr] += vs.astype(m.recovery_dtype, copy=False) @ m.velocity_map[
+                        :len(vr)].T
                 loads = out[:, :m.n_load_rows].reshape(count, -1, 6)
-                d = out[:, m.n_load_rows:].reshape(count, -1, 6)
-                pos = m.nominal_positions + d[..., :3]
-                quat = small_rotation_quaternions(m.nominal_quaternions, d[..., 3:])
+                pos = quat = None
+                if poses:
+                    d = out[:, m.n_load_rows:].reshape(count, -1, 6)
+                    pos = m.nominal_positions + d[..., :3]
+                    quat = small_rotation_quaternions(m.nominal_quaternions, d[..., 3:],
+                                                      m._quaternion_left)
                 done += count
                 self._x, self._v = xs[-1].copy(), vs[-1].copy()
                 times = t0 + h * every * np.arange(done - count + 1, done + 1)
