@@ -216,6 +216,8 @@ class Cantilever:
         Beam stiffness and mass in global axes (root node first, node-major).
     points : array (n+1, 3)
         Node positions (global); the root node is points[0], the mount point.
+    held : array of int, optional
+        Further DOF (global indices) held at zero, e.g. to make a deformation rigid.
 
     Attributes
     ----------
@@ -231,16 +233,18 @@ class Cantilever:
 
     """
 
-    def __init__(self, k, m, points):
+    def __init__(self, k, m, points, held=()):
         self.points = np.asarray(points, dtype=float)
         self.k = k
         self.m = m
-        free = np.arange(6, k.shape[0])
-        lam, phi = generalized_eigh(k[np.ix_(free, free)], m[np.ix_(free, free)])
+        free = np.setdiff1d(np.arange(6, k.shape[0]), held)
+        lam, phi_free = generalized_eigh(k[np.ix_(free, free)], m[np.ix_(free, free)])
         self.omega = np.sqrt(lam)
+        phi = np.zeros((k.shape[0] - 6, len(free)))
+        phi[free - 6] = phi_free
         self.phi = phi
         s = rigid_modes(self.points, self.points[0])
-        self.participation_global = phi.T @ m[free, :] @ s
+        self.participation_global = phi_free.T @ m[free, :] @ s
         self.mass_matrix_global = s.T @ m @ s
 
     def appendage_data(self, rot, count):

@@ -260,3 +260,55 @@ def test_pinned_beam_with_tip_mass(method):
     # Against the directly pinned FE beam: a Ritz upper bound, close with 8 modes kept.
     assert np.all(omega >= direct[1:5] * (1 - 1e-7))
     np.testing.assert_allclose(omega, direct[1:5], rtol=5e-4)
+
+
+# ----------------------------------------------------------------------------- beam key
+
+def beam_fe(length, rho_a, ei_out, ei_in, ea, tip_mass, tip_inertia, elements):
+    """Return the FE cantilever of a uniform beam along x with rigid torsion (twist held)."""
+    props = {'e_mod': 1.0, 'g_mod': 1.0, 'area': ea, 'iy': ei_out, 'iz': ei_in,
+             'j_torsion': 1.0, 'rho': rho_a / ea, 'ip': 1e-12 * ea}
+    pts = np.outer(np.linspace(0.0, length, elements + 1), [1.0, 0.0, 0.0])
+    k, m = beam_matrices(pts, [0.0, 1.0, 0.0], props, tip_mass=tip_mass)
+    m[-3:, -3:] += np.diag(tip_inertia)
+    return Cantilever(k, m, pts, held=np.arange(9, k.shape[0], 6))
+
+
+def test_beam_key_matches_the_fe_cantilever():
+    # The package's `beam:` idealisation (discus_ros.core.beam) against this FE code: same
+    # elements, so the same numbers to rounding. Torsion is left rigid (no GJ) there.
+    length, rho_a, ei_out, ei_in, ea = 6.0, 3.0, 4.0e4, 9.0e4, 3.0e7
+    tip_mass, tip_inertia = 7.0, [0.02, 0.03, 0.04]
+    beam = {'length': length, 'mass_per_length': rho_a, 'EI_out_of_plane': ei_out,
+            'EI_in_plane': ei_in, 'EA': ea, 'tip_mass': tip_mass, 'tip_inertia': tip_inertia,
+            'elements': 12, 'mode_count': 10}
+    data = {'name': 'beam key', 'modules': [dict(name='Hub', **HUB)],
+            'appendages': [{'name': 'B', 'parent': 'Hub', 'mount': {'position': [1, 0, 0]},
+                            'beam': beam}]}
+    app = model_from_dict(data).appendages[0]
+    cant = beam_fe(length, rho_a, ei_out, ei_in, ea, tip_mass, tip_inertia, 12)
+    idx = np.arange(10)
+    np.testing.assert_allclose(2 * np.pi * app.frequencies_hz, cant.omega[idx], rtol=1e-9)
+    part = cant.participation_global[idx]
+    sign = np.sign(np.sum(part * app.participation, axis=1))
+    np.testing.assert_allclose(app.participation, sign[:, None] * part, rtol=0,
+                               atol=1e-9 * np.abs(part).max())
+    m6 = cant.mass_matrix_global
+    assert app.mass == pytest.approx(rho_a * length + tip_mass, rel=1e-12)
+    np.testing.assert_allclose(app.mass_matrix[:, :3], m6[:, :3], atol=1e-9)
+    np.testing.assert_allclose(app.inertia[1:, 1:], m6[4:, 4:], rtol=1e-9)
+    assert app.inertia[0, 0] == pytest.approx(tip_inertia[0], rel=1e-6)
+
+
+def test_pinned_beam_benchmark_with_the_beam_key():
+    data, direct = pinned_beam()
+    rho_a, length = 2.82, 3.372
+    data['appendages'][0] = {
+        'name': 'Beam', 'parent': 'Pin', 'mount': {'position': [0.0, 0.0, 0.0]},
+        'beam': {'length': length, 'mass_per_length': rho_a,
+                 'EI_in_plane': 5.974 ** 2 * rho_a, 'tip_mass': 5.18 * rho_a * length,
+                 'tip_inertia': [1e-6, 1e-6, 1e-6], 'elements': 20, 'mode_count': 8}}
+    res = solve_modes(model_from_dict(data), count=4)
+    assert res.rigid_body_modes == 7
+    np.testing.assert_allclose(res.omega_rad_s, [5.28, 20.9, 46.7, 83.4], rtol=0.02)
+    np.testing.assert_allclose(res.omega_rad_s, direct[1:5], rtol=5e-4)
