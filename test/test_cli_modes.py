@@ -52,7 +52,7 @@ def test_json_schema_exactly(example_json, reference):
     doc = example_json
     assert set(doc) == {'model', 'dof', 'rigid_body_modes', 'modes'}
     assert isinstance(doc['model'], str) and doc['model'] == station.name
-    assert type(doc['dof']) is int and doc['dof'] == ref.mass.shape[0] == 24
+    assert type(doc['dof']) is int and doc['dof'] == ref.mass.shape[0] == station.dof
     assert type(doc['rigid_body_modes']) is int and doc['rigid_body_modes'] == 6
     assert isinstance(doc['modes'], list)
     assert len(doc['modes']) == doc['dof'] - doc['rigid_body_modes']
@@ -138,7 +138,8 @@ def test_text_table_has_a_row_per_mode(example_json, reference):
     for row, mode in zip(rows, modes):
         assert row[2] == mode['description']
         assert 0.0 <= row[3] <= 100.0 and 0.0 <= row[4] <= 100.0
-    assert '24 DOF' in proc.stdout and '6 rigid-body modes' in proc.stdout
+    assert f"{example_json['dof']} DOF" in proc.stdout
+    assert '6 rigid-body modes' in proc.stdout
 
 
 def test_text_table_count_and_cut_off():
