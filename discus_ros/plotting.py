@@ -30,7 +30,7 @@ DEFAULT_SIZE = (1200, 900)
 #: Fraction of the station size the largest displacement is scaled to by default.
 AUTO_FRACTION = 0.12
 #: Margin around the undeformed station in the views (fraction of its size).
-MARGIN = 0.2
+MARGIN = 0.14
 _DPI = 100
 _AXIS_NAMES = 'xyz'
 
@@ -142,7 +142,7 @@ def _draw_bodies(ax, bodies, hv, frames, deformed, lw):
                 linestyles='solid', capstyle='round', joinstyle='round'))
     pts = np.array(list(frames.values()))
     if len(pts):
-        ax.plot(pts[:, h], pts[:, v], 'o', ms=2.2 * lw,
+        ax.plot(pts[:, h], pts[:, v], 'o', ms=1.5 * lw,
                 color=(0.15, 0.15, 0.15) if deformed else (0.6, 0.6, 0.6),
                 zorder=z_line + 0.5, linestyle='none')
 
@@ -238,11 +238,14 @@ def deformation_figure(scene, q, scale=None, title=None, size=DEFAULT_SIZE, subt
         ax = fig.add_subplot(gs[1, 1])
         y = np.arange(len(keep))
         colors = [group_color(g) for g in keep]
-        ax.barh(y - 0.2, 100 * ke[keep], height=0.38, color=colors, label='kinetic')
-        ax.barh(y + 0.2, 100 * pe[keep], height=0.38, color=colors, alpha=0.45, hatch='//',
+        ax.barh(y, 100 * ke[keep], height=0.28, color=colors, label='kinetic')
+        ax.barh(y + 0.3, 100 * pe[keep], height=0.28, color=colors, alpha=0.45, hatch='//',
                 edgecolor='white', label='strain')
-        ax.set_yticks(y, [groups[g] for g in keep])
-        ax.set_ylim(max(len(keep), 4) - 0.5, -0.5)
+        ax.set_yticks([])
+        for k, g in zip(y, keep):
+            ax.text(1.0, k - 0.2, f'{groups[g]}: kinetic {100 * ke[g]:.0f} %, strain '
+                    f'{100 * pe[g]:.0f} %', va='bottom', ha='left', fontsize='small')
+        ax.set_ylim(max(len(keep), 4) - 0.4, -0.6)
         ax.set_xlim(0, 100)
         ax.set_xlabel('energy share [%]')
         ax.legend(loc='lower right', frameon=False)
