@@ -331,6 +331,7 @@ def test_discus_launch_starts_both(ros, processes):
 
 
 def test_launch_file_and_parameter_file_agree_with_nodes(ros):
+    import filecmp
     import importlib.util
     import os
     from conftest import ROOT
@@ -342,8 +343,9 @@ def test_launch_file_and_parameter_file_agree_with_nodes(ros):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     assert tuple(module.NODES) == tuple(launch_command.NODES)
-    assert os.path.samefile(module.default_params_file(),
-                            os.path.join(ROOT, 'config', 'discus.yaml'))
+    # The installed copy (colcon) or the checkout's file itself.
+    assert filecmp.cmp(module.default_params_file(), os.path.join(ROOT, 'config', 'discus.yaml'),
+                       shallow=False)
     with open(os.path.join(ROOT, 'setup.py')) as f:
         setup_text = f.read()
     for executable, _ in module.NODES:
