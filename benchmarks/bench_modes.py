@@ -19,17 +19,15 @@ import sys
 import tempfile
 import time
 
+from discus_ros.core.assembly import assemble
+from discus_ros.core.model import load_model
+from discus_ros.core.modes import solve_modes
+from discus_ros.core.resources import config_file
 import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from discus_ros.core.assembly import assemble  # noqa: E402
-from discus_ros.core.model import load_model  # noqa: E402
-from discus_ros.core.modes import solve_modes  # noqa: E402
-from discus_ros.core.resources import config_file  # noqa: E402
-from synthetic import synthetic_station  # noqa: E402
+from synthetic import synthetic_station  # noqa: E402, I100
 
 DENSE_BASELINE_MAX = 5000
 
@@ -66,7 +64,8 @@ def bench(path, label, count=100, repeat=1):
     if result.method == 'sparse' and system.dof <= DENSE_BASELINE_MAX:
         t_dense, ref = timed(lambda: solve_modes(system, count=count, method='dense'))
         dense = f'{t_dense:8.3f}'
-        err = f'{np.max(np.abs(ref.frequencies_hz - result.frequencies_hz) / ref.frequencies_hz):.1e}'
+        rel = np.abs(ref.frequencies_hz - result.frequencies_hz) / ref.frequencies_hz
+        err = f'{np.max(rel):.1e}'
     total = t_load + t_asm + t_solve + t_desc
     print(f'{label:<26} {system.dof:>6} {result.method:>6} {t_load:8.3f} {t_asm:8.3f} '
           f'{t_solve:8.3f} {t_desc:8.3f} {total:8.3f} {dense:>8} {err:>8}', flush=True)
@@ -103,6 +102,7 @@ def main():
           'frequency difference sparse vs dense; names s: energy split and descriptions)')
     print(f'\ndiscus modes --count 100 on the 20,000-DOF file: {wall:.2f} s wall, '
           f'peak RSS {rss:.0f} MiB ({status})')
+
 
 if __name__ == '__main__':
     main()

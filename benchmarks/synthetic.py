@@ -1,4 +1,4 @@
-"""
+r"""
 Synthetic stations of any size, for benchmarks and solver cross-checks.
 
 A station of about ``dof`` DOF: a random tree of rigid modules (depth at most
@@ -7,13 +7,12 @@ of the appendages come in identical families (as real stations have identical
 solar arrays), so the spectrum has exact multiplicities. Participation factors
 are physical by construction: with :math:`C C^T = M_6` (Cholesky of the
 appendage's rigid mass matrix about the mount), row *n* is
-:math:`\\sqrt{f_n}\\, e_n^T C^T` with unit vectors :math:`e_n` and
+:math:`\sqrt{f_n}\, e_n^T C^T` with unit vectors :math:`e_n` and
 :math:`\\sum f_n \\le 0.9`, so the residual mass is positive definite.
 """
 
-import numpy as np
-
 from discus_ros.core.frames import rigid_mass_matrix
+import numpy as np
 
 
 def _rigid(rng, mass, length):

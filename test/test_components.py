@@ -2,12 +2,11 @@
 
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from discus_ros.core.assembly import assemble
 from discus_ros.core.model import load_model
 from discus_ros.core.modes import count_below, solve_modes
+import numpy as np
+import pytest
 
 EXAMPLE = Path(__file__).resolve().parents[1] / 'config' / 'example_station.yaml'
 

@@ -14,10 +14,10 @@ half-loaded is ever returned.
 """
 
 import copy
+from dataclasses import dataclass, field
 import math
 import os
 import re
-from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
@@ -114,7 +114,7 @@ class Appendage:
 
     @property
     def mode_count(self):
-        """Number of retained cantilever modes."""
+        """Return the number of retained cantilever modes."""
         return len(self.frequencies_hz)
 
     @property
@@ -167,7 +167,7 @@ class Station:
 
     @property
     def primary(self):
-        """The primary (free) rigid module."""
+        """Return the free module that carries the station (no parent)."""
         return self.modules[0]
 
     @property

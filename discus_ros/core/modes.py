@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .assembly import assemble, System
@@ -90,12 +89,12 @@ class ModalResult:
 
     @property
     def rigid_body_modes(self):
-        """Number of zero-frequency modes (6, plus one per mechanism DOF)."""
+        """Return the number of zero-frequency modes (6, plus one per mechanism DOF)."""
         return self.rigid_body_shapes.shape[1]
 
     @property
     def count(self):
-        """Number of elastic modes computed."""
+        """Return the number of elastic modes computed."""
         return len(self.frequencies_hz)
 
     def descriptions(self):
@@ -224,6 +223,9 @@ def _solve_sparse(system, n0, k, max_frequency_hz):
     n = system.dof
     if k == 0:
         return np.zeros(0), np.zeros((n, 0))
+    if n0 + k >= n - 1:
+        # ARPACK finds at most n - 1 eigenpairs: all of them is a dense problem anyway.
+        return _solve_dense(system, n0, k, max_frequency_hz)
     kabs = system.stiffness_absolute.tocsc()
     mabs = system.mass_absolute.tocsc()
     sigma = _shift(system)
