@@ -234,7 +234,7 @@ def deformation_figure(scene, q, scale=None, title=None, size=DEFAULT_SIZE, subt
         # Energy shares per group in the fourth cell.
         groups, ke, pe = _energy_by_group(scene.system, q)
         keep = np.argsort(-(ke + pe))[:6]
-        keep = [g for g in keep if ke[g] + pe[g] > 0.005] or list(keep[:1])
+        keep = [g for g in keep if max(ke[g], pe[g]) >= 0.01] or list(keep[:1])
         ax = fig.add_subplot(gs[1, 1])
         y = np.arange(len(keep))
         colors = [group_color(g) for g in keep]
