@@ -147,7 +147,19 @@ def test_stick_figure_without_geometry():
     assert ends == {(9.0, 0.0, 0.0), (10.0, 0.0, 1.5), (14.0, 0.0, 0.0)}
     wing_a = scene.bodies[3].points
     assert np.allclose(wing_a[0], [0.0, 3.0, 0.0]) and np.allclose(wing_a[-1], [0.0, 13.0, 0.0])
+    # WingB has no nodes: a line from its mount to twice its centre of mass ([5, 0, 0]).
+    wing_b = scene.bodies[4].points
+    assert np.allclose(wing_b, [[0.0, -3.0, 0.0], [0.0, -13.0, 0.0]])
     assert set(scene.frames) == {'Core', 'Lab', 'Arm', 'WingA', 'WingA/tip', 'WingB'}
+
+
+def test_geometry_colour_overrides_the_group_colour():
+    data = example_data()
+    data['modules'][0]['geometry']['color'] = [0.1, 0.2, 0.3]
+    scene = Scene(model_from_dict(data, 'example.yaml'))
+    assert scene.bodies[0].color == (0.1, 0.2, 0.3, 1.0)
+    core = [m for m in marker_data(scene, alpha=0.4) if m.namespace == 'station/Core']
+    assert core[0].color == (0.1, 0.2, 0.3, 0.4)
 
 
 # --------------------------------------------------------------------------- rigid motion
