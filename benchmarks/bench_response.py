@@ -34,7 +34,8 @@ sys.path.insert(0, ROOT)
 from discus_ros.core.frames import rigid_mass_matrix  # noqa: E402
 from discus_ros.core.model import load_model, model_from_dict  # noqa: E402
 from discus_ros.core.modes import solve_modes  # noqa: E402
-from discus_ros.core.response import ResponseModel, ResponseSimulator  # noqa: E402
+from discus_ros.core.response import (FLOAT64_RECOVERY_LIMIT, ResponseModel,  # noqa: E402
+                                      ResponseSimulator)
 import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
@@ -196,7 +197,9 @@ def bench_row(station, modes, count, dtype, dt, wrenches):
     t_dict = best(step_dicts, number)
     ivp = modal_ivp_step(model, dt, wrenches)
     t_ivp = best(ivp, max(5, number // 20), repeat=3)
-    print(f'| {model.mode_count:,} | {np.dtype(dtype).name} | {t_build:.2f} | '
+    auto = np.float64 if model.output_map.size <= FLOAT64_RECOVERY_LIMIT else np.float32
+    label = np.dtype(dtype).name + (' (default)' if np.dtype(auto) == np.dtype(dtype) else '')
+    print(f'| {model.mode_count:,} | {label} | {t_build:.2f} | '
           f'{t_step * 1e6:.1f} | {t_arr * 1e6:.1f} | {t_dict * 1e6:.1f} | {t_ivp * 1e6:.0f} '
           f'| {t_ivp / t_arr:.0f} |')
 
@@ -205,8 +208,17 @@ def main():
     """Run the benchmark and print its tables."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--quick', action='store_true', help='smaller station (quick check)')
+    parser.add_argument('--simulate-only', action='store_true',
+                        help='only the offline simulate figures')
     args = parser.parse_args()
     print(machine())
+    if not args.simulate_only:
+        bench_steps(args)
+    bench_simulate()
+
+
+def bench_steps(args):
+    """Print the step-cost table for 10 to 5,000 retained modes."""
     data = bench_station(46 if args.quick else 460)
     station = model_from_dict(data)
     t0 = time.perf_counter()
@@ -236,6 +248,9 @@ def main():
     print(f'solve_ivp of the full M, C, K equations ({n:,} DOF, RK45 rtol 1e-8): '
           f'{t_full * 1e3:.0f} ms per 1 ms step ({state["evals"] / steps:.0f} RHS evaluations)')
 
+
+def bench_simulate():
+    """Print the 1,000 s at 1 kHz figures of the Skylab model (or the example)."""
     print('')
     skylab = os.path.join(ROOT, 'config', 'skylab.yaml')
     if os.path.exists(skylab):

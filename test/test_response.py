@@ -663,3 +663,19 @@ def test_response_core_imports_no_ros():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == 'False'
+
+
+def test_float32_recovery_agrees_with_float64(station):
+    w = {'docking_port': [100.0, 20.0, -50.0, 0.0, 10.0, 30.0], 'WingA/tip': [0, 0, 5, 0, 0, 0]}
+    double = ResponseModel(station)
+    single = ResponseModel(station, recovery_dtype=np.float32)
+    assert double.recovery_dtype == np.float64 and single.output_map.dtype == np.float32
+    a, b = ResponseSimulator(double), ResponseSimulator(single)
+    for _ in range(20):
+        a.step(0.05, w)
+        b.step(0.05, w)
+    assert np.array_equal(a.modal_state, b.modal_state)
+    assert rel(b.interface_load_array(), a.interface_load_array()) < 1e-6
+    pa, pb = a.pose_arrays()[0], b.pose_arrays()[0]
+    rest = double.nominal_positions
+    assert rel(pb - rest, pa - rest) < 1e-6

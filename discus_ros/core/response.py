@@ -90,6 +90,8 @@ DEFAULT_DAMPING_RATIO = 0.005
 # Taylor degree and the norm of the scaled step matrix: remainder < 0.5**17 / 17! ~ 2e-20.
 _TAYLOR_DEGREE = 16
 _SCALED_NORM = 0.5
+#: Largest output map (entries) kept in float64 by default; larger ones are float32.
+FLOAT64_RECOVERY_LIMIT = 200000
 #: Number of step sizes whose discretisation a simulator keeps.
 _CACHE_SIZE = 16
 
@@ -244,10 +246,13 @@ class ResponseModel:
         Add the model's interface and appendage damping (projected on the modes).
     modes : ModalResult, optional
         Reuse an eigen-solution (its lowest modes are retained).
-    recovery_dtype : numpy dtype
-        Precision of the recovery maps from the modal state (``float64``;
-        ``float32`` halves the memory traffic of a step for large models at a
-        relative cost of about 1e-7 in the elastic part of loads and poses).
+    recovery_dtype : numpy dtype, optional
+        Precision of the maps from the modal state to loads and poses. None
+        (default): ``float64`` while the map has at most
+        :data:`FLOAT64_RECOVERY_LIMIT` entries, else ``float32``, which halves
+        the memory traffic of a large model's step (it is memory bound) at a
+        relative cost of about 1e-7 in the elastic part of the outputs. The
+        modal state, the integration and the wrench feed-through stay float64.
 
     Attributes
     ----------
@@ -273,7 +278,7 @@ class ResponseModel:
 
     def __init__(self, station, damping_ratio=None, max_modes=None, max_frequency_hz=None,
                  residual_correction=True, component_damping=True, modes=None,
-                 recovery_dtype=np.float64):
+                 recovery_dtype=None):
         if modes is None:
             modes = solve_modes(station, count=max_modes, max_frequency_hz=max_frequency_hz)
         elif max_modes is not None or max_frequency_hz is not None:
@@ -290,7 +295,7 @@ class ResponseModel:
         self.modes = modes
         self.residual_correction = bool(residual_correction)
         self.component_damping = bool(component_damping)
-        self.recovery_dtype = np.dtype(recovery_dtype)
+        self.recovery_dtype = None if recovery_dtype is None else np.dtype(recovery_dtype)
         self.frequencies_hz = np.array(modes.frequencies_hz)
         self.mode_count = len(self.frequencies_hz)
         self.rigid_body_modes = modes.rigid_body_modes
@@ -463,6 +468,10 @@ class ResponseModel:
         self.n_modal = n_modes
         self.n_load_rows = n_out
         # One matrix for every output driven by the modal displacements.
+        if self.recovery_dtype is None:
+            size = (n_out + pose_x.shape[0]) * n_modes
+            self.recovery_dtype = np.dtype(np.float64 if size <= FLOAT64_RECOVERY_LIMIT
+                                           else np.float32)
         dtype = self.recovery_dtype
         self.output_map = np.ascontiguousarray(np.vstack([lx, pose_x]), dtype=dtype)
         vrows = np.flatnonzero(np.any(lv != 0.0, axis=1))
