@@ -57,6 +57,29 @@ finally:
 """
 
 
+SLEEP_LOOP = r"""
+import sys, time
+period = int(1e9 / float(sys.argv[1]))
+end = time.monotonic_ns() + int(float(sys.argv[2]) * 1e9)
+ticks = missed = 0
+next_ns = time.monotonic_ns()
+while True:
+    now = time.monotonic_ns()
+    if now > end:
+        break
+    if next_ns > now:
+        time.sleep((next_ns - now) * 1e-9)
+        continue
+    ticks += 1
+    next_ns += period
+    if now >= next_ns:
+        skipped = (now - next_ns) // period + 1
+        missed += skipped
+        next_ns += skipped * period
+print(ticks, missed)
+"""
+
+
 def percentiles(samples_s):
     """Return (p50, p99, n) in milliseconds."""
     arr = 1e3 * np.asarray(samples_s)
@@ -154,10 +177,18 @@ def bench_floor(client, seconds):
         client.node.destroy_subscription(sub)
 
 
-def start_response(model, rate_hz, publish_rate_hz, ns):
+def bench_sleep_floor(rate_hz, seconds):
+    """Return (ticks, missed) of a bare Python sleep loop on the grid (no ROS): the machine."""
+    out = subprocess.run([sys.executable, '-c', SLEEP_LOOP, str(rate_hz), str(seconds)],
+                         capture_output=True, text=True, timeout=seconds + 60).stdout.split()
+    return int(out[0]), int(out[1])
+
+
+def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0):
     return subprocess.Popen(discus('run', 'response_node', '--ros-args',
                                    '-p', f'model_file:={model}', '-p', f'rate_hz:={rate_hz}',
                                    '-p', f'publish_rate_hz:={publish_rate_hz}',
+                                   '-p', f'max_modes:={max_modes}',
                                    '-p', 'wrench_timeout_s:=1000.0', '-r', f'__ns:={ns}'),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
@@ -214,14 +245,14 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted):
         client.node.destroy_client(reset)
 
 
-def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag):
+def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=0):
     """Return (missed ticks, ticks, outputs received, outputs expected) over ``seconds``."""
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
     from discus_ros.ros_convert import wrench_message
     child, primary = first_child(model)
     ns = f'/rate{tag}'
-    proc = start_response(model, rate_hz, publish_rate_hz, ns)
+    proc = start_response(model, rate_hz, publish_rate_hz, ns, max_modes)
     diag, outputs = [], [0]
 
     def on_diag(msg):
@@ -238,7 +269,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag):
                                             on_load, 100)]
     pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
     try:
-        client.spin_until(lambda: pub.get_subscription_count() and outputs[0] > 0, 120.0,
+        client.spin_until(lambda: pub.get_subscription_count() and outputs[0] > 0, 300.0,
                           'the response node')
         pub.publish(wrench_message([1000.0, 0.0, 0.0, 0.0, 0.0, 0.0], primary,
                                    client.node.get_clock().now().to_msg()))
@@ -287,7 +318,7 @@ def main():
     tmp = tempfile.mkdtemp(prefix='bench-ros-')
     big = os.path.join(tmp, 'synthetic_1000.yaml')
     with open(big, 'w') as f:
-        yaml.safe_dump(synthetic_station(1030, seed=3), f)
+        yaml.safe_dump(synthetic_station(1100, seed=3), f)
     n_lat = 60 if args.quick else 300
     seconds = 3.0 if args.quick else 6.0
     print(f'# bench_ros: {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}, {machine()}')
@@ -305,13 +336,17 @@ def main():
             print(f'wrench -> first interface_loads reflecting it (Skylab, 1 kHz integration, '
                   f'{pub_rate:g} Hz output, output period {1e3 / pub_rate:g} ms): '
                   f'p50 {p50:.3f} ms, p99 {p99:.3f} ms (n={n})')
-        cases = [('Skylab', skylab, [(500, 50), (1000, 100), (1000, 1000), (2000, 100),
-                                     (4000, 100)]),
-                 ('1,000 modes', big, [(100, 100), (250, 50), (500, 50), (1000, 100)])]
-        for label, model, rates in cases:
+        cases = [('Skylab', skylab, 0, [(500, 50), (1000, 100), (1000, 1000), (2000, 100),
+                                        (4000, 100)]),
+                 ('1,000 modes', big, 1000, [(250, 50), (1000, 100), (2000, 100)])]
+        ticks, missed = bench_sleep_floor(1000.0, seconds)
+        print(f'floor: bare Python sleep loop at 1 kHz (no ROS, same grid logic): {ticks} ticks, '
+              f'{missed} missed')
+        for j, (label, model, modes, rates) in enumerate(cases):
             for i, (rate, pub_rate) in enumerate(rates):
                 missed, ticks, got, want = bench_rate(client, model, float(rate),
-                                                      float(pub_rate), seconds, f'{i}')
+                                                      float(pub_rate), seconds, f'{j}{i}',
+                                                      max_modes=modes)
                 print(f'sustained ({label}): {rate} Hz integration, {pub_rate} Hz output: '
                       f'{ticks} ticks, {missed} missed; outputs {got} of {want:.0f} expected')
     finally:

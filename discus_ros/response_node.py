@@ -84,6 +84,35 @@ def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual
     return station, model
 
 
+def limit_blas_threads(threads=1):
+    """
+    Set the thread count of every loaded OpenBLAS library; return how many were set.
+
+    The per-tick products are small: BLAS worker threads only add wake-up latency and fight the
+    integration thread for the cores (5x slower outputs for 1,000 modes on 2 cores).
+    """
+    import ctypes
+    names = ('scipy_openblas_set_num_threads64_', 'scipy_openblas_set_num_threads',
+             'openblas_set_num_threads64_', 'openblas_set_num_threads')
+    try:
+        with open('/proc/self/maps') as f:
+            paths = sorted({line.split()[-1] for line in f if 'openblas' in line.lower()})
+    except OSError:
+        return 0
+    done = 0
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in names:
+            if hasattr(lib, name):
+                getattr(lib, name)(int(threads))
+                done += 1
+                break
+    return done
+
+
 def _check(name, value):
     """Return the reason a parameter value is invalid, or None."""
     finite = isinstance(value, float) and math.isfinite(value)
@@ -433,6 +462,7 @@ def main(args=None):
     node = None
     try:
         node = ResponseNode()
+        limit_blas_threads(1)
         # Callbacks share the node's default group (integration has its own thread); a short
         # GIL switch interval keeps that thread on time while a callback runs.
         sys.setswitchinterval(0.0002)

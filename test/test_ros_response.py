@@ -13,6 +13,7 @@ child's subtree (secondary modules and appendages beyond the interface).
 
 import math
 import threading
+import time
 
 from conftest import EXAMPLE_MODEL, stop_process, wait_for
 import numpy as np
@@ -165,6 +166,8 @@ def test_constant_wrench_through_com_gives_inertial_loads(ros):
                  wrench_timeout_s=2.0)
     assert sorted(st.node.model.interface_names) == sorted(expected)
     st.advance_to(1.0)
+    time.sleep(0.3)                           # wall time passes, simulated time does not
+    assert st.node.simulator.time == 0.0
     t = 1.0
     for i in range(120):                      # 12 s of simulated time, wrench renewed each 1 s
         if i % 10 == 0:
@@ -364,3 +367,15 @@ def test_launch_file_and_parameter_file_agree_with_nodes(ros):
     finally:
         for node in nodes.values():
             node.destroy_node()
+
+
+def test_discus_run_arguments():
+    import subprocess
+    from conftest import discus_command
+    from discus_ros.cli import build_parser
+    from discus_ros.commands.run import node_argv
+    args = build_parser().parse_args(['run', 'response_node', '--ros-args', '-p', 'rate_hz:=5.0'])
+    assert node_argv(args) == ['response_node', '--ros-args', '-p', 'rate_hz:=5.0']
+    done = subprocess.run(discus_command() + ['run', 'no_such_node'], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2 and 'no_such_node' in done.stderr
