@@ -669,7 +669,8 @@ def test_float32_recovery_agrees_with_float64(station):
     w = {'docking_port': [100.0, 20.0, -50.0, 0.0, 10.0, 30.0], 'WingA/tip': [0, 0, 5, 0, 0, 0]}
     double = ResponseModel(station)
     single = ResponseModel(station, recovery_dtype=np.float32)
-    assert double.recovery_dtype == np.float64 and single.output_map.dtype == np.float32
+    assert double.recovery_dtype == np.float64
+    assert all(mat.dtype == np.float32 for _, mat, _ in single.recovery_maps)
     a, b = ResponseSimulator(double), ResponseSimulator(single)
     for _ in range(20):
         a.step(0.05, w)

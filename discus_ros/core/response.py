@@ -311,6 +311,7 @@ class ResponseModel:
             damp = damp + np.maximum(np.einsum('ij,ij->j', phi, cphi), 0.0)
         damp[:min(6, n0)] = 0.0      # C annihilates rigid-body motion
         self.omega_rad_s = omega
+        self.omega_squared = omega ** 2
         self.damping = damp           # d_m of every mode (1/s), rigid-body modes first
         self._build_frames()
         self._build_maps()
@@ -441,10 +442,11 @@ class ResponseModel:
                     f = self._frame_index[f'{a.name}/{nd.name}']
                     ew[r, 6 * f:6 * f + 6] += lmu @ nd.shapes
             row += 6
-        w2 = self.omega_rad_s ** 2
+        # l = D Phi y + V Phi y' + A Phi y'' + ..., with y'' = u + z and z = -(w^2 y + d y'):
+        # the u part is feed-through, so each output row needs at most y, z and y'.
         aphi = amat @ phi
-        lx = dmat @ phi - aphi * w2
-        lv = vmat @ phi + vm - aphi * self.damping
+        lx = dmat @ phi
+        lv = vmat @ phi + vm
         lw = aphi @ b + ew
         if resid is not None:
             lw += dmat @ resid
@@ -467,16 +469,25 @@ class ResponseModel:
 
         self.n_modal = n_modes
         self.n_load_rows = n_out
-        # One matrix for every output driven by the modal displacements.
+        x_rows = np.vstack([lx, pose_x])
+        n_rows = x_rows.shape[0]
+        blocks = [(_compact(x_rows), 'x'), (_compact(aphi), 'z'), (_compact(lv), 'v')]
+        blocks = [(idx, mat, src) for (idx, mat), src in blocks if mat.shape[0]]
         if self.recovery_dtype is None:
-            size = (n_out + pose_x.shape[0]) * n_modes
+            size = sum(mat.size for _, mat, _ in blocks)
             self.recovery_dtype = np.dtype(np.float64 if size <= FLOAT64_RECOVERY_LIMIT
                                            else np.float32)
         dtype = self.recovery_dtype
-        self.output_map = np.ascontiguousarray(np.vstack([lx, pose_x]), dtype=dtype)
-        vrows = np.flatnonzero(np.any(lv != 0.0, axis=1))
-        self.velocity_rows = vrows
-        self.velocity_map = np.ascontiguousarray(lv[vrows], dtype=dtype)
+        #: [(rows, map, source)]: output rows += map @ (y, z or y'), source 'x', 'z' or 'v'.
+        self.recovery_maps = [(idx, np.ascontiguousarray(mat, dtype=dtype), src)
+                              for idx, mat, src in blocks]
+        self.load_recovery_maps = []
+        for idx, mat, src in self.recovery_maps:
+            rows = np.arange(n_rows)[idx]
+            keep = rows < n_out
+            if keep.any():
+                self.load_recovery_maps.append((_as_slice(rows[keep]),
+                                                np.ascontiguousarray(mat[keep]), src))
         # Per frame: modal input, load feed-through and pose feed-through of its wrench.
         full = np.vstack([b, lw, pose_w])                           # (N + outputs) x 6F
         self.input_maps = np.ascontiguousarray(
@@ -516,6 +527,19 @@ class ResponseModel:
     def shapes(self):
         """Return the retained modal basis [Phi_r, Phi_e] (n, n0 + k)."""
         return self._phi.copy()
+
+
+def _as_slice(rows):
+    """Return a slice for a contiguous ascending run of row indices, else the indices."""
+    if len(rows) and rows[-1] - rows[0] + 1 == len(rows):
+        return slice(int(rows[0]), int(rows[-1]) + 1)
+    return rows
+
+
+def _compact(mat):
+    """Return (rows, mat[rows]) for the rows of ``mat`` that are not all zero."""
+    rows = np.flatnonzero(np.any(mat != 0.0, axis=1))
+    return _as_slice(rows), mat[rows]
 
 
 def _pseudo_inverse(stiffness, rtol=1e-10):
@@ -586,6 +610,26 @@ def small_rotation_quaternions(base, theta, left=None):
 
 # ---------------------------------------------------------------------------- simulator
 
+def _recover(model, maps, x, v, feed):
+    """Return the outputs (..., rows): feed + sum of the recovery maps applied to x, z, v."""
+    dtype = model.recovery_dtype
+    out = np.empty(x.shape[:-1] + feed.shape)
+    out[...] = feed
+    vecs = {}
+    for idx, mat, src in maps:
+        vec = vecs.get(src)
+        if vec is None:
+            if src == 'x':
+                vec = x
+            elif src == 'v':
+                vec = v
+            else:
+                vec = -(model.omega_squared * x + model.damping * v)
+            vec = vecs[src] = vec.astype(dtype, copy=False)
+        out[..., idx] += vec @ mat.T
+    return out
+
+
 class ResponseSimulator:
     """
     State of a forced response and its exact stepping.
@@ -639,7 +683,10 @@ class ResponseSimulator:
         if disc is None:
             if len(self._cache) >= _CACHE_SIZE:
                 self._cache.pop(next(iter(self._cache)))
-            disc = zoh_discretise(self.model.omega_rad_s, self.model.damping, h)
+            a11, a12, a21, a22, g1, g2 = zoh_discretise(self.model.omega_rad_s,
+                                                        self.model.damping, h)
+            # Columns of the step map on [y; y'] and the input column, each (2, N).
+            disc = (np.stack([a11, a21]), np.stack([a12, a22]), np.stack([g1, g2]))
             self._cache[h] = disc
         return disc
 
@@ -673,11 +720,11 @@ class ResponseSimulator:
         """
         h = _check_dt(dt)
         feed = self._feed_of(wrenches)
-        a11, a12, a21, a22, g1, g2 = self._discretisation(h)
-        u = feed[:self._n]
-        x, v = self._x, self._v
-        self._x = a11 * x + a12 * v + g1 * u
-        self._v = a21 * x + a22 * v + g2 * u
+        c_y, c_v, c_u = self._discretisation(h)
+        new = c_y * self._x
+        new += c_v * self._v
+        new += c_u * feed[:self._n]
+        self._x, self._v = new
         self._feed = feed
         self.time += h
         self._out = None
@@ -686,15 +733,8 @@ class ResponseSimulator:
 
     def _outputs(self):
         if self._out is None:
-            m = self.model
-            x, v = self._x, self._v
-            if m.recovery_dtype != x.dtype:
-                x, v = x.astype(m.recovery_dtype), v.astype(m.recovery_dtype)
-            out = m.output_map @ x
-            out = out + self._feed[self._n:]
-            if len(m.velocity_rows):
-                out[m.velocity_rows] += m.velocity_map @ v
-            self._out = out
+            self._out = _recover(self.model, self.model.recovery_maps, self._x, self._v,
+                                 self._feed[self._n:])
         return self._out
 
     def interface_load_array(self):
@@ -775,14 +815,10 @@ class ResponseSimulator:
                 x, v = self._x, self._v
                 xs = a11 * x + a12 * v + g1 * u
                 vs = a21 * x + a22 * v + g2 * u
-                rows = m.output_map if poses else m.output_map[:m.n_load_rows]
-                out = xs.astype(m.recovery_dtype, copy=False) @ rows.T
-                out += feed[n:n + rows.shape[0]]
-                vr = m.velocity_rows if poses else m.velocity_rows[
-                    m.velocity_rows < m.n_load_rows]
-                if len(vr):
-                    out[:, vr] += vs.astype(m.recovery_dtype, copy=False) @ m.velocity_map[
-                        :len(vr)].T
+                if poses:
+                    out = _recover(m, m.recovery_maps, xs, vs, feed[n:])
+                else:
+                    out = _recover(m, m.load_recovery_maps, xs, vs, feed[n:n + m.n_load_rows])
                 loads = out[:, :m.n_load_rows].reshape(count, -1, 6)
                 pos = quat = None
                 if poses:
