@@ -119,12 +119,17 @@ class Client:
         while not predicate():
             if time.monotonic() > deadline:
                 raise TimeoutError(f'timed out waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.0002)
+            # spin_once returns right after a callback: a long timeout adds no latency, only
+            # fewer idle wake-ups competing with the node for the 2 cores.
+            self.executor.spin_once(timeout_sec=0.01)
 
     def spin_for(self, seconds):
         deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.001)
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            self.executor.spin_once(timeout_sec=min(0.05, left))
 
     def close(self):
         import rclpy
@@ -177,10 +182,12 @@ def bench_floor(client, seconds):
         client.node.destroy_subscription(sub)
 
 
-def bench_sleep_floor(rate_hz, seconds):
+def bench_sleep_floor(client, rate_hz, seconds):
     """Return (ticks, missed) of a bare Python sleep loop on the grid (no ROS): the machine."""
-    out = subprocess.run([sys.executable, '-c', SLEEP_LOOP, str(rate_hz), str(seconds)],
-                         capture_output=True, text=True, timeout=seconds + 60).stdout.split()
+    proc = subprocess.Popen([sys.executable, '-c', SLEEP_LOOP, str(rate_hz), str(seconds)],
+                            stdout=subprocess.PIPE, text=True)
+    client.spin_for(seconds)      # the client spins meanwhile, as in the rate runs
+    out = proc.communicate(timeout=seconds + 60)[0].split()
     return int(out[0]), int(out[1])
 
 
@@ -339,7 +346,7 @@ def main():
         cases = [('Skylab', skylab, 0, [(500, 50), (1000, 100), (1000, 1000), (2000, 100),
                                         (4000, 100)]),
                  ('1,000 modes', big, 1000, [(250, 50), (1000, 100), (2000, 100)])]
-        ticks, missed = bench_sleep_floor(1000.0, seconds)
+        ticks, missed = bench_sleep_floor(client, 1000.0, seconds)
         print(f'floor: bare Python sleep loop at 1 kHz (no ROS, same grid logic): {ticks} ticks, '
               f'{missed} missed')
         for j, (label, model, modes, rates) in enumerate(cases):
