@@ -98,11 +98,13 @@ def view_axes(scene):
     """
     Return the (horizontal, vertical) coordinate indices of the front, top and end views.
 
-    The station's longest extent is horizontal in the front and top views; the
-    primary frame's z is vertical where it can be.
+    The primary module's ``longitudinal_axis`` (else the station's longest
+    extent) is horizontal in the front and top views; the primary frame's z is
+    vertical where it can be.
     """
-    ext = scene.bounds[1] - scene.bounds[0]
-    h = int(np.argmax(ext))
+    h = scene.system.station.primary.longitudinal_axis
+    if h is None:
+        h = int(np.argmax(scene.bounds[1] - scene.bounds[0]))
     if h == 2:
         return (2, 0), (2, 1), (1, 0)
     other = ({0, 1} - {h}).pop()

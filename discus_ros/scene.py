@@ -10,11 +10,11 @@ ready for ``visualization_msgs/MarkerArray``.
 Bodies. A module or appendage with a ``geometry`` (docs/model-format.md,
 "Geometry (drawing only)") becomes one body per primitive: a cylinder, a box
 or a panel (a planar polygon). Without ``geometry`` it is a stick figure: a
-module is drawn as segments from its frame origin to its centre of mass and to
-every point where something hangs from it (children's interface points,
-appendage mounts, load points); an appendage as a line from its mount through
-its nodes (or, without nodes, to twice its centre of mass: the tip of a
-uniform appendage).
+module is drawn as segments from its frame origin to twice its centre of mass
+(the far end of a uniform body) and to every point where something hangs from
+it (children's interface points, appendage mounts, load points); an appendage
+as a line from its mount through its nodes (or, without nodes, to twice its
+centre of mass).
 
 Deformation. For generalised coordinates ``q`` (paper coordinates, see
 :mod:`discus_ros.core.assembly`) and a factor ``scale``, every point moves by
@@ -476,7 +476,7 @@ class Scene:
                 mesh.lines.append(mesh.add(pts))
             else:
                 origin = mesh.add(np.zeros(3))[0]
-                targets = [comp.center_of_mass]
+                targets = [2.0 * comp.center_of_mass]
                 targets += [m.interface.position for m in st.modules if m.parent == comp.name]
                 targets += [a.mount_position for a in st.appendages if a.parent == comp.name]
                 targets += [p.position for p in st.load_points if p.parent == comp.name]

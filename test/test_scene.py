@@ -143,8 +143,9 @@ def test_stick_figure_without_geometry():
     assert [b.shape for b in scene.bodies] == ['stick'] * 5
     lab = scene.bodies[1]
     ends = {tuple(np.round(lab.points[line[-1]], 9)) for line in lab.lines}
-    # Lab (origin [6, 0, 0]): to its centre of mass, the Arm interface and the docking port.
-    assert ends == {(9.0, 0.0, 0.0), (10.0, 0.0, 1.5), (14.0, 0.0, 0.0)}
+    # Lab (origin [6, 0, 0]): to twice its centre of mass ([3, 0, 0]), the Arm interface and
+    # the docking port.
+    assert ends == {(12.0, 0.0, 0.0), (10.0, 0.0, 1.5), (14.0, 0.0, 0.0)}
     wing_a = scene.bodies[3].points
     assert np.allclose(wing_a[0], [0.0, 3.0, 0.0]) and np.allclose(wing_a[-1], [0.0, 13.0, 0.0])
     # WingB has no nodes: a line from its mount to twice its centre of mass ([5, 0, 0]).
