@@ -806,19 +806,36 @@ class ResponseSimulator:
         if samples and callback is not None:
             length = min(chunk, samples)
             offs = h * every * np.arange(1, length + 1)[:, None]
-            table = zoh_discretise(m.omega_rad_s[None, :], m.damping[None, :], offs)
+            a11, a12, a21, a22, g1, g2 = zoh_discretise(m.omega_rad_s[None, :],
+                                                        m.damping[None, :], offs)
+            g1 *= u             # the input is constant over the run
+            g2 *= u
+            # Acceleration rows split into y and y' maps: no element-wise pass over the samples.
+            maps = []
+            for idx, mat, src in (m.recovery_maps if poses else m.load_recovery_maps):
+                if src == 'z':
+                    maps.append((idx, np.ascontiguousarray(-(mat * m.omega_squared).T), 'x'))
+                    maps.append((idx, np.ascontiguousarray(-(mat * m.damping).T), 'v'))
+                else:
+                    maps.append((idx, np.ascontiguousarray(mat.T), src))
+            base = feed[n:] if poses else feed[n:n + m.n_load_rows]
+            dtype = m.recovery_dtype
             t0 = self.time
             done = 0
             while done < samples:
                 count = min(length, samples - done)
-                a11, a12, a21, a22, g1, g2 = (c[:count] for c in table)
                 x, v = self._x, self._v
-                xs = a11 * x + a12 * v + g1 * u
-                vs = a21 * x + a22 * v + g2 * u
-                if poses:
-                    out = _recover(m, m.recovery_maps, xs, vs, feed[n:])
-                else:
-                    out = _recover(m, m.load_recovery_maps, xs, vs, feed[n:n + m.n_load_rows])
+                xs = a11[:count] * x
+                xs += a12[:count] * v
+                xs += g1[:count]
+                vs = a21[:count] * x
+                vs += a22[:count] * v
+                vs += g2[:count]
+                out = np.empty((count, len(base)))
+                out[...] = base
+                xr, vr = xs.astype(dtype, copy=False), vs.astype(dtype, copy=False)
+                for idx, mat_t, src in maps:
+                    out[:, idx] += (xr if src == 'x' else vr) @ mat_t
                 loads = out[:, :m.n_load_rows].reshape(count, -1, 6)
                 pos = quat = None
                 if poses:
