@@ -379,3 +379,17 @@ def test_discus_run_arguments():
     done = subprocess.run(discus_command() + ['run', 'no_such_node'], capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 2 and 'no_such_node' in done.stderr
+
+
+def test_discus_demo_runs_and_stops_cleanly():
+    import subprocess
+    from conftest import discus_command
+    done = subprocess.run(discus_command() + ['demo', EXAMPLE_MODEL, '--duration', '0.2',
+                                              '--observe', '0.5', '--modes', '3'],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    out = done.stdout
+    assert 'Solar Wing Bending' in out and "frame 'docking_port'" in out
+    lab = next(line for line in out.splitlines() if line.startswith('Lab '))
+    assert float(lab.split()[1]) > 100.0        # the impulse reached the Lab interface
+    assert 'Both nodes stopped.' in out

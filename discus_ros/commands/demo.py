@@ -62,13 +62,13 @@ def choose_frame(station, frame=None):
 class _Demo:
     """The demo's own ROS node, spun by hand (spin_once) with deadlines."""
 
-    def __init__(self, children):
+    def __init__(self, children, namespace):
         import rclpy
         from geometry_msgs.msg import WrenchStamped
         from rclpy.executors import SingleThreadedExecutor
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node('discus_demo', context=self.context)
+        self.node = rclpy.create_node('discus_demo', namespace=namespace, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.loads = {}
@@ -152,12 +152,15 @@ def run(args):
     os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='discus-demo-log-'))
     print(f'discus demo: {station.name} ({model_file}), ROS_DOMAIN_ID={domain}')
     log = tempfile.TemporaryFile()
+    # A namespace of its own too, in case another run picked the same domain id.
+    namespace = f'/discus_demo_{os.getpid()}'
     procs = launch.start(launch.default_params_file(),
                          ['-p', f'model_file:={model_file}', '-p', 'rate_hz:=200.0',
-                          '-p', 'publish_rate_hz:=50.0'], stdout=log, stderr=log)
+                          '-p', 'publish_rate_hz:=50.0', '-r', f'__ns:={namespace}'],
+                         stdout=log, stderr=log)
     demo = None
     try:
-        demo = _Demo(children)
+        demo = _Demo(children, namespace)
         answer = demo.call_trigger('get_modes', args.timeout)
         if not answer.success:
             raise SolverError(f'demo: get_modes failed: {answer.message}')
