@@ -234,6 +234,10 @@ def main(args=None):
     except DiscusError as exc:
         print(f'modal_server: error: {error_line(exc)}', file=sys.stderr)
         return 2
+    except RuntimeError:
+        # A signal shut the context down while the executor was taking a message.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
