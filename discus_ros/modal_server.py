@@ -51,6 +51,22 @@ def default_model_file():
     return str(default_model_path())
 
 
+#: The parameters of the node.
+PARAMETERS = ('model_file', 'max_modes', 'max_frequency_hz')
+
+
+def invalid_parameter(name, value):
+    """Return why ``value`` is not valid for parameter ``name``, or None."""
+    if name == 'max_modes' and not (isinstance(value, int) and value >= 0):
+        return 'max_modes must be an integer >= 0 (0: all)'
+    if name == 'max_frequency_hz' and not (isinstance(value, float) and math.isfinite(value)
+                                           and value >= 0):
+        return 'max_frequency_hz must be a finite number >= 0 (0: no limit)'
+    if name == 'model_file' and not (isinstance(value, str) and value):
+        return 'model_file must be a file name'
+    return None
+
+
 def error_line(exc):
     """Return the one-line message of an exception (core errors carry their own)."""
     if isinstance(exc, DiscusError):
@@ -107,6 +123,10 @@ class ModalServer(Node):
         self.declare_parameter(
             'max_frequency_hz', 0.0,
             ParameterDescriptor(description='Only modes up to this frequency in Hz (0: no limit)'))
+        for name in PARAMETERS:
+            reason = invalid_parameter(name, self.get_parameter(name).value)
+            if reason:
+                raise DiscusError(f'parameter {name}: {reason}')
         # Fails loudly at start (a node without a model is useless); later loads never do.
         self._snapshot = ModalSnapshot(*self._settings({}))
         self._freq_pub = self.create_publisher(Float64MultiArray, 'mode_frequencies',
@@ -135,8 +155,7 @@ class ModalServer(Node):
 
     def _settings(self, changes):
         """Return (model_file, max_modes, max_frequency_hz) with ``changes`` applied."""
-        values = {name: self.get_parameter(name).value
-                  for name in ('model_file', 'max_modes', 'max_frequency_hz')}
+        values = {name: self.get_parameter(name).value for name in PARAMETERS}
         values.update(changes)
         return values['model_file'], values['max_modes'], values['max_frequency_hz']
 
@@ -166,20 +185,11 @@ class ModalServer(Node):
         """Validate parameter changes and load the model they describe."""
         changes = {}
         for p in params:
-            if p.name == 'max_modes':
-                if not isinstance(p.value, int) or p.value < 0:
-                    return SetParametersResult(successful=False,
-                                               reason='max_modes must be an integer >= 0')
-            elif p.name == 'max_frequency_hz':
-                if not isinstance(p.value, float) or not math.isfinite(p.value) or p.value < 0:
-                    return SetParametersResult(
-                        successful=False, reason='max_frequency_hz must be a finite number >= 0')
-            elif p.name == 'model_file':
-                if not isinstance(p.value, str) or not p.value:
-                    return SetParametersResult(successful=False,
-                                               reason='model_file must be a file name')
-            else:
+            if p.name not in PARAMETERS:
                 continue
+            reason = invalid_parameter(p.name, p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
             changes[p.name] = p.value
         if not changes:
             return SetParametersResult(successful=True)

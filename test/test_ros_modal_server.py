@@ -165,3 +165,15 @@ def test_discus_run_subprocess(ros, processes, tmp_path):
     assert answer.message == core_document(path)
     from conftest import stop_process
     assert stop_process(proc) == 0, processes.output(proc)
+
+
+def test_bad_start_exits_with_one_line(processes, tmp_path):
+    bad = tmp_path / 'broken.yaml'
+    bad.write_text('format_version: 1\nname: Broken\nmodules: {}\n')
+    for args, needle in [(['-p', f'model_file:={bad}'], 'broken.yaml'),
+                         (['-p', 'max_modes:=-2'], 'max_modes')]:
+        proc = processes.start('run', 'modal_server', '--ros-args', *args)
+        proc.wait(timeout=60.0)
+        out = processes.output(proc)
+        assert proc.returncode == 2, out
+        assert needle in out and 'Traceback' not in out
