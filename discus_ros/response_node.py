@@ -176,7 +176,13 @@ class ResponseNode(Node):
         # Guards the simulator, the held wrenches and the parameters (the integration thread).
         self._lock = threading.RLock()
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
-        self._install(build_model(*(self._params[n] for n in MODEL_PARAMETERS)))
+        try:
+            loaded = build_model(*(self._params[n] for n in MODEL_PARAMETERS))
+        except DiscusError:
+            raise
+        except Exception as exc:  # noqa: B902 - one line at start, not a traceback
+            raise DiscusError(error_line(exc)) from None
+        self._install(loaded)
         self._pose_pub = self.create_publisher(PoseArray, 'module_poses', 10)
         self._state_pub = self.create_publisher(Float64MultiArray, 'modal_state', 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
