@@ -610,6 +610,37 @@ def small_rotation_quaternions(base, theta, left=None):
 
 # ---------------------------------------------------------------------------- simulator
 
+def _step_table(omega, damping, h, length):
+    r"""
+    Return the discretisation coefficients for the steps h, 2 h, ..., length h.
+
+    Arrays (length, N) like :func:`zoh_discretise`'s, built by composing exact
+    steps (:math:`\Phi_{a+b} = \Phi_b\Phi_a`, :math:`\Gamma_{a+b} = \Phi_b\Gamma_a +
+    \Gamma_b`), doubling the filled part each time.
+    """
+    first = zoh_discretise(omega, damping, h)
+    table = [np.empty((length, len(omega))) for _ in range(6)]
+    for t, c in zip(table, first):
+        t[0] = c
+    a11, a12, a21, a22, g1, g2 = table
+    filled = 1
+    while filled < length:
+        k = min(filled, length - filled)
+        a = filled - 1                       # row of the step filled * h
+        b = slice(0, k)                      # rows of the steps h .. k h
+        r = slice(filled, filled + k)
+        p11, p12, p21, p22, q1, q2 = a11[a], a12[a], a21[a], a22[a], g1[a], g2[a]
+        g1[r] = a11[b] * q1 + a12[b] * q2 + g1[b]
+        g2[r] = a21[b] * q1 + a22[b] * q2 + g2[b]
+        n11 = a11[b] * p11 + a12[b] * p21
+        n12 = a11[b] * p12 + a12[b] * p22
+        n21 = a21[b] * p11 + a22[b] * p21
+        a22[r] = a21[b] * p12 + a22[b] * p22
+        a11[r], a12[r], a21[r] = n11, n12, n21
+        filled += k
+    return a11, a12, a21, a22, g1, g2
+
+
 def _recover(model, maps, x, v, feed):
     """Return the outputs (..., rows): feed + sum of the recovery maps applied to x, z, v."""
     dtype = model.recovery_dtype
@@ -805,9 +836,8 @@ class ResponseSimulator:
         samples = steps // every
         if samples and callback is not None:
             length = min(chunk, samples)
-            offs = h * every * np.arange(1, length + 1)[:, None]
-            a11, a12, a21, a22, g1, g2 = zoh_discretise(m.omega_rad_s[None, :],
-                                                        m.damping[None, :], offs)
+            a11, a12, a21, a22, g1, g2 = _step_table(m.omega_rad_s, m.damping, h * every,
+                                                     length)
             g1 *= u             # the input is constant over the run
             g2 *= u
             # Acceleration rows split into y and y' maps: no element-wise pass over the samples.
