@@ -797,7 +797,7 @@ class ResponseSimulator:
 
     # ------------------------------------------------------------------ batch runs
 
-    def run(self, dt, steps, wrenches=None, every=1, chunk=2048, callback=None, poses=True):
+    def run(self, dt, steps, wrenches=None, every=1, chunk=256, callback=None, poses=True):
         """
         Advance ``steps`` steps of ``dt`` under constant wrenches, vectorised over time.
 
@@ -815,7 +815,7 @@ class ResponseSimulator:
         every : int
             Record every ``every``-th step.
         chunk : int
-            Recorded samples computed at once.
+            Recorded samples computed at once (small enough for the arrays to stay in cache).
         callback : callable, optional
             Called per chunk as ``callback(times, loads, positions, quaternions)``
             with arrays (L,), (L, children, 6), (L, P, 3) and (L, P, 4).
