@@ -197,7 +197,7 @@ def bench_row(station, modes, count, dtype, dt, wrenches):
     t_dict = best(step_dicts, number)
     ivp = modal_ivp_step(model, dt, wrenches)
     t_ivp = best(ivp, max(5, number // 20), repeat=3)
-    size = sum(mat.size for _, mat, _ in model.recovery_maps)
+    size = sum(mat.size for _, mat, _, _ in model.recovery_maps)
     auto = np.float64 if size <= FLOAT64_RECOVERY_LIMIT else np.float32
     label = np.dtype(dtype).name + (' (default)' if np.dtype(auto) == np.dtype(dtype) else '')
     print(f'| {model.mode_count:,} | {label} | {t_build:.2f} | '

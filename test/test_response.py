@@ -670,7 +670,7 @@ def test_float32_recovery_agrees_with_float64(station):
     double = ResponseModel(station)
     single = ResponseModel(station, recovery_dtype=np.float32)
     assert double.recovery_dtype == np.float64
-    assert all(mat.dtype == np.float32 for _, mat, _ in single.recovery_maps)
+    assert all(mat.dtype == np.float32 for _, mat, _, _ in single.recovery_maps)
     a, b = ResponseSimulator(double), ResponseSimulator(single)
     for _ in range(20):
         a.step(0.05, w)

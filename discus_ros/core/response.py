@@ -471,23 +471,44 @@ class ResponseModel:
         self.n_load_rows = n_out
         x_rows = np.vstack([lx, pose_x])
         n_rows = x_rows.shape[0]
-        blocks = [(_compact(x_rows), 'x'), (_compact(aphi), 'z'), (_compact(lv), 'v')]
-        blocks = [(idx, mat, src) for (idx, mat), src in blocks if mat.shape[0]]
+        # Rows that depend on the modules' coordinates only (rigid-interface loads, module and
+        # mount poses) are cheaper through those coordinates when they outnumber them:
+        # rows = P (Q y), Q = the modal rows of the module coordinates (drift removed).
+        n_r = 6 * sysm.n_modules
+        phys = np.vstack([dmat, np.concatenate([np.einsum('pij,pjn->pin', rot, pm[:, :3]),
+                                                pm[:, 3:]], axis=1).reshape(-1, n)])
+        rigid = np.any(phys[:, :n_r] != 0.0, axis=1) & ~np.any(phys[:, n_r:] != 0.0, axis=1)
+        blocks = []
+        if np.count_nonzero(rigid) > n_r:
+            q_map = phi[:n_r].copy()
+            q_map[:, :min(6, n0)] = 0.0
+            rows = np.flatnonzero(rigid)
+            blocks.append((_as_slice(rows), q_map, 'q', phys[rows, :n_r]))
+            x_rows = np.where(rigid[:, None], 0.0, x_rows)
+        for (idx, mat), src in ((_compact(x_rows), 'x'), (_compact(aphi), 'z'),
+                                (_compact(lv), 'v')):
+            if mat.shape[0]:
+                blocks.append((idx, mat, src, None))
         if self.recovery_dtype is None:
-            size = sum(mat.size for _, mat, _ in blocks)
+            size = sum(mat.size for _, mat, _, _ in blocks)
             self.recovery_dtype = np.dtype(np.float64 if size <= FLOAT64_RECOVERY_LIMIT
                                            else np.float32)
         dtype = self.recovery_dtype
-        #: [(rows, map, source)]: output rows += map @ (y, z or y'), source 'x', 'z' or 'v'.
-        self.recovery_maps = [(idx, np.ascontiguousarray(mat, dtype=dtype), src)
-                              for idx, mat, src in blocks]
+        #: [(rows, map, source, post)]: output rows += map @ (y, z or y') for source 'x', 'z'
+        #: or 'v'; for source 'q', rows += post @ (map @ y).
+        self.recovery_maps = [(idx, np.ascontiguousarray(mat, dtype=dtype), src, post)
+                              for idx, mat, src, post in blocks]
         self.load_recovery_maps = []
-        for idx, mat, src in self.recovery_maps:
+        for idx, mat, src, post in self.recovery_maps:
             rows = np.arange(n_rows)[idx]
             keep = rows < n_out
             if keep.any():
-                self.load_recovery_maps.append((_as_slice(rows[keep]),
-                                                np.ascontiguousarray(mat[keep]), src))
+                if post is None:
+                    self.load_recovery_maps.append((_as_slice(rows[keep]),
+                                                    np.ascontiguousarray(mat[keep]), src, None))
+                else:
+                    self.load_recovery_maps.append((_as_slice(rows[keep]), mat, src,
+                                                    np.ascontiguousarray(post[keep])))
         # Per frame: modal input, load feed-through and pose feed-through of its wrench.
         full = np.vstack([b, lw, pose_w])                           # (N + outputs) x 6F
         self.input_maps = np.ascontiguousarray(
@@ -647,17 +668,21 @@ def _recover(model, maps, x, v, feed):
     out = np.empty(x.shape[:-1] + feed.shape)
     out[...] = feed
     vecs = {}
-    for idx, mat, src in maps:
-        vec = vecs.get(src)
+    for idx, mat, src, post in maps:
+        key = 'x' if src == 'q' else src
+        vec = vecs.get(key)
         if vec is None:
-            if src == 'x':
+            if key == 'x':
                 vec = x
-            elif src == 'v':
+            elif key == 'v':
                 vec = v
             else:
                 vec = -(model.omega_squared * x + model.damping * v)
-            vec = vecs[src] = vec.astype(dtype, copy=False)
-        out[..., idx] += vec @ mat.T
+            vec = vecs[key] = vec.astype(dtype, copy=False)
+        if post is None:
+            out[..., idx] += vec @ mat.T
+        else:
+            out[..., idx] += (vec @ mat.T) @ post.T
     return out
 
 
@@ -842,12 +867,15 @@ class ResponseSimulator:
             g2 *= u
             # Acceleration rows split into y and y' maps: no element-wise pass over the samples.
             maps = []
-            for idx, mat, src in (m.recovery_maps if poses else m.load_recovery_maps):
+            for idx, mat, src, post in (m.recovery_maps if poses else m.load_recovery_maps):
+                post_t = None if post is None else np.ascontiguousarray(post.T)
                 if src == 'z':
-                    maps.append((idx, np.ascontiguousarray(-(mat * m.omega_squared).T), 'x'))
-                    maps.append((idx, np.ascontiguousarray(-(mat * m.damping).T), 'v'))
+                    maps.append((idx, np.ascontiguousarray(-(mat * m.omega_squared).T), 'x',
+                                 None))
+                    maps.append((idx, np.ascontiguousarray(-(mat * m.damping).T), 'v', None))
                 else:
-                    maps.append((idx, np.ascontiguousarray(mat.T), src))
+                    maps.append((idx, np.ascontiguousarray(mat.T), 'v' if src == 'v' else 'x',
+                                 post_t))
             base = feed[n:] if poses else feed[n:n + m.n_load_rows]
             dtype = m.recovery_dtype
             t0 = self.time
@@ -864,8 +892,9 @@ class ResponseSimulator:
                 out = np.empty((count, len(base)))
                 out[...] = base
                 xr, vr = xs.astype(dtype, copy=False), vs.astype(dtype, copy=False)
-                for idx, mat_t, src in maps:
-                    out[:, idx] += (xr if src == 'x' else vr) @ mat_t
+                for idx, mat_t, src, post_t in maps:
+                    prod = (xr if src == 'x' else vr) @ mat_t
+                    out[:, idx] += prod if post_t is None else prod @ post_t
                 loads = out[:, :m.n_load_rows].reshape(count, -1, 6)
                 pos = quat = None
                 if poses:
