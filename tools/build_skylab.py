@@ -1,0 +1,396 @@
+#!/usr/bin/env python3
+"""
+Rebuild the Skylab reconstruction: initial model, targets, calibration, comparison table.
+
+Run from the repository root, in the project's virtual environment::
+
+    python tools/build_skylab.py
+
+It writes
+
+* ``docs/skylab_initial.yaml`` -- the model before calibration, built from the
+  paper's data and the assumptions listed in docs/skylab.md;
+* ``docs/skylab_targets.yaml`` -- Table 2 of the paper as calibration targets,
+  with the parameters to fit and their bounds;
+* ``config/skylab.yaml`` -- the calibrated model, produced by exactly::
+
+      discus calibrate docs/skylab_initial.yaml --targets docs/skylab_targets.yaml \\
+          -o config/skylab.yaml
+
+* the comparison table and the derived numbers in docs/skylab.md (between the
+  ``BEGIN GENERATED`` / ``END GENERATED`` markers).
+
+``--no-calibrate`` only writes the initial model and the targets.
+"""
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import yaml
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+G0 = 9.80665        # kgf m s^2 -> kg m^2 (Table 1's "kg-sec^2-m")
+
+# ----------------------------------------------------------------------------- paper data
+
+#: Table 1: mass (kg) and moments of inertia about the interface (kgf m s^2).
+TABLE1 = {
+    'OWS': (58252.0, 36716.0, 345231.0, 347093.0),
+    'ATM': (6212.0, 2994.0, 2923.0, 2126.0),
+    'CSM': (12340.0, 2244.0, 23276.0, 23511.0),
+    'Canister': (2745.0, 407.0, 415.0, 177.0),
+    'ATM_SA': (368.0, 1027.0, 1027.0, 2026.0),
+    'OWS_SA': (876.0, 3547.0, 1423.0, 4941.0),
+}
+
+#: Cantilever frequency ranges given in the paper (Hz).
+RANGES = {'OWS Solar Array': (0.404, 4.811), 'ATM Solar Array': (0.224, 2.696),
+          'Canister': (1.192, 7.730)}
+
+#: Table 2: (first mode, frequencies, description) per group of rows.
+TABLE2 = [
+    (1, [0.217, 0.227, 0.228, 0.232], 'ATM Solar Array Bending'),
+    (5, [0.382, 0.384], 'OWS Solar Array Bending'),
+    (7, [0.532, 0.533], 'OWS Solar Array Twisting'),
+    (9, [0.746, 0.746, 0.770, 0.770], 'OWS Solar Array Bending'),
+    (13, [0.801, 0.836, 0.841, 0.842], 'ATM Solar Array Bending'),
+    (17, [0.958, 0.963, 0.963, 0.963], 'ATM Solar Array Twisting'),
+    (21, [0.983], 'ATM Twisting'),
+    (22, [1.072, 1.086, 1.088, 1.090], 'ATM Solar Array Bending'),
+    (26, [1.095, 1.095, 1.102, 1.102, 1.102, 1.102], 'OWS Solar Array Twisting'),
+    (32, [1.185], 'Canister Rotation'),
+    (33, [1.314, 1.316], 'OWS Solar Array Bending'),
+    (35, [1.356], 'Canister Rotation'),
+    (36, [1.424, 1.485], 'CSM Rotation'),
+    (38, [1.604, 1.616, 1.622, 1.628], 'ATM Solar Array Bending'),
+    (42, [1.923], 'ATM Rotation'),
+    (43, [2.338, 2.341], 'OWS Solar Array Bending'),
+    (45, [2.765], 'ATM Rotation'),
+    (46, [3.008, 3.009, 3.009, 3.010], 'ATM Solar Array Twisting'),
+    (50, [3.687, 3.687], 'OWS Solar Array Bending'),
+    (52, [4.072], 'Canister'),
+    (53, [4.321, 4.326], 'OWS Solar Array Bending'),
+    (55, [4.389], 'Canister Z-Translation'),
+    (56, [4.410, 4.413, 4.471, 4.472], 'OWS Solar Array Bending'),
+    (60, [4.797, 4.797, 4.801, 4.801, 4.811, 4.811], 'OWS Solar Array Twisting'),
+]
+
+
+def table2_rows():
+    """Return [(mode, frequency_hz, description)] for the 65 modes of Table 2."""
+    rows = []
+    for first, freqs, desc in TABLE2:
+        for k, f in enumerate(freqs):
+            rows.append((first + k, f, desc))
+    assert [r[0] for r in rows] == list(range(1, 66))
+    return rows
+
+
+# ----------------------------------------------------------------------------- assumptions
+
+#: Geometry (m), primary frame: x along the main axis towards the MDA and CSM, z towards
+#: the sun (the ATM side), origin at the OWS/AM/MDA centre of mass.
+CSM_PORT_X = 12.0            # MDA axial docking port
+CSM_COM = 3.0                # CSM centre of mass ahead of its docking interface
+ATM_INTERFACE = [8.0, 0.0, 2.5]
+ATM_COM = 1.2                # ATM centre of mass sunward of its interface
+ATM_SA_ROOT_RADIUS = 0.8     # wing roots on the ATM rack, in the ATM x-y plane
+ATM_SA_WIDTH = 2.5           # wing chord (in-plane), m
+ATM_SA_HEIGHT = 3.5          # wing roots sunward of the ATM interface, m
+OWS_RADIUS = 3.3             # OWS cylinder (6.6 m diameter)
+OWS_SA_X = -6.0              # OWS array mounts, middle of the OWS
+
+#: Interface stiffness before calibration, [x, y, z, rx, ry, rz] in N/m and N m/rad.
+ATM_STIFFNESS = [2.0e7, 2.0e7, 2.0e7, 4.0e6, 6.3e6, 1.04e6]
+CSM_STIFFNESS = [3.0e7, 3.0e7, 3.0e7, 4.3e7, 1.3e7, 1.4e7]
+
+#: Canister cantilever (gimbal suspension) modes: label, DOF, frequency (Hz). The lowest and
+#: highest are the paper's range; the others are calibrated or assumed.
+CANISTER_MODES = [('Rotation', 3, 1.192), ('Rotation', 4, 1.36), ('Twisting', 5, 4.07),
+                  ('Z-Translation', 2, 4.39), ('X-Translation', 0, 6.0),
+                  ('Y-Translation', 1, 7.730)]
+
+#: Frequency that the OWS array modes beyond Table 2's 65 are kept above (Hz).
+OWS_SA_EXTRA_HZ = 5.5
+
+
+def kg_m2(kgf_m_s2):
+    """Convert Table 1's kgf m s^2 to kg m^2."""
+    return kgf_m_s2 * G0
+
+
+def rigid(name, key):
+    """Return mass and converted diagonal inertia of Table 1 row ``key``."""
+    m, ixx, iyy, izz = TABLE1[key]
+    return m, [kg_m2(ixx), kg_m2(iyy), kg_m2(izz)]
+
+
+def beam_mass_distribution(key, width=None):
+    """
+    Return (length, mass_per_length, [iyy, izz] per length) reproducing Table 1.
+
+    The beam runs along the appendage x axis from the interface; Table 1 gives its
+    inertia in station axes (see docs/skylab.md for the frames).
+    """
+    m, ixx, iyy, izz = TABLE1[key]
+    ixx, iyy, izz = kg_m2(ixx), kg_m2(iyy), kg_m2(izz)
+    if key == 'ATM_SA':
+        # Wing in the station X-Y plane at 45 deg: Izz = int(x^2 + y^2), Ixx = Iyy =
+        # int(x^2 + y^2) / 2 + int(z^2).
+        z2 = (ixx + iyy - izz) / 2.0
+        y2 = m * width ** 2 / 12.0
+        x2 = izz - y2
+    else:
+        # OWS array along station +-Y (span), chord along X: Ixx = int(y^2 + z^2),
+        # Iyy = int(x^2 + z^2), Izz = int(x^2 + y^2).
+        z2 = (ixx + iyy - izz) / 2.0
+        x2 = ixx - z2          # span (beam x)
+        y2 = iyy - z2          # chord (beam y)
+    length = math.sqrt(3.0 * x2 / m)
+    return length, m / length, [y2 / length, z2 / length]
+
+
+def atm_sa_beam():
+    """Return the beam of one ATM solar array wing (before calibration)."""
+    length, mu, moments = beam_mass_distribution('ATM_SA', ATM_SA_WIDTH)
+    # Section stiffnesses set so that the uniform beam's modes fall near the wing's
+    # Table 2 groups; the calibration then sets each retained mode's frequency.
+    return {
+        'length': length, 'mass_per_length': mu, 'mass_moments_per_length': moments,
+        'EI_in_plane': _ei_for(0.224, length, mu),
+        'EI_out_of_plane': _ei_for(0.82, length, mu),
+        'GJ': _gj_for(0.96, length, moments),
+        'elements': 20,
+        'mode_count': {'in_plane': 2, 'out_of_plane': 2, 'torsion': 2},
+        'labels': {'in_plane': 'Bending', 'out_of_plane': 'Bending'},
+        'damping_ratio': 0.01,
+        'nodes': [{'name': 'mid', 'x': length / 2.0}, {'name': 'tip', 'x': length}],
+    }
+
+
+def ows_sa_beam():
+    """Return the beam of one OWS solar array system (before calibration)."""
+    length, mu, moments = beam_mass_distribution('OWS_SA')
+    return {
+        'length': length, 'mass_per_length': mu, 'mass_moments_per_length': moments,
+        'EI_in_plane': _ei_for(0.404, length, mu),
+        'EI_out_of_plane': _ei_for(0.746, length, mu),
+        'GJ': _gj_for(0.532, length, moments),
+        'elements': 24,
+        'mode_count': {'in_plane': 11, 'out_of_plane': 4, 'torsion': 9},
+        'labels': {'in_plane': 'Bending', 'out_of_plane': 'Bending'},
+        'damping_ratio': 0.01,
+        'nodes': [{'name': 'mid', 'x': length / 2.0}, {'name': 'tip', 'x': length}],
+    }
+
+
+def _ei_for(f1, length, mu):
+    """Return EI of a uniform cantilever with first bending frequency f1 (Hz)."""
+    return (2 * math.pi * f1 / 1.875104 ** 2) ** 2 * mu * length ** 4
+
+
+def _gj_for(f1, length, moments):
+    """Return GJ of a uniform shaft with first torsion frequency f1 (Hz)."""
+    ip = sum(moments)
+    return (2 * math.pi * f1 * 2 * length / math.pi) ** 2 * ip
+
+
+def initial_scales(beam, targets_by_kind, extra_hz=None):
+    """
+    Return the beam's frequency_scale list putting its modes at first-guess values.
+
+    Retained modes of each kind (``in_plane``, ``out_of_plane``, ``torsion``) are given,
+    in frequency order, the values ``targets_by_kind[kind]``; modes beyond the list are
+    kept at or above ``extra_hz`` (their own value if higher).
+    """
+    from discus_ros.core.beam import expand_beam
+    from discus_ros.core.errors import ModelError
+    plain = {k: v for k, v in beam.items() if k != 'labels'}
+    data = expand_beam({'name': 'x', 'beam': dict(plain, frequency_scale=1.0)},
+                       lambda f, m: ModelError(m, 'build_skylab', None, f))
+    kind_of = {'In-Plane Bending': 'in_plane', 'Bending': 'out_of_plane',
+               'Twisting': 'torsion', 'Axial': 'axial'}
+    used = {}
+    scale = []
+    for f, lab in zip(data['modes']['frequencies_hz'], data['modes']['labels']):
+        kind = kind_of[lab]
+        k = used.get(kind, 0)
+        used[kind] = k + 1
+        wanted = targets_by_kind.get(kind, [])
+        if k < len(wanted):
+            scale.append(wanted[k] / f)
+        else:
+            floor = (extra_hz or f) * (1.0 + 0.03 * (k - len(wanted)))
+            scale.append(max(1.0, floor / f))
+    return [float(s) for s in scale]
+
+
+def build_initial():
+    """Return the initial (uncalibrated) Skylab model as a dict."""
+    m_ows, i_ows = rigid('OWS', 'OWS')
+    m_atm, i_atm = rigid('ATM', 'ATM')
+    m_csm, i_csm = rigid('CSM', 'CSM')
+    m_can, i_can = rigid('Canister', 'Canister')
+
+    rows = table2_rows()
+    per = {}
+    for _, f, desc in rows:
+        per.setdefault(desc, []).append(f)
+
+    # ATM wing: one wing's share of each ATM Solar Array group (every fourth value). The
+    # lowest in-plane bending mode is the paper's lowest cantilever frequency.
+    atm_b = per['ATM Solar Array Bending']
+    atm_t = per['ATM Solar Array Twisting']
+    atm_targets = {'in_plane': [RANGES['ATM Solar Array'][0], np.mean(atm_b[12:16])],
+                   'out_of_plane': [np.mean(atm_b[4:8]), np.mean(atm_b[8:12])],
+                   'torsion': [np.mean(atm_t[0:4]), np.mean(atm_t[4:8])]}
+    atm_beam = atm_sa_beam()
+    atm_beam['frequency_scale'] = initial_scales(atm_beam, atm_targets)
+
+    # OWS array system: one system's share of the OWS Solar Array groups (see docs/skylab.md
+    # for the assignment to in-plane and out-of-plane bending); the lowest may not go below
+    # the paper's lowest cantilever frequency.
+    ows_t = per['OWS Solar Array Twisting']
+    ows_b = per['OWS Solar Array Bending']
+    ows_targets = {'in_plane': [RANGES['OWS Solar Array'][0]] + ows_b[2::2],
+                   'out_of_plane': [],
+                   'torsion': ows_t[0::2]}
+    ows_beam = ows_sa_beam()
+    ows_beam['frequency_scale'] = initial_scales(ows_beam, ows_targets, OWS_SA_EXTRA_HZ)
+
+    # Canister: a rigid body on its gimbal suspension, clamped at its centre of mass (the
+    # mount); mass-normalised modes along its principal axes, participation M6 phi.
+    inertia_can = np.diag(i_can)
+    can_part, can_freq, can_lab = [], [], []
+    for label, dof, f in CANISTER_MODES:
+        row = [0.0] * 6
+        diag = [m_can] * 3 + list(np.diag(inertia_can))
+        # 0.9999 of the rigid mass takes part: the remainder (the gimbal ring) moves with the
+        # ATM, which keeps the residual mass strictly positive.
+        row[dof] = math.sqrt(0.9999 * diag[dof])
+        can_part.append(row)
+        can_freq.append(f)
+        can_lab.append(label)
+
+    modules = [
+        {'name': 'OWS', 'group': 'OWS/AM/MDA', 'mass': m_ows, 'center_of_mass': [0.0, 0.0, 0.0],
+         'inertia': i_ows + [0.0, 0.0, 0.0], 'longitudinal_axis': 'x'},
+        {'name': 'ATM', 'group': 'ATM', 'parent': 'OWS', 'mass': m_atm,
+         'center_of_mass': [0.0, 0.0, ATM_COM], 'inertia': i_atm + [0.0, 0.0, 0.0],
+         'longitudinal_axis': 'z',
+         'interface': {'position': ATM_INTERFACE, 'rpy': [0.0, 0.0, 0.0],
+                       'stiffness': ATM_STIFFNESS}},
+        {'name': 'CSM', 'group': 'CSM', 'parent': 'OWS', 'mass': m_csm,
+         'center_of_mass': [CSM_COM, 0.0, 0.0], 'inertia': i_csm + [0.0, 0.0, 0.0],
+         'longitudinal_axis': 'x',
+         'interface': {'position': [CSM_PORT_X, 0.0, 0.0], 'rpy': [0.0, 0.0, 0.0],
+                       'stiffness': CSM_STIFFNESS}},
+    ]
+    appendages = []
+    for k in range(4):
+        yaw = math.pi / 4 + k * math.pi / 2
+        r = ATM_SA_ROOT_RADIUS
+        appendages.append({
+            'name': f'ATM_SA_{k + 1}', 'group': 'ATM Solar Array', 'parent': 'ATM',
+            'mount': {'position': [r * math.cos(yaw), r * math.sin(yaw), ATM_SA_HEIGHT],
+                      'rpy': [0.0, 0.0, yaw]},
+            'beam': dict(atm_beam)})
+    for k, side in enumerate((1.0, -1.0)):
+        appendages.append({
+            'name': f'OWS_SA_{k + 1}', 'group': 'OWS Solar Array', 'parent': 'OWS',
+            'mount': {'position': [OWS_SA_X, side * OWS_RADIUS, 0.0],
+                      'rpy': [0.0, 0.0, side * math.pi / 2]},
+            'beam': dict(ows_beam)})
+    appendages.append({
+        'name': 'Canister', 'group': 'Canister', 'parent': 'ATM',
+        'mount': {'position': [0.0, 0.0, ATM_COM], 'rpy': [0.0, 0.0, 0.0]},
+        'mass': m_can, 'center_of_mass': [0.0, 0.0, 0.0], 'inertia': i_can + [0.0, 0.0, 0.0],
+        'modes': {'frequencies_hz': can_freq, 'participation': can_part, 'labels': can_lab,
+                  'damping_ratios': [0.01] * 6}})
+    return {
+        'format_version': 1,
+        'name': 'Skylab (reconstructed from the DISCUS paper)',
+        'notes': 'Built by tools/build_skylab.py; sources and assumptions in docs/skylab.md.',
+        'modules': modules,
+        'appendages': appendages,
+        'load_points': [
+            {'name': 'csm_docking_port', 'parent': 'OWS', 'position': [CSM_PORT_X, 0.0, 0.0]},
+            {'name': 'atm_interface', 'parent': 'OWS', 'position': ATM_INTERFACE},
+        ],
+    }
+
+
+def build_targets(initial):
+    """Return the targets document: Table 2 and the parameters to fit."""
+    params = [
+        {'name': 'stiffness:ATM:rx', 'bounds': [0.05, 20.0]},
+        {'name': 'stiffness:ATM:ry', 'bounds': [0.05, 20.0]},
+        {'name': 'stiffness:ATM:rz', 'bounds': [0.05, 20.0]},
+        {'name': 'stiffness:CSM:ry', 'bounds': [0.05, 20.0]},
+        {'name': 'stiffness:CSM:rz', 'bounds': [0.05, 20.0]},
+    ]
+    for k in range(2, 7):
+        params.append({'name': f'frequency:ATM Solar Array:{k}', 'bounds': [0.5, 2.0]})
+    for k in (2, 3, 4):
+        params.append({'name': f'frequency:Canister:{k}', 'bounds': [0.5, 2.0]})
+    # OWS array system: the modes that Table 2 sees (the first 16); the first one may not go
+    # below the paper's lowest cantilever frequency (its initial value).
+    from discus_ros.core.model import model_from_dict
+    station = model_from_dict(initial)
+    freqs = station.component('OWS_SA_1').frequencies_hz
+    for k in np.argsort(freqs)[:16]:
+        lo = 1.0 if k == int(np.argmin(freqs)) else 0.5
+        params.append({'name': f'frequency:OWS Solar Array:{k + 1}', 'bounds': [lo, 2.0]})
+    return {
+        'format_version': 1,
+        'name': 'Skylab, Table 2 of the DISCUS paper',
+        'notes': 'Generated by tools/build_skylab.py. Frequencies and descriptions of the 65 '
+                 'lowest elastic modes (Table 2); parameters are scale factors on '
+                 'docs/skylab_initial.yaml.',
+        'pairing': 'description',
+        'modes': [{'mode': m, 'frequency_hz': f, 'description': d}
+                  for m, f, d in table2_rows()],
+        'parameters': params,
+    }
+
+
+def dump(data, path, header):
+    """Write ``data`` as YAML with a comment header."""
+    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=99)
+    with open(path, 'w') as handle:
+        handle.write(header + text)
+
+
+def main(argv=None):
+    """Build the files; return the exit status."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--no-calibrate', action='store_true')
+    args = parser.parse_args(argv)
+    os.chdir(ROOT)
+    initial = build_initial()
+    dump(initial, 'docs/skylab_initial.yaml',
+         '# Skylab before calibration: generated by tools/build_skylab.py (do not edit).\n'
+         '# Sources and assumptions: docs/skylab.md.\n')
+    dump(build_targets(initial), 'docs/skylab_targets.yaml',
+         '# Calibration targets: Table 2 of the DISCUS paper (generated by '
+         'tools/build_skylab.py).\n# Format: docs/skylab.md, "Calibration".\n')
+    if args.no_calibrate:
+        return 0
+    cmd = [sys.executable, '-m', 'discus_ros.cli', 'calibrate', 'docs/skylab_initial.yaml',
+           '--targets', 'docs/skylab_targets.yaml', '-o', 'config/skylab.yaml']
+    rc = subprocess.call(cmd)
+    if rc:
+        return rc
+    from skylab_report import write_report
+    write_report(ROOT)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
