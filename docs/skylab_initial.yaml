@@ -37,7 +37,7 @@ appendages:
   group: ATM Solar Array
   parent: ATM
   mount:
-    position: [0.5656854249492381, 0.565685424949238, 3.5]
+    position: [0.5656854249492381, 0.565685424949238, 3.0]
     rpy: [0.0, 0.0, 0.7853981633974483]
   beam:
     length: 12.665193091011629
@@ -59,7 +59,7 @@ appendages:
   group: ATM Solar Array
   parent: ATM
   mount:
-    position: [-0.565685424949238, 0.5656854249492381, 3.5]
+    position: [-0.565685424949238, 0.5656854249492381, 3.0]
     rpy: [0.0, 0.0, 2.356194490192345]
   beam:
     length: 12.665193091011629
@@ -78,7 +78,7 @@ appendages:
   group: ATM Solar Array
   parent: ATM
   mount:
-    position: [-0.5656854249492381, -0.565685424949238, 3.5]
+    position: [-0.5656854249492381, -0.565685424949238, 3.0]
     rpy: [0.0, 0.0, 3.9269908169872414]
   beam:
     length: 12.665193091011629
@@ -97,7 +97,7 @@ appendages:
   group: ATM Solar Array
   parent: ATM
   mount:
-    position: [0.5656854249492379, -0.5656854249492381, 3.5]
+    position: [0.5656854249492379, -0.5656854249492381, 3.0]
     rpy: [0.0, 0.0, 5.497787143782138]
   beam:
     length: 12.665193091011629

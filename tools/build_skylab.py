@@ -102,7 +102,7 @@ ATM_INTERFACE = [8.0, 0.0, 2.5]
 ATM_COM = 1.2                # ATM centre of mass sunward of its interface
 ATM_SA_ROOT_RADIUS = 0.8     # wing roots on the ATM rack, in the ATM x-y plane
 ATM_SA_WIDTH = 2.5           # wing chord (in-plane), m
-ATM_SA_HEIGHT = 3.5          # wing roots sunward of the ATM interface, m
+ATM_SA_HEIGHT = 3.0          # wing roots sunward of the ATM interface, m
 OWS_RADIUS = 3.3             # OWS cylinder (6.6 m diameter)
 OWS_SA_X = -6.0              # OWS array mounts, middle of the OWS
 

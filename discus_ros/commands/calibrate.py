@@ -9,7 +9,7 @@ def add_arguments(parser):
     parser.add_argument('--targets', '-t', required=True, metavar='FILE',
                         help='targets file: frequencies, pairing, parameters (YAML)')
     parser.add_argument('--params', nargs='+', metavar='NAME',
-                        help='parameters to fit instead of the targets file\'s, e.g. '
+                        help="parameters to fit instead of the targets file's, e.g. "
                              'stiffness:ATM:rz "frequency:ATM Solar Array:2" (bounds from the '
                              'targets file when it names them, else [0.1, 10])')
     parser.add_argument('--output', '-o', required=True, metavar='OUT.yaml',

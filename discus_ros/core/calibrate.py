@@ -150,7 +150,8 @@ def targets_from_dict(data, source='<dict>'):
         raise _bad(source, None, None, 'expected a mapping at the top level')
     for key in data:
         if key not in _TARGET_KEYS:
-            raise _bad(source, None, key, f'unknown key (allowed: {", ".join(sorted(_TARGET_KEYS))})')
+            allowed = ', '.join(sorted(_TARGET_KEYS))
+            raise _bad(source, None, key, f'unknown key (allowed: {allowed})')
     if data.get('format_version', FORMAT_VERSION) != FORMAT_VERSION:
         raise _bad(source, None, 'format_version', f'unsupported version '
                                                    f'{data["format_version"]!r}')
@@ -275,12 +276,13 @@ def resolve_parameters(station, specs, source='<targets>'):
                                               'frequency_scale', 'mass_moments_per_length',
                                               'tip_inertia'})
                 if sub not in numeric:
-                    raise _bad(source, comp, 'name', f"expected beam:NAME:FIELD with FIELD one "
-                                                     f"of {', '.join(numeric)}")
+                    fields = ', '.join(numeric)
+                    raise _bad(source, comp, 'name', 'expected beam:NAME:FIELD with FIELD one '
+                                                     f'of {fields}')
                 for j in members:
                     beam = station.raw['appendages'][j].get('beam')
                     if not isinstance(beam, dict) or beam.get(sub) is None:
-                        raise _bad(source, comp, 'name', f"appendage "
+                        raise _bad(source, comp, 'name', 'appendage '
                                    f"'{station.appendages[j].name}' has no beam.{sub}")
         lo, hi = bounds if bounds is not None else DEFAULT_BOUNDS
         x0 = 1.0 if initial is None else initial
@@ -388,7 +390,7 @@ class _Evaluator:
         return data, station, result
 
     def frequencies(self, values):
-        """Return the lowest elastic frequencies (Hz) only (dense eigenvalues, no shapes)."""
+        """Return only the lowest elastic frequencies in Hz (dense eigenvalues, no shapes)."""
         self.evaluations += 1
         _, station = self.model(values)
         system = assemble(station)

@@ -1,0 +1,119 @@
+"""The packaged Skylab model against the paper's Table 1 and Table 2."""
+
+from discus_ros.core.assembly import assemble
+from discus_ros.core.model import load_model
+from discus_ros.core.modes import solve_modes
+from discus_ros.core.resources import default_model_path
+import numpy as np
+import pytest
+
+G0 = 9.80665   # Table 1's kg-sec^2-m (kgf m s^2) in kg m^2
+
+# Table 1: mass (kg) and Ixx, Iyy, Izz about the interface (kgf m s^2), station axes.
+TABLE1 = {
+    'OWS': (58252, 36716, 345231, 347093),
+    'ATM': (6212, 2994, 2923, 2126),
+    'CSM': (12340, 2244, 23276, 23511),
+    'Canister': (2745, 407, 415, 177),
+    'ATM_SA_1': (368, 1027, 1027, 2026), 'ATM_SA_2': (368, 1027, 1027, 2026),
+    'ATM_SA_3': (368, 1027, 1027, 2026), 'ATM_SA_4': (368, 1027, 1027, 2026),
+    'OWS_SA_1': (876, 3547, 1423, 4941), 'OWS_SA_2': (876, 3547, 1423, 4941),
+}
+
+# Table 2 as (first mode, count, description).
+TABLE2 = [(1, 4, 'ATM Solar Array Bending'), (5, 2, 'OWS Solar Array Bending'),
+          (7, 2, 'OWS Solar Array Twisting'), (9, 4, 'OWS Solar Array Bending'),
+          (13, 4, 'ATM Solar Array Bending'), (17, 4, 'ATM Solar Array Twisting'),
+          (21, 1, 'ATM Twisting'), (22, 4, 'ATM Solar Array Bending'),
+          (26, 6, 'OWS Solar Array Twisting'), (32, 1, 'Canister Rotation'),
+          (33, 2, 'OWS Solar Array Bending'), (35, 1, 'Canister Rotation'),
+          (36, 2, 'CSM Rotation'), (38, 4, 'ATM Solar Array Bending'), (42, 1, 'ATM Rotation'),
+          (43, 2, 'OWS Solar Array Bending'), (45, 1, 'ATM Rotation'),
+          (46, 4, 'ATM Solar Array Twisting'), (50, 2, 'OWS Solar Array Bending'),
+          (52, 1, 'Canister'), (53, 2, 'OWS Solar Array Bending'),
+          (55, 1, 'Canister Z-Translation'), (56, 4, 'OWS Solar Array Bending'),
+          (60, 6, 'OWS Solar Array Twisting')]
+# Documented in docs/skylab.md: modes 9 and 13 swap descriptions.
+SWAPPED = {9, 13}
+
+
+@pytest.fixture(scope='module')
+def skylab():
+    path = default_model_path()
+    assert path.name == 'skylab.yaml'
+    station = load_model(path)
+    return station, solve_modes(station, count=65)
+
+
+def test_dof_breakdown(skylab):
+    station, result = skylab
+    assert station.dof == 96 and result.system.dof == 96
+    assert result.rigid_body_modes == 6
+    assert [m.name for m in station.modules] == ['OWS', 'ATM', 'CSM']
+    counts = {a.name: a.mode_count for a in station.appendages}
+    assert counts == {'ATM_SA_1': 6, 'ATM_SA_2': 6, 'ATM_SA_3': 6, 'ATM_SA_4': 6,
+                      'OWS_SA_1': 24, 'OWS_SA_2': 24, 'Canister': 6}
+    groups = {c.name: c.group for c in station.modules + station.appendages}
+    assert groups['OWS'] == 'OWS/AM/MDA' and groups['ATM_SA_3'] == 'ATM Solar Array'
+    assert groups['OWS_SA_2'] == 'OWS Solar Array' and groups['Canister'] == 'Canister'
+
+
+def test_table1_masses_and_converted_inertias(skylab):
+    station, result = skylab
+    system = assemble(station)
+    index = {m.name: i for i, m in enumerate(station.modules)}
+    for name, (mass, ixx, iyy, izz) in TABLE1.items():
+        comp = station.component(name)
+        assert comp.mass == pytest.approx(mass, rel=1e-9), name
+        if name in index:
+            rot = system.rotation[index[name]]
+        else:
+            rot = system.rotation[index[comp.parent]] @ comp.mount_rotation
+        # Inertia about the interface (module frame origin / mount), in station axes.
+        inertia = rot @ comp.inertia @ rot.T
+        np.testing.assert_allclose(np.diag(inertia), np.array([ixx, iyy, izz]) * G0,
+                                   rtol=2e-4, err_msg=name)
+    # The primary's centre of mass is its frame origin (inertia about the centre of mass).
+    assert np.allclose(station.primary.center_of_mass, 0.0)
+    assert sum(TABLE1[n][0] for n in TABLE1) == pytest.approx(station.total_mass)
+
+
+def test_table2_group_structure(skylab):
+    _, result = skylab
+    paper = {}
+    for first, count, desc in TABLE2:
+        for mode in range(first, first + count):
+            paper[mode] = desc
+    assert sorted(paper) == list(range(1, 66))
+    ours = {d.mode: d for d in result.descriptions()}
+    differ = {m for m, desc in paper.items()
+              if desc not in (ours[m].description, ours[m].dominant)}
+    assert differ <= SWAPPED, sorted(differ)
+    # Same number of modes of each description, and of each group, in the 65.
+    for desc in set(paper.values()) - {'Canister'}:
+        n_paper = sum(1 for d in paper.values() if d == desc)
+        assert sum(1 for d in ours.values() if d.description == desc) == n_paper, desc
+    for group in ('ATM Solar Array', 'OWS Solar Array', 'Canister', 'ATM', 'CSM'):
+        n_paper = sum(1 for d in paper.values() if d == group or (
+            d.startswith(group + ' ') and not d.startswith(group + ' Solar')))
+        assert sum(1 for d in ours.values() if d.dominant == group) == n_paper, group
+    # Headline modes of the paper: 21 ATM Twisting at 0.983 Hz, 36-37 CSM.
+    assert ours[21].description == 'ATM Twisting'
+    assert ours[21].frequency_hz == pytest.approx(0.983, rel=0.03)
+    assert ours[36].description == ours[37].description == 'CSM Rotation'
+    assert ours[55].description == 'Canister Z-Translation'
+
+
+def test_system_below_cantilever_only_on_the_elastic_support(skylab):
+    station, result = skylab
+    atm_sa = min(min(a.frequencies_hz) for a in station.appendages
+                 if a.group == 'ATM Solar Array')
+    ows_sa = min(min(a.frequencies_hz) for a in station.appendages
+                 if a.group == 'OWS Solar Array')
+    assert atm_sa == pytest.approx(0.224) and ows_sa == pytest.approx(0.404)
+    # ATM arrays sit on the elastically mounted ATM: mode 1 may (and does) fall below.
+    assert result.frequencies_hz[0] < atm_sa
+    # OWS arrays sit on the free primary: their modes cannot go below their cantilever value.
+    ows_modes = [d.frequency_hz for d in result.descriptions()
+                 if d.dominant == 'OWS Solar Array']
+    assert min(ows_modes) >= ows_sa
