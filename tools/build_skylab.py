@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""
+r"""
 Rebuild the Skylab reconstruction: initial model, targets, calibration, comparison table.
 
 Run from the repository root, in the project's virtual environment::

@@ -57,7 +57,7 @@ def summary_markdown(rows):
         if r[6]:
             groups[key][1] += 1
     outside = [r for r in rows if abs(r[3]) > 3.0]
-    lines = [f'- Descriptions: {same} of {len(rows)} modes carry the paper\'s description '
+    lines = [f"- Descriptions: {same} of {len(rows)} modes carry the paper's description "
              '(a paper description that names only a group, mode 52 "Canister", matches any '
              'mode of that group).',
              f'- Frequencies: RMS difference {np.sqrt(np.mean(diffs ** 2)):.2f} %, largest '
@@ -65,8 +65,8 @@ def summary_markdown(rows):
              f'{rows[int(np.argmax(np.abs(diffs)))][0]}); {len(rows) - len(outside)} of '
              f'{len(rows)} modes within 3 %.']
     if outside:
-        lines.append('- Outside 3 %: ' + ', '.join(f'mode {r[0]} ({r[3]:+.1f} %)'
-                                                     for r in outside) + '.')
+        listed = ', '.join(f'mode {r[0]} ({r[3]:+.1f} %)' for r in outside)
+        lines.append(f'- Outside 3 %: {listed}.')
     lines.append('- Modes per paper description (paper / ours with that description): ' +
                  '; '.join(f'{k} {v[0]}/{v[1]}' for k, v in groups.items()) + '.')
     return '\n'.join(lines)
@@ -116,9 +116,9 @@ def checks_markdown(root):
     lines = [
         f'- With the OWS/AM/MDA held fixed, the model has {n_below} modes below the lowest OWS '
         f'array cantilever frequency {lowest_ows:.3f} Hz (held modes 1-6: '
-        + ', '.join(f'{f:.3f}' for f in held[:6]) + ' Hz); the free station\'s elastic modes '
+        + ', '.join(f'{f:.3f}' for f in held[:6]) + " Hz); the free station's elastic modes "
         f'5 and 6 are {free[4]:.3f} and {free[5]:.3f} Hz.',
-        f'- Rank of the four ATM wings\' second-twisting reactions on the ATM: {rank} (of 4), '
+        f"- Rank of the four ATM wings' second-twisting reactions on the ATM: {rank} (of 4), "
         f'so at least {4 - rank} combination(s) of the four modes leave the ATM at rest and '
         'stay exactly at the cantilever frequency.',
         f'- OWS array cantilever modes at or below 4.811 Hz in the model: {n_ows_le} of 48 '
@@ -144,7 +144,8 @@ def write_report(root=ROOT):
         text = handle.read()
     text = replace_block(text, 'table', table_markdown(rows))
     text = replace_block(text, 'summary', summary_markdown(rows))
-    text = replace_block(text, 'modes', '```\n$ discus modes\n' + modes_head(result) + '\n...\n```')
+    block = '```\n$ discus modes\n' + modes_head(result) + '\n...\n```'
+    text = replace_block(text, 'modes', block)
     text = replace_block(text, 'masses', model_facts(root))
     text = replace_block(text, 'checks', checks_markdown(root))
     with open(path, 'w') as handle:
