@@ -429,3 +429,26 @@ def test_no_matplotlib_in_scene_core_or_command_parser():
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_documented_skylab_geometry_fits_the_packaged_model():
+    """The geometry of docs/pictures.md loads with config/skylab.yaml and meets at the ports."""
+    with open(os.path.join(ROOT, 'docs', 'pictures.md')) as handle:
+        text = handle.read()
+    start = text.index('```yaml\n# key: component name') + len('```yaml\n')
+    geometry = yaml.safe_load(text[start:text.index('\n```\n', start)])
+    with open(os.path.join(ROOT, 'config', 'skylab.yaml'), 'rb') as handle:
+        data = yaml.load(handle, Loader=_yaml_loader())
+    names = [c['name'] for c in data['modules'] + data['appendages']]
+    assert sorted(geometry) == sorted(names)
+    for comp in data['modules'] + data['appendages']:
+        comp['geometry'] = geometry[comp['name']]
+    scene = Scene(model_from_dict(data, 'skylab.yaml'))
+    for body in scene.bodies:
+        assert np.all(np.isfinite(body.points)) and body.shape != 'stick'
+    ows = np.vstack([b.points for b in scene.bodies if b.component == 'OWS'])
+    csm = np.vstack([b.points for b in scene.bodies if b.component == 'CSM'])
+    # The MDA ends at the CSM docking port (x = 12 m), where the CSM begins.
+    assert np.isclose(ows[:, 0].max(), 12.0) and np.isclose(csm[:, 0].min(), 12.0)
+    # OWS 6.6 m in diameter, about 14.7 m long plus the AM and MDA.
+    assert np.isclose(ows[:, 1].max() - ows[:, 1].min(), 6.6)
