@@ -13,7 +13,7 @@ import copy
 
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
-from discus_ros.core.resources import default_model_path
+from discus_ros.core.resources import config_file, default_model_path
 from fe_reference import (AbsoluteStation, inertia_components, inertia_matrix, matrix_rpy,
                           random_station, rpy_matrix)
 import numpy as np
@@ -295,7 +295,7 @@ def test_sparse_finds_a_huge_multiplicity():
 
 def test_sparse_returns_every_mode_of_a_small_model():
     # Asking the sparse path for all elastic modes must return all of them, as dense does.
-    station = load_model(default_model_path())
+    station = load_model(config_file('example_station.yaml'))
     dense = solve_modes(station, method='dense')
     for count in (None, dense.count, dense.count + 5):
         sparse = solve_modes(station, count=count, method='sparse')
