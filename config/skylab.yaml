@@ -10,6 +10,27 @@ modules:
   center_of_mass: [0.0, 0.0, 0.0]
   inertia: [360060.9614, 3385559.58615, 3403819.5684499997, 0.0, 0.0, 0.0]
   longitudinal_axis: x
+  geometry:
+  - type: cylinder
+    radius: 3.3
+    length: 14.7
+    axis: x
+    position: [-6.0, 0.0, 0.0]
+  - type: cylinder
+    radius: 3.3
+    length: 1.2
+    axis: x
+    position: [1.95, 0.0, 0.0]
+  - type: cylinder
+    radius: 1.52
+    length: 4.2
+    axis: x
+    position: [4.65, 0.0, 0.0]
+  - type: cylinder
+    radius: 1.52
+    length: 5.25
+    axis: x
+    position: [9.375, 0.0, 0.0]
 - name: ATM
   group: ATM
   parent: OWS
@@ -17,6 +38,12 @@ modules:
   center_of_mass: [0.0, 0.0, 1.2]
   inertia: [29361.110099999998, 28664.837949999997, 20848.937899999997, 0.0, 0.0, 0.0]
   longitudinal_axis: z
+  geometry:
+  - type: cylinder
+    radius: 1.7
+    length: 2.4
+    axis: z
+    position: [0.0, 0.0, 1.6]
   interface:
     position: &id009 [8.0, 0.0, 2.5]
     rpy: [0.0, 0.0, 0.0]
@@ -28,6 +55,22 @@ modules:
   center_of_mass: [3.0, 0.0, 0.0]
   inertia: [22006.1226, 228259.58539999998, 230564.14815, 0.0, 0.0, 0.0]
   longitudinal_axis: x
+  geometry:
+  - type: cylinder
+    radius: 1.3
+    length: 3.2
+    axis: x
+    position: [1.6, 0.0, 0.0]
+  - type: cylinder
+    radius: 1.95
+    length: 7.5
+    axis: x
+    position: [6.95, 0.0, 0.0]
+  - type: cylinder
+    radius: 1.0
+    length: 1.0
+    axis: x
+    position: [11.2, 0.0, 0.0]
   interface:
     position: [12.0, 0.0, 0.0]
     rpy: [0.0, 0.0, 0.0]
@@ -39,6 +82,13 @@ appendages:
   mount:
     position: [0.5656854249492381, 0.565685424949238, 3.0]
     rpy: [0.0, 0.0, 0.7853981633974483]
+  geometry:
+    type: panel
+    outline:
+    - [0.0, -1.25, 0.0]
+    - [12.665193091011629, -1.25, 0.0]
+    - [12.665193091011629, 1.25, 0.0]
+    - [0.0, 1.25, 0.0]
   beam:
     length: 12.665193091011629
     mass_per_length: 29.056011807760452
@@ -61,6 +111,13 @@ appendages:
   mount:
     position: [-0.565685424949238, 0.5656854249492381, 3.0]
     rpy: [0.0, 0.0, 2.356194490192345]
+  geometry:
+    type: panel
+    outline:
+    - [0.0, -1.25, 0.0]
+    - [12.665193091011629, -1.25, 0.0]
+    - [12.665193091011629, 1.25, 0.0]
+    - [0.0, 1.25, 0.0]
   beam:
     length: 12.665193091011629
     mass_per_length: 29.056011807760452
@@ -81,6 +138,13 @@ appendages:
   mount:
     position: [-0.5656854249492381, -0.565685424949238, 3.0]
     rpy: [0.0, 0.0, 3.9269908169872414]
+  geometry:
+    type: panel
+    outline:
+    - [0.0, -1.25, 0.0]
+    - [12.665193091011629, -1.25, 0.0]
+    - [12.665193091011629, 1.25, 0.0]
+    - [0.0, 1.25, 0.0]
   beam:
     length: 12.665193091011629
     mass_per_length: 29.056011807760452
@@ -101,6 +165,13 @@ appendages:
   mount:
     position: [0.5656854249492379, -0.5656854249492381, 3.0]
     rpy: [0.0, 0.0, 5.497787143782138]
+  geometry:
+    type: panel
+    outline:
+    - [0.0, -1.25, 0.0]
+    - [12.665193091011629, -1.25, 0.0]
+    - [12.665193091011629, 1.25, 0.0]
+    - [0.0, 1.25, 0.0]
   beam:
     length: 12.665193091011629
     mass_per_length: 29.056011807760452
@@ -121,6 +192,13 @@ appendages:
   mount:
     position: [-6.0, 3.3, 0.0]
     rpy: [0.0, 0.0, 1.5707963267948966]
+  geometry:
+    type: panel
+    outline:
+    - [0.0, -4.5, 0.0]
+    - [10.892059305178897, -4.5, 0.0]
+    - [10.892059305178897, 4.5, 0.0]
+    - [0.0, 4.5, 0.0]
   beam:
     length: 10.892059305178897
     mass_per_length: 80.42556283029825
@@ -146,6 +224,13 @@ appendages:
   mount:
     position: [-6.0, -3.3, 0.0]
     rpy: [0.0, 0.0, -1.5707963267948966]
+  geometry:
+    type: panel
+    outline:
+    - [0.0, -4.5, 0.0]
+    - [10.892059305178897, -4.5, 0.0]
+    - [10.892059305178897, 4.5, 0.0]
+    - [0.0, 4.5, 0.0]
   beam:
     length: 10.892059305178897
     mass_per_length: 80.42556283029825
@@ -172,6 +257,12 @@ appendages:
   mass: 2745.0
   center_of_mass: [0.0, 0.0, 0.0]
   inertia: [3991.30655, 4069.7597499999997, 1735.77705, 0.0, 0.0, 0.0]
+  geometry:
+    type: cylinder
+    radius: 1.05
+    length: 3.6
+    axis: z
+    position: [0.0, 0.0, 0.3]
   modes:
     frequencies_hz: [1.192, 1.378164136625724, 3.901902040236723, 4.466334123639375, 6.0, 7.73]
     participation:
@@ -183,6 +274,25 @@ appendages:
     - [0.0, 52.39012788684525, 0.0, 0.0, 0.0, 0.0]
     labels: [Rotation, Rotation, Twisting, Z-Translation, X-Translation, Y-Translation]
     damping_ratios: [0.01, 0.01, 0.01, 0.01, 0.01, 0.01]
+  nodes:
+  - name: center
+    position: [0.0, 0.0, 0.0]
+    shapes:
+    - [0.0, 0.0, 0.0, 0.015827806848101027, 0.0, 0.0]
+    - [0.0, 0.0, 0.0, 0.0, 0.015674507285403008, 0.0]
+    - [0.0, 0.0, 0.0, 0.0, 0.0, 0.024001109218207205]
+    - [0.0, 0.0, 0.01908565678937896, 0.0, 0.0, 0.0]
+    - [0.01908565678937896, 0.0, 0.0, 0.0, 0.0, 0.0]
+    - [0.0, 0.01908565678937896, 0.0, 0.0, 0.0, 0.0]
+  - name: top
+    position: [0.0, 0.0, 1.8]
+    shapes:
+    - [0.0, -0.02849005232658185, 0.0, 0.015827806848101027, 0.0, 0.0]
+    - [0.028214113113725414, 0.0, 0.0, 0.0, 0.015674507285403008, 0.0]
+    - [0.0, 0.0, 0.0, 0.0, 0.0, 0.024001109218207205]
+    - [0.0, 0.0, 0.01908565678937896, 0.0, 0.0, 0.0]
+    - [0.01908565678937896, 0.0, 0.0, 0.0, 0.0, 0.0]
+    - [0.0, 0.01908565678937896, 0.0, 0.0, 0.0, 0.0]
 load_points:
 - name: csm_docking_port
   parent: OWS

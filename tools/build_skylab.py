@@ -105,6 +105,7 @@ ATM_SA_WIDTH = 2.5           # wing chord (in-plane), m
 ATM_SA_HEIGHT = 3.0          # wing roots sunward of the ATM interface, m
 OWS_RADIUS = 3.3             # OWS cylinder (6.6 m diameter)
 OWS_SA_X = -6.0              # OWS array mounts, middle of the OWS
+OWS_SA_PANEL_WIDTH = 9.0     # OWS array system drawn 9 m wide (drawing only)
 
 #: Interface stiffness before calibration, [x, y, z, rx, ry, rz] in N/m and N m/rad.
 ATM_STIFFNESS = [2.0e7, 2.0e7, 2.0e7, 4.0e6, 6.3e6, 1.04e6]
@@ -118,6 +119,34 @@ CANISTER_MODES = [('Rotation', 3, 1.192), ('Rotation', 4, 1.36), ('Twisting', 5,
 
 #: Frequency that the OWS array modes beyond Table 2's 65 are kept above (Hz).
 OWS_SA_EXTRA_HZ = 5.5
+
+
+#: Drawing geometry (docs/pictures.md, "Skylab drawing geometry"), component frames, m. Used
+#: only for pictures; it does not enter the mass, stiffness or modes.
+def _cyl(radius, length, axis, position):
+    """Return a cylinder geometry entry."""
+    return {'type': 'cylinder', 'radius': radius, 'length': length, 'axis': axis,
+            'position': position}
+
+
+def _panel(length, width):
+    """Return a rectangular panel along the appendage x axis, centred on it."""
+    h = width / 2.0
+    return {'type': 'panel', 'outline': [[0.0, -h, 0.0], [length, -h, 0.0], [length, h, 0.0],
+                                         [0.0, h, 0.0]]}
+
+
+GEOMETRY = {
+    'OWS': [_cyl(3.3, 14.7, 'x', [-6.0, 0.0, 0.0]),       # OWS
+            _cyl(3.3, 1.2, 'x', [1.95, 0.0, 0.0]),        # IU, FAS
+            _cyl(1.52, 4.2, 'x', [4.65, 0.0, 0.0]),       # AM
+            _cyl(1.52, 5.25, 'x', [9.375, 0.0, 0.0])],    # MDA
+    'ATM': [_cyl(1.7, 2.4, 'z', [0.0, 0.0, 1.6])],        # rack
+    'CSM': [_cyl(1.3, 3.2, 'x', [1.6, 0.0, 0.0]),         # CM
+            _cyl(1.95, 7.5, 'x', [6.95, 0.0, 0.0]),       # SM
+            _cyl(1.0, 1.0, 'x', [11.2, 0.0, 0.0])],       # bell
+    'Canister': _cyl(1.05, 3.6, 'z', [0.0, 0.0, 0.3]),
+}
 
 
 def kg_m2(kgf_m_s2):
@@ -277,18 +306,30 @@ def build_initial():
         can_part.append(row)
         can_freq.append(f)
         can_lab.append(label)
+    # Drawing nodes: the shapes of the canister's rigid motion on its suspension at its centre
+    # (the mount point, which frees the root) and at its top (docs/pictures.md).
+    diag = np.array([m_can] * 3 + list(i_can))
+    can_nodes = []
+    for node, x in (('center', [0.0, 0.0, 0.0]), ('top', [0.0, 0.0, 1.8])):
+        shapes = []
+        for row in can_part:
+            phi = np.array(row) / diag               # [t, r] of mode n at the mount
+            t, r = phi[:3], phi[3:]
+            shapes.append([float(v) for v in np.concatenate([t + np.cross(r, x), r])])
+        can_nodes.append({'name': node, 'position': x, 'shapes': shapes})
 
     modules = [
         {'name': 'OWS', 'group': 'OWS/AM/MDA', 'mass': m_ows, 'center_of_mass': [0.0, 0.0, 0.0],
-         'inertia': i_ows + [0.0, 0.0, 0.0], 'longitudinal_axis': 'x'},
+         'inertia': i_ows + [0.0, 0.0, 0.0], 'longitudinal_axis': 'x',
+         'geometry': GEOMETRY['OWS']},
         {'name': 'ATM', 'group': 'ATM', 'parent': 'OWS', 'mass': m_atm,
          'center_of_mass': [0.0, 0.0, ATM_COM], 'inertia': i_atm + [0.0, 0.0, 0.0],
-         'longitudinal_axis': 'z',
+         'longitudinal_axis': 'z', 'geometry': GEOMETRY['ATM'],
          'interface': {'position': ATM_INTERFACE, 'rpy': [0.0, 0.0, 0.0],
                        'stiffness': ATM_STIFFNESS}},
         {'name': 'CSM', 'group': 'CSM', 'parent': 'OWS', 'mass': m_csm,
          'center_of_mass': [CSM_COM, 0.0, 0.0], 'inertia': i_csm + [0.0, 0.0, 0.0],
-         'longitudinal_axis': 'x',
+         'longitudinal_axis': 'x', 'geometry': GEOMETRY['CSM'],
          'interface': {'position': [CSM_PORT_X, 0.0, 0.0], 'rpy': [0.0, 0.0, 0.0],
                        'stiffness': CSM_STIFFNESS}},
     ]
@@ -300,19 +341,23 @@ def build_initial():
             'name': f'ATM_SA_{k + 1}', 'group': 'ATM Solar Array', 'parent': 'ATM',
             'mount': {'position': [r * math.cos(yaw), r * math.sin(yaw), ATM_SA_HEIGHT],
                       'rpy': [0.0, 0.0, yaw]},
+            'geometry': _panel(atm_beam['length'], ATM_SA_WIDTH),
             'beam': dict(atm_beam)})
     for k, side in enumerate((1.0, -1.0)):
         appendages.append({
             'name': f'OWS_SA_{k + 1}', 'group': 'OWS Solar Array', 'parent': 'OWS',
             'mount': {'position': [OWS_SA_X, side * OWS_RADIUS, 0.0],
                       'rpy': [0.0, 0.0, side * math.pi / 2]},
+            'geometry': _panel(ows_beam['length'], OWS_SA_PANEL_WIDTH),
             'beam': dict(ows_beam)})
     appendages.append({
         'name': 'Canister', 'group': 'Canister', 'parent': 'ATM',
         'mount': {'position': [0.0, 0.0, ATM_COM], 'rpy': [0.0, 0.0, 0.0]},
         'mass': m_can, 'center_of_mass': [0.0, 0.0, 0.0], 'inertia': i_can + [0.0, 0.0, 0.0],
+        'geometry': GEOMETRY['Canister'],
         'modes': {'frequencies_hz': can_freq, 'participation': can_part, 'labels': can_lab,
-                  'damping_ratios': [0.01] * 6}})
+                  'damping_ratios': [0.01] * 6},
+        'nodes': can_nodes})
     return {
         'format_version': 1,
         'name': 'Skylab (reconstructed from the DISCUS paper)',
