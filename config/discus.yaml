@@ -6,6 +6,10 @@
   ros__parameters:
     max_modes: 0               # elastic modes computed (0: all)
     max_frequency_hz: 0.0      # cut-off in Hz (0: none)
+    animate_mode: 0            # elastic mode animated on mode_markers (from 1; 0: off)
+    animation_rate_hz: 10.0    # rate of mode_markers (Hz)
+    animation_period_s: 2.0    # one oscillation cycle shown over this time (s)
+    animation_scale: 0.0       # magnification of the mode shape (0: automatic)
 
 /**/modal_response:
   ros__parameters:
@@ -17,3 +21,5 @@
     residual_correction: true  # static contribution of the truncated modes in the loads
     wrench_timeout_s: 1.0      # a wrench older than this stops acting (s)
     max_stamp_lead_s: 1.0      # wrenches stamped further ahead than this are dropped (s)
+    marker_rate_hz: 10.0       # rate of deformation_markers (Hz; 0: off)
+    deformation_scale: 100.0   # magnification of the drawn elastic deformation

@@ -9,6 +9,10 @@ Node parameters
     ``max_modes`` (int, 0 = all), ``max_frequency_hz`` (double, 0 = no limit).
     Changing any of them at run time loads the new model, or rejects the
     change with the one-line error and keeps the old one.
+    Animation (RViz): ``animate_mode`` (int, 0 = off, elastic modes numbered
+    from 1), ``animation_rate_hz`` (double, 10), ``animation_period_s``
+    (double, 2: one oscillation cycle shown over this time, whatever the
+    mode's frequency), ``animation_scale`` (double, 0 = automatic).
 Services (std_srvs/srv/Trigger)
     ``get_modes``: ``message`` is the JSON document of ``discus modes --json``.
     ``reload_model``: re-read ``model_file``; on error the old model stays in
@@ -16,7 +20,15 @@ Services (std_srvs/srv/Trigger)
 Topics (reliable, transient local, depth 1: late joiners get the last value)
     ``mode_frequencies``, ``mode_shapes`` (std_msgs/Float64MultiArray, layouts
     in :mod:`discus_ros.ros_convert`), republished on every (re)load;
+    ``station_markers`` (visualization_msgs/MarkerArray): the undeformed
+    station, namespaces ``station/<component>`` and ``station/frames``;
     ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz).
+Topic ``mode_markers`` (MarkerArray, reliable, volatile, depth 1)
+    While ``animate_mode`` is N > 0: the shape of mode N, ``phi_N sin(2 pi t /
+    animation_period_s)`` magnified by ``animation_scale``, at
+    ``animation_rate_hz``, namespaces ``mode/<component>`` and ``mode/frames``;
+    a DELETEALL marker when the animation stops. Every marker is in the frame
+    of the primary module (its name).
 
 A loaded model is one immutable snapshot (result, JSON, messages) swapped in
 by a single reference assignment, so a service call never sees half of it.
@@ -26,7 +38,9 @@ import json
 import math
 import sys
 import threading
+import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros import ros_convert
 from discus_ros.core.errors import DiscusError
@@ -39,6 +53,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 #: QoS of the latched topics: late subscribers get the last message.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -51,8 +66,22 @@ def default_model_file():
     return str(default_model_path())
 
 
-#: The parameters of the node.
+#: QoS of the animated mode: the latest shape only, nothing kept for late joiners.
+ANIMATION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
+
+
+#: The parameters of the node that define the model.
 PARAMETERS = ('model_file', 'max_modes', 'max_frequency_hz')
+#: The animation parameters (default, description).
+ANIMATION_PARAMETERS = {
+    'animate_mode': (0, 'Elastic mode (numbered from 1) animated on mode_markers (0: off)'),
+    'animation_rate_hz': (10.0, 'Rate of the mode_markers animation (Hz)'),
+    'animation_period_s': (2.0, 'One oscillation cycle of the animated mode is shown over this '
+                                'time (s), whatever its frequency'),
+    'animation_scale': (0.0, 'Magnification of the mass-normalised mode shape (0: automatic, '
+                             'largest displacement 12 % of the station size)'),
+}
 
 
 def invalid_parameter(name, value):
@@ -64,6 +93,25 @@ def invalid_parameter(name, value):
         return 'max_frequency_hz must be a finite number >= 0 (0: no limit)'
     if name == 'model_file' and not (isinstance(value, str) and value):
         return 'model_file must be a file name'
+    finite = isinstance(value, float) and math.isfinite(value)
+    if name == 'animate_mode' and not (isinstance(value, int) and not isinstance(value, bool)
+                                       and value >= 0):
+        return 'animate_mode must be an integer >= 0 (0: off; elastic modes from 1)'
+    if name == 'animation_rate_hz' and not (finite and 0 < value <= 100):
+        return 'animation_rate_hz must be a number in (0, 100]'
+    if name == 'animation_period_s' and not (finite and value > 0):
+        return 'animation_period_s must be a finite number > 0'
+    if name == 'animation_scale' and not (finite and value >= 0):
+        return 'animation_scale must be a finite number >= 0 (0: automatic)'
+    return None
+
+
+def mode_out_of_range(mode, snapshot):
+    """Return why ``animate_mode`` = ``mode`` does not fit ``snapshot``, or None."""
+    count = snapshot.result.count
+    if mode > count:
+        return (f'animate_mode {mode}: out of range, {snapshot.model_file} has {count} elastic '
+                f'modes (numbered 1 to {count}; 0: off)')
     return None
 
 
@@ -94,6 +142,7 @@ class ModalSnapshot:
     def __init__(self, model_file, max_modes, max_frequency_hz):
         from discus_ros.core.model import load_model
         from discus_ros.core.modes import solve_modes
+        from discus_ros.scene import marker_data, Scene
         station = load_model(model_file)
         self.model_file = model_file
         self.result = solve_modes(station, count=max_modes or None,
@@ -102,6 +151,20 @@ class ModalSnapshot:
         self.json = json.dumps(self.result.to_dict(), indent=2)
         self.frequencies_msg = ros_convert.frequencies_message(self.result.frequencies_hz)
         self.shapes_msg = ros_convert.shapes_message(self.result.shapes)
+        # Markers: zero stamp (RViz takes the latest transform), so the latched message stays
+        # valid; the DELETEALL first clears a previous model's components.
+        self.scene = Scene(self.result.system)
+        self.station_markers_msg = ros_convert.marker_array_message(
+            marker_data(self.scene), Time(), delete_all=True)
+        self._auto_scales = {}
+
+    def mode_scale(self, mode):
+        """Return the automatic magnification of elastic mode ``mode`` (from 1), cached."""
+        scale = self._auto_scales.get(mode)
+        if scale is None:
+            scale = self._auto_scales[mode] = self.scene.auto_scale(
+                self.result.shapes[:, mode - 1])
+        return scale
 
 
 class ModalServer(Node):
@@ -123,15 +186,31 @@ class ModalServer(Node):
         self.declare_parameter(
             'max_frequency_hz', 0.0,
             ParameterDescriptor(description='Only modes up to this frequency in Hz (0: no limit)'))
-        for name in PARAMETERS:
+        for name, (default, description) in ANIMATION_PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        for name in PARAMETERS + tuple(ANIMATION_PARAMETERS):
             reason = invalid_parameter(name, self.get_parameter(name).value)
             if reason:
                 raise DiscusError(f'parameter {name}: {reason}')
+        self._animation = {name: self.get_parameter(name).value
+                           for name in ANIMATION_PARAMETERS}
         # Fails loudly at start (a node without a model is useless); later loads never do.
         self._snapshot = ModalSnapshot(*self._settings({}))
+        reason = mode_out_of_range(self._animation['animate_mode'], self._snapshot)
+        if reason:
+            raise DiscusError(f'parameter {reason}')
         self._freq_pub = self.create_publisher(Float64MultiArray, 'mode_frequencies',
                                                LATCHED_QOS)
         self._shape_pub = self.create_publisher(Float64MultiArray, 'mode_shapes', LATCHED_QOS)
+        self._station_marker_pub = self.create_publisher(MarkerArray, 'station_markers',
+                                                         LATCHED_QOS)
+        self._mode_marker_pub = self.create_publisher(MarkerArray, 'mode_markers',
+                                                      ANIMATION_QOS)
+        self._animation_group = MutuallyExclusiveCallbackGroup()
+        self._animation_timer = None
+        self._animation_lock = threading.Lock()
+        self._animation_start = None
+        self._animated = None        # (snapshot, mode) last drawn on mode_markers
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # get_modes may answer while a reload runs (it reads one snapshot reference).
         self._query_group = ReentrantCallbackGroup()
@@ -144,6 +223,7 @@ class ModalServer(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self._publish_model()
+        self._restart_animation()
         self.get_logger().info(
             f'{self._snapshot.result.system.station.name}: {self._snapshot.result.count} '
             f'elastic modes from {self._snapshot.model_file}')
@@ -159,11 +239,19 @@ class ModalServer(Node):
         values.update(changes)
         return values['model_file'], values['max_modes'], values['max_frequency_hz']
 
-    def _load(self, changes):
-        """Load a snapshot with ``changes``; return None on success or the error line."""
+    def _load(self, changes, animate_mode=None):
+        """
+        Load a snapshot with ``changes``; return None on success or the error line.
+
+        With ``animate_mode`` given, a model without that mode is rejected too.
+        """
         with self._load_lock:
             try:
                 snapshot = ModalSnapshot(*self._settings(changes))
+                reason = None if animate_mode is None else mode_out_of_range(animate_mode,
+                                                                             snapshot)
+                if reason:
+                    raise DiscusError(reason)
             except Exception as exc:  # noqa: B902 - nothing may escape into spin
                 self._failures += 1
                 self._last_error = error_line(exc)
@@ -180,21 +268,77 @@ class ModalServer(Node):
         snap = self._snapshot
         self._freq_pub.publish(snap.frequencies_msg)
         self._shape_pub.publish(snap.shapes_msg)
+        self._station_marker_pub.publish(snap.station_markers_msg)
 
     def on_set_parameters(self, params):
         """Validate parameter changes and load the model they describe."""
         changes = {}
+        animation = dict(self._animation)
         for p in params:
-            if p.name not in PARAMETERS:
+            if p.name not in PARAMETERS and p.name not in animation:
                 continue
             reason = invalid_parameter(p.name, p.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
-            changes[p.name] = p.value
-        if not changes:
-            return SetParametersResult(successful=True)
-        error = self._load(changes)
-        return SetParametersResult(successful=error is None, reason=error or '')
+            if p.name in animation:
+                animation[p.name] = p.value
+            else:
+                changes[p.name] = p.value
+        mode = animation['animate_mode']
+        if changes:
+            error = self._load(changes, animate_mode=mode)
+            if error is not None:
+                return SetParametersResult(successful=False, reason=error)
+        else:
+            reason = mode_out_of_range(mode, self._snapshot)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        if animation != self._animation:
+            self._animation = animation
+            self._restart_animation()
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ animation
+
+    def _restart_animation(self):
+        """(Re)create the animation timer for the current animation parameters."""
+        with self._animation_lock:
+            if self._animation_timer is not None:
+                self.destroy_timer(self._animation_timer)
+                self._animation_timer = None
+            if self._animation['animate_mode'] <= 0:
+                if self._animated is not None:
+                    self._animated = None
+                    self._mode_marker_pub.publish(
+                        ros_convert.marker_array_message([], Time(), delete_all=True))
+                return
+            if self._animation_start is None:
+                self._animation_start = time.monotonic()
+            self._animation_timer = self.create_timer(
+                1.0 / self._animation['animation_rate_hz'], self.on_animate,
+                callback_group=self._animation_group,
+                clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def on_animate(self):
+        """Publish the animated mode shape on ``mode_markers``."""
+        from discus_ros.scene import marker_data
+        try:
+            snap = self._snapshot
+            anim = self._animation
+            mode = anim['animate_mode']
+            if not 1 <= mode <= snap.result.count:
+                return      # a reload_model gave fewer modes; the next valid change resumes
+            phase = 2.0 * math.pi * (time.monotonic() - self._animation_start)
+            q = snap.result.shapes[:, mode - 1] * math.sin(phase / anim['animation_period_s'])
+            scale = anim['animation_scale'] or snap.mode_scale(mode)
+            specs = marker_data(snap.scene, q, scale, prefix='mode')
+            fresh = self._animated != (snap, mode)
+            self._animated = (snap, mode)
+            self._mode_marker_pub.publish(ros_convert.marker_array_message(
+                specs, self.get_clock().now().to_msg(), delete_all=fresh))
+        except Exception as exc:  # noqa: B902 - nothing may escape into spin
+            self.get_logger().error(f'animation failed: {error_line(exc)}',
+                                    throttle_duration_sec=5.0)
 
     def on_get_modes(self, request, response):
         """Answer ``get_modes`` with the JSON of ``discus modes --json``."""

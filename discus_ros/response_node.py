@@ -15,7 +15,9 @@ Node parameters
     limit): retained elastic modes; ``residual_correction`` (bool, true);
     ``wrench_timeout_s`` (double, 1): a wrench older than this stops acting;
     ``max_stamp_lead_s`` (double, 1): a wrench stamped further than this in
-    the future is dropped.
+    the future is dropped; ``marker_rate_hz`` (double, 10, 0 = off) and
+    ``deformation_scale`` (double, 100): rate and magnification of
+    ``deformation_markers``.
 Subscription
     ``wrench`` (geometry_msgs/WrenchStamped): ``header.frame_id`` names the
     module, appendage node (``<appendage>/<node>``) or load point it acts at,
@@ -30,6 +32,12 @@ Publications (at ``publish_rate_hz``, stamped with the node clock)
     order of ``ResponseModel.pose_names``, listed on /diagnostics;
     ``modal_state`` (std_msgs/Float64MultiArray, layout in
     :mod:`discus_ros.ros_convert`); ``/diagnostics`` (1 Hz, steady clock).
+Publication ``deformation_markers`` (visualization_msgs/MarkerArray, at ``marker_rate_hz``)
+    The live elastic deformation (generalised coordinates of the retained
+    modes, free-body drift excluded) magnified by ``deformation_scale``, in
+    the primary module's frame, namespaces ``deformed/<component>`` and
+    ``deformed/frames``. Built on a steady-clock timer of the executor from a
+    copy of the state taken under the lock, never in the integration thread.
 Service
     ``reset`` (std_srvs/srv/Trigger): state at rest, held wrenches cleared.
 
@@ -61,6 +69,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 #: Parameters that define the response model (a change rebuilds it).
 MODEL_PARAMETERS = ('model_file', 'damping_ratio', 'max_modes', 'max_frequency_hz',
@@ -130,6 +139,10 @@ def _check(name, value):
         return f'{name} must be a finite number > 0'
     if name == 'model_file' and not (isinstance(value, str) and value):
         return 'model_file must be a file name'
+    if name == 'marker_rate_hz' and not (finite and 0 <= value <= 100):
+        return 'marker_rate_hz must be a number in [0, 100] (0: off)'
+    if name == 'deformation_scale' and not finite:
+        return 'deformation_scale must be a finite number'
     return None
 
 
@@ -152,6 +165,9 @@ class ResponseNode(Node):
             ('wrench_timeout_s', 1.0, 'A wrench older than this (s) stops acting'),
             ('max_stamp_lead_s', 1.0,
              'A wrench stamped further than this (s) ahead of the node clock is dropped'),
+            ('marker_rate_hz', 10.0, 'Rate of deformation_markers (Hz, steady clock; 0: off)'),
+            ('deformation_scale', 100.0,
+             'Magnification of the elastic deformation drawn on deformation_markers'),
         ]
         for name, default, description in declare:
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
@@ -171,6 +187,8 @@ class ResponseNode(Node):
         self._last_warning = {}
         self._load_pubs = {}
         self._timer = None
+        self._marker_timer = None
+        self._marker_scene = None       # scene drawn last on deformation_markers
         self._thread = None
         self._stop = threading.Event()
         # Guards the simulator, the held wrenches and the parameters (the integration thread).
@@ -186,9 +204,11 @@ class ResponseNode(Node):
         self._pose_pub = self.create_publisher(PoseArray, 'module_poses', 10)
         self._state_pub = self.create_publisher(Float64MultiArray, 'modal_state', 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._marker_pub = self.create_publisher(MarkerArray, 'deformation_markers', 10)
         self.create_subscription(WrenchStamped, 'wrench', self.on_wrench, 100)
         self.create_service(Trigger, 'reset', self.on_reset)
         self._start_timer()
+        self._start_marker_timer()
         self.create_timer(1.0, self.on_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -202,9 +222,11 @@ class ResponseNode(Node):
     def _install(self, loaded):
         """Put a (station, model) in service with a simulator at rest and load publishers."""
         from discus_ros.core.response import ResponseSimulator
+        from discus_ros.scene import Scene
         station, model = loaded
         self._model = model
         self._sim = ResponseSimulator(model)
+        self._scene = Scene(model.system)
         self._frames = frozenset(model.frame_names)
         self._primary = station.primary.name
         self._station_name = station.name
@@ -237,6 +259,32 @@ class ResponseNode(Node):
             # better than an rclpy timer (executor overhead and jitter per wake-up).
             self._thread = threading.Thread(target=self._run, name='integration', daemon=True)
             self._thread.start()
+
+    def _start_marker_timer(self):
+        """Start, re-time or stop the deformation_markers timer (steady clock)."""
+        if self._marker_timer is not None:
+            self.destroy_timer(self._marker_timer)
+            self._marker_timer = None
+        rate = self._params['marker_rate_hz']
+        if rate > 0:
+            self._marker_timer = self.create_timer(
+                1.0 / rate, self.on_markers, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def on_markers(self):
+        """Publish the live deformation on ``deformation_markers``."""
+        from discus_ros.scene import marker_data
+        try:
+            with self._lock:      # a copy of the state: the drawing is done outside the lock
+                q = self._sim.coordinates()
+                scene = self._scene
+                scale = self._params['deformation_scale']
+            stamp = self.get_clock().now().to_msg()
+            fresh = scene is not self._marker_scene
+            self._marker_scene = scene
+            self._marker_pub.publish(ros_convert.marker_array_message(
+                marker_data(scene, q, scale), stamp, delete_all=fresh))
+        except Exception as exc:  # noqa: B902 - nothing may escape into spin
+            self._warn('markers', '', f'markers not published: {error_line(exc)}')
 
     def _run(self):
         """Integration thread: tick on the grid of the monotonic clock until stopped."""
@@ -425,6 +473,7 @@ class ResponseNode(Node):
                 self.get_logger().error(f'model not changed: {reason}')
                 return SetParametersResult(successful=False, reason=reason)
         timing = any(new[n] != self._params[n] for n in ('rate_hz', 'publish_rate_hz'))
+        old_marker_rate = self._params['marker_rate_hz']
         with self._lock:
             self._params = new
             if model is not None:
@@ -434,6 +483,8 @@ class ResponseNode(Node):
                                    f'{self._model.mode_count} elastic modes')
         if timing:
             self._start_timer()
+        if new['marker_rate_hz'] != old_marker_rate:
+            self._start_marker_timer()
         return SetParametersResult(successful=True)
 
     def on_diagnostics(self):

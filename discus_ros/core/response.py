@@ -723,6 +723,29 @@ class ResponseSimulator:
         x, v = self._x, self._v
         return np.concatenate([x[:n0], v[:n0], x[n0:], v[n0:]])
 
+    def coordinates(self, drift=False):
+        """
+        Return the paper's generalised coordinates q = Phi x of the retained modes (n,).
+
+        Parameters
+        ----------
+        drift : bool
+            Include the free-body drift (the first six rigid-body modes).
+            By default it is left out, as in the poses: q is then the elastic
+            deformation (mechanism modes, if any, included). The static part of
+            truncated modes (residual correction) is not included.
+
+        Returns
+        -------
+        ndarray (n,)
+
+        """
+        phi = self.model._phi
+        if drift:
+            return phi @ self._x
+        n6 = min(6, self.model.rigid_body_modes)
+        return phi[:, n6:] @ self._x[n6:]
+
     def set_modal_state(self, state):
         """Set the modal state (the layout of :attr:`modal_state`); keeps the held wrenches."""
         n0 = self.model.rigid_body_modes
