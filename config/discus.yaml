@@ -23,3 +23,4 @@
     max_stamp_lead_s: 1.0      # wrenches stamped further ahead than this are dropped (s)
     marker_rate_hz: 10.0       # rate of deformation_markers (Hz; 0: off)
     deformation_scale: 100.0   # magnification of the drawn elastic deformation
+    marker_surfaces: false     # deformation_markers with the meshes of panels (costly)

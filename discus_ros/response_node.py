@@ -15,9 +15,9 @@ Node parameters
     limit): retained elastic modes; ``residual_correction`` (bool, true);
     ``wrench_timeout_s`` (double, 1): a wrench older than this stops acting;
     ``max_stamp_lead_s`` (double, 1): a wrench stamped further than this in
-    the future is dropped; ``marker_rate_hz`` (double, 10, 0 = off) and
-    ``deformation_scale`` (double, 100): rate and magnification of
-    ``deformation_markers``.
+    the future is dropped; ``marker_rate_hz`` (double, 10, 0 = off),
+    ``deformation_scale`` (double, 100) and ``marker_surfaces`` (bool, false):
+    rate, magnification and meshes of ``deformation_markers``.
 Subscription
     ``wrench`` (geometry_msgs/WrenchStamped): ``header.frame_id`` names the
     module, appendage node (``<appendage>/<node>``) or load point it acts at,
@@ -36,8 +36,10 @@ Publication ``deformation_markers`` (visualization_msgs/MarkerArray, at ``marker
     The live elastic deformation (generalised coordinates of the retained
     modes, free-body drift excluded) magnified by ``deformation_scale``, in
     the primary module's frame, namespaces ``deformed/<component>`` and
-    ``deformed/frames``. Built on a steady-clock timer of the executor from a
-    copy of the state taken under the lock, never in the integration thread.
+    ``deformed/frames``; parameter ``marker_surfaces`` (bool, false) adds the
+    triangle meshes. On the wall clock the integration thread draws them in
+    the slack after a tick (no thread contends with it for the GIL); on sim
+    time a steady-clock timer of the executor does.
 Service
     ``reset`` (std_srvs/srv/Trigger): state at rest, held wrenches cleared.
 
@@ -143,6 +145,8 @@ def _check(name, value):
         return 'marker_rate_hz must be a number in [0, 100] (0: off)'
     if name == 'deformation_scale' and not finite:
         return 'deformation_scale must be a finite number'
+    if name == 'marker_surfaces' and not isinstance(value, bool):
+        return 'marker_surfaces must be true or false'
     return None
 
 
@@ -168,6 +172,9 @@ class ResponseNode(Node):
             ('marker_rate_hz', 10.0, 'Rate of deformation_markers (Hz, steady clock; 0: off)'),
             ('deformation_scale', 100.0,
              'Magnification of the elastic deformation drawn on deformation_markers'),
+            ('marker_surfaces', False,
+             'Draw the triangle meshes of panels and flexible bodies on deformation_markers '
+             '(costly for meshed models; false: outlines, primitives and frames only)'),
         ]
         for name, default, description in declare:
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
@@ -189,6 +196,9 @@ class ResponseNode(Node):
         self._timer = None
         self._marker_timer = None
         self._marker_scene = None       # scene drawn last on deformation_markers
+        self._marker_period_ns = 0      # wall clock: markers drawn by the integration thread
+        self._next_marker_ns = 0
+        self._marker_cost_ns = 5000000  # estimate of one marker message (ns), updated
         self._thread = None
         self._stop = threading.Event()
         # Guards the simulator, the held wrenches and the parameters (the integration thread).
@@ -261,14 +271,40 @@ class ResponseNode(Node):
             self._thread.start()
 
     def _start_marker_timer(self):
-        """Start, re-time or stop the deformation_markers timer (steady clock)."""
+        """
+        Start, re-time or stop the deformation_markers.
+
+        On the wall clock the integration thread draws them in the slack after a tick (no
+        second thread contending for the GIL while it integrates); on sim time a steady-clock
+        timer of the executor does.
+        """
         if self._marker_timer is not None:
             self.destroy_timer(self._marker_timer)
             self._marker_timer = None
         rate = self._params['marker_rate_hz']
-        if rate > 0:
+        self._marker_period_ns = int(round(1e9 / rate)) if rate > 0 and not self._sim_time \
+            else 0
+        if rate > 0 and self._sim_time:
             self._marker_timer = self.create_timer(
                 1.0 / rate, self.on_markers, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _markers_in_slack(self, next_ns):
+        """Draw the markers if due and the time to the next tick ``next_ns`` allows it."""
+        period = self._marker_period_ns
+        if not period:
+            return
+        start = time.monotonic_ns()
+        due = start - self._next_marker_ns
+        if due < 0:
+            return
+        # When it fits before the next tick; once a marker period overdue, anyway (a late tick).
+        if next_ns - start < 1.25 * self._marker_cost_ns and due < period:
+            return
+        self.on_markers()
+        cost = time.monotonic_ns() - start
+        est = self._marker_cost_ns
+        self._marker_cost_ns = cost if cost > est else 0.5 * (est + cost)
+        self._next_marker_ns = max(self._next_marker_ns + period, start)
 
     def on_markers(self):
         """Publish the live deformation on ``deformation_markers``."""
@@ -278,11 +314,15 @@ class ResponseNode(Node):
                 q = self._sim.coordinates()
                 scene = self._scene
                 scale = self._params['deformation_scale']
+                surfaces = self._params['marker_surfaces']
             stamp = self.get_clock().now().to_msg()
             fresh = scene is not self._marker_scene
             self._marker_scene = scene
-            self._marker_pub.publish(ros_convert.marker_array_message(
-                marker_data(scene, q, scale), stamp, delete_all=fresh))
+            specs = marker_data(scene, q, scale)
+            if not surfaces:
+                specs = [s for s in specs if s.kind != 'triangle_list']
+            self._marker_pub.publish(ros_convert.marker_array_message(specs, stamp,
+                                                                      delete_all=fresh))
         except Exception as exc:  # noqa: B902 - nothing may escape into spin
             self._warn('markers', '', f'markers not published: {error_line(exc)}')
 
@@ -302,8 +342,9 @@ class ResponseNode(Node):
             if not self.context.ok():
                 break
             self._tick(time.monotonic_ns(), self.get_clock().now())
-            now = time.monotonic_ns()
             next_ns += period
+            self._markers_in_slack(next_ns)
+            now = time.monotonic_ns()
             if now >= next_ns:      # late by a whole period or more: skip to the grid
                 next_ns += ((now - next_ns) // period + 1) * period
 

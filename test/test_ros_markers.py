@@ -316,3 +316,21 @@ def test_rviz_config_matches_topics_and_primary_frame():
     assert set(topics) == {'/station_markers', '/mode_markers', '/deformation_markers'}
     assert topics['/station_markers']['Durability Policy'] == 'Transient Local'
     assert all(t['Reliability Policy'] == 'Reliable' for t in topics.values())
+
+
+def test_deformation_markers_on_the_wall_clock(ros):
+    """Without sim time the integration thread draws them in the slack after its ticks."""
+    from rclpy.parameter import Parameter
+    from visualization_msgs.msg import MarkerArray
+    from discus_ros.response_node import ResponseNode
+    node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
+        Parameter('model_file', value=EXAMPLE_MODEL), Parameter('rate_hz', value=50.0),
+        Parameter('marker_rate_hz', value=20.0), Parameter('marker_surfaces', value=True)]))
+    got = Collector(ros.node('viewer'), MarkerArray, 'deformation_markers', 10)
+    assert wait_for(lambda: got.count() >= 5, 10.0), 'no deformation_markers'
+    check_valid(got.last(), model_data()['modules'][0]['name'], 'deformed')
+    res = node.set_parameters([Parameter('marker_rate_hz', value=0.0)])[0]
+    assert res.successful
+    n = got.count()
+    assert wait_for(lambda: node.counters['ticks'] > 20, 10.0)
+    assert got.count() <= n + 1              # at most one already under way
