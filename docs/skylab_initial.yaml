@@ -80,7 +80,7 @@ appendages:
   group: ATM Solar Array
   parent: ATM
   mount:
-    position: [0.5656854249492381, 0.565685424949238, 3.0]
+    position: [0.0, 0.0, 3.0]
     rpy: [0.0, 0.0, 0.7853981633974483]
   geometry:
     type: panel
@@ -109,7 +109,7 @@ appendages:
   group: ATM Solar Array
   parent: ATM
   mount:
-    position: [-0.565685424949238, 0.5656854249492381, 3.0]
+    position: [-0.0, 0.0, 3.0]
     rpy: [0.0, 0.0, 2.356194490192345]
   geometry:
     type: panel
@@ -135,7 +135,7 @@ appendages:
   group: ATM Solar Array
   parent: ATM
   mount:
-    position: [-0.5656854249492381, -0.565685424949238, 3.0]
+    position: [-0.0, -0.0, 3.0]
     rpy: [0.0, 0.0, 3.9269908169872414]
   geometry:
     type: panel
@@ -161,7 +161,7 @@ appendages:
   group: ATM Solar Array
   parent: ATM
   mount:
-    position: [0.5656854249492379, -0.5656854249492381, 3.0]
+    position: [0.0, -0.0, 3.0]
     rpy: [0.0, 0.0, 5.497787143782138]
   geometry:
     type: panel

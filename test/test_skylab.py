@@ -33,8 +33,8 @@ TABLE2 = [(1, 4, 'ATM Solar Array Bending'), (5, 2, 'OWS Solar Array Bending'),
           (52, 1, 'Canister'), (53, 2, 'OWS Solar Array Bending'),
           (55, 1, 'Canister Z-Translation'), (56, 4, 'OWS Solar Array Bending'),
           (60, 6, 'OWS Solar Array Twisting')]
-# Documented in docs/skylab.md: modes 9 and 13 swap descriptions.
-SWAPPED = {9, 13}
+# Documented in docs/skylab.md: modes 11 and 13 swap descriptions.
+SWAPPED = {11, 13}
 
 
 @pytest.fixture(scope='module')
