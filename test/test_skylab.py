@@ -110,7 +110,10 @@ def test_system_below_cantilever_only_on_the_elastic_support(skylab):
                  if a.group == 'ATM Solar Array')
     ows_sa = min(min(a.frequencies_hz) for a in station.appendages
                  if a.group == 'OWS Solar Array')
-    assert atm_sa == pytest.approx(0.224) and ows_sa == pytest.approx(0.404)
+    # The paper's lowest cantilever values: the ATM one fixed, the OWS one a lower bound of
+    # the calibration (the fit may end a hair above it).
+    assert atm_sa == pytest.approx(0.224)
+    assert 0.404 - 1e-12 <= ows_sa <= 0.404 * (1 + 1e-4)
     # ATM arrays sit on the elastically mounted ATM: mode 1 may (and does) fall below.
     assert result.frequencies_hz[0] < atm_sa
     # OWS arrays sit on the free primary: their modes cannot go below their cantilever value.
