@@ -26,9 +26,10 @@ Topics (reliable, transient local, depth 1: late joiners get the last value)
 Topic ``mode_markers`` (MarkerArray, reliable, volatile, depth 1)
     While ``animate_mode`` is N > 0: the shape of mode N, ``phi_N sin(2 pi t /
     animation_period_s)`` magnified by ``animation_scale``, at
-    ``animation_rate_hz``, namespaces ``mode/<component>`` and ``mode/frames``;
-    a DELETEALL marker when the animation stops. Every marker is in the frame
-    of the primary module (its name).
+    ``animation_rate_hz``, namespaces ``mode/<component>`` and ``mode/frames``,
+    stamp zero; the cycle is drawn as round(rate x period) phases, each
+    built and serialised once; a DELETEALL marker when the animation stops.
+    Every marker is in the frame of the primary module (its name).
 
 A loaded model is one immutable snapshot (result, JSON, messages) swapped in
 by a single reference assignment, so a service call never sees half of it.
@@ -51,6 +52,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
@@ -69,6 +71,10 @@ def default_model_file():
 #: QoS of the animated mode: the latest shape only, nothing kept for late joiners.
 ANIMATION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE)
+
+
+#: Animation frames are cached (serialised, 24 bytes a point) up to this many points in all.
+MAX_CACHED_POINTS = 4000000
 
 
 #: The parameters of the node that define the model.
@@ -211,6 +217,8 @@ class ModalServer(Node):
         self._animation_lock = threading.Lock()
         self._animation_start = None
         self._animated = None        # (snapshot, mode) last drawn on mode_markers
+        self._frame_key = None       # what the cached animation frames show
+        self._frame_cache = {}       # phase index -> serialised MarkerArray
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # get_modes may answer while a reload runs (it reads one snapshot reference).
         self._query_group = ReentrantCallbackGroup()
@@ -307,6 +315,7 @@ class ModalServer(Node):
                 self.destroy_timer(self._animation_timer)
                 self._animation_timer = None
             if self._animation['animate_mode'] <= 0:
+                self._frame_key, self._frame_cache = None, {}
                 if self._animated is not None:
                     self._animated = None
                     self._mode_marker_pub.publish(
@@ -328,17 +337,33 @@ class ModalServer(Node):
             mode = anim['animate_mode']
             if not 1 <= mode <= snap.result.count:
                 return      # a reload_model gave fewer modes; the next valid change resumes
-            phase = 2.0 * math.pi * (time.monotonic() - self._animation_start)
-            q = snap.result.shapes[:, mode - 1] * math.sin(phase / anim['animation_period_s'])
+            rate = anim['animation_rate_hz']
+            # The cycle is drawn as `frames` phases, each built once and then reused.
+            frames = max(2, int(round(rate * anim['animation_period_s'])))
             scale = anim['animation_scale'] or snap.mode_scale(mode)
-            specs = marker_data(snap.scene, q, scale, prefix='mode')
-            fresh = self._animated != (snap, mode)
-            self._animated = (snap, mode)
-            self._mode_marker_pub.publish(ros_convert.marker_array_message(
-                specs, self.get_clock().now().to_msg(), delete_all=fresh))
+            key = (snap, mode, scale, frames)
+            if self._frame_key != key:
+                self._frame_key, self._frame_cache = key, {}
+            k = int(round((time.monotonic() - self._animation_start) * rate)) % frames
+            data = self._frame_cache.get(k)
+            if data is not None and self._animated == (snap, mode):
+                self._mode_marker_pub.publish(data)       # serialised once, sent as is
+                return
+            q = snap.result.shapes[:, mode - 1] * math.sin(2.0 * math.pi * k / frames)
+            msg = ros_convert.marker_array_message(
+                marker_data(snap.scene, q, scale, prefix='mode'), Time())
+            points = sum(len(m.points) for m in msg.markers)
+            if (len(self._frame_cache) + 1) * points <= MAX_CACHED_POINTS:
+                self._frame_cache[k] = serialize_message(msg)
+            if self._animated != (snap, mode):
+                # First frame of a new mode or model: clear the display's previous shape.
+                self._animated = (snap, mode)
+                msg.markers = [ros_convert.delete_all_marker()] + list(msg.markers)
+            self._mode_marker_pub.publish(msg)
         except Exception as exc:  # noqa: B902 - nothing may escape into spin
-            self.get_logger().error(f'animation failed: {error_line(exc)}',
-                                    throttle_duration_sec=5.0)
+            if self.context.ok():       # (not a shutdown racing the timer)
+                self.get_logger().error(f'animation failed: {error_line(exc)}',
+                                        throttle_duration_sec=5.0)
 
     def on_get_modes(self, request, response):
         """Answer ``get_modes`` with the JSON of ``discus modes --json``."""

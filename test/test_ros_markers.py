@@ -178,7 +178,9 @@ def test_animated_mode_moves_where_the_mode_moves(ros):
     primary = model_data()['modules'][0]['name']
     res = server.set_parameters([Parameter('animate_mode', value=1)])[0]
     assert res.successful, res.reason
-    assert wait_for(lambda: anim.count() >= 20, 10.0), 'no animation'
+    # 25 phases a cycle (50 Hz x 0.5 s): past the first cycle the stored frames are sent.
+    assert wait_for(lambda: anim.count() >= 60, 10.0), 'no animation'
+    assert len(server._frame_cache) == 25
     rest = markers_by_key(station.last())
     # Expected displacement of every frame origin per unit of the mode (scene of the core).
     scene = Scene(result.system)
