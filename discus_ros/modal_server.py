@@ -398,20 +398,24 @@ class ModalServer(Node):
         self._diag_pub.publish(msg)
 
 
-def main(args=None):
-    """Run the ``modal_server`` node until shutdown."""
+def run_node(name, make_node, make_executor, args=None):
+    """
+    Run a node until shutdown: the Jazzy ``main()`` pattern shared by both executables.
+
+    A start-up :class:`DiscusError` (bad model file or parameter) is one line on
+    stderr and exit status 2; SIGINT/SIGTERM end it with status 0.
+    """
     rclpy.init(args=args)
     node = None
     try:
-        node = ModalServer()
-        # Several threads: get_modes answers while a reload is running.
-        executor = MultiThreadedExecutor(num_threads=2)
+        node = make_node()
+        executor = make_executor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except DiscusError as exc:
-        print(f'modal_server: error: {error_line(exc)}', file=sys.stderr)
+        print(f'{name}: error: {error_line(exc)}', file=sys.stderr)
         return 2
     except RuntimeError:
         # A signal shut the context down while the executor was taking a message.
@@ -422,6 +426,13 @@ def main(args=None):
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def main(args=None):
+    """Run the ``modal_server`` node until shutdown."""
+    # Several threads: get_modes answers while a reload is running.
+    return run_node('modal_server', ModalServer, lambda: MultiThreadedExecutor(num_threads=2),
+                    args)
 
 
 if __name__ == '__main__':

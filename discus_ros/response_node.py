@@ -62,12 +62,11 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros import ros_convert
 from discus_ros.core.errors import DiscusError
-from discus_ros.modal_server import default_model_file, error_line
+from discus_ros.modal_server import default_model_file, error_line, run_node
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -556,31 +555,14 @@ class ResponseNode(Node):
 
 def main(args=None):
     """Run the ``response_node`` executable until shutdown."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ResponseNode()
+    def make_executor():
         limit_blas_threads(1)
         # Callbacks share the node's default group (integration has its own thread); a short
         # GIL switch interval keeps that thread on time while a callback runs.
         sys.setswitchinterval(0.0002)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except DiscusError as exc:
-        print(f'response_node: error: {error_line(exc)}', file=sys.stderr)
-        return 2
-    except RuntimeError:
-        # A signal shut the context down while the executor was taking a message.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        return SingleThreadedExecutor()
+
+    return run_node('response_node', ResponseNode, make_executor, args)
 
 
 if __name__ == '__main__':
