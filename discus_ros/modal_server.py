@@ -311,25 +311,34 @@ class ModalServer(Node):
     def _restart_animation(self):
         """(Re)create the animation timer for the current animation parameters."""
         with self._animation_lock:
-            if self._animation_timer is not None:
-                self.destroy_timer(self._animation_timer)
-                self._animation_timer = None
+            old, self._animation_timer = self._animation_timer, None
             if self._animation['animate_mode'] <= 0:
                 self._frame_key, self._frame_cache = None, {}
                 if self._animated is not None:
                     self._animated = None
                     self._mode_marker_pub.publish(
                         ros_convert.marker_array_message([], Time(), delete_all=True))
-                return
-            if self._animation_start is None:
-                self._animation_start = time.monotonic()
-            self._animation_timer = self.create_timer(
-                1.0 / self._animation['animation_rate_hz'], self.on_animate,
-                callback_group=self._animation_group,
-                clock=Clock(clock_type=ClockType.STEADY_TIME))
+            else:
+                if self._animation_start is None:
+                    self._animation_start = time.monotonic()
+                self._animation_timer = self.create_timer(
+                    1.0 / self._animation['animation_rate_hz'], self.on_animate,
+                    callback_group=self._animation_group,
+                    clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # Outside the lock: destroying a timer whose callback waits for the lock would deadlock.
+        if old is not None:
+            self.destroy_timer(old)
 
     def on_animate(self):
         """Publish the animated mode shape on ``mode_markers``."""
+        # Under the animation lock, and only while this is the live timer: a frame built while
+        # the animation is switched off must not follow the DELETEALL that ends it.
+        with self._animation_lock:
+            if self._animation_timer is not None and self._animation['animate_mode'] > 0:
+                self._animate_frame()
+
+    def _animate_frame(self):
+        """Build (or take from the cache) and publish one frame of the animation."""
         from discus_ros.scene import marker_data
         try:
             snap = self._snapshot

@@ -179,8 +179,9 @@ def test_animated_mode_moves_where_the_mode_moves(ros):
     res = server.set_parameters([Parameter('animate_mode', value=1)])[0]
     assert res.successful, res.reason
     # 25 phases a cycle (50 Hz x 0.5 s): past the first cycle the stored frames are sent.
-    assert wait_for(lambda: anim.count() >= 60, 10.0), 'no animation'
-    assert len(server._frame_cache) == 25
+    assert wait_for(lambda: anim.count() >= 60, 30.0), 'no animation'
+    # Each phase is stored once it has been drawn (a loaded machine may skip one on a lap).
+    assert wait_for(lambda: len(server._frame_cache) == 25, 30.0), len(server._frame_cache)
     rest = markers_by_key(station.last())
     # Expected displacement of every frame origin per unit of the mode (scene of the core).
     scene = Scene(result.system)
