@@ -180,10 +180,13 @@ def _solve_dense(system, n0, k, max_frequency_hz):
         return np.zeros(0), np.zeros((system.dof, 0))
     hi = n0 + k - 1
     try:
-        # The full solution, sliced: LAPACK's subset driver (gvx) is an order of magnitude
-        # slower on small dense models here (about 30 ms against 2 ms at 96 DOF).
-        lam, vec = sla.eigh(kk, m)
-        lam, vec = lam[:hi + 1], vec[:, :hi + 1]
+        if system.dof <= 400 or 2 * (hi + 1) > system.dof:
+            # The full solution, sliced: LAPACK's subset driver (gvx) is an order of magnitude
+            # slower on small dense models here (about 30 ms against 2 ms at 96 DOF).
+            lam, vec = sla.eigh(kk, m)
+            lam, vec = lam[:hi + 1], vec[:, :hi + 1]
+        else:
+            lam, vec = sla.eigh(kk, m, subset_by_index=[0, hi])
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise SolverError(f'dense eigen-solution failed: {exc}') from None
     return lam[n0:], vec[:, n0:]
