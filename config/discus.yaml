@@ -21,6 +21,6 @@
     residual_correction: true  # static contribution of the truncated modes in the loads
     wrench_timeout_s: 1.0      # a wrench older than this stops acting (s)
     max_stamp_lead_s: 1.0      # wrenches stamped further ahead than this are dropped (s)
-    marker_rate_hz: 10.0       # rate of deformation_markers (Hz; 0: off)
+    marker_rate_hz: 0.0        # rate of deformation_markers (Hz; 0: off; 10 for RViz)
     deformation_scale: 100.0   # magnification of the drawn elastic deformation
     marker_surfaces: false     # deformation_markers with the meshes of panels (costly)

@@ -15,7 +15,7 @@ Node parameters
     limit): retained elastic modes; ``residual_correction`` (bool, true);
     ``wrench_timeout_s`` (double, 1): a wrench older than this stops acting;
     ``max_stamp_lead_s`` (double, 1): a wrench stamped further than this in
-    the future is dropped; ``marker_rate_hz`` (double, 10, 0 = off),
+    the future is dropped; ``marker_rate_hz`` (double, 0 = off, the default),
     ``deformation_scale`` (double, 100) and ``marker_surfaces`` (bool, false):
     rate, magnification and meshes of ``deformation_markers``.
 Subscription
@@ -168,7 +168,7 @@ class ResponseNode(Node):
             ('wrench_timeout_s', 1.0, 'A wrench older than this (s) stops acting'),
             ('max_stamp_lead_s', 1.0,
              'A wrench stamped further than this (s) ahead of the node clock is dropped'),
-            ('marker_rate_hz', 10.0, 'Rate of deformation_markers (Hz, steady clock; 0: off)'),
+            ('marker_rate_hz', 0.0, 'Rate of deformation_markers (Hz, steady clock; 0: off)'),
             ('deformation_scale', 100.0,
              'Magnification of the elastic deformation drawn on deformation_markers'),
             ('marker_surfaces', False,
