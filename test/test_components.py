@@ -59,3 +59,13 @@ def test_sturm_count_matches_the_spectrum(system):
         # Eigenvalues below a point between mode k and k+1: 6 rigid-body modes + k + 1.
         mid = 0.5 * (lam[k] + lam[k + 1])
         assert count_below(system, mid) == 6 + k + 1
+
+
+def test_numeric_strings_in_a_matrix_are_rejected():
+    from discus_ros.core.errors import ModelError
+    from discus_ros.core.model import model_from_dict
+    data = load_model(EXAMPLE).raw_copy()
+    data['appendages'][0]['modes']['participation'][0][2] = '7.8'
+    with pytest.raises(ModelError, match=r"appendage 'WingA', field "
+                                         r"'modes.participation\[0\]\[2\]': expected a number"):
+        model_from_dict(data, 'x.yaml')

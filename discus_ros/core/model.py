@@ -257,7 +257,8 @@ def _matrix(value, rows, cols, ctx, fld):
     try:
         arr = np.array(value, dtype=float)
         ok = arr.ndim == 2 and arr.shape[1] == cols and all(
-            not isinstance(v, bool) and v is not None for row in value for v in row)
+            isinstance(v, (int, float)) and not isinstance(v, bool)
+            for row in value for v in row)
     except (TypeError, ValueError):
         ok = False
     if not ok:
