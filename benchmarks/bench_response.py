@@ -38,6 +38,8 @@ from discus_ros.core.response import (FLOAT64_RECOVERY_LIMIT, ResponseModel,  # 
                                       ResponseSimulator)
 import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
+sys.path.insert(0, HERE)
+from synthetic import physical_participation  # noqa: E402, I100
 
 
 def bench_station(modes_per_appendage=460, seed=7):
@@ -65,11 +67,7 @@ def bench_station(modes_per_appendage=460, seed=7):
         iyy = mass * length ** 2 / 3 + ixx / 2
         inertia = [ixx, iyy, iyy, 0.0, 0.0, 0.0]
         m6 = rigid_mass_matrix(mass, np.array(com), np.diag(inertia[:3]))
-        chol = np.linalg.cholesky(m6)
-        frac = rng.dirichlet(np.ones(modes_per_appendage)) * 0.9
-        dirs = rng.standard_normal((modes_per_appendage, 6))
-        dirs /= np.linalg.norm(dirs, axis=1)[:, None]
-        part = (np.sqrt(frac)[:, None] * dirs) @ chol.T
+        part = physical_participation(rng, m6, modes_per_appendage)
         freqs = np.sort(rng.uniform(0.1, 40.0, modes_per_appendage))
         count = 3 if j < 7 else 2
         nodes = [{'name': f'n{k}', 'position': [length * (k + 1) / count, 0.0, 0.0],

@@ -92,15 +92,9 @@ def discus(*args):
 
 
 def stop(proc, timeout=10.0):
-    """SIGINT, then SIGKILL."""
-    import signal
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    """SIGINT, then SIGKILL (as ``discus launch`` stops its nodes)."""
+    from discus_ros.commands.launch import stop as stop_all
+    stop_all([proc], timeout)
 
 
 class Client:

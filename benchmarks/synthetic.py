@@ -22,6 +22,20 @@ def _rigid(rng, mass, length):
     return com, [ixx, iyy, izz, 0.0, 0.0, 0.0]
 
 
+def physical_participation(rng, m6, count):
+    """
+    Return ``count`` participation rows with a positive definite residual mass.
+
+    Row *n* is ``sqrt(f_n) e_n^T C^T`` with ``C C^T = m6``, unit vectors ``e_n``
+    and fractions ``f_n`` summing to 0.9 (see the module docstring).
+    """
+    chol = np.linalg.cholesky(m6)
+    frac = rng.dirichlet(np.ones(count)) * 0.9
+    dirs = rng.standard_normal((count, 6))
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    return (np.sqrt(frac)[:, None] * dirs) @ chol.T
+
+
 def synthetic_station(dof, modes_per_appendage=24, max_depth=5, seed=1):
     """Return model data (a dict in the model format) of about ``dof`` DOF."""
     rng = np.random.default_rng(seed)
@@ -54,11 +68,7 @@ def synthetic_station(dof, modes_per_appendage=24, max_depth=5, seed=1):
             com, inertia = _rigid(rng, mass, length)
             m6 = rigid_mass_matrix(mass, np.array(com), np.array(
                 [[inertia[0], 0, 0], [0, inertia[1], 0], [0, 0, inertia[2]]]))
-            chol = np.linalg.cholesky(m6)
-            frac = rng.dirichlet(np.ones(modes_per_appendage)) * 0.9
-            dirs = rng.standard_normal((modes_per_appendage, 6))
-            dirs /= np.linalg.norm(dirs, axis=1)[:, None]
-            part = (np.sqrt(frac)[:, None] * dirs) @ chol.T
+            part = physical_participation(rng, m6, modes_per_appendage)
             freqs = np.sort(rng.uniform(0.1, 8.0, modes_per_appendage))
             family = {'mass': mass, 'center_of_mass': com, 'inertia': inertia,
                       'modes': {'frequencies_hz': freqs.tolist(),

@@ -9,7 +9,6 @@ machine never see each other's nodes.
 
 import os
 import random
-import signal
 import subprocess
 import sys
 import tempfile
@@ -108,13 +107,8 @@ def discus_command():
 
 def stop_process(proc, timeout=10.0):
     """Stop a process: SIGINT, then SIGKILL after ``timeout``; return its exit status."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=timeout)
+    from discus_ros.commands.launch import stop
+    stop([proc], timeout)
     return proc.returncode
 
 
