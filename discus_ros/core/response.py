@@ -778,6 +778,24 @@ class ResponseSimulator:
                 feed += maps[f] @ _wrench(name, w)
         return feed
 
+    def set_wrenches(self, wrenches=None):
+        """
+        Set the wrenches acting now, without advancing (their feed-through shows in outputs).
+
+        :meth:`step` holds its wrenches over the step and leaves them acting at
+        its end; a caller whose input changes exactly at the current time sets
+        the new value here, so that the outputs at this instant are
+        ``C x + D u`` with the new ``u``. The state is unchanged.
+
+        Raises
+        ------
+        InputError
+            Unknown frame or not 6 finite numbers; nothing is changed.
+
+        """
+        self._feed = self._feed_of(wrenches)
+        self._out = None
+
     def step(self, dt, wrenches=None):
         """
         Advance by ``dt`` seconds with ``wrenches`` held constant over the step.

@@ -1,0 +1,253 @@
+r"""
+Stepping a forced response on a fixed time grid from wrenches that arrive at any time.
+
+A :class:`GridIntegrator` drives a :class:`~discus_ros.core.response.ResponseSimulator`
+for a caller that lives on a clock (the ROS node, a test, a co-simulation): wrenches
+arrive at arbitrary times and the caller asks, whenever it wakes up, for the
+response at the present time. Times are integer nanoseconds of one clock, the
+caller's (ROS time in the node: wall or simulated).
+
+Grid. The integration runs on :math:`t_k = t_0 + k\,h`, *h* the ``period_ns``,
+:math:`t_0` the time of the first :meth:`GridIntegrator.advance`. Every period is
+integrated on its own with the one cached exact discretisation of the step *h*
+(:meth:`ResponseSimulator.step`), however late or early the caller wakes up:
+``advance(now)`` integrates every period that has ended by *now*, so the result
+is a function of the wrench arrival times only, not of when the caller ran.
+
+Input sampling (zero-order hold). Over the period :math:`[t_k, t_{k+1}]` each frame
+carries the latest wrench that arrived at or before :math:`t_k`, unless that
+wrench's stamp is older than ``timeout_ns`` at :math:`t_k` (it then stops acting).
+After advancing to :math:`t_n` the simulator holds the wrenches sampled at
+:math:`t_n` (:meth:`ResponseSimulator.set_wrenches`), so an output at :math:`t_n`
+is :math:`y = C x(t_n) + D u(t_n)`: a wrench that arrived by :math:`t_n` shows at
+once in the feed-through (the static residual part of the loads) and in the
+dynamics from :math:`t_n` on. A wrench whose arrival time is at or before the last
+integrated grid time (the caller was busy when it came) counts as arriving at
+that grid time. Arrival times of one frame never go backwards (a later call with
+an earlier time is taken at the time of the previous one).
+
+Catch-up. A caller that wakes late gets every missed period integrated, each
+with its own input sample, up to ``max_catch_up`` periods; beyond that the
+older periods are merged into one exact step (the input sampled at its start)
+and counted in :attr:`GridIntegrator.merged`, so a stall (a debugger, a
+suspended process, a jump of the clock) costs bounded time.
+
+Clock jumps back. When *now* is before the last integrated grid time (a
+simulation restarted its /clock), the grid restarts at *now*, the state is
+kept and the held wrenches are forgotten (their times belong to the old
+timeline).
+"""
+
+import math
+
+from .errors import InputError
+from .response import _wrench
+
+#: Periods a late :meth:`GridIntegrator.advance` integrates one by one (beyond: merged).
+DEFAULT_MAX_CATCH_UP = 20000
+
+
+class GridIntegrator:
+    """
+    Advance a simulator on a fixed grid, sampling time-stamped wrenches per period.
+
+    Parameters
+    ----------
+    simulator : ResponseSimulator
+        The state to advance (shared: the caller reads its outputs).
+    period_ns : int
+        Grid period (ns), > 0.
+    timeout_ns : int or None
+        A wrench whose stamp is older than this stops acting; None: never.
+    max_catch_up : int
+        Periods integrated one by one in one :meth:`advance`; older ones are merged.
+
+    """
+
+    def __init__(self, simulator, period_ns, timeout_ns=None, max_catch_up=DEFAULT_MAX_CATCH_UP):
+        self.simulator = simulator
+        self.period_ns = _positive_int('period_ns', period_ns)
+        self.timeout_ns = None if timeout_ns is None else _positive_int('timeout_ns', timeout_ns)
+        self.max_catch_up = _positive_int('max_catch_up', max_catch_up)
+        self._frames = frozenset(simulator.model.frame_names)
+        self._events = {}       # frame -> [(arrival_ns, stamp_ns, wrench tuple)], by arrival
+        self._expired = []
+        self.origin_ns = None
+        self.index = 0
+        #: Periods integrated one by one since construction.
+        self.ticks = 0
+        #: Periods merged into longer steps after a stall (see the module docstring).
+        self.merged = 0
+
+    # ------------------------------------------------------------------ grid
+
+    @property
+    def started(self):
+        """Return whether the grid has an origin (an :meth:`advance` happened)."""
+        return self.origin_ns is not None
+
+    @property
+    def grid_ns(self):
+        """Return the grid time the simulator is at (None before the first advance)."""
+        if self.origin_ns is None:
+            return None
+        return self.origin_ns + self.index * self.period_ns
+
+    def index_at(self, time_ns):
+        """Return the index of the last grid point at or before ``time_ns`` (grid started)."""
+        return (int(time_ns) - self.origin_ns) // self.period_ns
+
+    def retime(self, period_ns):
+        """Change the period; the new grid starts at the current grid time."""
+        period_ns = _positive_int('period_ns', period_ns)
+        if self.origin_ns is not None:
+            self.origin_ns = self.grid_ns
+            self.index = 0
+        self.period_ns = period_ns
+
+    # ------------------------------------------------------------------ wrenches
+
+    def hold(self, frame, wrench, arrival_ns, stamp_ns=None):
+        """
+        Record a wrench at ``frame`` arriving at ``arrival_ns`` (replaces the frame's last).
+
+        Parameters
+        ----------
+        frame : str
+            A frame of the model (``ResponseModel.frame_names``).
+        wrench : sequence of 6 float
+            ``[Fx, Fy, Fz, Mx, My, Mz]`` (N, N m), in the frame's axes.
+        arrival_ns : int
+            Clock time it starts to count from (see the module docstring).
+        stamp_ns : int, optional
+            Its stamp, from which the timeout counts; default ``arrival_ns``.
+
+        Raises
+        ------
+        InputError
+            Unknown frame or not 6 finite numbers; nothing is recorded.
+
+        """
+        if frame not in self._frames:
+            raise InputError(f'wrench at {frame!r}: unknown frame')
+        w = tuple(float(v) for v in _wrench(frame, wrench))
+        arrival = int(arrival_ns)
+        grid = self.grid_ns
+        if grid is not None and arrival < grid:
+            arrival = grid
+        events = self._events.setdefault(frame, [])
+        if events and arrival < events[-1][0]:
+            arrival = events[-1][0]
+        stamp = arrival if stamp_ns is None else int(stamp_ns)
+        events.append((arrival, stamp, w))
+
+    def clear(self):
+        """Forget every held and pending wrench (the simulator then holds none)."""
+        self._events.clear()
+        self.simulator.set_wrenches(None)
+
+    def active(self, time_ns=None):
+        """Return {frame: wrench} acting at ``time_ns`` (default: the current grid time)."""
+        if time_ns is None:
+            time_ns = self.grid_ns
+        if time_ns is None:
+            return {}
+        return self._sample(int(time_ns))[0]
+
+    def pop_expired(self):
+        """Return and forget the frames whose wrench timed out since the last call."""
+        out, self._expired = self._expired, []
+        return out
+
+    def _sample(self, t):
+        """Return ({frame: wrench} at time ``t``, next time > t at which it may change)."""
+        wrenches, change = {}, math.inf
+        timeout = self.timeout_ns
+        for frame, events in self._events.items():
+            held = None
+            for arrival, stamp, w in events:
+                if arrival > t:
+                    change = min(change, arrival)
+                    break
+                held = (stamp, w)
+            if held is None:
+                continue
+            if timeout is None:
+                wrenches[frame] = held[1]
+            elif t - held[0] <= timeout:
+                wrenches[frame] = held[1]
+                change = min(change, held[0] + timeout + 1)
+        return wrenches, change
+
+    def _prune(self, t):
+        """Drop events superseded at ``t``; note frames whose held wrench expired."""
+        timeout = self.timeout_ns
+        for frame in list(self._events):
+            events = self._events[frame]
+            last = None
+            for i, (arrival, _, _) in enumerate(events):
+                if arrival <= t:
+                    last = i
+            if last is None:
+                continue
+            if last:
+                del events[:last]
+            stamp = events[0][1]
+            if timeout is not None and t - stamp > timeout:
+                del events[0]
+                if not events:
+                    del self._events[frame]
+                    self._expired.append(frame)
+
+    # ------------------------------------------------------------------ stepping
+
+    def advance(self, now_ns):
+        """
+        Integrate every period that has ended by ``now_ns``; return how many.
+
+        The first call only sets the grid origin at ``now_ns``. See the module
+        docstring for the input sampling, catch-up and clock jumps.
+        """
+        now = int(now_ns)
+        if self.origin_ns is None or now < self.grid_ns:
+            if self.origin_ns is not None:
+                self._events.clear()
+            self.origin_ns, self.index = now, 0
+            self.simulator.set_wrenches(self._sample(now)[0])
+            return 0
+        return self.advance_index(self.index_at(now))
+
+    def advance_index(self, target):
+        """Integrate up to grid point ``target`` (an index); return the periods integrated."""
+        steps = int(target) - self.index
+        if steps <= 0 or self.origin_ns is None:
+            return 0
+        sim, period = self.simulator, self.period_ns
+        h = period * 1e-9
+        t = self.grid_ns
+        merge = steps - self.max_catch_up
+        if merge > 0:
+            sim.step(merge * h, self._sample(t)[0])
+            t += merge * period
+            self.merged += merge
+        wrenches, change = self._sample(t)
+        for _ in range(min(steps, self.max_catch_up)):
+            if t >= change:
+                wrenches, change = self._sample(t)
+            sim.step(h, wrenches)
+            t += period
+        self.ticks += min(steps, self.max_catch_up)
+        self.index = int(target)
+        self._prune(t)
+        sim.set_wrenches(self._sample(t)[0])
+        return steps
+
+
+def _positive_int(name, value):
+    try:
+        v = int(value)
+    except (TypeError, ValueError):
+        raise InputError(f'{name} must be a positive integer, got {value!r}') from None
+    if v <= 0 or v != value:
+        raise InputError(f'{name} must be a positive integer, got {value!r}')
+    return v

@@ -1,0 +1,230 @@
+"""
+GridIntegrator: per-period stepping from wrenches arriving at arbitrary times.
+
+The reference is the direct integration of the full M, C, K equations of
+test_response (``Reference``, scipy DOP853) over the input the module
+docstring defines, written out here by hand as a list of (period, wrenches):
+each period carries the latest wrench that arrived by its start, unless its
+stamp is older than the timeout then. The other tests check the properties
+the node relies on: the result does not depend on when ``advance`` is called,
+a stall is caught up period by period (merged beyond the cap, exactly), the
+feed-through at a grid time uses the wrench sampled there.
+"""
+
+from discus_ros.core.errors import InputError
+from discus_ros.core.model import load_model
+from discus_ros.core.realtime import GridIntegrator
+from discus_ros.core.response import ResponseModel, ResponseSimulator
+import numpy as np
+import pytest
+from test_response import EXAMPLE, Reference, rel
+
+MS = 1000000                  # ns
+W1 = [200.0, 50.0, -30.0, 5.0, 0.0, 20.0]
+W2 = [0.0, 3.0, 2.0, 0.5, 0.0, 0.0]
+W3 = [-120.0, 0.0, 40.0, 0.0, 30.0, 0.0]
+ZERO = [0.0] * 6
+ORIGIN = 5 * 10 ** 9          # grid origin (ns): an arbitrary clock reading
+
+
+@pytest.fixture(scope='module')
+def setup():
+    station = load_model(EXAMPLE)
+    zeta = 0.02
+    model = ResponseModel(station, damping_ratio=zeta, component_damping=False)
+    return station, model, Reference(station, zeta)
+
+
+def events():
+    """Return [(frame, wrench, arrival ns after ORIGIN, stamp ns after ORIGIN or None)]."""
+    return [
+        ('docking_port', W1, 300000, None),           # off grid: acts from 1 ms
+        ('WingA/tip', W2, 2 * MS, 1500000),           # on grid: acts from 2 ms; stamp 1.5 ms
+        ('docking_port', W3, 4700000, None),          # replaces W1 from 5 ms
+        ('docking_port', ZERO, 5200000, None),        # a 0.5 ms pulse of W3 ... held 1 period
+        ('Core', W3, 9999999, None),                  # 1 ns before 10 ms: acts from 10 ms
+    ]
+
+
+def by_hand(periods):
+    """Return [(h, wrenches)] per 1 ms period, the input rule applied by hand (timeout 6 ms)."""
+    out = []
+    for k in range(periods):
+        w = {}
+        if 1 <= k <= 11:                 # the zero wrench (stamp 5.2 ms) times out too
+            w['docking_port'] = W1 if k < 5 else (W3 if k < 6 else ZERO)
+        if 2 <= k <= 7:                  # stamp 1.5 ms + 6 ms timeout: still acts at 7 ms
+            w['WingA/tip'] = W2
+        if k >= 10:
+            w['Core'] = W3
+        out.append((1e-3, w))
+    return out
+
+
+def make(model, **kw):
+    sim = ResponseSimulator(model)
+    integ = GridIntegrator(sim, MS, timeout_ns=6 * MS, **kw)
+    integ.advance(ORIGIN)
+    for frame, w, arrival, stamp in events():
+        integ.hold(frame, w, ORIGIN + arrival, None if stamp is None else ORIGIN + stamp)
+    return sim, integ
+
+
+def test_matches_direct_integration_of_the_sampled_input(setup):
+    station, model, ref = setup
+    sim, integ = make(model)
+    segments = by_hand(14)
+    states = ref.integrate(segments)
+    got_poses, ref_poses, got_loads, ref_loads = [], [], [], []
+    for k, (q, qd, _, _) in enumerate(states, start=1):
+        assert integ.advance(ORIGIN + k * MS + 123) == 1
+        assert integ.grid_ns == ORIGIN + k * MS
+        # Loads at t_k: state at t_k with the wrench sampled at t_k (feed-through).
+        now = segments[k][1] if k < len(segments) else segments[-1][1]
+        assert integ.active() == {f: tuple(w) for f, w in now.items()}
+        loads = ref.loads(q, qd, ref.force(now), now)
+        got_loads.append([sim.interface_loads()[c] for c in model.interface_names])
+        ref_loads.append([loads[c] for c in model.interface_names])
+        poses = ref.pose_list(q)
+        got = sim.poses()
+        got_poses.append([np.concatenate(got[p])[:3] for p in model.pose_names])
+        ref_poses.append([poses[p][0] for p in model.pose_names])
+    rest = model.nominal_positions
+    assert rel(np.array(got_poses) - rest, np.array(ref_poses) - rest) < 1e-6
+    got_loads, ref_loads = np.array(got_loads), np.array(ref_loads)
+    for c, child in enumerate(model.interface_names):
+        assert rel(got_loads[:, c], ref_loads[:, c]) < 1e-6, child
+    assert np.abs(ref_loads).max() > 1.0          # not vacuous
+    assert integ.ticks == 14 and integ.merged == 0
+
+
+def test_result_does_not_depend_on_when_advance_is_called(setup):
+    _, model, _ = setup
+    end = ORIGIN + 20 * MS
+    sim_a, integ_a = make(model)
+    assert integ_a.advance(end) == 20               # all at once
+    rng = np.random.default_rng(7)
+    sim_b, integ_b = make(model)
+    now = ORIGIN
+    while now < end:                                # at random wake-ups, some in one period
+        now = min(end, now + int(rng.uniform(0.0, 3.5) * MS))
+        integ_b.advance(now)
+    # As a node does it: each wrench held when it arrives, advance at jittered wake-ups.
+    sim_c = ResponseSimulator(model)
+    integ_c = GridIntegrator(sim_c, MS, timeout_ns=6 * MS)
+    integ_c.advance(ORIGIN)
+    pending = sorted(events(), key=lambda e: e[2])
+    for k in range(1, 21):
+        wake = ORIGIN + k * MS + int(rng.uniform(0.0, 0.9) * MS)
+        while pending and ORIGIN + pending[0][2] <= wake:
+            frame, w, arrival, stamp = pending.pop(0)
+            if ORIGIN + arrival > integ_c.grid_ns:  # not yet passed: a timely arrival
+                integ_c.hold(frame, w, ORIGIN + arrival,
+                             None if stamp is None else ORIGIN + stamp)
+            else:
+                pytest.fail('test schedule: an arrival fell behind the grid')
+        integ_c.advance(wake)
+    for sim in (sim_b, sim_c):
+        np.testing.assert_allclose(sim.modal_state, sim_a.modal_state, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(sim.interface_load_array(), sim_a.interface_load_array(),
+                                   rtol=0, atol=1e-9)
+    assert np.abs(sim_a.interface_load_array()).max() > 1.0
+
+
+def test_stall_beyond_the_cap_is_merged_exactly(setup):
+    _, model, _ = setup
+    sim_a = ResponseSimulator(model)
+    a = GridIntegrator(sim_a, MS)
+    sim_b = ResponseSimulator(model)
+    b = GridIntegrator(sim_b, MS, max_catch_up=5)
+    for integ in (a, b):
+        integ.advance(ORIGIN)
+        integ.hold('docking_port', W1, ORIGIN)
+        assert integ.advance(ORIGIN + 40 * MS) == 40
+    assert (a.ticks, a.merged) == (40, 0)
+    assert (b.ticks, b.merged) == (5, 35)
+    # Constant input: one exact step of 35 periods equals 35 steps (ZOH composes exactly).
+    scale = np.abs(sim_a.modal_state).max()
+    np.testing.assert_allclose(sim_b.modal_state, sim_a.modal_state, rtol=0, atol=1e-9 * scale)
+
+
+def test_feed_through_uses_the_wrench_sampled_at_the_grid_time(setup):
+    _, model, _ = setup
+    sim, integ = make(model)
+    sim.reset()
+    integ.clear()
+    integ.advance(ORIGIN + 3 * MS)
+    assert not np.any(sim.interface_load_array())
+    integ.hold('Core', W3, ORIGIN + 4 * MS + 1)      # after t_4: not at t_4
+    integ.advance(ORIGIN + 4 * MS + 5)
+    assert not np.any(sim.interface_load_array())
+    assert integ.active() == {}
+    integ.advance(ORIGIN + 5 * MS)                   # sampled at t_5: shows at once (D u)
+    assert np.abs(sim.interface_load_array()).max() > 1e-2
+    assert integ.active(ORIGIN + 5 * MS) == {'Core': tuple(W3)}
+
+
+def test_late_arrival_counts_from_the_last_integrated_grid_time(setup):
+    _, model, _ = setup
+    sim, integ = make(model)
+    integ.advance(ORIGIN + 12 * MS)
+    integ.hold('Arm', W2, ORIGIN + 3 * MS)           # arrived while the caller was busy
+    assert integ.active() == {'Core': tuple(W3), 'Arm': tuple(W2)}
+
+
+def test_timeout_stops_the_wrench_and_is_reported(setup):
+    _, model, _ = setup
+    sim, integ = make(model)
+    integ.advance(ORIGIN + 7 * MS)
+    assert 'WingA/tip' in integ.active()
+    assert integ.pop_expired() == []
+    integ.advance(ORIGIN + 8 * MS)
+    assert 'WingA/tip' not in integ.active()
+    assert integ.pop_expired() == ['WingA/tip']
+    assert integ.pop_expired() == []
+
+
+def test_clock_jump_back_restarts_the_grid_and_forgets_wrenches(setup):
+    _, model, _ = setup
+    sim, integ = make(model)
+    integ.advance(ORIGIN + 12 * MS)
+    state = sim.modal_state
+    assert integ.advance(ORIGIN) == 0
+    assert integ.grid_ns == ORIGIN and integ.active() == {}
+    np.testing.assert_array_equal(sim.modal_state, state)
+
+
+def test_retime_keeps_the_grid_time(setup):
+    _, model, _ = setup
+    sim, integ = make(model)
+    integ.advance(ORIGIN + 3 * MS)
+    integ.retime(MS // 4)
+    assert integ.grid_ns == ORIGIN + 3 * MS
+    assert integ.advance(ORIGIN + 4 * MS) == 4
+    assert integ.grid_ns == ORIGIN + 4 * MS
+    assert sim.time == pytest.approx(4e-3, abs=1e-15)
+
+
+@pytest.mark.parametrize('frame, wrench, match', [
+    ('nowhere', W1, 'unknown frame'),
+    ('Core', [1.0, float('nan'), 0, 0, 0, 0], 'non-finite'),
+    ('Core', [1.0, 2.0], 'expected 6 numbers'),
+])
+def test_bad_wrench_is_refused_and_nothing_recorded(setup, frame, wrench, match):
+    _, model, _ = setup
+    sim, integ = make(model)
+    integ.advance(ORIGIN + 2 * MS)
+    before = integ.active(ORIGIN + 50 * MS)
+    with pytest.raises(InputError, match=match):
+        integ.hold(frame, wrench, ORIGIN + 3 * MS)
+    assert integ.active(ORIGIN + 50 * MS) == before
+
+
+@pytest.mark.parametrize('kw', [{'period_ns': 0}, {'period_ns': 1.5}, {'timeout_ns': -1},
+                                {'max_catch_up': 0}])
+def test_bad_parameters_are_refused(setup, kw):
+    _, model, _ = setup
+    args = dict(period_ns=MS)
+    args.update(kw)
+    with pytest.raises(InputError):
+        GridIntegrator(ResponseSimulator(model), **args)
