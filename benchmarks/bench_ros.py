@@ -12,9 +12,14 @@ domain (localhost discovery), this process being the client:
    ``reset`` between samples), at 1 kHz integration with 100 Hz and 1 kHz
    output;
 4. sustained rates: integration and output rates held for a few seconds with
-   a wrench acting, counting missed ticks (node counter on /diagnostics: a tick
-   later than 1.5 periods) and output messages received, for the Skylab model
-   and a synthetic 1,000-mode model.
+   a wrench acting, for the Skylab model and a synthetic 1,000-mode model:
+   the node's counters on /diagnostics (``ticks``: periods integrated one by
+   one; ``missed_ticks``: periods merged; ``missed_outputs``: output times
+   skipped; ``late_outputs``: deadline misses, more than one output period
+   after their grid time; ``output_lateness_max_ms``), and here the outputs received
+   on one ``interface_loads`` topic and their age at arrival (arrival minus
+   stamp, the stamp being the output's grid time: wake-up lateness, the
+   integration and publication, and transport), p50 / p99 / max.
 
 Usage: ``python benchmarks/bench_ros.py [--quick]``.
 """
@@ -185,11 +190,12 @@ def bench_sleep_floor(client, rate_hz, seconds):
     return int(out[0]), int(out[1])
 
 
-def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0):
+def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0, marker_rate_hz=0.0):
     return subprocess.Popen(discus('run', 'response_node', '--ros-args',
                                    '-p', f'model_file:={model}', '-p', f'rate_hz:={rate_hz}',
                                    '-p', f'publish_rate_hz:={publish_rate_hz}',
                                    '-p', f'max_modes:={max_modes}',
+                                   '-p', f'marker_rate_hz:={float(marker_rate_hz)}',
                                    '-p', 'wrench_timeout_s:=1000.0', '-r', f'__ns:={ns}'),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
@@ -246,24 +252,30 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted):
         client.node.destroy_client(reset)
 
 
-def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=0):
-    """Return (missed ticks, ticks, outputs received, outputs expected) over ``seconds``."""
+def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=0,
+               marker_rate_hz=0.0):
+    """Return a dict of the node's counter increments and the outputs' ages over ``seconds``."""
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
     from discus_ros.ros_convert import wrench_message
     child, primary = first_child(model)
     ns = f'/rate{tag}'
-    proc = start_response(model, rate_hz, publish_rate_hz, ns, max_modes)
-    diag, outputs = [], [0]
+    proc = start_response(model, rate_hz, publish_rate_hz, ns, max_modes, marker_rate_hz)
+    diag, outputs, ages = [], [0], []
+    keys = ('ticks', 'missed_ticks', 'outputs', 'missed_outputs', 'late_outputs')
 
     def on_diag(msg):
         for status in msg.status:
             if status.name.startswith(f'{ns}/modal_response'):
                 values = {kv.key: kv.value for kv in status.values}
-                diag.append((int(values['ticks']), int(values['missed_ticks'])))
+                diag.append({k: int(values[k]) for k in keys})
+                diag[-1]['lateness_max_ms'] = float(values['output_lateness_max_ms'])
 
     def on_load(msg):
         outputs[0] += 1
+        now = client.node.get_clock().now().nanoseconds
+        stamp = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+        ages.append((now - stamp) * 1e-9)
 
     subs = [client.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10),
             client.node.create_subscription(WrenchStamped, f'{ns}/interface_loads/{child}',
@@ -278,13 +290,18 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         diag.clear()
         client.spin_until(lambda: diag, 10.0, 'diagnostics')
         start_out, start_diag, t0 = outputs[0], diag[-1], time.monotonic()
+        ages.clear()
+        diag.clear()
+        diag.append(start_diag)
         client.spin_for(seconds)
         n = len(diag)
         client.spin_until(lambda: len(diag) > n, 10.0, 'diagnostics')
         elapsed = time.monotonic() - t0
-        ticks = diag[-1][0] - start_diag[0]
-        missed = diag[-1][1] - start_diag[1]
-        return missed, ticks, outputs[0] - start_out, publish_rate_hz * elapsed
+        out = {k: diag[-1][k] - start_diag[k] for k in keys}
+        out.update(received=outputs[0] - start_out, expected=publish_rate_hz * elapsed,
+                   elapsed=elapsed, lateness_max_ms=max(d['lateness_max_ms'] for d in diag[1:]),
+                   age=percentiles(ages) + (1e3 * max(ages),))
+        return out
     finally:
         stop(proc)
         for sub in subs:
@@ -337,19 +354,27 @@ def main():
             print(f'wrench -> first interface_loads reflecting it (Skylab, 1 kHz integration, '
                   f'{pub_rate:g} Hz output, output period {1e3 / pub_rate:g} ms): '
                   f'p50 {p50:.3f} ms, p99 {p99:.3f} ms (n={n})')
-        cases = [('Skylab', skylab, 0, [(500, 50), (1000, 100), (1000, 1000), (2000, 100),
-                                        (4000, 100)]),
-                 ('1,000 modes', big, 1000, [(250, 50), (1000, 100), (2000, 100)])]
-        ticks, missed = bench_sleep_floor(client, 1000.0, seconds)
-        print(f'floor: bare Python sleep loop at 1 kHz (no ROS, same grid logic): {ticks} ticks, '
-              f'{missed} missed')
-        for j, (label, model, modes, rates) in enumerate(cases):
+        cases = [('Skylab', skylab, 0, 0, [(1000, 100), (1000, 500), (1000, 1000), (4000, 100),
+                                           (10000, 100), (20000, 100)]),
+                 ('Skylab, deformation markers at 10 Hz', skylab, 0, 10, [(1000, 100)]),
+                 ('1,000 modes', big, 1000, 0, [(1000, 100), (1000, 250), (4000, 100)])]
+        for rate in (100.0, 1000.0):
+            ticks, missed = bench_sleep_floor(client, rate, seconds)
+            print(f'floor: bare Python sleep loop at {rate:g} Hz (no ROS, on a grid): {ticks} '
+                  f'wake-ups, {missed} periods without one')
+        for j, (label, model, modes, markers, rates) in enumerate(cases):
             for i, (rate, pub_rate) in enumerate(rates):
-                missed, ticks, got, want = bench_rate(client, model, float(rate),
-                                                      float(pub_rate), seconds, f'{j}{i}',
-                                                      max_modes=modes)
-                print(f'sustained ({label}): {rate} Hz integration, {pub_rate} Hz output: '
-                      f'{ticks} ticks, {missed} missed; outputs {got} of {want:.0f} expected')
+                r = bench_rate(client, model, float(rate), float(pub_rate), seconds, f'{j}{i}',
+                               max_modes=modes, marker_rate_hz=markers)
+                p50, p99, n, worst = r['age']
+                print(f'sustained ({label}): {rate} Hz integration, {pub_rate} Hz output, '
+                      f'{r["elapsed"]:.1f} s: {r["ticks"]} periods integrated one by one '
+                      f'(grid: {rate * r["elapsed"]:.0f}), {r["missed_ticks"]} merged; '
+                      f'outputs {r["outputs"]} published, {r["missed_outputs"]} skipped, '
+                      f'{r["late_outputs"]} past their deadline, max lateness (node) '
+                      f'{r["lateness_max_ms"]:.2f} ms; received {r["received"]} of '
+                      f'{r["expected"]:.0f}; age at arrival p50 {p50:.3f} ms, p99 {p99:.3f} ms, '
+                      f'max {worst:.3f} ms')
     finally:
         client.close()
     return 0

@@ -24,7 +24,7 @@ Subscription
     in that frame's axes. Each frame keeps its latest message; all act at once.
     The age of a wrench counts from its stamp (from its arrival when the stamp
     is zero).
-Publications (at ``publish_rate_hz``, stamped with the node clock)
+Publications (at ``publish_rate_hz``; the state at their grid time, stamped with it)
     ``interface_loads/<child>`` (geometry_msgs/WrenchStamped, frame ``<child>``):
     wrench the parent exerts on each non-primary module and appendage at its
     interface point, in the child's frame; ``module_poses``
@@ -38,20 +38,34 @@ Publication ``deformation_markers`` (visualization_msgs/MarkerArray, at ``marker
     the primary module's frame, namespaces ``deformed/<component>`` and
     ``deformed/frames``; parameter ``marker_surfaces`` (bool, false) adds the
     triangle meshes. On the wall clock the integration thread draws them in
-    the slack after a tick (no thread contends with it for the GIL); on sim
-    time a steady-clock timer of the executor does.
+    the slack after an output (no thread contends with it for the GIL); on
+    sim time a steady-clock timer of the executor does.
 Service
     ``reset`` (std_srvs/srv/Trigger): state at rest, held wrenches cleared.
 
-Integration runs on the node clock: with ``use_sim_time`` and a /clock
-publisher it follows simulated time. Each tick advances the response by the
-clock time since the previous tick, as a whole number of periods on the
-timer's grid (origin + n / ``rate_hz``): a callback running late is latency,
-not simulated time, the integrated time stays within half a period of the
-clock, and every step reuses one cached exact discretisation. The wrenches
-held at the tick act over the step (zero-order hold). A tick that finds more
-than one period elapsed counts the skipped periods as missed ticks (wall
-clock only), reported on /diagnostics.
+Timekeeping (:class:`discus_ros.core.realtime.GridIntegrator`). Integration runs on
+the node clock (with ``use_sim_time`` and a /clock publisher it follows
+simulated time), on the grid t_k = t_0 + k / ``rate_hz``. Each tick advances the
+response by the clock time since the previous tick, as every whole period
+elapsed, each period stepped on its own with the one cached exact
+discretisation and with its own input sample: the wrench each frame received
+last at or before the period's start (arrival on the node clock; zero-order
+hold), unless its stamp is older than ``wrench_timeout_s``. The response is
+therefore the same whenever the node happens to wake up: a late wake-up is
+latency, never lost or merged periods. Outputs are the state at their grid
+time t_n, stamped t_n, with the wrenches sampled at t_n in their feed-through.
+On the wall clock a dedicated thread wakes at the output grid (every
+1 / ``publish_rate_hz``, on the integration grid) and integrates the periods
+up to it; on sim time a timer of the node clock at ``rate_hz`` does, and the
+integration follows the clock between outputs too. /diagnostics counts
+``ticks`` (periods integrated one by one), ``missed_ticks`` (periods merged
+into one step after a stall of more than 20,000 periods), ``outputs``,
+``missed_outputs`` (output times skipped because the node woke more than an
+output period late), ``late_outputs`` (outputs published after the deadline of
+the oldest output due, one output period after its grid time) and
+``output_lateness_max_ms`` (the largest lateness of an output due, skipped ones
+included, since the previous /diagnostics message), the last three on the
+wall clock only.
 """
 
 import math
@@ -62,6 +76,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros import ros_convert
 from discus_ros.core.errors import DiscusError
+from discus_ros.core.realtime import GridIntegrator
 from discus_ros.modal_server import default_model_file, error_line, run_node
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -187,9 +202,12 @@ class ResponseNode(Node):
         self._drops = dict.fromkeys(DROP_REASONS, 0)
         self._drops_reported = 0
         self._accepted = 0
-        self._ticks = 0
-        self._missed_ticks = 0
+        self._outputs = 0
+        self._missed_outputs = 0
+        self._late_outputs = 0
+        self._max_lateness_ns = 0
         self._step_errors = 0
+        self._last_tick_ns = None       # node clock at the last tick (read by tests)
         self._last_warning = {}
         self._load_pubs = {}
         self._timer = None
@@ -239,9 +257,9 @@ class ResponseNode(Node):
         self._frames = frozenset(model.frame_names)
         self._primary = station.primary.name
         self._station_name = station.name
-        self._wrenches = {}
-        self._origin_ns = None
-        self._last_tick_ns = None
+        self._integ = GridIntegrator(self._sim, self._period(),
+                                     int(round(self._params['wrench_timeout_s'] * 1e9)))
+        self._next_out_ns = None        # ideal time of the next output (on the node clock)
         for child in list(self._load_pubs):
             if child not in model.interface_names:
                 self.destroy_publisher(self._load_pubs.pop(child))
@@ -253,12 +271,16 @@ class ResponseNode(Node):
     def _publish_rate(self):
         return self._params['publish_rate_hz'] or self._params['rate_hz']
 
+    def _period(self):
+        return max(1, int(round(1e9 / self._params['rate_hz'])))
+
     def _start_timer(self):
         """Start (or re-time) the integration: a ROS timer on sim time, else a thread."""
         with self._lock:
-            self._origin_ns = None
-            self._period_ns = int(round(1e9 / self._params['rate_hz']))
-            self._publish_period_ns = int(round(1e9 / self._publish_rate()))
+            self._integ.retime(self._period())
+            self._publish_period_ns = max(1, int(round(1e9 / self._publish_rate())))
+            if self._integ.started:
+                self._next_out_ns = self._integ.grid_ns + self._publish_period_ns
         if self._sim_time:
             if self._timer is not None:
                 self.destroy_timer(self._timer)
@@ -326,26 +348,23 @@ class ResponseNode(Node):
             self._warn('markers', '', f'markers not published: {error_line(exc)}')
 
     def _run(self):
-        """Integration thread: tick on the grid of the monotonic clock until stopped."""
-        next_ns = None
-        period = None
+        """Integration thread: wake at each output's grid time and tick, until stopped."""
+        clock = self.get_clock()
         while not self._stop.is_set():
-            p = self._period_ns
-            now = time.monotonic_ns()
-            if next_ns is None or p != period:
-                period, next_ns = p, now
-            delay = next_ns - now
-            if delay > 0:
-                time.sleep(delay * 1e-9)
+            with self._lock:
+                wake = self._next_output_grid_ns()
+            now = clock.now().nanoseconds
+            if wake is not None and now < wake:
+                # Sleep to the output time (a bounded nap: stop and re-timing are seen).
+                time.sleep(min(wake - now, 50000000) * 1e-9)
                 continue
             if not self.context.ok():
                 break
-            self._tick(time.monotonic_ns(), self.get_clock().now())
-            next_ns += period
-            self._markers_in_slack(next_ns)
-            now = time.monotonic_ns()
-            if now >= next_ns:      # late by a whole period or more: skip to the grid
-                next_ns += ((now - next_ns) // period + 1) * period
+            self._tick(now)
+            with self._lock:
+                wake = self._next_output_grid_ns()
+            if wake is not None:
+                self._markers_in_slack(time.monotonic_ns() + wake - clock.now().nanoseconds)
 
     def destroy_node(self):
         """Stop the integration thread, then destroy the node."""
@@ -366,9 +385,11 @@ class ResponseNode(Node):
 
     @property
     def counters(self):
-        """Return the counters reported on /diagnostics (dict)."""
+        """Return the counters reported on /diagnostics (dict of int)."""
         out = {f'dropped_{k}': v for k, v in self._drops.items()}
-        out.update(accepted=self._accepted, ticks=self._ticks, missed_ticks=self._missed_ticks,
+        out.update(accepted=self._accepted, ticks=self._integ.ticks,
+                   missed_ticks=self._integ.merged, outputs=self._outputs,
+                   missed_outputs=self._missed_outputs, late_outputs=self._late_outputs,
                    step_errors=self._step_errors)
         return out
 
@@ -398,7 +419,7 @@ class ResponseNode(Node):
                 self._drop('non_finite', frame, f'frame {frame!r}: non-finite component')
                 return
             now_ns = self.get_clock().now().nanoseconds
-            stamp_ns = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+            stamp_ns = ros_convert.stamp_nanoseconds(msg.header.stamp)
             if stamp_ns == 0:
                 stamp_ns = now_ns
             lead_s = (stamp_ns - now_ns) * 1e-9
@@ -412,66 +433,69 @@ class ResponseNode(Node):
                            f'wrench_timeout_s')
                 return
             with self._lock:
-                self._wrenches[frame] = (wrench, stamp_ns)
+                self._integ.hold(frame, wrench, now_ns, stamp_ns)
                 self._accepted += 1
         except Exception as exc:  # noqa: B902 - the node never dies on input
             self._warn('error', '', f'wrench ignored: {error_line(exc)}')
 
-    def _active_wrenches(self, now_ns):
-        timeout_ns = self._params['wrench_timeout_s'] * 1e9
-        expired = [f for f, (_, t) in self._wrenches.items() if now_ns - t > timeout_ns]
-        for frame in expired:
-            del self._wrenches[frame]
-            self.get_logger().info(f'wrench at {frame!r} timed out')
-        return {f: w for f, (w, _) in self._wrenches.items()}
-
     def on_tick(self):
         """Advance the response to the (simulated) clock time of this tick."""
-        now = self.get_clock().now()
-        self._tick(now.nanoseconds, now)
+        self._tick(self.get_clock().now().nanoseconds)
 
-    def _tick(self, now_ns, now):
-        """Advance the response to grid time ``now_ns``; publish when due (stamp ``now``)."""
+    def _grid_ceil(self, time_ns):
+        """Return the index of the first grid point at or after ``time_ns``."""
+        integ = self._integ
+        return -((integ.origin_ns - time_ns) // integ.period_ns)
+
+    def _next_output_grid_ns(self):
+        """Return the grid time of the next output (None before the first tick)."""
+        integ = self._integ
+        if not integ.started or self._next_out_ns is None:
+            return None
+        return integ.origin_ns + self._grid_ceil(self._next_out_ns) * integ.period_ns
+
+    def _tick(self, now_ns):
+        """Integrate to the node clock time ``now_ns``, publishing the output due by then."""
         with self._lock:
-            self._tick_locked(now_ns, now)
-
-    def _tick_locked(self, now_ns, now):
-        try:
-            if now_ns == 0:
-                return  # use_sim_time before the first /clock message
-            if self._origin_ns is None or now_ns < self._last_tick_ns:
-                # First tick, or the clock jumped back (a restarted simulation): new time grid.
-                self._origin_ns = now_ns
-                self._grid_index = 0
-                self._last_tick_ns = now_ns
-                self._next_publish_ns = now_ns
-                return
-            self._last_tick_ns = now_ns
-            # Ticks sit on the timer's grid origin + n * period; a late callback is latency, not
-            # simulated time. Stepping whole periods keeps the one cached discretisation exact.
-            index = int(round((now_ns - self._origin_ns) / self._period_ns))
-            steps = index - self._grid_index
-            if steps <= 0:
-                return
-            self._grid_index = index
-            self._ticks += 1
-            if not self._sim_time:
-                self._missed_ticks += steps - 1
-            grid_ns = self._origin_ns + index * self._period_ns
             try:
-                self._sim.step(steps * self._period_ns * 1e-9,
-                               self._active_wrenches(now.nanoseconds))
-            except DiscusError as exc:
+                self._tick_locked(now_ns)
+            except Exception as exc:  # noqa: B902 - nothing may escape into spin
                 self._step_errors += 1
-                self._warn('step', '', f'step skipped: {error_line(exc)}')
-                return
-            if grid_ns + self._period_ns // 2 >= self._next_publish_ns:
-                self._next_publish_ns = max(self._next_publish_ns + self._publish_period_ns,
-                                            grid_ns + self._period_ns)
-                self._publish(now.to_msg())
-        except Exception as exc:  # noqa: B902 - nothing may escape into spin
-            self._step_errors += 1
-            self._warn('tick', '', f'tick failed: {error_line(exc)}')
+                self._warn('tick', '', f'tick failed: {error_line(exc)}')
+            for frame in self._integ.pop_expired():
+                self.get_logger().info(f'wrench at {frame!r} timed out')
+
+    def _tick_locked(self, now_ns):
+        integ = self._integ
+        self._last_tick_ns = now_ns
+        if now_ns == 0:
+            return  # use_sim_time before the first /clock message
+        if not integ.started or now_ns < integ.grid_ns:
+            # First tick, or the clock jumped back (a restarted simulation): new time grid,
+            # whose origin gets the first output.
+            integ.advance(now_ns)
+            self._next_out_ns = now_ns
+        k_now = integ.index_at(now_ns)
+        if self._grid_ceil(self._next_out_ns) <= k_now:
+            # The last output time due by now; earlier ones not yet published are skipped.
+            period, out_period = integ.period_ns, self._publish_period_ns
+            first_ns = integ.origin_ns + self._grid_ceil(self._next_out_ns) * period
+            skipped = (integ.origin_ns + k_now * period - self._next_out_ns) // out_period
+            due = self._next_out_ns + skipped * out_period
+            integ.advance_index(self._grid_ceil(due))
+            self._next_out_ns = due + out_period
+            self._publish(ros_convert.nanoseconds_stamp(integ.grid_ns))
+            self._outputs += 1
+            if not self._sim_time:
+                # Lateness of the oldest output due (skipped ones included); the deadline of an
+                # output is the next one's time.
+                self._missed_outputs += skipped
+                lateness = self.get_clock().now().nanoseconds - first_ns
+                self._max_lateness_ns = max(self._max_lateness_ns, lateness)
+                if lateness > out_period:
+                    self._late_outputs += 1
+        if self._sim_time:
+            integ.advance(now_ns)      # on sim time the state follows the clock
 
     def _publish(self, stamp):
         sim = self._sim
@@ -486,7 +510,7 @@ class ResponseNode(Node):
         """Put the station at rest and forget the held wrenches."""
         with self._lock:
             self._sim.reset()
-            self._wrenches.clear()
+            self._integ.clear()
         response.success = True
         response.message = 'state reset'
         return response
@@ -518,6 +542,7 @@ class ResponseNode(Node):
             self._params = new
             if model is not None:
                 self._install(model)
+            self._integ.timeout_ns = int(round(new['wrench_timeout_s'] * 1e9))
         if model is not None:
             self.get_logger().info(f'model in service: {new["model_file"]}, '
                                    f'{self._model.mode_count} elastic modes')
@@ -541,10 +566,12 @@ class ResponseNode(Node):
         values = {'model_file': self._params['model_file'],
                   'elastic_modes': self._model.mode_count,
                   'sim_time_s': f'{self._sim.time:.6f}',
-                  'active_wrenches': ', '.join(sorted(self._wrenches)),
+                  'active_wrenches': ', '.join(sorted(self._integ.active())),
                   'frames': ', '.join(self._model.frame_names),
                   'pose_order': ', '.join(self._model.pose_names)}
         values.update(self.counters)
+        values['output_lateness_max_ms'] = f'{self._max_lateness_ns * 1e-6:.3f}'
+        self._max_lateness_ns = 0
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [ros_convert.diagnostic_status(

@@ -216,6 +216,17 @@ def seconds_stamp(seconds):
     return Time(sec=int(sec), nanosec=nanosec)
 
 
+def nanoseconds_stamp(nanoseconds):
+    """Return integer nanoseconds as a builtin_interfaces/Time (exact)."""
+    sec, nanosec = divmod(int(nanoseconds), 1000000000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def stamp_nanoseconds(stamp):
+    """Return a builtin_interfaces/Time as integer nanoseconds (exact)."""
+    return stamp.sec * 1000000000 + stamp.nanosec
+
+
 def diagnostic_status(name, level, message, hardware_id, values):
     """
     Return a DiagnosticStatus.

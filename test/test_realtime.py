@@ -224,7 +224,7 @@ def test_bad_wrench_is_refused_and_nothing_recorded(setup, frame, wrench, match)
                                 {'max_catch_up': 0}])
 def test_bad_parameters_are_refused(setup, kw):
     _, model, _ = setup
-    args = dict(period_ns=MS)
+    args = {'period_ns': MS}
     args.update(kw)
     with pytest.raises(InputError):
         GridIntegrator(ResponseSimulator(model), **args)

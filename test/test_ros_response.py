@@ -210,6 +210,69 @@ def test_constant_wrench_through_com_gives_inertial_loads(ros):
     assert np.abs(st.load('Lab')[1][:3]).max() < 1e-6 * scale
 
 
+def test_pulses_shorter_than_an_output_period_are_integrated_per_period(ros):
+    """
+    Two force pulses through the centre of mass between two outputs (1 kHz grid, 10 Hz out).
+
+    Closed form: the rigid-body part of the motion only sees the impulse. Each
+    wrench acts from the first grid time at or after its arrival, so a force
+    F on from t = 1.0000 s and off at 1.0026 s acts 3 periods (3 ms), 2F on at
+    1.0411 s and off at 1.0457 s acts 4 (1.042 to 1.046 s). With mass-normalised
+    rigid modes the modal rigid velocities have the norm |J| / sqrt(m) (J the
+    impulse, m the total mass) and the station has drifted by
+    sum F_i d_i (T - t_i) / m (t_i the mid-time of pulse i) at T = 1.1 s.
+    """
+    from std_msgs.msg import Float64MultiArray
+    applied, _, _ = closed_form_loads(EXAMPLE_MODEL, FORCE)
+    with open(EXAMPLE_MODEL) as f:
+        data = yaml.safe_load(f)
+    mass = sum(float(c['mass']) for c in data['modules'] + data.get('appendages', []))
+    st = Station(ros, rate_hz=1000.0, publish_rate_hz=10.0, damping_ratio=0.02)
+    states = []
+    st.probe.create_subscription(Float64MultiArray, 'modal_state', states.append, 10)
+    st.advance_to(1.0)
+    sent = 0
+    for on, off, scale in ((1.0, 1.0026, 1.0), (1.0411, 1.0457, 2.0)):
+        for t, wrench in ((on, scale * applied), (off, 0.0 * applied)):
+            st.advance_to(t)
+            st.send('Core', wrench)
+            sent += 1
+            st.wait_accepted(sent)
+    st.advance_to(1.1)
+    assert wait_for(lambda: st.load('Lab')[0] == st.now_ns, 10.0)   # the output at 1.1 s
+    impulse = FORCE * (0.003 + 2.0 * 0.004)
+    n0 = st.node.model.rigid_body_modes
+    assert wait_for(lambda: states and len(states[-1].data) > 2 * n0, 10.0)
+    rigid_velocity = np.asarray(states[-1].data[n0:2 * n0])
+    assert np.linalg.norm(rigid_velocity) == pytest.approx(
+        np.linalg.norm(impulse) / math.sqrt(mass), rel=1e-9)
+    drift = FORCE / mass * (0.003 * (1.1 - 1.0015) + 2.0 * 0.004 * (1.1 - 1.044))
+    np.testing.assert_allclose(st.node.simulator.rigid_body()[0], drift, rtol=1e-9, atol=0)
+    assert st.node.counters['ticks'] == 100 and st.node.counters['missed_ticks'] == 0
+
+
+def test_wall_clock_outputs_are_the_state_at_their_grid_time(ros):
+    """On the wall clock outputs are stamped on the output grid, and periods are never merged."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.parameter import Parameter
+    from discus_ros.response_node import ResponseNode
+    node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
+        Parameter('model_file', value=EXAMPLE_MODEL), Parameter('rate_hz', value=1000.0),
+        Parameter('publish_rate_hz', value=50.0)]))
+    probe = ros.node('probe')
+    stamps = []
+    probe.create_subscription(
+        WrenchStamped, 'interface_loads/Lab',
+        lambda msg: stamps.append(msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec), 100)
+    assert wait_for(lambda: len(stamps) > 30, 20.0)
+    steps = np.diff(stamps)
+    assert np.all(steps > 0) and np.all(steps % 20000000 == 0), steps
+    counters = node.counters
+    assert counters['missed_ticks'] == 0
+    # Every output period was integrated period by period (outputs skipped, if any, counted).
+    assert counters['ticks'] >= 20 * (counters['outputs'] + counters['missed_outputs'] - 1)
+
+
 def test_bad_wrenches_dropped_counted_and_harmless(ros):
     from diagnostic_msgs.msg import DiagnosticArray
     st = Station(ros, rate_hz=50.0)
