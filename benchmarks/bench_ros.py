@@ -66,7 +66,7 @@ SLEEP_LOOP = r"""
 import sys, time
 period = int(1e9 / float(sys.argv[1]))
 end = time.monotonic_ns() + int(float(sys.argv[2]) * 1e9)
-ticks = missed = 0
+ticks = missed = worst = 0
 next_ns = time.monotonic_ns()
 while True:
     now = time.monotonic_ns()
@@ -76,12 +76,13 @@ while True:
         time.sleep((next_ns - now) * 1e-9)
         continue
     ticks += 1
+    worst = max(worst, now - next_ns)
     next_ns += period
     if now >= next_ns:
         skipped = (now - next_ns) // period + 1
         missed += skipped
         next_ns += skipped * period
-print(ticks, missed)
+print(ticks, missed, worst)
 """
 
 
@@ -181,13 +182,23 @@ def bench_floor(client, seconds):
         client.node.destroy_subscription(sub)
 
 
-def bench_sleep_floor(client, rate_hz, seconds):
-    """Return (ticks, missed) of a bare Python sleep loop on the grid (no ROS): the machine."""
-    proc = subprocess.Popen([sys.executable, '-c', SLEEP_LOOP, str(rate_hz), str(seconds)],
+def start_sleep_floor(rate_hz, seconds):
+    """Start a bare Python sleep loop on a grid (no ROS): what the machine allows meanwhile."""
+    return subprocess.Popen([sys.executable, '-c', SLEEP_LOOP, str(rate_hz), str(seconds)],
                             stdout=subprocess.PIPE, text=True)
-    client.spin_for(seconds)      # the client spins meanwhile, as in the rate runs
+
+
+def sleep_floor_result(proc, seconds):
+    """Return (wake-ups, periods without one, worst lateness ms) of a started sleep loop."""
     out = proc.communicate(timeout=seconds + 60)[0].split()
-    return int(out[0]), int(out[1])
+    return int(out[0]), int(out[1]), int(out[2]) * 1e-6
+
+
+def bench_sleep_floor(client, rate_hz, seconds):
+    """Return (wake-ups, missed, worst lateness ms) of the sleep loop alone, the client spinning."""
+    proc = start_sleep_floor(rate_hz, seconds)
+    client.spin_for(seconds)      # the client spins meanwhile, as in the rate runs
+    return sleep_floor_result(proc, seconds)
 
 
 def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0, marker_rate_hz=0.0):
@@ -293,6 +304,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         ages.clear()
         diag.clear()
         diag.append(start_diag)
+        floor = start_sleep_floor(publish_rate_hz, seconds)     # alongside, at the output rate
         client.spin_for(seconds)
         n = len(diag)
         client.spin_until(lambda: len(diag) > n, 10.0, 'diagnostics')
@@ -300,7 +312,8 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         out = {k: diag[-1][k] - start_diag[k] for k in keys}
         out.update(received=outputs[0] - start_out, expected=publish_rate_hz * elapsed,
                    elapsed=elapsed, lateness_max_ms=max(d['lateness_max_ms'] for d in diag[1:]),
-                   age=percentiles(ages) + (1e3 * max(ages),))
+                   age=percentiles(ages) + (1e3 * max(ages),),
+                   floor=sleep_floor_result(floor, seconds))
         return out
     finally:
         stop(proc)
@@ -359,9 +372,9 @@ def main():
                  ('Skylab, deformation markers at 10 Hz', skylab, 0, 10, [(1000, 100)]),
                  ('1,000 modes', big, 1000, 0, [(1000, 100), (1000, 250), (4000, 100)])]
         for rate in (100.0, 1000.0):
-            ticks, missed = bench_sleep_floor(client, rate, seconds)
+            ticks, missed, worst = bench_sleep_floor(client, rate, seconds)
             print(f'floor: bare Python sleep loop at {rate:g} Hz (no ROS, on a grid): {ticks} '
-                  f'wake-ups, {missed} periods without one')
+                  f'wake-ups, {missed} periods without one, worst lateness {worst:.2f} ms')
         for j, (label, model, modes, markers, rates) in enumerate(cases):
             for i, (rate, pub_rate) in enumerate(rates):
                 r = bench_rate(client, model, float(rate), float(pub_rate), seconds, f'{j}{i}',
@@ -374,7 +387,9 @@ def main():
                       f'{r["late_outputs"]} past their deadline, max lateness (node) '
                       f'{r["lateness_max_ms"]:.2f} ms; received {r["received"]} of '
                       f'{r["expected"]:.0f}; age at arrival p50 {p50:.3f} ms, p99 {p99:.3f} ms, '
-                      f'max {worst:.3f} ms')
+                      f'max {worst:.3f} ms; alongside, a bare sleep loop at the output rate: '
+                      f'{r["floor"][1]} of {r["floor"][0]} periods missed, worst lateness '
+                      f'{r["floor"][2]:.2f} ms')
     finally:
         client.close()
     return 0

@@ -282,13 +282,19 @@ class ResponseNode(Node):
             if self._integ.started:
                 self._next_out_ns = self._integ.grid_ns + self._publish_period_ns
         if self._sim_time:
+            self._stop_thread()
             if self._timer is not None:
                 self.destroy_timer(self._timer)
             self._timer = self.create_timer(1.0 / self._params['rate_hz'], self.on_tick)
-        elif self._thread is None:
+            return
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        if self._thread is None:
             # On the wall clock a plain thread sleeping to the next grid time keeps the rate far
             # better than an rclpy timer (executor overhead and jitter per wake-up).
-            self._thread = threading.Thread(target=self._run, name='integration', daemon=True)
+            self._thread = threading.Thread(target=self._run, args=(self._stop,),
+                                            name='integration', daemon=True)
             self._thread.start()
 
     def _start_marker_timer(self):
@@ -347,10 +353,10 @@ class ResponseNode(Node):
         except Exception as exc:  # noqa: B902 - nothing may escape into spin
             self._warn('markers', '', f'markers not published: {error_line(exc)}')
 
-    def _run(self):
-        """Integration thread: wake at each output's grid time and tick, until stopped."""
+    def _run(self, stop):
+        """Integration thread: wake at each output's grid time and tick, until ``stop``."""
         clock = self.get_clock()
-        while not self._stop.is_set():
+        while not stop.is_set():
             with self._lock:
                 wake = self._next_output_grid_ns()
             now = clock.now().nanoseconds
@@ -366,11 +372,28 @@ class ResponseNode(Node):
             if wake is not None:
                 self._markers_in_slack(time.monotonic_ns() + wake - clock.now().nanoseconds)
 
+    def _stop_thread(self):
+        """Stop the wall-clock integration thread, if running."""
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join(timeout=5.0)
+            self._thread = None
+            self._stop = threading.Event()
+
+    def _switch_clock(self, sim_time):
+        """Follow a change of ``use_sim_time``: a new timeline, so a new grid without wrenches."""
+        with self._lock:
+            self._sim_time = sim_time
+            self._integ.restart()
+            self._next_out_ns = None
+        self._start_timer()
+        self._start_marker_timer()
+        self.get_logger().info(f'integrating on {"/clock" if sim_time else "the system clock"}'
+                               ' from the next tick (held wrenches forgotten)')
+
     def destroy_node(self):
         """Stop the integration thread, then destroy the node."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
+        self._stop_thread()
         return super().destroy_node()
 
     @property
@@ -518,7 +541,13 @@ class ResponseNode(Node):
     def on_set_parameters(self, params):
         """Validate parameter changes; rebuild the model or the timer as needed."""
         new = dict(self._params)
+        sim_time = self._sim_time
         for p in params:
+            if p.name == 'use_sim_time':
+                if not isinstance(p.value, bool):
+                    return SetParametersResult(successful=False,
+                                               reason='use_sim_time must be true or false')
+                sim_time = p.value
             if p.name in new:
                 reason = _check(p.name, p.value)
                 if reason:
@@ -546,7 +575,9 @@ class ResponseNode(Node):
         if model is not None:
             self.get_logger().info(f'model in service: {new["model_file"]}, '
                                    f'{self._model.mode_count} elastic modes')
-        if timing:
+        if sim_time != self._sim_time:
+            self._switch_clock(sim_time)
+        elif timing:
             self._start_timer()
         if new['marker_rate_hz'] != old_marker_rate:
             self._start_marker_timer()

@@ -273,6 +273,45 @@ def test_wall_clock_outputs_are_the_state_at_their_grid_time(ros):
     assert counters['ticks'] >= 20 * (counters['outputs'] + counters['missed_outputs'] - 1)
 
 
+def test_use_sim_time_can_be_switched_at_run_time(ros):
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    from discus_ros.ros_convert import seconds_stamp
+    from discus_ros.response_node import ResponseNode
+    node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
+        Parameter('model_file', value=EXAMPLE_MODEL), Parameter('rate_hz', value=200.0),
+        Parameter('publish_rate_hz', value=50.0)]))
+    probe = ros.node('probe')
+    stamps = []
+    probe.create_subscription(
+        WrenchStamped, 'interface_loads/Lab',
+        lambda msg: stamps.append(msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec), 100)
+    clock_pub = probe.create_publisher(Clock, '/clock', 10)
+    wall = time.time_ns()
+    assert wait_for(lambda: stamps and stamps[-1] > wall, 10.0)      # system-clock stamps
+    assert node.set_parameters([Parameter('use_sim_time', value=True)])[0].successful
+    assert node._thread is None
+    assert wait_for(lambda: clock_pub.get_subscription_count() > 0, 10.0)   # /clock subscribed
+    # The timer was made on the old clock: its first tick may come one /clock step late.
+    sim_times = []
+    for t in (5.0, 5.1, 5.2, 5.3):
+        clock_pub.publish(Clock(clock=seconds_stamp(t)))
+        if t > 5.1:
+            assert wait_for(lambda: node._last_tick_ns == int(round(t * 1e9)), 10.0), t
+            sim_times.append(node.simulator.time)
+        else:
+            time.sleep(0.2)
+    assert wait_for(lambda: stamps[-1] == 5300000000, 10.0)         # /clock stamps
+    assert sim_times[1] - sim_times[0] == pytest.approx(0.1, abs=1e-9)   # follows /clock
+    assert node.set_parameters([Parameter('use_sim_time', value=False)])[0].successful
+    wall = time.time_ns()
+    assert wait_for(lambda: stamps[-1] > wall, 10.0)                 # back on the system clock
+    assert node._thread is not None
+    res = node.set_parameters([Parameter('use_sim_time', value=3)])[0]
+    assert not res.successful
+
+
 def test_bad_wrenches_dropped_counted_and_harmless(ros):
     from diagnostic_msgs.msg import DiagnosticArray
     st = Station(ros, rate_hz=50.0)

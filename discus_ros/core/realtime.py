@@ -97,6 +97,13 @@ class GridIntegrator:
         """Return the index of the last grid point at or before ``time_ns`` (grid started)."""
         return (int(time_ns) - self.origin_ns) // self.period_ns
 
+    def restart(self):
+        """Forget the grid and every wrench: the next :meth:`advance` starts a new grid."""
+        self._events.clear()
+        self.simulator.set_wrenches(None)
+        self.origin_ns = None
+        self.index = 0
+
     def retime(self, period_ns):
         """Change the period; the new grid starts at the current grid time."""
         period_ns = _positive_int('period_ns', period_ns)
