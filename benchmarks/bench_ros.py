@@ -195,7 +195,7 @@ def sleep_floor_result(proc, seconds):
 
 
 def bench_sleep_floor(client, rate_hz, seconds):
-    """Return (wake-ups, missed, worst lateness ms) of the sleep loop alone, the client spinning."""
+    """Return (wake-ups, missed, worst lateness ms) of the sleep loop alone, client spinning."""
     proc = start_sleep_floor(rate_hz, seconds)
     client.spin_for(seconds)      # the client spins meanwhile, as in the rate runs
     return sleep_floor_result(proc, seconds)
