@@ -357,6 +357,9 @@ class ResponseNode(Node):
         """Integration thread: wake at each output's grid time and tick, until ``stop``."""
         clock = self.get_clock()
         while not stop.is_set():
+            if clock.ros_time_is_active:
+                time.sleep(0.001)     # use_sim_time is being set: this thread is about to stop
+                continue
             with self._lock:
                 wake = self._next_output_grid_ns()
             now = clock.now().nanoseconds
@@ -490,6 +493,8 @@ class ResponseNode(Node):
 
     def _tick_locked(self, now_ns):
         integ = self._integ
+        if self.get_clock().ros_time_is_active != self._sim_time:
+            return  # use_sim_time is changing and the clock follows after this callback
         self._last_tick_ns = now_ns
         if now_ns == 0:
             return  # use_sim_time before the first /clock message

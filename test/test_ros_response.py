@@ -308,6 +308,9 @@ def test_use_sim_time_can_be_switched_at_run_time(ros):
     wall = time.time_ns()
     assert wait_for(lambda: stamps[-1] > wall, 10.0)                 # back on the system clock
     assert node._thread is not None
+    # Each switch started a new grid: no period of one timeline was stepped on the other.
+    assert node.counters['missed_ticks'] == 0
+    assert np.all(np.abs(node.simulator.modal_state) < 1e-3)
     res = node.set_parameters([Parameter('use_sim_time', value=3)])[0]
     assert not res.successful
 
