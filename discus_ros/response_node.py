@@ -59,7 +59,8 @@ On the wall clock a dedicated thread wakes at the output grid (every
 up to it; on sim time a timer of the node clock at ``rate_hz`` does, and the
 integration follows the clock between outputs too. /diagnostics counts
 ``ticks`` (periods integrated one by one), ``missed_ticks`` (periods merged
-into one step after a stall of more than 20,000 periods), ``outputs``,
+into longer exact steps of unchanged input after a stall of more than 20,000
+periods), ``outputs``,
 ``missed_outputs`` (output times skipped because the node woke more than an
 output period late), ``late_outputs`` (outputs published after the deadline of
 the oldest output due, one output period after its grid time) and

@@ -148,6 +148,28 @@ def test_stall_beyond_the_cap_is_merged_exactly(setup):
     np.testing.assert_allclose(sim_b.modal_state, sim_a.modal_state, rtol=0, atol=1e-9 * scale)
 
 
+def test_merged_catch_up_keeps_arrivals_and_timeouts(setup):
+    _, model, _ = setup
+    sim_a, a = make(model)                       # the schedule with its timeouts
+    sim_b, b = make(model, max_catch_up=3)
+    a.advance(ORIGIN + 30 * MS)
+    b.advance(ORIGIN + 30 * MS)
+    assert (b.ticks, b.merged) == (3, 27)
+    scale = np.abs(sim_a.modal_state).max()
+    np.testing.assert_allclose(sim_b.modal_state, sim_a.modal_state, rtol=0, atol=1e-9 * scale)
+    # A held wrench stops at its timeout inside a long merged stretch (not held across it).
+    sim_c = ResponseSimulator(model)
+    c = GridIntegrator(sim_c, MS, timeout_ns=5 * MS, max_catch_up=1)
+    c.advance(ORIGIN)
+    c.hold('Core', W1, ORIGIN)
+    c.advance(ORIGIN + 10 ** 9 * MS)             # 11.6 days of catch-up, a few steps
+    ref = ResponseSimulator(model)
+    ref.step(6e-3, {'Core': W1})                 # acts at 0..5 ms: 6 periods
+    ref.step(10 ** 6 - 6e-3, {})
+    np.testing.assert_allclose(sim_c.modal_state, ref.modal_state, rtol=1e-9,
+                               atol=1e-12 * np.abs(ref.modal_state).max())
+
+
 def test_feed_through_uses_the_wrench_sampled_at_the_grid_time(setup):
     _, model, _ = setup
     sim, integ = make(model)

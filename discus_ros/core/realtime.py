@@ -28,9 +28,11 @@ an earlier time is taken at the time of the previous one).
 
 Catch-up. A caller that wakes late gets every missed period integrated, each
 with its own input sample, up to ``max_catch_up`` periods; beyond that the
-older periods are merged into one exact step (the input sampled at its start)
-and counted in :attr:`GridIntegrator.merged`, so a stall (a debugger, a
-suspended process, a jump of the clock) costs bounded time.
+older periods are merged into exact steps that each span a run of periods with
+the same input sample (so a wrench still stops at its timeout), counted in
+:attr:`GridIntegrator.merged`: a stall (a debugger, a suspended process, a jump
+of the clock) costs bounded time, and the result differs from period-by-period
+stepping by rounding only.
 
 Clock jumps back. When *now* is before the last integrated grid time (a
 simulation restarted its /clock), the grid restarts at *now*, the state is
@@ -234,9 +236,15 @@ class GridIntegrator:
         t = self.grid_ns
         merge = steps - self.max_catch_up
         if merge > 0:
-            sim.step(merge * h, self._sample(t)[0])
-            t += merge * period
             self.merged += merge
+            while merge > 0:
+                # One exact step to the next period whose input sample differs (an arrival or
+                # a timeout): the same input as period by period, in far fewer steps.
+                wrenches, change = self._sample(t)
+                n = merge if change == math.inf else min(merge, -((t - change) // period))
+                sim.step(n * h, wrenches)
+                t += n * period
+                merge -= n
         wrenches, change = self._sample(t)
         for _ in range(min(steps, self.max_catch_up)):
             if t >= change:
