@@ -251,6 +251,21 @@ def test_pulses_shorter_than_an_output_period_are_integrated_per_period(ros):
     assert st.node.counters['ticks'] == 100 and st.node.counters['missed_ticks'] == 0
 
 
+def test_output_rate_not_dividing_the_integration_rate(ros):
+    """300 Hz outputs on a 1 kHz grid: each at the first grid time at or after k / 300 s."""
+    from geometry_msgs.msg import WrenchStamped
+    st = Station(ros, rate_hz=1000.0, publish_rate_hz=300.0)
+    stamps = []
+    st.probe.create_subscription(
+        WrenchStamped, 'interface_loads/Lab',
+        lambda msg: stamps.append(msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec), 100)
+    for i in range(41):                      # /clock every millisecond from 2.000 s to 2.040 s
+        st.advance_to(2.0 + 0.001 * i)
+    assert wait_for(lambda: stamps and stamps[-1] == 2040000000, 10.0)
+    want = [2000000000 + 1000000 * math.ceil(k * 1000 / 300 - 1e-9) for k in range(13)]
+    assert stamps == want, (stamps, want)
+
+
 def test_wall_clock_outputs_are_the_state_at_their_grid_time(ros):
     """On the wall clock outputs are stamped on the output grid, and periods are never merged."""
     from geometry_msgs.msg import WrenchStamped
