@@ -268,6 +268,11 @@ class ResponseNode(Node):
             if child not in self._load_pubs:
                 self._load_pubs[child] = self.create_publisher(
                     WrenchStamped, f'interface_loads/{child}', 10)
+        # One message per topic, refilled at each output (publish copies it).
+        zero = ros_convert.nanoseconds_stamp(0)
+        self._load_msgs = [(self._load_pubs[c], ros_convert.wrench_message([0.0] * 6, c, zero))
+                           for c in model.interface_names]
+        self._pose_msg = ros_convert.pose_array_message([], [], self._primary, zero)
 
     def _publish_rate(self):
         return self._params['publish_rate_hz'] or self._params['rate_hz']
@@ -528,11 +533,12 @@ class ResponseNode(Node):
 
     def _publish(self, stamp):
         sim = self._sim
-        for child, wrench in zip(self._model.interface_names, sim.interface_load_array()):
-            self._load_pubs[child].publish(ros_convert.wrench_message(wrench, child, stamp))
+        loads = sim.interface_load_array().tolist()
+        for (pub, msg), wrench in zip(self._load_msgs, loads):
+            pub.publish(ros_convert.fill_wrench_message(msg, wrench, stamp))
         positions, quaternions = sim.pose_arrays()
-        self._pose_pub.publish(ros_convert.pose_array_message(
-            positions, quaternions, self._primary, stamp))
+        self._pose_pub.publish(ros_convert.fill_pose_array_message(
+            self._pose_msg, positions, quaternions, stamp))
         self._state_pub.publish(ros_convert.state_message(sim.modal_state))
 
     def on_reset(self, request, response):

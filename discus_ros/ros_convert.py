@@ -155,12 +155,32 @@ def wrench_message(wrench, frame_id, stamp):
 
     """
     msg = WrenchStamped()
-    msg.header.stamp = stamp
     msg.header.frame_id = frame_id
-    w = [float(v) for v in wrench]
+    return fill_wrench_message(msg, [float(v) for v in wrench], stamp)
+
+
+def fill_wrench_message(msg, wrench, stamp):
+    """
+    Set the stamp and the 6 components of a WrenchStamped in place; return it.
+
+    A node publishing every period keeps one message per topic and refills it:
+    about a tenth of the cost of building a new one (rclpy copies a message
+    when it is published, so it may be reused at once).
+
+    Parameters
+    ----------
+    msg : geometry_msgs.msg.WrenchStamped
+        The message to refill (its ``header.frame_id`` is kept).
+    wrench : sequence of 6 float
+        Python floats ``[Fx, Fy, Fz, Mx, My, Mz]`` (``ndarray.tolist()``).
+    stamp : builtin_interfaces.msg.Time
+        Header stamp.
+
+    """
+    msg.header.stamp = stamp
     f = msg.wrench.force
     t = msg.wrench.torque
-    f.x, f.y, f.z, t.x, t.y, t.z = w
+    f.x, f.y, f.z, t.x, t.y, t.z = wrench
     return msg
 
 
@@ -195,10 +215,22 @@ def pose_array_message(positions, quaternions, frame_id, stamp):
 
     """
     msg = PoseArray()
-    msg.header.stamp = stamp
     msg.header.frame_id = frame_id
-    pairs = zip(np.asarray(positions).tolist(), np.asarray(quaternions).tolist())
-    msg.poses = [pose_message(p, q) for p, q in pairs]
+    return fill_pose_array_message(msg, positions, quaternions, stamp)
+
+
+def fill_pose_array_message(msg, positions, quaternions, stamp):
+    """Set the stamp and the poses of a PoseArray in place (resized if needed); return it."""
+    positions = np.asarray(positions, dtype=float).tolist()
+    quaternions = np.asarray(quaternions, dtype=float).tolist()
+    msg.header.stamp = stamp
+    if len(msg.poses) != len(positions):
+        msg.poses = [Pose() for _ in positions]
+    for pose, p, q in zip(msg.poses, positions, quaternions):
+        a = pose.position
+        b = pose.orientation
+        a.x, a.y, a.z = p
+        b.x, b.y, b.z, b.w = q
     return msg
 
 
