@@ -195,8 +195,9 @@ class GridIntegrator:
             events = self._events[frame]
             last = None
             for i, (arrival, _, _) in enumerate(events):
-                if arrival <= t:
-                    last = i
+                if arrival > t:
+                    break
+                last = i
             if last is None:
                 continue
             if last:
@@ -240,6 +241,7 @@ class GridIntegrator:
             while merge > 0:
                 # One exact step to the next period whose input sample differs (an arrival or
                 # a timeout): the same input as period by period, in far fewer steps.
+                self._prune(t)
                 wrenches, change = self._sample(t)
                 n = merge if change == math.inf else min(merge, -((t - change) // period))
                 sim.step(n * h, wrenches)
@@ -248,6 +250,7 @@ class GridIntegrator:
         wrenches, change = self._sample(t)
         for _ in range(min(steps, self.max_catch_up)):
             if t >= change:
+                self._prune(t)      # keeps the event lists short: a sample looks at the head
                 wrenches, change = self._sample(t)
             sim.step(h, wrenches)
             t += period
