@@ -161,11 +161,12 @@ def bench_get_modes(client, model, calls):
 
 def bench_floor(client, seconds):
     from geometry_msgs.msg import WrenchStamped
+    from discus_ros.ros_convert import stamp_nanoseconds
     samples = []
 
     def on_msg(msg):
         now = client.node.get_clock().now().nanoseconds
-        sent = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+        sent = stamp_nanoseconds(msg.header.stamp)
         samples.append((now - sent) * 1e-9)
 
     sub = client.node.create_subscription(WrenchStamped, 'floor', on_msg, 10)
@@ -268,7 +269,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
     """Return a dict of the node's counter increments and the outputs' ages over ``seconds``."""
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.ros_convert import stamp_nanoseconds, wrench_message
     child, primary = first_child(model)
     ns = f'/rate{tag}'
     proc = start_response(model, rate_hz, publish_rate_hz, ns, max_modes, marker_rate_hz)
@@ -285,8 +286,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
     def on_load(msg):
         outputs[0] += 1
         now = client.node.get_clock().now().nanoseconds
-        stamp = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
-        ages.append((now - stamp) * 1e-9)
+        ages.append((now - stamp_nanoseconds(msg.header.stamp)) * 1e-9)
 
     subs = [client.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10),
             client.node.create_subscription(WrenchStamped, f'{ns}/interface_loads/{child}',

@@ -474,17 +474,12 @@ class ResponseNode(Node):
         """Advance the response to the (simulated) clock time of this tick."""
         self._tick(self.get_clock().now().nanoseconds)
 
-    def _grid_ceil(self, time_ns):
-        """Return the index of the first grid point at or after ``time_ns``."""
-        integ = self._integ
-        return -((integ.origin_ns - time_ns) // integ.period_ns)
-
     def _next_output_grid_ns(self):
         """Return the grid time of the next output (None before the first tick)."""
         integ = self._integ
         if not integ.started or self._next_out_ns is None:
             return None
-        return integ.origin_ns + self._grid_ceil(self._next_out_ns) * integ.period_ns
+        return integ.time_of(integ.index_at_or_after(self._next_out_ns))
 
     def _tick(self, now_ns):
         """Integrate to the node clock time ``now_ns``, publishing the output due by then."""
@@ -510,13 +505,13 @@ class ResponseNode(Node):
             integ.advance(now_ns)
             self._next_out_ns = now_ns
         k_now = integ.index_at(now_ns)
-        if self._grid_ceil(self._next_out_ns) <= k_now:
+        if integ.index_at_or_after(self._next_out_ns) <= k_now:
             # The last output time due by now; earlier ones not yet published are skipped.
-            period, out_period = integ.period_ns, self._publish_period_ns
-            first_ns = integ.origin_ns + self._grid_ceil(self._next_out_ns) * period
-            skipped = (integ.origin_ns + k_now * period - self._next_out_ns) // out_period
+            out_period = self._publish_period_ns
+            first_ns = integ.time_of(integ.index_at_or_after(self._next_out_ns))
+            skipped = (integ.time_of(k_now) - self._next_out_ns) // out_period
             due = self._next_out_ns + skipped * out_period
-            integ.advance_index(self._grid_ceil(due))
+            integ.advance_index(integ.index_at_or_after(due))
             self._next_out_ns = due + out_period
             self._publish(ros_convert.nanoseconds_stamp(integ.grid_ns))
             self._outputs += 1

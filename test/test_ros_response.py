@@ -135,11 +135,10 @@ class Station:
 
     def load(self, child):
         """Return the last interface load of ``child`` as (stamp ns, (6,))."""
-        from discus_ros.ros_convert import wrench_from_message
+        from discus_ros.ros_convert import stamp_nanoseconds, wrench_from_message
         with self._lock:
             msg = self.loads[child]
-        stamp = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
-        return stamp, wrench_from_message(msg)[1]
+        return stamp_nanoseconds(msg.header.stamp), wrench_from_message(msg)[1]
 
     def advance_to(self, seconds):
         """Publish /clock = ``seconds`` and wait until the node has ticked at that time."""
@@ -158,6 +157,25 @@ class Station:
 
     def wait_accepted(self, count):
         assert wait_for(lambda: self.node.counters['accepted'] >= count, 10.0)
+
+
+def record_stamps(probe, topic):
+    """Subscribe ``probe`` to a WrenchStamped topic; return the list its stamps (ns) go to."""
+    from geometry_msgs.msg import WrenchStamped
+    from discus_ros.ros_convert import stamp_nanoseconds
+    stamps = []
+    probe.create_subscription(WrenchStamped, topic,
+                              lambda msg: stamps.append(stamp_nanoseconds(msg.header.stamp)), 100)
+    return stamps
+
+
+def wall_clock_node(ros, **params):
+    """Return an in-process response node on the system clock (example model)."""
+    from rclpy.parameter import Parameter
+    from discus_ros.response_node import ResponseNode
+    params.setdefault('model_file', EXAMPLE_MODEL)
+    return ros.add(ResponseNode(context=ros.context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in params.items()]))
 
 
 def test_constant_wrench_through_com_gives_inertial_loads(ros):
@@ -253,12 +271,8 @@ def test_pulses_shorter_than_an_output_period_are_integrated_per_period(ros):
 
 def test_output_rate_not_dividing_the_integration_rate(ros):
     """300 Hz outputs on a 1 kHz grid: each at the first grid time at or after k / 300 s."""
-    from geometry_msgs.msg import WrenchStamped
     st = Station(ros, rate_hz=1000.0, publish_rate_hz=300.0)
-    stamps = []
-    st.probe.create_subscription(
-        WrenchStamped, 'interface_loads/Lab',
-        lambda msg: stamps.append(msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec), 100)
+    stamps = record_stamps(st.probe, 'interface_loads/Lab')
     for i in range(41):                      # /clock every millisecond from 2.000 s to 2.040 s
         st.advance_to(2.0 + 0.001 * i)
     assert wait_for(lambda: stamps and stamps[-1] == 2040000000, 10.0)
@@ -268,17 +282,8 @@ def test_output_rate_not_dividing_the_integration_rate(ros):
 
 def test_wall_clock_outputs_are_the_state_at_their_grid_time(ros):
     """On the wall clock outputs are stamped on the output grid, and periods are never merged."""
-    from geometry_msgs.msg import WrenchStamped
-    from rclpy.parameter import Parameter
-    from discus_ros.response_node import ResponseNode
-    node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
-        Parameter('model_file', value=EXAMPLE_MODEL), Parameter('rate_hz', value=1000.0),
-        Parameter('publish_rate_hz', value=50.0)]))
-    probe = ros.node('probe')
-    stamps = []
-    probe.create_subscription(
-        WrenchStamped, 'interface_loads/Lab',
-        lambda msg: stamps.append(msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec), 100)
+    node = wall_clock_node(ros, rate_hz=1000.0, publish_rate_hz=50.0)
+    stamps = record_stamps(ros.node('probe'), 'interface_loads/Lab')
     assert wait_for(lambda: len(stamps) > 30, 20.0)
     steps = np.diff(stamps)
     assert np.all(steps > 0) and np.all(steps % 20000000 == 0), steps
@@ -289,19 +294,12 @@ def test_wall_clock_outputs_are_the_state_at_their_grid_time(ros):
 
 
 def test_use_sim_time_can_be_switched_at_run_time(ros):
-    from geometry_msgs.msg import WrenchStamped
     from rclpy.parameter import Parameter
     from rosgraph_msgs.msg import Clock
     from discus_ros.ros_convert import seconds_stamp
-    from discus_ros.response_node import ResponseNode
-    node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
-        Parameter('model_file', value=EXAMPLE_MODEL), Parameter('rate_hz', value=200.0),
-        Parameter('publish_rate_hz', value=50.0)]))
+    node = wall_clock_node(ros, rate_hz=200.0, publish_rate_hz=50.0)
     probe = ros.node('probe')
-    stamps = []
-    probe.create_subscription(
-        WrenchStamped, 'interface_loads/Lab',
-        lambda msg: stamps.append(msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec), 100)
+    stamps = record_stamps(probe, 'interface_loads/Lab')
     clock_pub = probe.create_publisher(Clock, '/clock', 10)
     wall = time.time_ns()
     assert wait_for(lambda: stamps and stamps[-1] > wall, 10.0)      # system-clock stamps

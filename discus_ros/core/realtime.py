@@ -93,16 +93,23 @@ class GridIntegrator:
         """Return the grid time the simulator is at (None before the first advance)."""
         if self.origin_ns is None:
             return None
-        return self.origin_ns + self.index * self.period_ns
+        return self.time_of(self.index)
+
+    def time_of(self, index):
+        """Return the time of grid point ``index`` (grid started)."""
+        return self.origin_ns + index * self.period_ns
 
     def index_at(self, time_ns):
         """Return the index of the last grid point at or before ``time_ns`` (grid started)."""
         return (int(time_ns) - self.origin_ns) // self.period_ns
 
+    def index_at_or_after(self, time_ns):
+        """Return the index of the first grid point at or after ``time_ns`` (grid started)."""
+        return -((self.origin_ns - int(time_ns)) // self.period_ns)
+
     def restart(self):
         """Forget the grid and every wrench: the next :meth:`advance` starts a new grid."""
-        self._events.clear()
-        self.simulator.set_wrenches(None)
+        self.clear()
         self.origin_ns = None
         self.index = 0
 
@@ -219,9 +226,9 @@ class GridIntegrator:
         docstring for the input sampling, catch-up and clock jumps.
         """
         now = int(now_ns)
-        if self.origin_ns is None or now < self.grid_ns:
-            if self.origin_ns is not None:
-                self._events.clear()
+        if self.origin_ns is not None and now < self.grid_ns:
+            self.restart()      # the clock jumped back: a new timeline
+        if self.origin_ns is None:
             self.origin_ns, self.index = now, 0
             self.simulator.set_wrenches(self._sample(now)[0])
             return 0
