@@ -450,6 +450,7 @@ class ResponseNode(Node):
             if not all(math.isfinite(v) for v in wrench):
                 self._drop('non_finite', frame, f'frame {frame!r}: non-finite component')
                 return
+            applied = self._model.wrench(frame, wrench)
             now_ns = self.get_clock().now().nanoseconds
             stamp_ns = ros_convert.stamp_nanoseconds(msg.header.stamp)
             if stamp_ns == 0:
@@ -465,7 +466,7 @@ class ResponseNode(Node):
                            f'wrench_timeout_s')
                 return
             with self._lock:
-                self._integ.hold(frame, wrench, now_ns, stamp_ns)
+                self._integ.hold(applied, now_ns, stamp_ns)
                 self._accepted += 1
         except Exception as exc:  # noqa: B902 - the node never dies on input
             self._warn('error', '', f'wrench ignored: {error_line(exc)}')

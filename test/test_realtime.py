@@ -66,7 +66,8 @@ def make(model, **kw):
     integ = GridIntegrator(sim, MS, timeout_ns=6 * MS, **kw)
     integ.advance(ORIGIN)
     for frame, w, arrival, stamp in events():
-        integ.hold(frame, w, ORIGIN + arrival, None if stamp is None else ORIGIN + stamp)
+        integ.hold(model.wrench(frame, w), ORIGIN + arrival,
+                   None if stamp is None else ORIGIN + stamp)
     return sim, integ
 
 
@@ -119,7 +120,7 @@ def test_result_does_not_depend_on_when_advance_is_called(setup):
         while pending and ORIGIN + pending[0][2] <= wake:
             frame, w, arrival, stamp = pending.pop(0)
             if ORIGIN + arrival > integ_c.grid_ns:  # not yet passed: a timely arrival
-                integ_c.hold(frame, w, ORIGIN + arrival,
+                integ_c.hold(model.wrench(frame, w), ORIGIN + arrival,
                              None if stamp is None else ORIGIN + stamp)
             else:
                 pytest.fail('test schedule: an arrival fell behind the grid')
@@ -139,7 +140,7 @@ def test_stall_beyond_the_cap_is_merged_exactly(setup):
     b = GridIntegrator(sim_b, MS, max_catch_up=5)
     for integ in (a, b):
         integ.advance(ORIGIN)
-        integ.hold('docking_port', W1, ORIGIN)
+        integ.hold(model.wrench('docking_port', W1), ORIGIN)
         assert integ.advance(ORIGIN + 40 * MS) == 40
     assert (a.ticks, a.merged) == (40, 0)
     assert (b.ticks, b.merged) == (5, 35)
@@ -161,7 +162,7 @@ def test_merged_catch_up_keeps_arrivals_and_timeouts(setup):
     sim_c = ResponseSimulator(model)
     c = GridIntegrator(sim_c, MS, timeout_ns=5 * MS, max_catch_up=1)
     c.advance(ORIGIN)
-    c.hold('Core', W1, ORIGIN)
+    c.hold(model.wrench('Core', W1), ORIGIN)
     c.advance(ORIGIN + 10 ** 9 * MS)             # 11.6 days of catch-up, a few steps
     ref = ResponseSimulator(model)
     ref.step(6e-3, {'Core': W1})                 # acts at 0..5 ms: 6 periods
@@ -177,7 +178,7 @@ def test_feed_through_uses_the_wrench_sampled_at_the_grid_time(setup):
     integ.clear()
     integ.advance(ORIGIN + 3 * MS)
     assert not np.any(sim.interface_load_array())
-    integ.hold('Core', W3, ORIGIN + 4 * MS + 1)      # after t_4: not at t_4
+    integ.hold(model.wrench('Core', W3), ORIGIN + 4 * MS + 1)  # after t_4: not at t_4
     integ.advance(ORIGIN + 4 * MS + 5)
     assert not np.any(sim.interface_load_array())
     assert integ.active() == {}
@@ -190,7 +191,7 @@ def test_late_arrival_counts_from_the_last_integrated_grid_time(setup):
     _, model, _ = setup
     sim, integ = make(model)
     integ.advance(ORIGIN + 12 * MS)
-    integ.hold('Arm', W2, ORIGIN + 3 * MS)           # arrived while the caller was busy
+    integ.hold(model.wrench('Arm', W2), ORIGIN + 3 * MS)      # came while the caller was busy
     assert integ.active() == {'Core': tuple(W3), 'Arm': tuple(W2)}
 
 
@@ -238,7 +239,9 @@ def test_bad_wrench_is_refused_and_nothing_recorded(setup, frame, wrench, match)
     integ.advance(ORIGIN + 2 * MS)
     before = integ.active(ORIGIN + 50 * MS)
     with pytest.raises(InputError, match=match):
-        integ.hold(frame, wrench, ORIGIN + 3 * MS)
+        integ.hold(model.wrench(frame, wrench), ORIGIN + 3 * MS)
+    with pytest.raises(InputError, match='checked by the model'):
+        integ.hold(frame, ORIGIN + 3 * MS)      # a raw value never reaches the integrator
     assert integ.active(ORIGIN + 50 * MS) == before
 
 

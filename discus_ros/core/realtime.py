@@ -18,7 +18,7 @@ Input sampling (zero-order hold). Over the period :math:`[t_k, t_{k+1}]` each fr
 carries the latest wrench that arrived at or before :math:`t_k`, unless that
 wrench's stamp is older than ``timeout_ns`` at :math:`t_k` (it then stops acting).
 After advancing to :math:`t_n` the simulator holds the wrenches sampled at
-:math:`t_n` (:meth:`ResponseSimulator.set_wrenches`), so an output at :math:`t_n`
+:math:`t_n` (:meth:`ResponseSimulator.hold_input`), so an output at :math:`t_n`
 is :math:`y = C x(t_n) + D u(t_n)`: a wrench that arrived by :math:`t_n` shows at
 once in the feed-through (the static residual part of the loads) and in the
 dynamics from :math:`t_n` on. A wrench whose arrival time is at or before the last
@@ -43,7 +43,7 @@ timeline).
 import math
 
 from .errors import InputError
-from .response import _wrench
+from .response import AppliedWrench
 
 #: Periods a late :meth:`GridIntegrator.advance` integrates one by one (beyond: merged).
 DEFAULT_MAX_CATCH_UP = 20000
@@ -80,6 +80,10 @@ class GridIntegrator:
         self.ticks = 0
         #: Periods merged into longer steps after a stall (see the module docstring).
         self.merged = 0
+        #: Times the input vector was recomputed (the held set changed).
+        self.input_updates = 0
+        self._input_key = None
+        self._input_value = None
 
     # ------------------------------------------------------------------ grid
 
@@ -123,16 +127,14 @@ class GridIntegrator:
 
     # ------------------------------------------------------------------ wrenches
 
-    def hold(self, frame, wrench, arrival_ns, stamp_ns=None):
+    def hold(self, wrench, arrival_ns, stamp_ns=None):
         """
-        Record a wrench at ``frame`` arriving at ``arrival_ns`` (replaces the frame's last).
+        Record a wrench arriving at ``arrival_ns`` (replaces its frame's last).
 
         Parameters
         ----------
-        frame : str
-            A frame of the model (``ResponseModel.frame_names``).
-        wrench : sequence of 6 float
-            ``[Fx, Fy, Fz, Mx, My, Mz]`` (N, N m), in the frame's axes.
+        wrench : AppliedWrench
+            Checked at the edge by ``ResponseModel.wrench`` (not checked again).
         arrival_ns : int
             Clock time it starts to count from (see the module docstring).
         stamp_ns : int, optional
@@ -141,26 +143,25 @@ class GridIntegrator:
         Raises
         ------
         InputError
-            Unknown frame or not 6 finite numbers; nothing is recorded.
+            Not an :class:`AppliedWrench` of a frame of this model; nothing is recorded.
 
         """
-        if frame not in self._frames:
-            raise InputError(f'wrench at {frame!r}: unknown frame')
-        w = tuple(float(v) for v in _wrench(frame, wrench))
+        if not isinstance(wrench, AppliedWrench) or wrench.frame not in self._frames:
+            raise InputError(f'hold: expected a wrench checked by the model, got {wrench!r}')
         arrival = int(arrival_ns)
         grid = self.grid_ns
         if grid is not None and arrival < grid:
             arrival = grid
-        events = self._events.setdefault(frame, [])
+        events = self._events.setdefault(wrench.frame, [])
         if events and arrival < events[-1][0]:
             arrival = events[-1][0]
         stamp = arrival if stamp_ns is None else int(stamp_ns)
-        events.append((arrival, stamp, w))
+        events.append((arrival, stamp, wrench))
 
     def clear(self):
         """Forget every held and pending wrench (the simulator then holds none)."""
         self._events.clear()
-        self.simulator.set_wrenches(None)
+        self.simulator.hold_input(self._input({}))
 
     def active(self, time_ns=None):
         """Return {frame: wrench} acting at ``time_ns`` (default: the current grid time)."""
@@ -168,7 +169,7 @@ class GridIntegrator:
             time_ns = self.grid_ns
         if time_ns is None:
             return {}
-        return self._sample(int(time_ns))[0]
+        return {f: tuple(w.value.tolist()) for f, w in self._sample(int(time_ns))[0].items()}
 
     def pop_expired(self):
         """Return and forget the frames whose wrench timed out since the last call."""
@@ -194,6 +195,15 @@ class GridIntegrator:
                 wrenches[frame] = held[1]
                 change = min(change, held[0] + timeout + 1)
         return wrenches, change
+
+    def _input(self, wrenches):
+        """Return the input vector of the sampled wrenches (recomputed only when they change)."""
+        key = tuple(id(w) for w in wrenches.values())
+        if key != self._input_key:
+            self._input_key = key
+            self._input_value = self.simulator.model.input_vector(wrenches.values())
+            self.input_updates += 1
+        return self._input_value
 
     def _prune(self, t):
         """Drop events superseded at ``t``; note frames whose held wrench expired."""
@@ -230,7 +240,7 @@ class GridIntegrator:
             self.restart()      # the clock jumped back: a new timeline
         if self.origin_ns is None:
             self.origin_ns, self.index = now, 0
-            self.simulator.set_wrenches(self._sample(now)[0])
+            self.simulator.hold_input(self._input(self._sample(now)[0]))
             return 0
         return self.advance_index(self.index_at(now))
 
@@ -251,20 +261,22 @@ class GridIntegrator:
                 self._prune(t)
                 wrenches, change = self._sample(t)
                 n = merge if change == math.inf else min(merge, -((t - change) // period))
-                sim.step(n * h, wrenches)
+                sim.step_input(n * h, self._input(wrenches))
                 t += n * period
                 merge -= n
         wrenches, change = self._sample(t)
+        u = self._input(wrenches)
         for _ in range(min(steps, self.max_catch_up)):
             if t >= change:
                 self._prune(t)      # keeps the event lists short: a sample looks at the head
                 wrenches, change = self._sample(t)
-            sim.step(h, wrenches)
+                u = self._input(wrenches)
+            sim.step_input(h, u)
             t += period
         self.ticks += min(steps, self.max_catch_up)
         self.index = int(target)
         self._prune(t)
-        sim.set_wrenches(self._sample(t)[0])
+        sim.hold_input(self._input(self._sample(t)[0]))
         return steps
 
 

@@ -75,6 +75,7 @@ not part of a rigid interface's load (only its own damper is); at a steady
 state they vanish.
 """
 
+from dataclasses import dataclass
 import math
 
 import numpy as np
@@ -221,6 +222,32 @@ def modal_damping_ratios(spec, count, damping_ratio=None):
 
 
 # ---------------------------------------------------------------------------- model
+
+@dataclass(frozen=True)
+class AppliedWrench:
+    """
+    A wrench checked at the edge: a known frame and 6 finite numbers.
+
+    Made by :meth:`ResponseModel.wrench`, the one place a wrench is validated;
+    everything downstream (:class:`ResponseSimulator`,
+    :class:`~discus_ros.core.realtime.GridIntegrator`) takes it as it is.
+
+    Attributes
+    ----------
+    frame : str
+        The frame it acts at (module, ``<appendage>/<node>`` or load point).
+    index : int
+        That frame's index in :attr:`ResponseModel.frame_names`.
+    value : ndarray (6,)
+        ``[Fx, Fy, Fz, Mx, My, Mz]`` (N, N m) at the frame origin, in its axes
+        (read-only).
+
+    """
+
+    frame: str
+    index: int
+    value: np.ndarray
+
 
 class ResponseModel:
     """
@@ -518,6 +545,48 @@ class ResponseModel:
 
     # ------------------------------------------------------------------ helpers
 
+    def wrench(self, frame, value):
+        """
+        Check a wrench at ``frame``; return it as an :class:`AppliedWrench`.
+
+        Raises
+        ------
+        InputError
+            Unknown frame, or not 6 finite numbers.
+
+        """
+        index = self.frame_index(frame)
+        w = _wrench(frame, value).copy()
+        w.flags.writeable = False
+        return AppliedWrench(frame, index, w)
+
+    def wrenches(self, wrenches):
+        """Check a mapping frame -> 6 numbers; return a tuple of :class:`AppliedWrench`."""
+        if not wrenches:
+            return ()
+        return tuple(self.wrench(name, w) for name, w in wrenches.items())
+
+    def input_vector(self, wrenches):
+        r"""
+        Return the input vector of checked wrenches: modal forces, then feed-through.
+
+        Parameters
+        ----------
+        wrenches : iterable of AppliedWrench
+            Wrenches acting together (made by :meth:`wrench`).
+
+        Returns
+        -------
+        ndarray (n_modal + output rows,)
+            :math:`[\Phi^T f;\; D u]`: the modal forces of the retained modes and the
+            wrenches' direct contribution to the outputs.
+
+        """
+        u = np.zeros(self.input_maps.shape[1])
+        for w in wrenches:
+            u += self.input_maps[w.index] @ w.value
+        return u
+
     def frame_index(self, name):
         """Return the index of wrench frame ``name`` (InputError if unknown)."""
         try:
@@ -770,13 +839,32 @@ class ResponseSimulator:
         return disc
 
     def _feed_of(self, wrenches):
-        feed = np.zeros(self.model.input_maps.shape[1])
-        if wrenches:
-            maps = self.model.input_maps
-            for name, w in wrenches.items():
-                f = self.model.frame_index(name)
-                feed += maps[f] @ _wrench(name, w)
-        return feed
+        return self.model.input_vector(self.model.wrenches(wrenches))
+
+    def hold_input(self, u):
+        """
+        Set the input acting now, without advancing: see :meth:`set_wrenches`.
+
+        ``u`` is an input vector of :meth:`ResponseModel.input_vector` (not checked).
+        """
+        self._feed = u
+        self._out = None
+
+    def step_input(self, dt, u):
+        """
+        Advance by ``dt`` seconds with the input vector ``u`` held over the step.
+
+        The per-period path of a caller that has already checked its wrenches
+        (:meth:`ResponseModel.input_vector`); ``dt`` is not checked either.
+        """
+        c_y, c_v, c_u = self._discretisation(dt)
+        new = c_y * self._x
+        new += c_v * self._v
+        new += c_u * u[:self._n]
+        self._x, self._v = new
+        self._feed = u
+        self.time += dt
+        self._out = None
 
     def set_wrenches(self, wrenches=None):
         """
@@ -815,16 +903,7 @@ class ResponseSimulator:
             then unchanged.
 
         """
-        h = _check_dt(dt)
-        feed = self._feed_of(wrenches)
-        c_y, c_v, c_u = self._discretisation(h)
-        new = c_y * self._x
-        new += c_v * self._v
-        new += c_u * feed[:self._n]
-        self._x, self._v = new
-        self._feed = feed
-        self.time += h
-        self._out = None
+        self.step_input(_check_dt(dt), self._feed_of(wrenches))
 
     # ------------------------------------------------------------------ outputs
 
