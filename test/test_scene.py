@@ -15,7 +15,7 @@ import sys
 from discus_ros.core.errors import InputError, ModelError
 from discus_ros.core.model import _yaml_loader, model_from_dict
 from discus_ros.core.modes import solve_modes
-from discus_ros.scene import _Spine, marker_data, mode_vector, Scene
+from discus_ros.scene import marker_data, mode_vector, Scene, Spine
 import numpy as np
 import pytest
 import yaml
@@ -361,7 +361,7 @@ def test_node_frames_follow_their_shapes_exactly():
         expect = rot @ (mount[:3] + np.cross(mount[3:], nd.position) + own)
         assert np.allclose(frames[f'WingA/{nd.name}'], expect, atol=1e-15)
     # The interpolated field at a node is the node's own shape.
-    field = _Spine(a).field(np.array([nd.position for nd in a.nodes]))
+    field = Spine(a).field(np.array([nd.position for nd in a.nodes]))
     for k, nd in enumerate(a.nodes):
         assert np.allclose(field[k], nd.shapes[:, :3], atol=1e-12)
 

@@ -18,6 +18,12 @@ origin, its axes) follows from its parent's by :math:`v_i = T_i v_p + q_i`,
 interface pose. So :math:`v = J q_r` with *J* block lower-triangular (each
 module depends on itself and its ancestors).
 
+Poses. Module frames chain over the interfaces, :math:`R_i = R_p R_{itf}`,
+:math:`p_i = p_p + R_p x_{itf}` (primary: identity, origin); an appendage's
+frame is its mount on module *p*, :math:`R_j = R_p R_m`,
+:math:`p_j = p_p + R_p x_m` (:meth:`System.module_pose`,
+:meth:`System.appendage_pose`).
+
 Mass. Each rigid module contributes :math:`J_i^T M_{6,i} J_i`. An appendage on
 module *p* with mount transform :math:`X` contributes, over
 :math:`[v_{mount}; a]` with :math:`v_{mount} = X v_p`,
@@ -306,6 +312,58 @@ class System:
         """Absolute small motion of every module frame: array (n_modules, 6[, k])."""
         z = self.to_absolute(x)
         return z[:self.n_rigid].reshape((self.n_modules, 6) + np.shape(x)[1:])
+
+    # ------------------------------------------------------------------ poses
+
+    def module_pose(self, i):
+        r"""
+        Return the pose of module ``i``'s frame in the primary frame.
+
+        Chained over the interfaces from the primary (identity):
+        :math:`R_i = R_p R_{itf}`, :math:`p_i = p_p + R_p x_{itf}`, with
+        :math:`(R_{itf}, x_{itf})` the interface pose in the parent's frame.
+
+        Parameters
+        ----------
+        i : int
+            Index in ``station.modules``.
+
+        Returns
+        -------
+        rotation : ndarray (3, 3)
+            Module axes in primary axes (columns).
+        position : ndarray (3,)
+            Frame origin (m).
+
+        """
+        return self.rotation[i].copy(), self.position[i].copy()
+
+    def appendage_pose(self, j):
+        r"""
+        Return the pose of appendage ``j``'s frame (its mount) in the primary frame.
+
+        :math:`R_j = R_p R_m`, :math:`p_j = p_p + R_p x_m`, where *p* is the
+        parent module, :math:`(R_p, p_p)` its pose (:meth:`module_pose`) and
+        :math:`(R_m, x_m)` the mount pose in the parent's frame
+        (``mount_rotation``, ``mount_position``).
+
+        Parameters
+        ----------
+        j : int
+            Index in ``station.appendages``.
+
+        Returns
+        -------
+        rotation : ndarray (3, 3)
+            Appendage axes in primary axes (columns).
+        position : ndarray (3,)
+            Mount point (m).
+
+        """
+        a = self.station.appendages[j]
+        p = self.appendage_parent[j]
+        return (self.rotation[p] @ a.mount_rotation,
+                self.position[p] + self.rotation[p] @ a.mount_position)
 
     # ------------------------------------------------------------------ energies per component
 

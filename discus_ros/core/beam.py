@@ -367,19 +367,57 @@ def _solve(length, mu, ei_out, ei_in, gj, ea, iyy, izz, tip_mass, tip_inertia, n
     return freqs, part, m6, tuple(kinds), node_shapes
 
 
+def hermite_basis(xi, length):
+    r"""
+    Return the cubic Hermite shape functions of a segment and their x derivatives.
+
+    On a segment of length *L* with local coordinate :math:`\xi = x / L \in [0, 1]`,
+    the cubic through end values :math:`v_1, v_2` and end slopes
+    :math:`v'_1, v'_2` (d/dx) is :math:`v = N_1 v_1 + N_2 v'_1 + N_3 v_2 + N_4 v'_2` with
+
+    .. math::
+
+        N_1 = 1 - 3\xi^2 + 2\xi^3,\quad N_2 = L(\xi - 2\xi^2 + \xi^3),\quad
+        N_3 = 3\xi^2 - 2\xi^3,\quad N_4 = L(-\xi^2 + \xi^3),
+
+    the bending element's interpolation (:func:`_bending`) and the scene's
+    spine (:mod:`discus_ros.scene.spine`).
+
+    Parameters
+    ----------
+    xi : float or ndarray
+        Local coordinate(s) :math:`\xi`.
+    length : float or ndarray
+        Segment length(s) *L* (m), broadcast against ``xi``.
+
+    Returns
+    -------
+    shape : ndarray (4, ...)
+        :math:`N_1 \ldots N_4`.
+    slope : ndarray (4, ...)
+        :math:`dN_k/dx` (per m for :math:`N_1, N_3`; dimensionless for
+        :math:`N_2, N_4`).
+
+    """
+    xi, length = np.broadcast_arrays(np.asarray(xi, dtype=float),
+                                     np.asarray(length, dtype=float))
+    shape = np.stack([1 - 3 * xi ** 2 + 2 * xi ** 3,
+                      length * (xi - 2 * xi ** 2 + xi ** 3),
+                      3 * xi ** 2 - 2 * xi ** 3,
+                      length * (-xi ** 2 + xi ** 3)])
+    slope = np.stack([(-6 * xi + 6 * xi ** 2) / length,
+                      1 - 4 * xi + 3 * xi ** 2,
+                      (6 * xi - 6 * xi ** 2) / length,
+                      -2 * xi + 3 * xi ** 2])
+    return shape, slope
+
+
 def _interpolate(phi, x, le, ne):
     """Return the (modes, 6) shapes [tx, ty, tz, rx, ry, rz] at station x."""
     e = min(int(x / le), ne - 1)
     xi = x / le - e
     a, b = 6 * e, 6 * (e + 1)
-    n1 = 1 - 3 * xi ** 2 + 2 * xi ** 3
-    n2 = le * (xi - 2 * xi ** 2 + xi ** 3)
-    n3 = 3 * xi ** 2 - 2 * xi ** 3
-    n4 = le * (-xi ** 2 + xi ** 3)
-    d1 = (-6 * xi + 6 * xi ** 2) / le
-    d2 = 1 - 4 * xi + 3 * xi ** 2
-    d3 = (6 * xi - 6 * xi ** 2) / le
-    d4 = -2 * xi + 3 * xi ** 2
+    (n1, n2, n3, n4), (d1, d2, d3, d4) = hermite_basis(xi, le)
     out = np.zeros((phi.shape[1], 6))
     out[:, 0] = (1 - xi) * phi[a] + xi * phi[b]
     out[:, 3] = (1 - xi) * phi[a + 3] + xi * phi[b + 3]
