@@ -13,7 +13,7 @@ import subprocess
 import sys
 
 from discus_ros import cli
-from discus_ros.core import model as model_module
+from discus_ros.core import memory as memory_module
 from discus_ros.core.errors import DiscusError, ModelError
 from discus_ros.core.model import check_memory, load_model, model_from_dict
 import pytest
@@ -408,9 +408,10 @@ def test_too_large_for_memory(tmp_path, monkeypatch):
     assert str(info.value).startswith(f'{path}: ')
     assert info.value.field == 'modules'
     check_memory(station, limit_bytes=10 ** 9)          # fits easily
-    monkeypatch.setattr(model_module, 'available_memory_bytes', lambda: 1000)
+    # The guard reads the host's memory; validation does not (see test_schema.py).
+    monkeypatch.setattr(memory_module, 'available_memory_bytes', lambda: 1000)
     with pytest.raises(ModelError, match=r'too large for memory.*\d+ DOF') as info:
-        load_model(path)
+        check_memory(load_model(path))
     assert str(info.value).startswith(f'{path}: ')
 
 
@@ -460,7 +461,7 @@ def test_cli_bad_model_in_process(tmp_path, capsys, mutation, component, field, 
 
 def test_cli_too_large_in_process(tmp_path, capsys, monkeypatch):
     path = write(tmp_path, BASE)
-    monkeypatch.setattr(model_module, 'available_memory_bytes', lambda: 1000)
+    monkeypatch.setattr(memory_module, 'available_memory_bytes', lambda: 1000)
     status, out, err = run_main(['modes', path, '--json'], capsys)
     assert status == 2
     assert out == ''

@@ -139,11 +139,11 @@ def print_modes(doc, count):
 def run(args):
     """Run ``discus demo``."""
     from discus_ros.commands import launch
+    from discus_ros.commands.common import load_station
     from discus_ros.core.errors import SolverError
-    from discus_ros.core.model import load_model
     from discus_ros.core.resources import default_model_path
     model_file = os.path.abspath(args.model) if args.model else str(default_model_path())
-    station = load_model(model_file)
+    station = load_station(model_file)
     frame = choose_frame(station, args.frame)
     children = [m.name for m in station.modules[1:]] + [a.name for a in station.appendages]
     domain = args.domain_id if args.domain_id is not None else random.randint(1, 100)

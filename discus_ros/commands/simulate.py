@@ -21,6 +21,9 @@ def add_arguments(parser):
     parser.add_argument('--modes', metavar='N', help='retained elastic modes (default: all)')
     parser.add_argument('--no-residual', action='store_true',
                         help='no static correction for the truncated modes')
+    parser.add_argument('--pose-reference', choices=('primary', 'mean_axes'), default='primary',
+                        help="poses relative to the primary module's body (default), or in "
+                             "the station's mean axes (frame <primary>/mean_axes)")
     parser.add_argument('--json', action='store_true', help='print the final state as JSON')
     parser.add_argument('--csv', metavar='FILE', help='write the time series to FILE')
     parser.add_argument('--every', default='1', metavar='K',
@@ -28,29 +31,13 @@ def add_arguments(parser):
 
 
 def _number(text, option, positive=False, nonnegative=False):
-    from discus_ros.core.errors import InputError
-    try:
-        value = float(text)
-    except (TypeError, ValueError):
-        raise InputError(f'{option}: expected a number, got {text!r}') from None
-    if not math.isfinite(value):
-        raise InputError(f'{option}: not a finite number: {text!r}')
-    if positive and value <= 0:
-        raise InputError(f'{option}: must be > 0, got {text}')
-    if nonnegative and value < 0:
-        raise InputError(f'{option}: must be >= 0, got {text}')
-    return value
+    from discus_ros.core.schema import CommandLine, parse_number
+    return parse_number(text, CommandLine(), option, positive=positive, nonnegative=nonnegative)
 
 
 def _count(text, option):
-    from discus_ros.core.errors import InputError
-    try:
-        value = int(text)
-    except (TypeError, ValueError):
-        raise InputError(f'{option}: expected a whole number, got {text!r}') from None
-    if value < 1:
-        raise InputError(f'{option}: must be >= 1, got {text}')
-    return value
+    from discus_ros.core.schema import CommandLine, parse_count
+    return parse_count(text, CommandLine(), option)
 
 
 def parse_wrench(text):
@@ -85,7 +72,7 @@ def run(args):
     import numpy as np
 
     from discus_ros.core.errors import InputError
-    from discus_ros.core.response import ResponseModel, ResponseSimulator
+    from discus_ros.core.response import ResponseModel, ResponseSimulator, RunResult
 
     duration = _number(args.duration, '--duration', positive=True)
     dt = _number(args.dt, '--dt', positive=True)
@@ -101,43 +88,39 @@ def run(args):
         wrenches[frame] = values
     station = load(args)
     model = ResponseModel(station, damping_ratio=damping, max_modes=modes,
-                          residual_correction=not args.no_residual)
-    for frame in wrenches:
-        model.frame_index(frame)
+                          residual_correction=not args.no_residual,
+                          pose_reference=args.pose_reference)
+    model.wrenches(wrenches)        # checked before any output is written
     sim = ResponseSimulator(model)
 
     steps = int(math.floor(duration / dt + 1e-9))
     last = duration - steps * dt
     if last <= 1e-12 * duration:
         last = 0.0
-    peaks = np.zeros((len(model.interface_names), 6))
-    drift = None
     csv_file = open(args.csv, 'w') if args.csv else None
     try:
         if csv_file:
             csv_file.write(','.join(_header(model)) + '\n')
 
-        def record(times, loads, pos, quat):
-            np.maximum(peaks, np.abs(loads).max(axis=0), out=peaks)
-            if csv_file is None:
-                return
-            # Rigid-body drift at the sample times (exact: constant modal input).
-            rig = drift(times)
-            rows = np.hstack([times[:, None], rig, loads.reshape(len(times), -1),
-                              np.concatenate([pos, quat], axis=2).reshape(len(times), -1)])
+        def write(rec):
+            rows = np.hstack([rec.times[:, None], rec.rigid_positions, rec.rigid_quaternions,
+                              rec.interface_loads.reshape(len(rec.times), -1),
+                              np.concatenate([rec.positions, rec.quaternions],
+                                             axis=2).reshape(len(rec.times), -1)])
             np.savetxt(csv_file, rows, fmt='%.10g', delimiter=',')
 
-        if csv_file:
-            drift = _drift_function(sim, wrenches)
-        sim.run(dt, steps, wrenches, every=every if csv_file else 1, callback=record,
-                poses=csv_file is not None)
+        result = sim.run(dt, steps, wrenches, every=every if csv_file else steps + 1,
+                         poses=csv_file is not None, sink=write if csv_file else None)
+        peaks = result.load_peaks
         if last:
             sim.step(last, wrenches)
             loads = sim.interface_load_array()
             np.maximum(peaks, np.abs(loads), out=peaks)
             if csv_file:
                 pos, quat = sim.pose_arrays()
-                record(np.array([sim.time]), loads[None], pos[None], quat[None])
+                rpos, rquat = sim.rigid_body()
+                write(RunResult(np.array([sim.time]), loads[None], pos[None], quat[None],
+                                rpos[None], rquat[None], None, None, (), ()))
     finally:
         if csv_file:
             csv_file.close()
@@ -152,11 +135,14 @@ def run(args):
             'poses': {f: {'position': p.tolist(), 'orientation': q.tolist()}
                       for f, (p, q) in poses.items()},
             'rigid_body': {'position': rpos.tolist(), 'orientation': rquat.tolist()},
+            'pose_frame': model.pose_frame_id,
         }
         print(json.dumps(doc, indent=2))
         return 0
     print(f'{station.name}: {model.mode_count} elastic modes, t = {sim.time:g} s')
-    print('rigid-body drift of the primary: position '
+    what = ('motion of the primary' if model.pose_reference == 'primary'
+            else 'rigid-body drift of the primary')
+    print(f'{what}: position '
           + ' '.join(f'{v:.6g}' for v in rpos) + ' m, quaternion '
           + ' '.join(f'{v:.6g}' for v in rquat))
     print('')
@@ -166,26 +152,9 @@ def run(args):
         print(f'{child + " final":<24} ' + ' '.join(f'{v:>11.4g}' for v in w))
         print(f'{child + " peak |.|":<24} ' + ' '.join(f'{v:>11.4g}' for v in peak))
     print('')
-    print(f'{"pose (primary frame)":<24} {"x":>11} {"y":>11} {"z":>11} {"qx":>11} {"qy":>11} '
-          f'{"qz":>11} {"qw":>11}')
+    print(f'{"pose in " + model.pose_frame_id:<24} {"x":>11} {"y":>11} {"z":>11} {"qx":>11} '
+          f'{"qy":>11} {"qz":>11} {"qw":>11}')
     for frame, (p, q) in poses.items():
         print(f'{frame:<24} ' + ' '.join(f'{v:>11.6g}' for v in p) + ' '
               + ' '.join(f'{v:>11.6g}' for v in q))
     return 0
-
-
-def _drift_function(sim, wrenches):
-    """Return t -> (L, 7) rigid-body drift [position, quaternion] under constant wrenches."""
-    import numpy as np
-
-    from discus_ros.core.response import small_rotation_quaternions
-
-    accel = sim.model.rigid_body_acceleration(wrenches)
-    identity = np.array([[0.0, 0.0, 0.0, 1.0]])
-
-    def drift(times):
-        d = 0.5 * times[:, None] ** 2 * accel[None, :]
-        quat = small_rotation_quaternions(identity, d[:, None, 3:])[:, 0]
-        return np.hstack([d[:, :3], quat])
-
-    return drift

@@ -1,14 +1,28 @@
 """
-Exceptions raised by the discus_ros numerical core.
+The one family of exceptions raised on purpose by discus_ros.
 
-Every error the core raises on purpose is a :class:`DiscusError`. Errors in a
-station model file are :class:`ModelError`, whose one-line message names the
-file, the component and the field, for example::
+Every error the package raises on purpose is a :class:`DiscusError`:
+
+* :class:`ModelError` -- an invalid input file (station model, calibration
+  targets, any YAML file the package reads) or model data: the file cannot be
+  read, is not YAML, or a value is wrong;
+* :class:`InputError` -- an invalid run-time argument (a command-line option,
+  an unknown frame name, a non-finite wrench, a bad solver argument);
+* :class:`SolverError` -- the eigen-solution or another numerical step did not
+  succeed;
+* :class:`CalibrationError` -- a calibration that cannot be set up, did not
+  converge, or whose output cannot be written.
+
+One-line rule: every message is a single line. A :class:`ModelError` names
+the file, the component and the field before what is wrong, for example::
 
     station.yaml: module 'ATM', field 'inertia': not positive definite
 
-The command line prints that line and exits with status 2; the ROS nodes log
-it and keep running on the model they had.
+The command line prints that line as ``discus: error: ...`` on stderr and
+exits with status 2; the ROS nodes log it and keep running on the model they
+had. :class:`ModelError` and :class:`InputError` are also :class:`ValueError`
+and :class:`SolverError` a :class:`RuntimeError`, so callers catching the
+built-in kinds keep working.
 """
 
 
@@ -18,7 +32,7 @@ class DiscusError(Exception):
 
 class ModelError(DiscusError, ValueError):
     """
-    Invalid station model (file, component or field).
+    Invalid input file or model data (file, component or field).
 
     Parameters
     ----------
@@ -61,3 +75,7 @@ class SolverError(DiscusError, RuntimeError):
 
 class InputError(DiscusError, ValueError):
     """Invalid run-time input (an unknown frame name, a non-finite wrench, ...)."""
+
+
+class CalibrationError(DiscusError):
+    """A calibration that cannot be set up, did not converge or cannot be written."""
