@@ -1,38 +1,35 @@
-"""The packaged Skylab model against the paper's Table 1 and Table 2."""
+"""
+The packaged Skylab model against the paper's Table 1 and Table 2.
+
+The paper's tables are read from config/skylab_paper.yaml
+(:mod:`discus_ros.core.skylab_paper`), as tools/build_skylab.py and
+tools/skylab_report.py read them.
+"""
 
 from discus_ros.core.assembly import assemble
 from discus_ros.core.model import load_model
 from discus_ros.core.modes import solve_modes
 from discus_ros.core.resources import default_model_path
+from discus_ros.core.skylab_paper import compare_table2, G0, load_paper, summarise
 import numpy as np
 import pytest
 
-G0 = 9.80665   # Table 1's kg-sec^2-m (kgf m s^2) in kg m^2
+#: The paper's tables (config/skylab_paper.yaml), typed once.
+PAPER = load_paper()
+
+
+def table1_components():
+    """Return component name -> Table 1 (mass, Ixx, Iyy, Izz), one entry per array."""
+    out = {}
+    for key, row in PAPER.table1.items():
+        names = [key] if row.count == 1 else [f'{key}_{k + 1}' for k in range(row.count)]
+        for name in names:
+            out[name] = (row.mass,) + row.inertia
+    return out
+
 
 # Table 1: mass (kg) and Ixx, Iyy, Izz about the interface (kgf m s^2), station axes.
-TABLE1 = {
-    'OWS': (58252, 36716, 345231, 347093),
-    'ATM': (6212, 2994, 2923, 2126),
-    'CSM': (12340, 2244, 23276, 23511),
-    'Canister': (2745, 407, 415, 177),
-    'ATM_SA_1': (368, 1027, 1027, 2026), 'ATM_SA_2': (368, 1027, 1027, 2026),
-    'ATM_SA_3': (368, 1027, 1027, 2026), 'ATM_SA_4': (368, 1027, 1027, 2026),
-    'OWS_SA_1': (876, 3547, 1423, 4941), 'OWS_SA_2': (876, 3547, 1423, 4941),
-}
-
-# Table 2 as (first mode, count, description).
-TABLE2 = [(1, 4, 'ATM Solar Array Bending'), (5, 2, 'OWS Solar Array Bending'),
-          (7, 2, 'OWS Solar Array Twisting'), (9, 4, 'OWS Solar Array Bending'),
-          (13, 4, 'ATM Solar Array Bending'), (17, 4, 'ATM Solar Array Twisting'),
-          (21, 1, 'ATM Twisting'), (22, 4, 'ATM Solar Array Bending'),
-          (26, 6, 'OWS Solar Array Twisting'), (32, 1, 'Canister Rotation'),
-          (33, 2, 'OWS Solar Array Bending'), (35, 1, 'Canister Rotation'),
-          (36, 2, 'CSM Rotation'), (38, 4, 'ATM Solar Array Bending'), (42, 1, 'ATM Rotation'),
-          (43, 2, 'OWS Solar Array Bending'), (45, 1, 'ATM Rotation'),
-          (46, 4, 'ATM Solar Array Twisting'), (50, 2, 'OWS Solar Array Bending'),
-          (52, 1, 'Canister'), (53, 2, 'OWS Solar Array Bending'),
-          (55, 1, 'Canister Z-Translation'), (56, 4, 'OWS Solar Array Bending'),
-          (60, 6, 'OWS Solar Array Twisting')]
+TABLE1 = table1_components()
 # Documented in docs/skylab.md: modes 11 and 13 swap descriptions.
 SWAPPED = {11, 13}
 
@@ -80,10 +77,7 @@ def test_table1_masses_and_converted_inertias(skylab):
 
 def test_table2_group_structure(skylab):
     _, result = skylab
-    paper = {}
-    for first, count, desc in TABLE2:
-        for mode in range(first, first + count):
-            paper[mode] = desc
+    paper = {row.mode: row.description for row in PAPER.table2}
     assert sorted(paper) == list(range(1, 66))
     ours = {d.mode: d for d in result.descriptions()}
     differ = {m for m, desc in paper.items()
@@ -120,3 +114,36 @@ def test_system_below_cantilever_only_on_the_elastic_support(skylab):
     ows_modes = [d.frequency_hz for d in result.descriptions()
                  if d.dominant == 'OWS Solar Array']
     assert min(ows_modes) >= ows_sa
+
+
+#: The comparison with Table 2 as of the calibrated config/skylab.yaml (docs/skylab.md): RMS
+#: relative frequency difference 1.7389 %, 59 of 65 modes within 3 %, 63 of 65 descriptions.
+#: A model change may improve these, not worsen them.
+PINNED_RMS = 0.0174
+PINNED_WITHIN_3_PERCENT = 59
+PINNED_SAME_DESCRIPTION = 63
+
+
+def table2_figures(result):
+    """Return (RMS relative difference, modes within 3 %, same descriptions) against Table 2."""
+    paper_hz = np.array([row.frequency_hz for row in PAPER.table2])
+    ours = result.descriptions()[:len(PAPER.table2)]
+    assert len(ours) == len(paper_hz) == 65
+    rel = np.array([d.frequency_hz for d in ours]) / paper_hz - 1.0
+    # The paper's description is ours, or our dominant group (mode 52 names only "Canister").
+    same = sum(row.description in (d.description, d.dominant)
+               for row, d in zip(PAPER.table2, ours))
+    return float(np.sqrt(np.mean(rel ** 2))), int(np.sum(np.abs(rel) <= 0.03)), same
+
+
+def test_table2_comparison_no_worse_than_pinned(skylab):
+    _, result = skylab
+    rms, within, same = table2_figures(result)
+    assert rms <= PINNED_RMS, f'RMS difference {100 * rms:.4f} %'
+    assert within >= PINNED_WITHIN_3_PERCENT
+    assert same >= PINNED_SAME_DESCRIPTION
+    # The report (tools/skylab_report.py, README and docs/skylab.md) shows the same figures.
+    summary = summarise(compare_table2(result))
+    assert summary.count == 65
+    assert summary.rms_percent == pytest.approx(100.0 * rms, rel=1e-12)
+    assert (summary.within, summary.same_description) == (within, same)

@@ -9,7 +9,9 @@ Run from the repository root, in the project's virtual environment::
 It writes
 
 * ``docs/skylab_initial.yaml`` -- the model before calibration, built from the
-  paper's data and the assumptions listed in docs/skylab.md;
+  paper's data (``config/skylab_paper.yaml``, read with
+  :mod:`discus_ros.core.skylab_paper`) and the assumptions typed here and listed
+  in docs/skylab.md;
 * ``docs/skylab_targets.yaml`` -- Table 2 of the paper as calibration targets,
   with the parameters to fit and their bounds;
 * ``config/skylab.yaml`` -- the calibrated model, produced by exactly::
@@ -18,7 +20,8 @@ It writes
           -o config/skylab.yaml
 
 * the comparison table and the derived numbers in docs/skylab.md (between the
-  ``BEGIN GENERATED`` / ``END GENERATED`` markers).
+  ``BEGIN GENERATED`` / ``END GENERATED`` markers), by running
+  ``tools/skylab_report.py``.
 
 ``--no-calibrate`` only writes the initial model and the targets.
 """
@@ -35,61 +38,14 @@ import yaml
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-G0 = 9.80665        # kgf m s^2 -> kg m^2 (Table 1's "kg-sec^2-m")
-
-# ----------------------------------------------------------------------------- paper data
-
-#: Table 1: mass (kg) and moments of inertia about the interface (kgf m s^2).
-TABLE1 = {
-    'OWS': (58252.0, 36716.0, 345231.0, 347093.0),
-    'ATM': (6212.0, 2994.0, 2923.0, 2126.0),
-    'CSM': (12340.0, 2244.0, 23276.0, 23511.0),
-    'Canister': (2745.0, 407.0, 415.0, 177.0),
-    'ATM_SA': (368.0, 1027.0, 1027.0, 2026.0),
-    'OWS_SA': (876.0, 3547.0, 1423.0, 4941.0),
-}
-
-#: Cantilever frequency ranges given in the paper (Hz).
-RANGES = {'OWS Solar Array': (0.404, 4.811), 'ATM Solar Array': (0.224, 2.696),
-          'Canister': (1.192, 7.730)}
-
-#: Table 2: (first mode, frequencies, description) per group of rows.
-TABLE2 = [
-    (1, [0.217, 0.227, 0.228, 0.232], 'ATM Solar Array Bending'),
-    (5, [0.382, 0.384], 'OWS Solar Array Bending'),
-    (7, [0.532, 0.533], 'OWS Solar Array Twisting'),
-    (9, [0.746, 0.746, 0.770, 0.770], 'OWS Solar Array Bending'),
-    (13, [0.801, 0.836, 0.841, 0.842], 'ATM Solar Array Bending'),
-    (17, [0.958, 0.963, 0.963, 0.963], 'ATM Solar Array Twisting'),
-    (21, [0.983], 'ATM Twisting'),
-    (22, [1.072, 1.086, 1.088, 1.090], 'ATM Solar Array Bending'),
-    (26, [1.095, 1.095, 1.102, 1.102, 1.102, 1.102], 'OWS Solar Array Twisting'),
-    (32, [1.185], 'Canister Rotation'),
-    (33, [1.314, 1.316], 'OWS Solar Array Bending'),
-    (35, [1.356], 'Canister Rotation'),
-    (36, [1.424, 1.485], 'CSM Rotation'),
-    (38, [1.604, 1.616, 1.622, 1.628], 'ATM Solar Array Bending'),
-    (42, [1.923], 'ATM Rotation'),
-    (43, [2.338, 2.341], 'OWS Solar Array Bending'),
-    (45, [2.765], 'ATM Rotation'),
-    (46, [3.008, 3.009, 3.009, 3.010], 'ATM Solar Array Twisting'),
-    (50, [3.687, 3.687], 'OWS Solar Array Bending'),
-    (52, [4.072], 'Canister'),
-    (53, [4.321, 4.326], 'OWS Solar Array Bending'),
-    (55, [4.389], 'Canister Z-Translation'),
-    (56, [4.410, 4.413, 4.471, 4.472], 'OWS Solar Array Bending'),
-    (60, [4.797, 4.797, 4.801, 4.801, 4.811, 4.811], 'OWS Solar Array Twisting'),
-]
+#: The paper's Skylab data (Tables 1 and 2, cantilever ranges), typed once.
+PAPER_FILE = os.path.join(ROOT, 'config', 'skylab_paper.yaml')
 
 
-def table2_rows():
-    """Return [(mode, frequency_hz, description)] for the 65 modes of Table 2."""
-    rows = []
-    for first, freqs, desc in TABLE2:
-        for k, f in enumerate(freqs):
-            rows.append((first + k, f, desc))
-    assert [r[0] for r in rows] == list(range(1, 66))
-    return rows
+def paper():
+    """Return the paper's data (discus_ros.core.skylab_paper, read from the source tree)."""
+    from discus_ros.core.skylab_paper import load_paper
+    return load_paper(PAPER_FILE)
 
 
 # ----------------------------------------------------------------------------- assumptions
@@ -149,15 +105,10 @@ GEOMETRY = {
 }
 
 
-def kg_m2(kgf_m_s2):
-    """Convert Table 1's kgf m s^2 to kg m^2."""
-    return kgf_m_s2 * G0
-
-
-def rigid(name, key):
-    """Return mass and converted diagonal inertia of Table 1 row ``key``."""
-    m, ixx, iyy, izz = TABLE1[key]
-    return m, [kg_m2(ixx), kg_m2(iyy), kg_m2(izz)]
+def rigid(key):
+    """Return mass and converted diagonal inertia (kg m^2) of Table 1 row ``key``."""
+    row = paper().table1[key]
+    return row.mass, list(row.inertia_si)
 
 
 def beam_mass_distribution(key, width=None):
@@ -167,8 +118,9 @@ def beam_mass_distribution(key, width=None):
     The beam runs along the appendage x axis from the interface; Table 1 gives its
     inertia in station axes (see docs/skylab.md for the frames).
     """
-    m, ixx, iyy, izz = TABLE1[key]
-    ixx, iyy, izz = kg_m2(ixx), kg_m2(iyy), kg_m2(izz)
+    row = paper().table1[key]
+    m = row.mass
+    ixx, iyy, izz = row.inertia_si
     if key == 'ATM_SA':
         # Wing in the station X-Y plane at 45 deg: Izz = int(x^2 + y^2), Ixx = Iyy =
         # int(x^2 + y^2) / 2 + int(z^2).
@@ -262,21 +214,21 @@ def initial_scales(beam, targets_by_kind, extra_hz=None):
 
 def build_initial():
     """Return the initial (uncalibrated) Skylab model as a dict."""
-    m_ows, i_ows = rigid('OWS', 'OWS')
-    m_atm, i_atm = rigid('ATM', 'ATM')
-    m_csm, i_csm = rigid('CSM', 'CSM')
-    m_can, i_can = rigid('Canister', 'Canister')
+    m_ows, i_ows = rigid('OWS')
+    m_atm, i_atm = rigid('ATM')
+    m_csm, i_csm = rigid('CSM')
+    m_can, i_can = rigid('Canister')
 
-    rows = table2_rows()
+    ranges = paper().cantilever_ranges_hz
     per = {}
-    for _, f, desc in rows:
-        per.setdefault(desc, []).append(f)
+    for row in paper().table2:
+        per.setdefault(row.description, []).append(row.frequency_hz)
 
     # ATM wing: one wing's share of each ATM Solar Array group (every fourth value). The
     # lowest in-plane bending mode is the paper's lowest cantilever frequency.
     atm_b = per['ATM Solar Array Bending']
     atm_t = per['ATM Solar Array Twisting']
-    atm_targets = {'in_plane': [RANGES['ATM Solar Array'][0], np.mean(atm_b[12:16])],
+    atm_targets = {'in_plane': [ranges['ATM Solar Array'][0], np.mean(atm_b[12:16])],
                    'out_of_plane': [np.mean(atm_b[4:8]), np.mean(atm_b[8:12])],
                    'torsion': [np.mean(atm_t[0:4]), np.mean(atm_t[4:8])]}
     atm_beam = atm_sa_beam()
@@ -287,7 +239,7 @@ def build_initial():
     # the paper's lowest cantilever frequency.
     ows_t = per['OWS Solar Array Twisting']
     ows_b = per['OWS Solar Array Bending']
-    ows_targets = {'in_plane': [RANGES['OWS Solar Array'][0]] + ows_b[2::2],
+    ows_targets = {'in_plane': [ranges['OWS Solar Array'][0]] + ows_b[2::2],
                    'out_of_plane': [],
                    'torsion': ows_t[0::2]}
     ows_beam = ows_sa_beam()
@@ -399,8 +351,8 @@ def build_targets(initial):
                  'lowest elastic modes (Table 2); parameters are scale factors on '
                  'docs/skylab_initial.yaml.',
         'pairing': 'description',
-        'modes': [{'mode': m, 'frequency_hz': f, 'description': d}
-                  for m, f, d in table2_rows()],
+        'modes': [{'mode': r.mode, 'frequency_hz': r.frequency_hz, 'description': r.description}
+                  for r in paper().table2],
         'parameters': params,
     }
 
@@ -432,9 +384,7 @@ def main(argv=None):
     rc = subprocess.call(cmd)
     if rc:
         return rc
-    from skylab_report import write_report
-    write_report(ROOT)
-    return 0
+    return subprocess.call([sys.executable, os.path.join(ROOT, 'tools', 'skylab_report.py')])
 
 
 if __name__ == '__main__':

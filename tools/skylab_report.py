@@ -1,12 +1,15 @@
 #!/usr/bin/env python3
 """
-Write the generated parts of docs/skylab.md from config/skylab.yaml.
+Write the generated parts of docs/skylab.md and README.md from config/skylab.yaml.
 
 Run from anywhere: ``python tools/skylab_report.py`` (tools/build_skylab.py runs it
 after the calibration). The text between ``<!-- BEGIN GENERATED: name -->`` and
-``<!-- END GENERATED: name -->`` is replaced; everything else is left alone.
+``<!-- END GENERATED: name -->`` is replaced; everything else is left alone. The
+paper's tables come from config/skylab_paper.yaml (discus_ros.core.skylab_paper),
+as for tools/build_skylab.py and test/test_skylab.py.
 """
 
+import argparse
 import os
 import re
 import sys
@@ -15,22 +18,23 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
-sys.path.insert(0, os.path.join(ROOT, 'tools'))
+
+
+def paper(root):
+    """Return the paper's Skylab data, read from ``root``'s config/skylab_paper.yaml."""
+    from discus_ros.core.skylab_paper import load_paper
+    return load_paper(os.path.join(root, 'config', 'skylab_paper.yaml'))
 
 
 def comparison(root):
-    """Return the comparison rows and the modal result of the calibrated model."""
-    from build_skylab import table2_rows
+    """Return the comparison rows (ComparisonRow) and the modal result of the model."""
     from discus_ros.core.model import load_model
     from discus_ros.core.modes import solve_modes
+    from discus_ros.core.skylab_paper import compare_table2
     station = load_model(os.path.join(root, 'config', 'skylab.yaml'))
-    result = solve_modes(station, count=65)
-    rows = []
-    for (mode, f_paper, d_paper), d in zip(table2_rows(), result.descriptions()):
-        same = d_paper in (d.description, d.dominant)
-        rows.append((mode, f_paper, d.frequency_hz, 100.0 * (d.frequency_hz / f_paper - 1.0),
-                     d_paper, d.description, same))
-    return rows, result
+    table2 = paper(root).table2
+    result = solve_modes(station, count=len(table2))
+    return compare_table2(result, paper(root)), result
 
 
 def table_markdown(rows):
@@ -47,26 +51,26 @@ def table_markdown(rows):
 
 def summary_markdown(rows):
     """Return the summary bullet list of the comparison."""
-    diffs = np.array([r[3] for r in rows])
-    same = sum(r[6] for r in rows)
+    from discus_ros.core.skylab_paper import summarise, WITHIN_PERCENT
+    stats = summarise(rows)
+    diffs = [r.difference_percent for r in rows]
+    largest = max(range(len(rows)), key=lambda k: abs(diffs[k]))
     groups = {}
     for r in rows:
-        groups.setdefault(r[4], [0, 0])[0] += 1
+        groups.setdefault(r.paper_description, [0, 0])[0] += 1
     for r in rows:
-        key = r[4]
-        if r[6]:
-            groups[key][1] += 1
-    outside = [r for r in rows if abs(r[3]) > 3.0]
-    lines = [f"- Descriptions: {same} of {len(rows)} modes carry the paper's description "
-             '(a paper description that names only a group, mode 52 "Canister", matches any '
-             'mode of that group).',
-             f'- Frequencies: RMS difference {np.sqrt(np.mean(diffs ** 2)):.2f} %, largest '
-             f'{diffs[np.argmax(np.abs(diffs))]:+.2f} % (mode '
-             f'{rows[int(np.argmax(np.abs(diffs)))][0]}); {len(rows) - len(outside)} of '
-             f'{len(rows)} modes within 3 %.']
+        if r.same_description:
+            groups[r.paper_description][1] += 1
+    outside = [r for r in rows if abs(r.difference_percent) > WITHIN_PERCENT]
+    lines = [f"- Descriptions: {stats.same_description} of {stats.count} modes carry the "
+             "paper's description (a paper description that names only a group, mode 52 "
+             '"Canister", matches any mode of that group).',
+             f'- Frequencies: RMS difference {stats.rms_percent:.2f} %, largest '
+             f'{diffs[largest]:+.2f} % (mode {rows[largest].mode}); {stats.within} of '
+             f'{stats.count} modes within {WITHIN_PERCENT:g} %.']
     if outside:
-        listed = ', '.join(f'mode {r[0]} ({r[3]:+.1f} %)' for r in outside)
-        lines.append(f'- Outside 3 %: {listed}.')
+        listed = ', '.join(f'mode {r.mode} ({r.difference_percent:+.1f} %)' for r in outside)
+        lines.append(f'- Outside {WITHIN_PERCENT:g} %: {listed}.')
     lines.append('- Modes per paper description (paper / ours with that description): ' +
                  '; '.join(f'{k} {v[0]}/{v[1]}' for k, v in groups.items()) + '.')
     return '\n'.join(lines)
@@ -81,12 +85,13 @@ def modes_head(result, n=12):
 
 def model_facts(root):
     """Return a Markdown table of derived mass properties (Table 1, converted)."""
-    from build_skylab import G0, TABLE1
     out = ['| Component | Mass (kg) | Ixx | Iyy | Izz (kgf m s^2, Table 1) | Ixx | Iyy | Izz '
            '(kg m^2) |', '|---|---:|---:|---:|---:|---:|---:|---:|']
-    for key, (m, ixx, iyy, izz) in TABLE1.items():
-        out.append(f'| {key} | {m:,.0f} | {ixx:,.0f} | {iyy:,.0f} | {izz:,.0f} | '
-                   f'{ixx * G0:,.0f} | {iyy * G0:,.0f} | {izz * G0:,.0f} |')
+    for key, row in paper(root).table1.items():
+        ixx, iyy, izz = row.inertia
+        sx, sy, sz = row.inertia_si
+        out.append(f'| {key} | {row.mass:,.0f} | {ixx:,.0f} | {iyy:,.0f} | {izz:,.0f} | '
+                   f'{sx:,.0f} | {sy:,.0f} | {sz:,.0f} |')
     return '\n'.join(out)
 
 
@@ -127,31 +132,47 @@ def checks_markdown(root):
     return '\n'.join(lines)
 
 
-def replace_block(text, name, body):
-    """Replace the generated block ``name`` in ``text``."""
+def replace_block(text, name, body, where='docs/skylab.md'):
+    """Replace the generated block ``name`` in ``text`` (of file ``where``)."""
     pattern = re.compile(rf'(<!-- BEGIN GENERATED: {name} -->\n).*?(<!-- END GENERATED: '
                          rf'{name} -->)', re.S)
     if not pattern.search(text):
-        raise SystemExit(f'docs/skylab.md: no generated block {name!r}')
+        raise SystemExit(f'{where}: no generated block {name!r}')
     return pattern.sub(lambda m: m.group(1) + body + '\n' + m.group(2), text)
 
 
-def write_report(root=ROOT):
-    """Rewrite the generated blocks of docs/skylab.md."""
-    rows, result = comparison(root)
-    path = os.path.join(root, 'docs', 'skylab.md')
+def rewrite(path, blocks):
+    """Replace the generated blocks ``{name: body}`` of file ``path``."""
     with open(path) as handle:
         text = handle.read()
-    text = replace_block(text, 'table', table_markdown(rows))
-    text = replace_block(text, 'summary', summary_markdown(rows))
-    block = '```\n$ discus modes\n' + modes_head(result) + '\n...\n```'
-    text = replace_block(text, 'modes', block)
-    text = replace_block(text, 'masses', model_facts(root))
-    text = replace_block(text, 'checks', checks_markdown(root))
+    for name, body in blocks.items():
+        text = replace_block(text, name, body, os.path.relpath(path))
     with open(path, 'w') as handle:
         handle.write(text)
+
+
+def write_report(root=ROOT):
+    """Rewrite the generated blocks of docs/skylab.md and README.md."""
+    rows, result = comparison(root)
+    table = table_markdown(rows)
+    rewrite(os.path.join(root, 'docs', 'skylab.md'), {
+        'table': table,
+        'summary': summary_markdown(rows),
+        'modes': '```\n$ discus modes\n' + modes_head(result) + '\n...\n```',
+        'masses': model_facts(root),
+        'checks': checks_markdown(root),
+    })
+    rewrite(os.path.join(root, 'README.md'), {'table': table})
     print(summary_markdown(rows))
 
 
-if __name__ == '__main__':
+def main(argv=None):
+    """Parse the (empty) command line and write the report."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n\n')[0])
+    parser.parse_args(argv)
     write_report()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
