@@ -1,6 +1,6 @@
 """``discus calibrate``: fit model parameters to target natural frequencies."""
 
-from discus_ros.commands.common import positive_int
+from discus_ros.commands.common import load_station, positive_int
 
 
 def add_arguments(parser):
@@ -23,13 +23,12 @@ def run(args):
     import dataclasses
     import os
 
-    from discus_ros.core.calibrate import (calibrate, CalibrationError, format_report,
-                                           load_targets, write_model)
-    from discus_ros.core.model import load_model
+    from discus_ros.core.calibrate import calibrate, format_report, load_targets, write_model
+    from discus_ros.core.errors import CalibrationError
 
     if os.path.abspath(args.output) == os.path.abspath(args.model):
         raise CalibrationError(f'{args.output}: the output must not overwrite the input model')
-    station = load_model(args.model)
+    station = load_station(args.model)
     targets = load_targets(args.targets)
     if args.max_evaluations:
         targets = dataclasses.replace(targets, max_evaluations=args.max_evaluations)

@@ -40,10 +40,13 @@ import os
 import numpy as np
 import scipy.linalg as sla
 
+from . import schema
 from .assembly import assemble
-from .errors import DiscusError, ModelError
+from .errors import CalibrationError, DiscusError
 from .model import model_from_dict
 from .modes import DENSE_LIMIT, solve_modes
+from .schema import Location
+from .yamlio import dump, load_yaml
 
 FORMAT_VERSION = 1
 DOF_NAMES = ('x', 'y', 'z', 'rx', 'ry', 'rz')
@@ -53,10 +56,6 @@ _TARGET_KEYS = {'format_version', 'name', 'notes', 'description', 'pairing', 'mo
 _MODE_KEYS = {'mode', 'frequency_hz', 'description', 'weight'}
 _PARAM_KEYS = {'name', 'bounds', 'initial', 'notes'}
 _MAX_ROUNDS = 12
-
-
-class CalibrationError(DiscusError):
-    """A calibration that cannot be set up or did not converge."""
 
 
 @dataclass(frozen=True)
@@ -118,104 +117,69 @@ class CalibrationResult:
 
 def load_targets(path):
     """Read and validate a targets file (YAML); raise ModelError naming the file."""
-    import yaml
     source = os.fspath(path)
-    try:
-        with open(source, 'rb') as handle:
-            data = yaml.safe_load(handle.read())
-    except OSError as exc:
-        raise ModelError(f'cannot read file: {exc.strerror or exc}', source) from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
-        raise ModelError(f'malformed YAML{where}: {getattr(exc, "problem", exc)}',
-                         source) from None
-    return targets_from_dict(data, source)
+    return targets_from_dict(load_yaml(source, 'targets'), source)
 
 
-def _bad(source, component, fld, message):
-    return ModelError(message, source, component, fld)
-
-
-def _finite(value, source, component, fld, positive=True):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-            not math.isfinite(value) or (positive and value <= 0):
-        raise _bad(source, component, fld, f'expected a finite number > 0, got {value!r}')
-    return float(value)
+def _positive(value, where, fld):
+    """Return a finite number > 0 (the targets' wording: one message for every failure)."""
+    return schema.number(value, where, fld, positive=True, expected='a finite number > 0')
 
 
 def targets_from_dict(data, source='<dict>'):
     """Validate parsed targets data and return :class:`Targets`."""
+    top = Location(source)
     if not isinstance(data, dict):
-        raise _bad(source, None, None, 'expected a mapping at the top level')
-    for key in data:
-        if key not in _TARGET_KEYS:
-            allowed = ', '.join(sorted(_TARGET_KEYS))
-            raise _bad(source, None, key, f'unknown key (allowed: {allowed})')
+        raise top.error(None, 'expected a mapping at the top level')
+    schema.check_keys(data, _TARGET_KEYS, (), top)
     if data.get('format_version', FORMAT_VERSION) != FORMAT_VERSION:
-        raise _bad(source, None, 'format_version', f'unsupported version '
-                                                   f'{data["format_version"]!r}')
+        raise top.error('format_version', f'unsupported version {data["format_version"]!r}')
     pairing = data.get('pairing', 'description')
     if pairing not in ('description', 'order'):
-        raise _bad(source, None, 'pairing', f"expected 'description' or 'order', got {pairing!r}")
+        raise top.error('pairing', f"expected 'description' or 'order', got {pairing!r}")
     modes = data.get('modes')
     if not isinstance(modes, list) or not modes:
-        raise _bad(source, None, 'modes', 'expected a non-empty list of target modes')
+        raise top.error('modes', 'expected a non-empty list of target modes')
     targets, seen = [], set()
     for i, item in enumerate(modes):
-        comp = f'modes[{i}]'
+        where = top.sub(f'modes[{i}]')
         if not isinstance(item, dict):
-            raise _bad(source, comp, None, 'expected a mapping with mode and frequency_hz')
-        for key in item:
-            if key not in _MODE_KEYS:
-                raise _bad(source, comp, key, f'unknown key (allowed: '
-                                              f'{", ".join(sorted(_MODE_KEYS))})')
-        for key in ('mode', 'frequency_hz'):
-            if key not in item:
-                raise _bad(source, comp, key, 'missing')
-        mode = item['mode']
-        if isinstance(mode, bool) or not isinstance(mode, int) or mode < 1:
-            raise _bad(source, comp, 'mode', f'expected an elastic mode number >= 1, got {mode!r}')
+            raise where.error(None, 'expected a mapping with mode and frequency_hz')
+        schema.check_keys(item, _MODE_KEYS, ('mode', 'frequency_hz'), where)
+        mode = schema.integer(item['mode'], where, 'mode', lo=1, what='an elastic mode number')
         if mode in seen:
-            raise _bad(source, comp, 'mode', f'mode {mode} given twice')
+            raise where.error('mode', f'mode {mode} given twice')
         seen.add(mode)
         desc = item.get('description', '')
         if not isinstance(desc, str):
-            raise _bad(source, comp, 'description', 'expected a string')
-        targets.append(Target(mode, _finite(item['frequency_hz'], source, comp, 'frequency_hz'),
-                              desc.strip(), _finite(item.get('weight', 1.0), source, comp,
-                                                    'weight')))
+            raise where.error('description', 'expected a string')
+        targets.append(Target(mode, _positive(item['frequency_hz'], where, 'frequency_hz'),
+                              desc.strip(), _positive(item.get('weight', 1.0), where, 'weight')))
     targets.sort(key=lambda t: t.mode)
     params = []
     for i, item in enumerate(data.get('parameters') or []):
-        comp = f'parameters[{i}]'
+        where = top.sub(f'parameters[{i}]')
         if isinstance(item, str):
             item = {'name': item}
         if not isinstance(item, dict) or 'name' not in item:
-            raise _bad(source, comp, 'name', 'expected a parameter name or a mapping with name')
-        for key in item:
-            if key not in _PARAM_KEYS:
-                raise _bad(source, comp, key, f'unknown key (allowed: '
-                                              f'{", ".join(sorted(_PARAM_KEYS))})')
+            raise where.error('name', 'expected a parameter name or a mapping with name')
+        schema.check_keys(item, _PARAM_KEYS, (), where)
         bounds = item.get('bounds')
         if bounds is not None:
             if not isinstance(bounds, list) or len(bounds) != 2:
-                raise _bad(source, comp, 'bounds', 'expected [lower, upper] scale factors')
-            bounds = tuple(_finite(b, source, comp, f'bounds[{j}]') for j, b in enumerate(bounds))
+                raise where.error('bounds', 'expected [lower, upper] scale factors')
+            bounds = tuple(_positive(b, where, f'bounds[{j}]') for j, b in enumerate(bounds))
             if bounds[0] >= bounds[1]:
-                raise _bad(source, comp, 'bounds', f'lower {bounds[0]:g} is not below upper '
-                                                   f'{bounds[1]:g}')
+                raise where.error('bounds', f'lower {bounds[0]:g} is not below upper '
+                                            f'{bounds[1]:g}')
         initial = item.get('initial')
         if initial is not None:
-            initial = _finite(initial, source, comp, 'initial')
+            initial = _positive(initial, where, 'initial')
         if not isinstance(item['name'], str):
-            raise _bad(source, comp, 'name', 'expected a string')
+            raise where.error('name', 'expected a string')
         params.append((item['name'].strip(), bounds, initial))
-    max_eval = data.get('max_evaluations', 2000)
-    if isinstance(max_eval, bool) or not isinstance(max_eval, int) or max_eval < 1:
-        raise _bad(source, None, 'max_evaluations', f'expected a whole number >= 1, '
-                                                    f'got {max_eval!r}')
-    tol = _finite(data.get('tolerance', 1e-10), source, None, 'tolerance')
+    max_eval = schema.integer(data.get('max_evaluations', 2000), top, 'max_evaluations', lo=1)
+    tol = _positive(data.get('tolerance', 1e-10), top, 'tolerance')
     return Targets(tuple(targets), tuple(params), pairing, max_eval, tol, source)
 
 
@@ -235,41 +199,41 @@ def resolve_parameters(station, specs, source='<targets>'):
     out, seen = [], set()
     modules = {m.name: m for m in station.modules}
     for name, bounds, initial in specs:
-        comp = f"parameter '{name}'"
+        where = Location(source, f"parameter '{name}'")
         if name in seen:
-            raise _bad(source, comp, 'name', 'given twice')
+            raise where.error('name', 'given twice')
         seen.add(name)
         parts = name.split(':')
         kind = parts[0]
         if kind not in ('stiffness', 'frequency', 'beam') or len(parts) not in (2, 3) or \
                 not parts[1]:
-            raise _bad(source, comp, 'name', 'unknown parameter (expected stiffness:MODULE[:DOF], '
-                                             'frequency:APPENDAGE_OR_GROUP[:MODE] or '
-                                             'beam:APPENDAGE_OR_GROUP:FIELD)')
+            raise where.error('name', 'unknown parameter (expected stiffness:MODULE[:DOF], '
+                                      'frequency:APPENDAGE_OR_GROUP[:MODE] or '
+                                      'beam:APPENDAGE_OR_GROUP:FIELD)')
         target = parts[1]
         sub = parts[2] if len(parts) == 3 else None
         if kind == 'stiffness':
             if target not in modules or modules[target].parent is None:
-                raise _bad(source, comp, 'name', f"unknown secondary module '{target}' "
-                                                 '(only modules with an interface)')
+                raise where.error('name', f"unknown secondary module '{target}' "
+                                          '(only modules with an interface)')
             if sub is not None:
                 if sub not in DOF_NAMES:
-                    raise _bad(source, comp, 'name', f"unknown DOF '{sub}' (x y z rx ry rz)")
+                    raise where.error('name', f"unknown DOF '{sub}' (x y z rx ry rz)")
                 sub = DOF_NAMES.index(sub)
         else:
             members = _members(None, station, target)
             if not members:
-                raise _bad(source, comp, 'name', f"no appendage or appendage group '{target}'")
+                raise where.error('name', f"no appendage or appendage group '{target}'")
             if kind == 'frequency' and sub is not None:
                 try:
                     sub = int(sub) - 1
                 except ValueError:
-                    raise _bad(source, comp, 'name', f"mode '{parts[2]}' is not a number") \
+                    raise where.error('name', f"mode '{parts[2]}' is not a number") \
                         from None
                 for j in members:
                     if not 0 <= sub < station.appendages[j].mode_count:
-                        raise _bad(source, comp, 'name', f'appendage '
-                                   f"'{station.appendages[j].name}' has no mode {sub + 1}")
+                        raise where.error('name', f"appendage '{station.appendages[j].name}' "
+                                                  f'has no mode {sub + 1}')
             if kind == 'beam':
                 from .beam import BEAM_KEYS
                 numeric = sorted(BEAM_KEYS - {'elements', 'mode_count', 'labels', 'nodes',
@@ -277,21 +241,21 @@ def resolve_parameters(station, specs, source='<targets>'):
                                               'tip_inertia'})
                 if sub not in numeric:
                     fields = ', '.join(numeric)
-                    raise _bad(source, comp, 'name', 'expected beam:NAME:FIELD with FIELD one '
-                                                     f'of {fields}')
+                    raise where.error('name', 'expected beam:NAME:FIELD with FIELD one '
+                                              f'of {fields}')
                 for j in members:
                     beam = station.raw['appendages'][j].get('beam')
                     if not isinstance(beam, dict) or beam.get(sub) is None:
-                        raise _bad(source, comp, 'name', 'appendage '
-                                   f"'{station.appendages[j].name}' has no beam.{sub}")
+                        raise where.error('name', f"appendage '{station.appendages[j].name}' "
+                                                  f'has no beam.{sub}')
         lo, hi = bounds if bounds is not None else DEFAULT_BOUNDS
         x0 = 1.0 if initial is None else initial
         if not lo <= x0 <= hi:
-            raise _bad(source, comp, 'initial', f'{x0:g} is outside the bounds [{lo:g}, {hi:g}]')
+            raise where.error('initial', f'{x0:g} is outside the bounds [{lo:g}, {hi:g}]')
         out.append(Parameter(name, kind, target, sub, x0, lo, hi))
     if not out:
-        raise _bad(source, None, 'parameters', 'no parameters to fit (give them in the targets '
-                                               'file or with --params)')
+        raise Location(source).error('parameters', 'no parameters to fit (give them in the '
+                                                   'targets file or with --params)')
     return tuple(out)
 
 
@@ -530,8 +494,7 @@ def write_model(raw, path, header=''):
     """Write model data as YAML to ``path`` atomically (nothing is left on failure)."""
     import tempfile
 
-    import yaml
-    text = yaml.safe_dump(raw, sort_keys=False, default_flow_style=None, width=99)
+    text = dump(raw)
     directory = os.path.dirname(os.path.abspath(path))
     try:
         fd, tmp = tempfile.mkstemp(prefix='.discus-', suffix='.yaml', dir=directory)
