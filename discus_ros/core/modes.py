@@ -34,7 +34,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .assembly import assemble, System
-from .errors import SolverError
+from .errors import InputError, SolverError
 from .frames import inertia_about_com
 
 #: Models with at most this many DOF use the dense solver.
@@ -140,6 +140,13 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
     -------
     ModalResult
 
+    Raises
+    ------
+    InputError
+        A negative ``count`` or an unknown ``method``.
+    SolverError
+        The eigen-solution failed.
+
     """
     system = model if isinstance(model, System) else assemble(model)
     n = system.dof
@@ -148,7 +155,7 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
     n_elastic = n - n0
     if count is not None:
         if count < 0:
-            raise ValueError('count must be >= 0')
+            raise InputError('count must be >= 0')
         n_elastic = min(n_elastic, int(count))
     if method == 'auto':
         method = 'dense' if n <= DENSE_LIMIT else 'sparse'
@@ -159,7 +166,7 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
             n_elastic = min(n_elastic, 100)
         lam, shapes = _solve_sparse(system, n0, n_elastic, max_frequency_hz)
     else:
-        raise ValueError(f'unknown method {method!r}')
+        raise InputError(f'unknown method {method!r}')
     freqs = np.sqrt(np.maximum(lam, 0.0)) / (2.0 * np.pi)
     if max_frequency_hz is not None:
         keep = freqs <= max_frequency_hz
