@@ -28,10 +28,12 @@ are the exact integrals of the discretised beam, and the residual mass
 """
 
 from functools import lru_cache
-import math
+from types import SimpleNamespace
 
 import numpy as np
 import scipy.linalg as sla
+
+from .schema import integer, number
 
 #: Fields of the ``beam`` mapping.
 BEAM_KEYS = {'length', 'mass_per_length', 'EI_out_of_plane', 'EI_in_plane', 'GJ', 'EA',
@@ -137,71 +139,57 @@ def expand_beam(data, error):
 
 # --------------------------------------------------------------------------- validation
 
-def _num(beam, key, error, required=False, positive=False, nonnegative=False, default=None):
-    if key not in beam or beam[key] is None:
+def _num(beam, key, where, required=False, default=None, **checks):
+    """Return ``beam[key]`` checked by :func:`~.schema.number` (``default`` if absent)."""
+    if beam.get(key) is None:
         if required:
-            raise error(f'beam.{key}', 'missing')
+            raise where.error(f'beam.{key}', 'missing')
         return default
-    value = beam[key]
-    fld = f'beam.{key}'
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise error(fld, f'expected a number, got {type(value).__name__} {value!r}'[:200])
-    value = float(value)
-    if not math.isfinite(value):
-        raise error(fld, f'must be finite, got {value}')
-    if positive and value <= 0.0:
-        raise error(fld, f'must be > 0, got {value:g}')
-    if nonnegative and value < 0.0:
-        raise error(fld, f'must be >= 0, got {value:g}')
-    return value
+    return number(beam[key], where, f'beam.{key}', **checks)
 
 
-def _vec(value, n, error, fld):
+def _vec(value, n, where, fld):
+    """Return ``n`` numbers >= 0 (a bad element reads 'expected a finite number')."""
     if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise error(fld, f'expected a list of {n} numbers')
+        raise where.error(fld, f'expected a list of {n} numbers')
     out = []
     for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise error(f'{fld}[{i}]', f'expected a finite number, got {v!r}')
-        if v < 0:
-            raise error(f'{fld}[{i}]', f'must be >= 0, got {v:g}')
-        out.append(float(v))
+        v = number(v, where, f'{fld}[{i}]', expected='a finite number')
+        out.append(number(v, where, f'{fld}[{i}]', nonnegative=True))
     return tuple(out)
 
 
-def _int(beam, key, error, lo, hi, default=None):
-    if key not in beam or beam[key] is None:
+def _int(beam, key, where, lo, hi, default=None):
+    if beam.get(key) is None:
         return default
-    value = beam[key]
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise error(f'beam.{key}', f'expected a whole number from {lo} to {hi}, got {value!r}')
-    return value
+    return integer(beam[key], where, f'beam.{key}', lo, hi)
 
 
 def _parse(beam, error):
+    where = SimpleNamespace(error=error)      # the location of schema's validators
     p = {}
-    p['length'] = length = _num(beam, 'length', error, required=True, positive=True)
-    p['mu'] = _num(beam, 'mass_per_length', error, required=True, positive=True)
-    p['ei_out'] = _num(beam, 'EI_out_of_plane', error, positive=True)
-    p['ei_in'] = _num(beam, 'EI_in_plane', error, positive=True)
-    p['gj'] = _num(beam, 'GJ', error, positive=True)
-    p['ea'] = _num(beam, 'EA', error, positive=True)
+    p['length'] = length = _num(beam, 'length', where, required=True, positive=True)
+    p['mu'] = _num(beam, 'mass_per_length', where, required=True, positive=True)
+    p['ei_out'] = _num(beam, 'EI_out_of_plane', where, positive=True)
+    p['ei_in'] = _num(beam, 'EI_in_plane', where, positive=True)
+    p['gj'] = _num(beam, 'GJ', where, positive=True)
+    p['ea'] = _num(beam, 'EA', where, positive=True)
     if all(p[k] is None for k in ('ei_out', 'ei_in', 'gj', 'ea')):
         raise error('beam', 'give at least one of EI_out_of_plane, EI_in_plane, GJ, EA '
                             '(the others are rigid)')
     moments = beam.get('mass_moments_per_length', [0.0, 0.0])
-    p['iyy'], p['izz'] = _vec(moments, 2, error, 'beam.mass_moments_per_length')
+    p['iyy'], p['izz'] = _vec(moments, 2, where, 'beam.mass_moments_per_length')
     if p['gj'] is not None and p['iyy'] + p['izz'] <= 0.0:
         raise error('beam.mass_moments_per_length', 'torsion (GJ) needs a polar mass moment '
                                                     '> 0 (iyy + izz per length, kg m)')
-    p['tip_mass'] = _num(beam, 'tip_mass', error, nonnegative=True, default=0.0)
-    p['tip_inertia'] = _vec(beam.get('tip_inertia', [0.0, 0.0, 0.0]), 3, error,
+    p['tip_mass'] = _num(beam, 'tip_mass', where, nonnegative=True, default=0.0)
+    p['tip_inertia'] = _vec(beam.get('tip_inertia', [0.0, 0.0, 0.0]), 3, where,
                             'beam.tip_inertia')
     if p['iyy'] + p['izz'] + p['tip_inertia'][0] <= 0.0:
         raise error('beam.mass_moments_per_length', 'a line of mass has no inertia about its '
                                                     'axis: give the section mass moments '
                                                     '[iyy, izz] (kg m) or a tip_inertia')
-    p['elements'] = _int(beam, 'elements', error, 1, _MAX_ELEMENTS, default=20)
+    p['elements'] = _int(beam, 'elements', where, 1, _MAX_ELEMENTS, default=20)
     if isinstance(beam.get('mode_count'), dict):
         counts = {}
         active = {'out_of_plane': p['ei_out'], 'in_plane': p['ei_in'], 'torsion': p['gj'],
@@ -210,8 +198,7 @@ def _parse(beam, error):
             fld = f'beam.mode_count.{kind}'
             if kind not in DEFAULT_LABELS:
                 raise error(fld, 'unknown key (allowed: axial, in_plane, out_of_plane, torsion)')
-            if isinstance(count, bool) or not isinstance(count, int) or count < 0:
-                raise error(fld, f'expected a whole number >= 0, got {count!r}')
+            integer(count, where, fld, lo=0)
             if count and active[kind] is None:
                 raise error(fld, f'{kind} modes asked but the beam is rigid that way (no '
                                  f'{_STIFFNESS_FIELD[kind]})')
@@ -220,11 +207,11 @@ def _parse(beam, error):
             raise error('beam.mode_count', 'asks for no mode')
         p['mode_count'] = counts
     else:
-        p['mode_count'] = _int(beam, 'mode_count', error, 1, 6 * _MAX_ELEMENTS)
-    p['max_frequency_hz'] = _num(beam, 'max_frequency_hz', error, positive=True)
+        p['mode_count'] = _int(beam, 'mode_count', where, 1, 6 * _MAX_ELEMENTS)
+    p['max_frequency_hz'] = _num(beam, 'max_frequency_hz', where, positive=True)
     if p['mode_count'] is None and p['max_frequency_hz'] is None:
         raise error('beam.mode_count', 'missing (give mode_count, max_frequency_hz or both)')
-    p['damping_ratio'] = _num(beam, 'damping_ratio', error, nonnegative=True)
+    p['damping_ratio'] = _num(beam, 'damping_ratio', where, nonnegative=True)
 
     labels = dict(DEFAULT_LABELS)
     given = beam.get('labels') or {}
@@ -248,7 +235,7 @@ def _parse(beam, error):
         fld = f'beam.nodes[{i}]'
         if not isinstance(nd, dict) or set(nd) != {'name', 'x'}:
             raise error(fld, 'expected a mapping with name and x')
-        x = _num(nd, 'x', lambda f, m: error(f'{fld}.x', m), nonnegative=True)
+        x = number(nd['x'], where, f'{fld}.x', nonnegative=True)
         if x > length * (1 + 1e-12):
             raise error(f'{fld}.x', f'{x:g} m is beyond the beam length {length:g} m')
         names.append(nd['name'])
@@ -258,10 +245,10 @@ def _parse(beam, error):
 
     scale = beam.get('frequency_scale', 1.0)
     if isinstance(scale, list):
-        p['frequency_scale'] = [_num({'s': s}, 's', lambda f, m, i=i: error(
-            f'beam.frequency_scale[{i}]', m), positive=True) for i, s in enumerate(scale)]
+        p['frequency_scale'] = [number(s, where, f'beam.frequency_scale[{i}]', positive=True)
+                                for i, s in enumerate(scale)]
     else:
-        p['frequency_scale'] = _num(beam, 'frequency_scale', error, positive=True, default=1.0)
+        p['frequency_scale'] = _num(beam, 'frequency_scale', where, positive=True, default=1.0)
     return p
 
 
