@@ -86,7 +86,7 @@ def test_matches_direct_integration_of_the_sampled_input(setup):
         loads = ref.loads(q, qd, ref.force(now), now)
         got_loads.append([sim.interface_loads()[c] for c in model.interface_names])
         ref_loads.append([loads[c] for c in model.interface_names])
-        poses = ref.pose_list(q)
+        poses = ref.pose_list(q, model.pose_reference)
         got = sim.poses()
         got_poses.append([np.concatenate(got[p])[:3] for p in model.pose_names])
         ref_poses.append([poses[p][0] for p in model.pose_names])

@@ -213,9 +213,18 @@ class Reference:
         d6 = np.linalg.solve(b.T @ self.m @ b, b.T @ self.m @ q)
         return d6, q - b @ d6
 
-    def pose_list(self, q):
-        """Return {frame: (position, quaternion)} from the motion without the drift."""
-        _, qe = self.drift(q)
+    def pose_list(self, q, reference='mean_axes'):
+        """
+        Return {frame: (position, quaternion)} relative to the mean axes or the primary.
+
+        Mean axes: the motion without the drift. Primary: the motion less the rigid motion
+        of the whole station with the primary (q[:6] is the primary's own motion).
+        """
+        if reference == 'mean_axes':
+            _, qe = self.drift(q)
+        else:
+            qe = q.copy()
+            qe[:6] = 0.0
         out = {}
         frames = [(m.name, self.g[m.name], self.poses[m.name]) for m in self.st.modules]
         frames += [(a.name, self.mount_map(a), self.poses[a.name]) for a in self.st.appendages]
@@ -285,6 +294,7 @@ def test_rigid_modes_are_exact_double_integrators():
 # ---------------------------------------------------------------------------- direct integration
 
 def compare_with_direct(st, model, ref, segments):
+    primary = model.pose_reference == 'primary'
     sim = ResponseSimulator(model)
     states = ref.integrate(segments)
     got_l, ref_l, got_p, ref_p, got_r, ref_r = [], [], [], [], [], []
@@ -293,11 +303,11 @@ def compare_with_direct(st, model, ref, segments):
         loads = ref.loads(q, qd, f, wrenches)
         got_l.append([sim.interface_loads()[c] for c in model.interface_names])
         ref_l.append([loads[c] for c in model.interface_names])
-        poses = ref.pose_list(q)
+        poses = ref.pose_list(q, model.pose_reference)
         got = sim.poses()
         got_p.append([np.concatenate(got[p]) for p in model.pose_names])
         ref_p.append([np.concatenate(poses[p]) for p in model.pose_names])
-        d6, _ = ref.drift(q)
+        d6 = q[:6] if primary else ref.drift(q)[0]
         got_r.append(np.concatenate(sim.rigid_body()))
         ref_r.append(np.concatenate([d6[:3], matrix_to_quaternion(
             rotation_vector_to_matrix(d6[3:]))]))
@@ -310,6 +320,10 @@ def compare_with_direct(st, model, ref, segments):
         # Compare the deformation (pose minus its value at rest) to 1e-6 of its largest value.
         rest_pos = model.nominal_positions[k]
         rest_q = model.nominal_quaternions[k]
+        if primary and k == 0:
+            # The primary relative to its own body: the identity at every instant.
+            assert np.all(got_p[:, k, :3] == 0.0) and np.all(got_p[:, k, 3:] == [0, 0, 0, 1])
+            continue
         assert rel(got_p[:, k, :3] - rest_pos, ref_p[:, k, :3] - rest_pos) < 1e-6, name
         assert rel(got_p[:, k, 3:] - rest_q, ref_p[:, k, 3:] - rest_q) < 1e-6, name
     got_r, ref_r = np.array(got_r), np.array(ref_r)
@@ -317,17 +331,20 @@ def compare_with_direct(st, model, ref, segments):
     assert rel(got_r[:, 3:6], ref_r[:, 3:6]) < 1e-6
 
 
-def test_matches_direct_integration(station):
+@pytest.mark.parametrize('reference', ['primary', 'mean_axes'])
+def test_matches_direct_integration(station, reference):
     zeta = 0.01
-    model = ResponseModel(station, damping_ratio=zeta, component_damping=False)
+    model = ResponseModel(station, damping_ratio=zeta, component_damping=False,
+                          pose_reference=reference)
     assert model.mode_count == station.dof - 6
     compare_with_direct(station, model, Reference(station, zeta), wrench_schedule(60))
 
 
-def test_matches_direct_integration_with_component_damping_and_pin():
+@pytest.mark.parametrize('reference', ['primary', 'mean_axes'])
+def test_matches_direct_integration_with_component_damping_and_pin(reference):
     st = damped_pin_station()
     zeta = 0.004
-    model = ResponseModel(st, damping_ratio=zeta)
+    model = ResponseModel(st, damping_ratio=zeta, pose_reference=reference)
     assert model.rigid_body_modes == 7
     compare_with_direct(st, model, Reference(st, zeta, component=True), wrench_schedule(60, 5))
 
@@ -373,7 +390,7 @@ def test_step_size_independence(station):
             sim.step(dt, w)
         runs.append((sim.modal_state, sim.interface_load_array(), sim.pose_arrays()[0]))
     batch = ResponseSimulator(model)
-    batch.run(0.001, 3000, w, every=7, chunk=100, callback=lambda *a: None)
+    batch.run(0.001, 3000, w, every=7, chunk=100)
     runs.append((batch.modal_state, batch.interface_load_array(), batch.pose_arrays()[0]))
     for state, loads, pos in runs[1:]:
         assert rel(state, runs[0][0]) < 1e-9
@@ -384,19 +401,32 @@ def test_step_size_independence(station):
 def test_batch_run_records_the_same_samples_as_stepping(station):
     model = ResponseModel(station)
     w = {'docking_port': [100.0, 0.0, 0.0, 0.0, 0.0, 10.0]}
-    seen = []
-    ResponseSimulator(model).run(0.01, 250, w, every=5, chunk=16,
-                                 callback=lambda *sample: seen.append(sample))
-    times = np.concatenate([s[0] for s in seen])
-    loads = np.concatenate([s[1] for s in seen])
-    quats = np.concatenate([s[3] for s in seen])
+    result = ResponseSimulator(model).run(0.01, 250, w, every=5, chunk=16)
+    streamed = []
+    ResponseSimulator(model).run(0.01, 250, w, every=5, chunk=16, sink=streamed.append)
+    assert np.array_equal(np.concatenate([r.interface_loads for r in streamed]),
+                          result.interface_loads)
+    times, loads, quats = result.times, result.interface_loads, result.quaternions
     assert np.allclose(times, 0.05 * np.arange(1, 51))
     sim = ResponseSimulator(model)
+    peaks = np.zeros_like(result.load_peaks)
+    peak_times = np.zeros_like(result.load_peak_times)
     for j in range(50):
-        for _ in range(5):
+        for k in range(5):
             sim.step(0.01, w)
+            mag = np.abs(sim.interface_load_array())
+            better = mag > peaks
+            peaks[better] = mag[better]
+            peak_times[better] = 0.05 * j + 0.01 * (k + 1)
         assert rel(loads[j], sim.interface_load_array()) < 1e-9
         assert np.allclose(quats[j], sim.pose_arrays()[1], atol=1e-12)
+        pos, quat = sim.rigid_body()
+        assert np.allclose(result.rigid_positions[j], pos, rtol=1e-9, atol=1e-15)
+        assert np.allclose(result.rigid_quaternions[j], quat, atol=1e-12)
+    # Peaks over every step (not only the recorded ones), with the time they were reached.
+    assert rel(result.load_peaks, peaks) < 1e-9
+    assert np.allclose(result.load_peak_times, peak_times, rtol=0, atol=1e-12)
+    assert len(set(np.round(peak_times.ravel(), 6))) > 1
 
 
 def test_undamped_free_vibration_conserves_energy(station):
@@ -456,7 +486,8 @@ def test_force_through_centre_of_mass(station, max_modes):
     mass, com, _ = mass_properties(station)
     force = np.array([300.0, -120.0, 80.0])
     wrench = np.concatenate([force, np.cross(com, force)])      # line of action through the CoM
-    model = ResponseModel(station, damping_ratio=0.05, max_modes=max_modes)
+    model = ResponseModel(station, damping_ratio=0.05, max_modes=max_modes,
+                          pose_reference='mean_axes')      # rigid_body: the drift
     sim = ResponseSimulator(model)
     t = 400.0                       # the slowest transient decays as exp(-0.05 * 3.1 * t)
     sim.step(t, {'Core': wrench})
@@ -475,7 +506,8 @@ def test_static_torque(station, max_modes):
     torque = np.array([20.0, -50.0, 35.0])
     alpha = np.linalg.solve(inertia, torque)
     accel0 = np.concatenate([np.cross(alpha, -com), alpha])      # a_o = alpha x (o - c)
-    model = ResponseModel(station, damping_ratio=0.05, max_modes=max_modes)
+    model = ResponseModel(station, damping_ratio=0.05, max_modes=max_modes,
+                          pose_reference='mean_axes')      # rigid_body: the drift
     sim = ResponseSimulator(model)
     t = 400.0
     sim.step(t, {'Core': np.concatenate([np.zeros(3), torque])})
@@ -597,7 +629,8 @@ def test_simulate_json_matches_core(station, capsys):
                    '--json'])
     assert rc == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) == {'time', 'interface_loads', 'poses', 'rigid_body'}
+    assert set(doc) == {'time', 'interface_loads', 'poses', 'rigid_body', 'pose_frame'}
+    assert doc['pose_frame'] == 'Core'
     assert doc['time'] == pytest.approx(2.5)
     model = ResponseModel(station)
     sim = ResponseSimulator(model)
@@ -670,7 +703,7 @@ def test_float32_recovery_agrees_with_float64(station):
     double = ResponseModel(station)
     single = ResponseModel(station, recovery_dtype=np.float32)
     assert double.recovery_dtype == np.float64
-    assert all(mat.dtype == np.float32 for _, mat, _, _ in single.recovery_maps)
+    assert all(b.matrix.dtype == np.float32 for b in single.recovery.blocks)
     a, b = ResponseSimulator(double), ResponseSimulator(single)
     for _ in range(20):
         a.step(0.05, w)

@@ -15,6 +15,13 @@ Conventions (written down once, here and in docs/model-format.md):
   frame's own axes. Wrenches are ``[Fx, Fy, Fz, Mx, My, Mz]`` in the same order.
 * Inertia ``[ixx, iyy, izz, ixy, ixz, iyz]`` are tensor components (URDF:
   ``ixy = -integral(x y dm)``).
+* Quaternions are ``[x, y, z, w]`` (ROS order), Hamilton product, returned
+  with ``w >= 0``. A small rotation vector :math:`\theta` in a frame's own
+  axes turns its nominal orientation :math:`q_0` into
+  :math:`q_0 \otimes [\sin(|\theta|/2)\,\hat\theta,\; \cos(|\theta|/2)]`
+  (:func:`small_rotation_quaternions`): the exact rotation of that vector, so
+  a pose built from the linear (small-motion) theory is still a unit
+  quaternion.
 """
 
 import numpy as np
@@ -126,3 +133,52 @@ def inertia_about_com(mass, com, inertia):
     """Return the inertia tensor about the centre of mass (parallel-axis theorem)."""
     c = np.asarray(com, dtype=float)
     return inertia - mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+
+
+def quaternion_left_matrices(base):
+    """
+    Return the (P, 4, 4) matrices L with ``L @ p = base * p``.
+
+    Hamilton product, quaternions ``[x, y, z, w]``; ``base`` is (P, 4).
+    """
+    b = np.asarray(base, dtype=float).reshape(-1, 4)
+    x, y, z, w = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    return np.stack([np.stack([w, -z, y, x], axis=-1),
+                     np.stack([z, w, -x, y], axis=-1),
+                     np.stack([-y, x, w, z], axis=-1),
+                     np.stack([-x, -y, -z, w], axis=-1)], axis=1)
+
+
+def small_rotation_quaternions(base, theta, left=None):
+    r"""
+    Return ``base * q(theta)``: the quaternions of :math:`R_{base}\,e^{[\theta]_\times}`.
+
+    Parameters
+    ----------
+    base : array_like (P, 4)
+        Nominal orientations.
+    theta : array_like (..., P, 3)
+        Rotation vectors (rad) in the rotated frames' own axes.
+    left : ndarray (P, 4, 4), optional
+        The precomputed :func:`quaternion_left_matrices` of ``base``.
+
+    Returns
+    -------
+    ndarray (..., P, 4)
+        Unit quaternions with ``w >= 0``.
+
+    """
+    theta = np.asarray(theta, dtype=float)
+    if left is None:
+        left = quaternion_left_matrices(base)
+    angle = np.sqrt(np.einsum('...i,...i->...', theta, theta))
+    half = 0.5 * angle
+    q = np.empty(theta.shape[:-1] + (4, 1))
+    # sin(angle / 2) / angle; at angle 0 theta is 0 and the factor does not matter.
+    k = np.sin(half)
+    k /= np.maximum(angle, 1e-300)
+    np.multiply(theta, k[..., None], out=q[..., :3, 0])
+    np.cos(half, out=q[..., 3, 0])
+    out = np.matmul(left, q)[..., 0]
+    out *= np.copysign(1.0, out[..., 3:])
+    return out
