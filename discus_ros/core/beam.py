@@ -367,7 +367,8 @@ def hermite_basis(xi, length):
         N_1 = 1 - 3\xi^2 + 2\xi^3,\quad N_2 = L(\xi - 2\xi^2 + \xi^3),\quad
         N_3 = 3\xi^2 - 2\xi^3,\quad N_4 = L(-\xi^2 + \xi^3),
 
-    the bending element's interpolation (:func:`_bending`) and the scene's
+    the interpolation of the Hermite bending elements (their stiffness and
+    consistent mass, and the node shapes at the stations) and of the scene's
     spine (:mod:`discus_ros.scene.spine`).
 
     Parameters
