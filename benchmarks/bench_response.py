@@ -100,8 +100,9 @@ def best(fn, number, repeat=5):
 def modal_ivp_step(model, dt, wrenches):
     """Return a function doing one solve_ivp step of the retained modal equations + recovery."""
     sim = ResponseSimulator(model)
-    feed = sim._feed_of(wrenches)
+    feed = model.input_vector(model.wrenches(wrenches))
     n = model.n_modal
+    n0 = model.rigid_body_modes
     u = feed[:n]
     w2 = model.omega_rad_s ** 2
     d = model.damping
@@ -112,9 +113,9 @@ def modal_ivp_step(model, dt, wrenches):
 
     def step():
         sol = solve_ivp(rhs, (0.0, dt), state['y'], method='RK45', rtol=1e-8, atol=1e-12)
-        state['y'] = sol.y[:, -1]
-        sim._x, sim._v, sim._out = state['y'][:n], state['y'][n:], None
-        sim._feed = feed
+        y = state['y'] = sol.y[:, -1]
+        sim.set_modal_state(np.concatenate([y[:n0], y[n:n + n0], y[n0:n], y[n + n0:]]))
+        sim.hold_input(feed)
         sim.interface_load_array()
         sim.pose_arrays()
 
@@ -136,7 +137,7 @@ def full_ivp_step(station, dt, wrenches, zeta=0.005):
     mf = np.linalg.solve(m, f)
     loads = np.vstack([-mod.interface.stiffness @ np.eye(n)[6 * i:6 * i + 6]
                        for i, mod in enumerate(station.modules[1:], start=1)])
-    poses = model0._pose_maps.reshape(-1, n)
+    poses = model0.frames.pose_maps.reshape(-1, n)
     state = {'y': np.zeros(2 * n), 'evals': 0}
 
     def rhs(_, y):
@@ -195,7 +196,7 @@ def bench_row(station, modes, count, dtype, dt, wrenches):
     t_dict = best(step_dicts, number)
     ivp = modal_ivp_step(model, dt, wrenches)
     t_ivp = best(ivp, max(5, number // 20), repeat=3)
-    size = sum(mat.size for _, mat, _, _ in model.recovery_maps)
+    size = sum(b.matrix.size for b in model.recovery.blocks)
     auto = np.float64 if size <= FLOAT64_RECOVERY_LIMIT else np.float32
     label = np.dtype(dtype).name + (' (default)' if np.dtype(auto) == np.dtype(dtype) else '')
     print(f'| {model.mode_count:,} | {label} | {t_build:.2f} | '
@@ -209,10 +210,16 @@ def main():
     parser.add_argument('--quick', action='store_true', help='smaller station (quick check)')
     parser.add_argument('--simulate-only', action='store_true',
                         help='only the offline simulate figures')
+    parser.add_argument('--periods-only', action='store_true',
+                        help='only the per-period integration figures')
     args = parser.parse_args()
     print(machine())
+    if args.periods_only:
+        bench_periods(args)
+        return
     if not args.simulate_only:
         bench_steps(args)
+        bench_periods(args)
     bench_simulate()
 
 
@@ -248,6 +255,64 @@ def bench_steps(args):
           f'{t_full * 1e3:.0f} ms per 1 ms step ({state["evals"] / steps:.0f} RHS evaluations)')
 
 
+def bench_period(label, model, wrenches, periods=20000):
+    """
+    Print the per-period cost of the grid integration, before and after issue 10's point 3.
+
+    Before: every period validated the held wrenches and recomputed their modal input
+    (``ResponseSimulator.step`` with the wrench dict). After: the wrenches are checked once
+    (``ResponseModel.wrench``) and the input vector is recomputed only when the held set
+    changes (``GridIntegrator``); the steady period is ``step_input``. Same run, alternated.
+    """
+    from discus_ros.core.realtime import GridIntegrator
+
+    period_ns = 1000000
+    sim_a = ResponseSimulator(model)
+    sim_b = ResponseSimulator(model)
+    integ = GridIntegrator(sim_b, period_ns)
+    integ.advance(0)
+    for frame, w in wrenches.items():
+        integ.hold(model.wrench(frame, w), 0)
+    held = {f: tuple(w) for f, w in wrenches.items()}
+
+    def before():
+        sim_a.step(1e-3, held)
+
+    state = {'k': 0}
+
+    def after():
+        state['k'] += 1
+        integ.advance_index(state['k'])
+
+    t_before, t_after = [], []
+    for _ in range(5):
+        t_before.append(best(before, periods // 5, repeat=1))
+        t_after.append(best(after, periods // 5, repeat=1))
+    assert np.allclose(sim_a.modal_state[:model.rigid_body_modes],
+                       sim_b.modal_state[:model.rigid_body_modes], rtol=1e-9, atol=0)
+    print(f'| {label} | {model.mode_count:,} | {len(wrenches)} | {min(t_before) * 1e6:.1f} | '
+          f'{min(t_after) * 1e6:.1f} | {integ.input_updates} |')
+
+
+def bench_periods(args):
+    """Print the per-period integration cost table (Skylab and the synthetic station)."""
+    print('')
+    print('Per-period integration (no output), best of 5 alternated batches:')
+    print('')
+    print('| model | retained modes | wrenches held | before: step(dict) us | '
+          'after: GridIntegrator period us | input vector updates |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: |')
+    skylab = os.path.join(ROOT, 'config', 'skylab.yaml')
+    st = load_model(skylab)
+    frames = [lp.name for lp in st.load_points][:2] or [st.modules[-1].name]
+    model = ResponseModel(st)
+    bench_period('Skylab', model, {f: [100.0, 50.0, 20.0, 0.0, 0.0, 10.0] for f in frames})
+    station = model_from_dict(bench_station(46 if args.quick else 460))
+    model = ResponseModel(station, max_modes=100 if args.quick else 1000)
+    bench_period('synthetic', model, {'M3': [100.0, 0.0, 50.0, 0.0, 10.0, 0.0],
+                                      'A2/n1': [0.0, 2.0, 1.0, 0.0, 0.0, 0.0]})
+
+
 def bench_simulate():
     """Print the 1,000 s at 1 kHz figures of the Skylab model (or the example)."""
     print('')
@@ -267,17 +332,14 @@ def bench_simulate():
     model = ResponseModel(st)
     t_build = time.perf_counter() - t0
     sim = ResponseSimulator(model)
-    peaks = np.zeros((len(model.interface_names), 6))
-
-    def record(times, loads, pos, quat):
-        np.maximum(peaks, np.abs(loads).max(axis=0), out=peaks)
 
     t0 = time.perf_counter()
-    sim.run(1e-3, 1000000, {frame: [100.0, 50.0, 20.0, 0.0, 0.0, 10.0]}, callback=record)
+    sim.run(1e-3, 1000000, {frame: [100.0, 50.0, 20.0, 0.0, 0.0, 10.0]},
+            sink=lambda chunk: None)
     t_run = time.perf_counter() - t0
     sim.reset()
     t0 = time.perf_counter()
-    sim.run(1e-3, 1000000, {frame: [100.0, 50.0, 20.0, 0.0, 0.0, 10.0]}, callback=record,
+    sim.run(1e-3, 1000000, {frame: [100.0, 50.0, 20.0, 0.0, 0.0, 10.0]}, every=10 ** 7,
             poses=False)
     t_loads = time.perf_counter() - t0
     print(f'{label}: {st.dof} DOF, {model.mode_count} modes, {len(model.interface_names)} '
