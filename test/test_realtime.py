@@ -8,12 +8,14 @@ each period carries the latest wrench that arrived by its start, unless its
 stamp is older than the timeout then. The other tests check the properties
 the node relies on: the result does not depend on when ``advance`` is called,
 a stall is caught up period by period (merged beyond the cap, exactly), the
-feed-through at a grid time uses the wrench sampled there.
+feed-through at a grid time uses the wrench sampled there. ``OutputSchedule``
+and ``WrenchAdmission`` (the node's output times, lateness counters and stamp
+checks) are checked in integer nanoseconds against times written out by hand.
 """
 
 from discus_ros.core.errors import InputError
 from discus_ros.core.model import load_model
-from discus_ros.core.realtime import GridIntegrator
+from discus_ros.core.realtime import GridIntegrator, OutputSchedule, WrenchAdmission
 from discus_ros.core.response import ResponseModel, ResponseSimulator
 import numpy as np
 import pytest
@@ -253,3 +255,92 @@ def test_bad_parameters_are_refused(setup, kw):
     args.update(kw)
     with pytest.raises(InputError):
         GridIntegrator(ResponseSimulator(model), **args)
+
+
+# ---------------------------------------------------------------------------- outputs
+
+def schedule(model, period_ns, output_ns):
+    return OutputSchedule(GridIntegrator(ResponseSimulator(model), period_ns), output_ns)
+
+
+def test_outputs_on_a_grid_that_the_output_period_does_not_divide(setup):
+    """300 Hz outputs on a 1 kHz grid: at the first grid time at or after origin + k / 300 s."""
+    _, model, _ = setup
+    out = schedule(model, MS, 3333333)                  # round(1e9 / 300) ns
+    stamps = []
+    for i in range(41):                                 # a wake-up every millisecond
+        output = out.advance(ORIGIN + i * MS)
+        if output is not None:
+            stamps.append(output.time_ns - ORIGIN)
+            out.published(output)
+            assert output.skipped == 0 and output.first_ns == output.time_ns
+    assert stamps == [MS * -(-k * 3333333 // MS) for k in range(13)]
+    assert (out.outputs, out.missed, out.late) == (13, 0, 0)
+    assert out.integrator.grid_ns == ORIGIN + 40 * MS
+
+
+def test_a_late_wake_up_publishes_the_latest_output_due_and_counts_the_skipped(setup):
+    _, model, _ = setup
+    out = schedule(model, MS, 10 * MS)                  # 1 kHz grid, 100 Hz outputs
+    assert out.next_output_ns() is None
+    first = out.advance(ORIGIN)                          # the grid origin is the first output
+    assert first.time_ns == ORIGIN and first.skipped == 0
+    out.published(first, ORIGIN + 2 * MS)                # 2 ms late: within its deadline
+    assert out.next_output_ns() == ORIGIN + 10 * MS
+    assert out.advance(ORIGIN + 9 * MS) is None          # nothing due yet
+    # Woken at 34.5 ms: 10, 20 and 30 ms are due; 30 ms is published, 10 and 20 skipped.
+    output = out.advance(ORIGIN + 34500000)
+    assert (output.time_ns, output.first_ns, output.skipped) == (ORIGIN + 30 * MS,
+                                                                 ORIGIN + 10 * MS, 2)
+    assert out.integrator.grid_ns == ORIGIN + 30 * MS   # not beyond the output
+    out.published(output, ORIGIN + 35 * MS)              # 25 ms after the oldest due
+    assert (out.outputs, out.missed, out.late) == (2, 2, 1)
+    assert out.take_max_lateness_ns() == 25 * MS
+    assert out.take_max_lateness_ns() == 0               # since the previous report
+    assert out.next_output_ns() == ORIGIN + 40 * MS
+    # Without a clock time (simulated time) only the output is counted.
+    out.published(out.advance(ORIGIN + 80 * MS))
+    assert (out.outputs, out.missed, out.late) == (3, 2, 1)
+
+
+def test_schedule_restarts_on_a_clock_jump_back_and_retimes_from_the_grid_time(setup):
+    _, model, _ = setup
+    out = schedule(model, MS, 10 * MS)
+    out.advance(ORIGIN)
+    out.advance(ORIGIN + 20 * MS)
+    back = out.advance(ORIGIN - 7 * MS)                  # a restarted simulation: new grid
+    assert back.time_ns == ORIGIN - 7 * MS and out.integrator.grid_ns == ORIGIN - 7 * MS
+    out.retime(4 * MS)
+    assert out.next_output_ns() == ORIGIN - 3 * MS
+    out.restart()
+    assert out.next_output_ns() is None and not out.integrator.started
+    assert out.advance(ORIGIN).time_ns == ORIGIN
+
+
+def test_schedule_refuses_a_period_that_is_not_a_positive_integer(setup):
+    _, model, _ = setup
+    for bad in (0, -1, 2.5):
+        with pytest.raises(InputError):
+            schedule(model, MS, bad)
+
+
+# ---------------------------------------------------------------------------- admission
+
+def test_wrench_admission_by_stamp():
+    adm = WrenchAdmission(timeout_ns=1000 * MS, max_lead_ns=500 * MS)
+    now = ORIGIN
+    assert adm.check_stamp(0, now) == (None, now)                       # zero: the arrival
+    assert adm.check_stamp(now - 1000 * MS, now) == (None, now - 1000 * MS)  # at the limit
+    assert adm.check_stamp(now - 1000 * MS - 1, now) == ('stale', now - 1000 * MS - 1)
+    assert adm.check_stamp(now + 500 * MS, now) == (None, now + 500 * MS)
+    assert adm.check_stamp(now + 500 * MS + 1, now) == ('future_stamp', now + 500 * MS + 1)
+    assert adm.drop('stale') == 1 and adm.drop('stale') == 2
+    adm.drop('unknown_frame')
+    adm.accept()
+    assert adm.dropped == {'unknown_frame': 1, 'non_finite': 0, 'future_stamp': 0, 'stale': 2}
+    assert adm.accepted == 1
+    assert adm.take_new_drops() == 3 and adm.take_new_drops() == 0
+    adm.drop('non_finite')
+    assert adm.take_new_drops() == 1
+    with pytest.raises(InputError):
+        WrenchAdmission(0, MS)

@@ -38,8 +38,21 @@ Clock jumps back. When *now* is before the last integrated grid time (a
 simulation restarted its /clock), the grid restarts at *now*, the state is
 kept and the held wrenches are forgotten (their times belong to the old
 timeline).
+
+Outputs (:class:`OutputSchedule`). Outputs are due at the ideal times
+:math:`s_0 + m\,T` (*T* the output period, :math:`s_0` the grid origin), each
+published at the first grid time at or after it, so a period that does not
+divide the grid's keeps its mean. A caller waking when several are due gets
+the latest one (the earlier ones are skipped and counted); the lateness of an
+output is the time from the oldest output due to its publication, and it is
+late when that exceeds *T* (the deadline of an output is the next one's time).
+
+Admission by stamp (:class:`WrenchAdmission`). A wrench stamped more than
+``max_lead_ns`` ahead of the clock, or older than ``timeout_ns``, is refused;
+a zero stamp means "now" (the arrival time).
 """
 
+from dataclasses import dataclass
 import math
 
 from .errors import InputError
@@ -278,6 +291,181 @@ class GridIntegrator:
         self._prune(t)
         sim.hold_input(self._input(self._sample(t)[0]))
         return steps
+
+
+@dataclass(frozen=True)
+class Output:
+    """
+    An output due: the grid time it is the state at, and its lateness bookkeeping.
+
+    Attributes
+    ----------
+    time_ns : int
+        Grid time of the output (its stamp).
+    first_ns : int
+        Grid time of the oldest output due (``time_ns`` unless some were skipped).
+    skipped : int
+        Output times passed over for this one.
+
+    """
+
+    time_ns: int
+    first_ns: int
+    skipped: int
+
+
+class OutputSchedule:
+    """
+    Output times on the grid of a :class:`GridIntegrator`, and their counters.
+
+    Parameters
+    ----------
+    integrator : GridIntegrator
+        The integration the outputs sample (advanced by :meth:`advance`).
+    period_ns : int
+        Output period (ns), > 0; see the module docstring.
+
+    Attributes
+    ----------
+    outputs, missed, late : int
+        Outputs published, output times skipped, outputs published late
+        (:meth:`published` with a clock time).
+
+    """
+
+    def __init__(self, integrator, period_ns):
+        self.integrator = integrator
+        self.period_ns = _positive_int('period_ns', period_ns)
+        self.next_ns = None     # ideal time of the next output (None: at the first advance)
+        self.outputs = 0
+        self.missed = 0
+        self.late = 0
+        self._max_lateness_ns = 0
+
+    def restart(self):
+        """Forget the grid (:meth:`GridIntegrator.restart`): the next advance starts anew."""
+        self.integrator.restart()
+        self.next_ns = None
+
+    def retime(self, period_ns):
+        """Change the output period; the next output is one period after the grid time."""
+        self.period_ns = _positive_int('period_ns', period_ns)
+        if self.integrator.started:
+            self.next_ns = self.integrator.grid_ns + self.period_ns
+
+    def next_output_ns(self):
+        """Return the grid time of the next output (None before the first advance)."""
+        integ = self.integrator
+        if not integ.started or self.next_ns is None:
+            return None
+        return integ.time_of(integ.index_at_or_after(self.next_ns))
+
+    def advance(self, now_ns):
+        """
+        Integrate to the latest output due by ``now_ns``; return it (:class:`Output`) or None.
+
+        The first call, or one with ``now_ns`` before the grid time (the clock jumped
+        back), starts a new grid at ``now_ns`` whose origin is the first output. Periods
+        after the output returned are not integrated (see :meth:`GridIntegrator.advance`).
+        """
+        integ, now = self.integrator, int(now_ns)
+        if not integ.started or self.next_ns is None or now < integ.grid_ns:
+            integ.advance(now)
+            self.next_ns = now
+        k_now = integ.index_at(now)
+        first = integ.index_at_or_after(self.next_ns)
+        if first > k_now:
+            return None
+        period = self.period_ns
+        skipped = (integ.time_of(k_now) - self.next_ns) // period
+        due = self.next_ns + skipped * period
+        integ.advance_index(integ.index_at_or_after(due))
+        self.next_ns = due + period
+        return Output(integ.grid_ns, integ.time_of(first), skipped)
+
+    def published(self, output, now_ns=None):
+        """
+        Count ``output`` as published; with the clock time ``now_ns``, its lateness too.
+
+        Without ``now_ns`` (simulated time, where lateness means nothing) only
+        :attr:`outputs` counts.
+        """
+        self.outputs += 1
+        if now_ns is None:
+            return
+        self.missed += output.skipped
+        lateness = int(now_ns) - output.first_ns
+        self._max_lateness_ns = max(self._max_lateness_ns, lateness)
+        if lateness > self.period_ns:
+            self.late += 1
+
+    def take_max_lateness_ns(self):
+        """Return the largest lateness (ns) since the previous call, and start anew."""
+        value, self._max_lateness_ns = self._max_lateness_ns, 0
+        return value
+
+
+#: Reasons :class:`WrenchAdmission` counts a wrench dropped for.
+DROP_REASONS = ('unknown_frame', 'non_finite', 'future_stamp', 'stale')
+
+
+class WrenchAdmission:
+    """
+    Admission of wrenches by stamp, and the counts of accepted and dropped ones.
+
+    Parameters
+    ----------
+    timeout_ns : int
+        A wrench whose stamp is older than this is stale (> 0).
+    max_lead_ns : int
+        A wrench stamped further than this ahead of the clock is refused (> 0).
+
+    Attributes
+    ----------
+    accepted : int
+        Wrenches counted by :meth:`accept`.
+    dropped : dict
+        Reason (:data:`DROP_REASONS`) -> wrenches counted by :meth:`drop`.
+
+    """
+
+    def __init__(self, timeout_ns, max_lead_ns):
+        self.timeout_ns = _positive_int('timeout_ns', timeout_ns)
+        self.max_lead_ns = _positive_int('max_lead_ns', max_lead_ns)
+        self.accepted = 0
+        self.dropped = dict.fromkeys(DROP_REASONS, 0)
+        self._reported = 0
+
+    def check_stamp(self, stamp_ns, now_ns):
+        """
+        Return (reason, stamp): reason None or ``'future_stamp'`` / ``'stale'``.
+
+        ``stamp`` is the stamp the wrench counts from: ``stamp_ns``, or ``now_ns``
+        when the stamp is zero (the arrival time). Nothing is counted here.
+        """
+        stamp, now = int(stamp_ns), int(now_ns)
+        if stamp == 0:
+            stamp = now
+        if stamp - now > self.max_lead_ns:
+            return 'future_stamp', stamp
+        if now - stamp > self.timeout_ns:
+            return 'stale', stamp
+        return None, stamp
+
+    def accept(self):
+        """Count an accepted wrench."""
+        self.accepted += 1
+
+    def drop(self, reason):
+        """Count a wrench dropped for ``reason``; return the count for that reason."""
+        self.dropped[reason] += 1
+        return self.dropped[reason]
+
+    def take_new_drops(self):
+        """Return the number of wrenches dropped since the previous call."""
+        total = sum(self.dropped.values())
+        fresh, self._reported = total - self._reported, total
+        return fresh
 
 
 def _positive_int(name, value):
