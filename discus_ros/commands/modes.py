@@ -42,7 +42,7 @@ def run(args):
     result = solve_modes(station, count=args.count, max_frequency_hz=args.max_frequency,
                          method=args.method)
     if args.json:
-        print(json.dumps(result.to_dict(), indent=2))
+        print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
     else:
         print(format_table(result))
     return 0

@@ -4,6 +4,10 @@ import math
 
 from discus_ros.commands.common import add_model_argument, load
 
+#: Most integration steps one ``discus simulate`` takes (a typo such as --dt 1e-9 is refused
+#: with the count instead of running for days).
+MAX_STEPS = 10 ** 9
+
 
 def add_arguments(parser):
     """Add the arguments of ``discus simulate``."""
@@ -67,6 +71,14 @@ def _header(model):
 
 def run(args):
     """Run ``discus simulate``."""
+    import numpy as np
+
+    # An overflow shows as a non-finite state, refused in one line (no numpy warnings).
+    with np.errstate(over='ignore', invalid='ignore'):
+        return _run(args)
+
+
+def _run(args):
     import json
 
     import numpy as np
@@ -94,6 +106,10 @@ def run(args):
     sim = ResponseSimulator(model)
 
     steps = int(math.floor(duration / dt + 1e-9))
+    if steps > MAX_STEPS:
+        raise InputError(f'--duration {args.duration} / --dt {args.dt}: {steps:.3g} steps, '
+                         f'more than {MAX_STEPS:.0e} (raise --dt: the integration is exact '
+                         'for any step)')
     last = duration - steps * dt
     if last <= 1e-12 * duration:
         last = 0.0
@@ -124,6 +140,10 @@ def run(args):
     finally:
         if csv_file:
             csv_file.close()
+    unhealthy = sim.health()
+    if unhealthy:
+        raise InputError(f'the response overflowed ({unhealthy}): shorten --duration or '
+                         'reduce the wrenches')
     loads = sim.interface_loads()
     poses = sim.poses()
     rpos, rquat = sim.rigid_body()
@@ -137,7 +157,7 @@ def run(args):
             'rigid_body': {'position': rpos.tolist(), 'orientation': rquat.tolist()},
             'pose_frame': model.pose_frame_id,
         }
-        print(json.dumps(doc, indent=2))
+        print(json.dumps(doc, indent=2, allow_nan=False))
         return 0
     print(f'{station.name}: {model.mode_count} elastic modes, t = {sim.time:g} s')
     what = ('motion of the primary' if model.pose_reference == 'primary'

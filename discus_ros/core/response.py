@@ -61,6 +61,14 @@ __all__ = ['AppliedWrench', 'DEFAULT_DAMPING_RATIO', 'FLOAT64_RECOVERY_LIMIT',
            'ResponseModel', 'ResponseSimulator', 'RunResult', 'zoh_discretise']
 
 _IDENTITY_QUATERNION = np.array([[0.0, 0.0, 0.0, 1.0]])
+#: Default bound on a wrench's force (N): 100 MN, three times a Saturn V first stage's thrust,
+#: orders of magnitude above any thruster, arm or docking load on a station.
+MAX_FORCE_N = 1.0e8
+#: Default bound on a wrench's torque (N m): that force at 10 m.
+MAX_TORQUE_NM = 1.0e9
+#: A modal coordinate or output beyond this is not a physical state (products with omega^2
+#: and the recovery maps would overflow): the state is reported unhealthy.
+STATE_LIMIT = 1.0e100
 
 
 @dataclass(frozen=True)
@@ -124,6 +132,11 @@ class ResponseModel:
     pose_reference : {'primary', 'mean_axes'}
         Poses relative to the primary module's body (default) or in the
         station's mean axes (module docstring).
+    max_force_n, max_torque_nm : float
+        Bounds on the force and torque magnitudes of one wrench
+        (:data:`MAX_FORCE_N`, :data:`MAX_TORQUE_NM`): a larger wrench is refused
+        where it enters (:meth:`wrench`), so that no finite but absurd input
+        can overflow the state.
 
     Attributes
     ----------
@@ -160,7 +173,13 @@ class ResponseModel:
 
     def __init__(self, station, damping_ratio=None, max_modes=None, max_frequency_hz=None,
                  residual_correction=True, component_damping=True, modes=None,
-                 recovery_dtype=None, pose_reference='primary'):
+                 recovery_dtype=None, pose_reference='primary', max_force_n=MAX_FORCE_N,
+                 max_torque_nm=MAX_TORQUE_NM):
+        for name, bound in (('max_force_n', max_force_n), ('max_torque_nm', max_torque_nm)):
+            if not (isinstance(bound, (int, float)) and math.isfinite(bound) and bound > 0):
+                raise InputError(f'{name} must be a finite number > 0, got {bound!r}')
+        self.max_force_n = float(max_force_n)
+        self.max_torque_nm = float(max_torque_nm)
         if pose_reference not in POSE_REFERENCES:
             raise InputError(f'pose reference must be one of {", ".join(POSE_REFERENCES)}, '
                              f'got {pose_reference!r}')
@@ -245,11 +264,19 @@ class ResponseModel:
         Raises
         ------
         InputError
-            Unknown frame, or not 6 finite numbers.
+            Unknown frame, not 6 finite numbers, or a force or torque beyond
+            ``max_force_n`` / ``max_torque_nm``.
 
         """
         index = self.frame_index(frame)
         w = _wrench_value(frame, value)
+        for part, bound, unit, name in ((w[:3], self.max_force_n, 'N', 'force'),
+                                        (w[3:], self.max_torque_nm, 'N m', 'torque')):
+            size = math.hypot(*part)            # scaled: no overflow for finite parts
+            if not size <= bound:
+                raise InputError(f'wrench at {frame!r}: {name} {size:.3g} {unit} exceeds the '
+                                 f'bound {bound:.3g} {unit} (max_{name}_'
+                                 f'{"n" if name == "force" else "nm"})')
         w.flags.writeable = False
         return AppliedWrench(frame, index, w)
 
@@ -391,6 +418,25 @@ class ResponseSimulator:
         self._x = np.concatenate([s[:n0], s[2 * n0:2 * n0 + k]])
         self._v = np.concatenate([s[n0:2 * n0], s[2 * n0 + k:]])
         self._out = None
+
+    def health(self):
+        """
+        Return None when the state is a physical one, else the reason it is not (one line).
+
+        Unhealthy: a non-finite modal coordinate or output, or one beyond
+        :data:`STATE_LIMIT` (the squares and map products would overflow). A
+        caller that finds it unhealthy resets the simulator (the node does,
+        with an ERROR on /diagnostics): a non-finite state never recovers.
+        """
+        for name, vec in (('modal state', self._x), ('modal velocity', self._v),
+                          ('outputs', self._outputs())):
+            with np.errstate(invalid='ignore'):
+                big = np.max(np.abs(vec)) if vec.size else 0.0
+            if not np.isfinite(big):
+                return f'{name} not finite'
+            if big > STATE_LIMIT:
+                return f'{name} beyond {STATE_LIMIT:g}'
+        return None
 
     def coordinates(self, drift=False):
         """
