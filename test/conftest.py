@@ -28,13 +28,54 @@ EXAMPLE_MODEL = os.path.join(ROOT, 'config', 'example_station.yaml')
 
 
 def wait_for(predicate, timeout=10.0, interval=0.005):
-    """Poll ``predicate`` until it is true; return its last value (False on timeout)."""
+    """
+    Poll ``predicate`` until it is true; return its last value (false on timeout).
+
+    The node tests wait on conditions this way (the executor spins in its own
+    thread), never with a fixed sleep for pacing.
+    """
     deadline = time.monotonic() + timeout
     while True:
         value = predicate()
         if value or time.monotonic() > deadline:
             return value
         time.sleep(interval)
+
+
+class Collector:
+    """Subscription storing the messages of one topic (thread-safe)."""
+
+    def __init__(self, node, msg_type, topic, qos=10):
+        self.messages = []
+        self._lock = threading.Lock()
+        node.create_subscription(msg_type, topic, self._store, qos)
+
+    def _store(self, msg):
+        with self._lock:
+            self.messages.append(msg)
+
+    def last(self):
+        """Return the last message (None: none yet)."""
+        with self._lock:
+            return self.messages[-1] if self.messages else None
+
+    def count(self):
+        """Return the number of messages received."""
+        with self._lock:
+            return len(self.messages)
+
+    def received(self):
+        """Return a copy of the messages received."""
+        with self._lock:
+            return list(self.messages)
+
+
+def diagnostic_values(msg, name_part):
+    """Return key -> value of the first status of a DiagnosticArray naming ``name_part``."""
+    for status in msg.status:
+        if name_part in status.name:
+            return {kv.key: kv.value for kv in status.values}
+    return None
 
 
 class RosHarness:

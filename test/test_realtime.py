@@ -315,6 +315,13 @@ def test_schedule_restarts_on_a_clock_jump_back_and_retimes_from_the_grid_time(s
     out.restart()
     assert out.next_output_ns() is None and not out.integrator.started
     assert out.advance(ORIGIN).time_ns == ORIGIN
+    # Another model: a new integrator, its own grid from its first advance; counters go on.
+    out.published(out.advance(ORIGIN + 4 * MS))
+    other = GridIntegrator(ResponseSimulator(model), MS)
+    out.follow(other)
+    assert out.next_output_ns() is None
+    assert out.advance(ORIGIN + 9 * MS).time_ns == ORIGIN + 9 * MS and other.started
+    assert out.outputs == 1
 
 
 def test_schedule_refuses_a_period_that_is_not_a_positive_integer(setup):

@@ -9,9 +9,8 @@ system matrices.
 """
 
 import math
-import threading
 
-from conftest import EXAMPLE_MODEL, wait_for
+from conftest import Collector, EXAMPLE_MODEL, wait_for
 import numpy as np
 import yaml
 
@@ -35,27 +34,6 @@ def geometry_model(tmp_path):
     path = tmp_path / 'with_geometry.yaml'
     path.write_text(yaml.safe_dump(data))
     return path
-
-
-class Collector:
-    """Subscription storing the messages of one topic (thread-safe)."""
-
-    def __init__(self, node, msg_type, topic, qos):
-        self.messages = []
-        self._lock = threading.Lock()
-        node.create_subscription(msg_type, topic, self._store, qos)
-
-    def _store(self, msg):
-        with self._lock:
-            self.messages.append(msg)
-
-    def last(self):
-        with self._lock:
-            return self.messages[-1] if self.messages else None
-
-    def count(self):
-        with self._lock:
-            return len(self.messages)
 
 
 def markers_by_key(msg):
@@ -116,7 +94,7 @@ def make_server(ros, **params):
 def test_station_markers_latched_valid_and_placed(ros, tmp_path):
     from rclpy.parameter import Parameter
     from visualization_msgs.msg import Marker, MarkerArray
-    from discus_ros.modal_server import LATCHED_QOS
+    from discus_ros.node_common import LATCHED_QOS
     path = geometry_model(tmp_path)
     data = model_data(path)
     primary = data['modules'][0]['name']
@@ -164,7 +142,8 @@ def test_animated_mode_moves_where_the_mode_moves(ros):
     from visualization_msgs.msg import Marker, MarkerArray
     from discus_ros.core.model import load_model
     from discus_ros.core.modes import solve_modes
-    from discus_ros.modal_server import ANIMATION_QOS, LATCHED_QOS
+    from discus_ros.markers import ANIMATION_QOS
+    from discus_ros.node_common import LATCHED_QOS
     from discus_ros.scene import Scene
     scale = 50.0
     server = make_server(ros, animation_rate_hz=50.0, animation_period_s=0.5,
@@ -181,7 +160,8 @@ def test_animated_mode_moves_where_the_mode_moves(ros):
     # 25 phases a cycle (50 Hz x 0.5 s): past the first cycle the stored frames are sent.
     assert wait_for(lambda: anim.count() >= 60, 30.0), 'no animation'
     # Each phase is stored once it has been drawn (a loaded machine may skip one on a lap).
-    assert wait_for(lambda: len(server._frame_cache) == 25, 30.0), len(server._frame_cache)
+    assert wait_for(lambda: server.animation.cached_phases == 25, 30.0), \
+        server.animation.cached_phases
     rest = markers_by_key(station.last())
     # Expected displacement of every frame origin per unit of the mode (scene of the core).
     scene = Scene(result.system)
@@ -191,7 +171,7 @@ def test_animated_mode_moves_where_the_mode_moves(ros):
         np.linalg.norm(v) for v in u.values())]
     assert 'WingA/tip' in moving
     amplitudes = []
-    for msg in list(anim.messages):
+    for msg in anim.received():
         adds = check_valid(msg, primary, 'mode')
         spheres = points(adds[('mode/frames', 0)])
         base = points(rest[('station/frames', 0)])

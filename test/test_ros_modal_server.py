@@ -43,7 +43,7 @@ def trigger(ros, node, name):
 def latched(ros, node, topic):
     """Subscribe with the latched QoS and return the list receiving messages."""
     from std_msgs.msg import Float64MultiArray
-    from discus_ros.modal_server import LATCHED_QOS
+    from discus_ros.node_common import LATCHED_QOS
     got = []
     node.create_subscription(Float64MultiArray, topic, got.append, LATCHED_QOS)
     return got

@@ -15,7 +15,7 @@ import math
 import threading
 import time
 
-from conftest import EXAMPLE_MODEL, stop_process, wait_for
+from conftest import Collector, diagnostic_values, EXAMPLE_MODEL, stop_process, wait_for
 import numpy as np
 import pytest
 import yaml
@@ -146,7 +146,7 @@ class Station:
         from discus_ros.ros_convert import seconds_stamp
         self.now_ns = int(round(seconds * 1e9))
         self.clock_pub.publish(Clock(clock=seconds_stamp(seconds)))
-        assert wait_for(lambda: self.node._last_tick_ns == self.now_ns, 10.0), \
+        assert wait_for(lambda: self.node.last_tick_ns == self.now_ns, 10.0), \
             f'no tick at t = {seconds} s'
 
     def send(self, frame, wrench, stamp_s=None):
@@ -184,7 +184,12 @@ def test_constant_wrench_through_com_gives_inertial_loads(ros):
                  wrench_timeout_s=2.0)
     assert sorted(st.node.model.interface_names) == sorted(expected)
     st.advance_to(1.0)
-    time.sleep(0.3)                           # wall time passes, simulated time does not
+    # Wall time passes (two /diagnostics messages, 1 Hz on the steady clock), simulated time
+    # does not: nothing is integrated.
+    from diagnostic_msgs.msg import DiagnosticArray
+    diagnostics = Collector(st.probe, DiagnosticArray, '/diagnostics')
+    assert wait_for(lambda: diagnostics.count() >= 2, 10.0)
+    assert diagnostic_values(diagnostics.last(), 'modal_response')['sim_time_s'] == '0.000000'
     assert st.node.simulator.time == 0.0
     t = 1.0
     for i in range(120):                      # 12 s of simulated time, wrench renewed each 1 s
@@ -303,24 +308,25 @@ def test_use_sim_time_can_be_switched_at_run_time(ros):
     clock_pub = probe.create_publisher(Clock, '/clock', 10)
     wall = time.time_ns()
     assert wait_for(lambda: stamps and stamps[-1] > wall, 10.0)      # system-clock stamps
+    assert node.wall_clock_thread_running
     assert node.set_parameters([Parameter('use_sim_time', value=True)])[0].successful
-    assert node._thread is None
+    assert not node.wall_clock_thread_running
     assert wait_for(lambda: clock_pub.get_subscription_count() > 0, 10.0)   # /clock subscribed
     # The timer was made on the old clock: its first tick may come one /clock step late.
     sim_times = []
     for t in (5.0, 5.1, 5.2, 5.3):
+        t_ns = int(round(t * 1e9))
         clock_pub.publish(Clock(clock=seconds_stamp(t)))
+        assert wait_for(lambda: node.get_clock().now().nanoseconds == t_ns, 10.0), t
         if t > 5.1:
-            assert wait_for(lambda: node._last_tick_ns == int(round(t * 1e9)), 10.0), t
+            assert wait_for(lambda: node.last_tick_ns == t_ns, 10.0), t
             sim_times.append(node.simulator.time)
-        else:
-            time.sleep(0.2)
     assert wait_for(lambda: stamps[-1] == 5300000000, 10.0)         # /clock stamps
     assert sim_times[1] - sim_times[0] == pytest.approx(0.1, abs=1e-9)   # follows /clock
     assert node.set_parameters([Parameter('use_sim_time', value=False)])[0].successful
     wall = time.time_ns()
     assert wait_for(lambda: stamps[-1] > wall, 10.0)                 # back on the system clock
-    assert node._thread is not None
+    assert node.wall_clock_thread_running
     # Each switch started a new grid: no period of one timeline was stepped on the other.
     assert node.counters['missed_ticks'] == 0
     assert np.all(np.abs(node.simulator.modal_state) < 1e-3)

@@ -347,6 +347,11 @@ class OutputSchedule:
         self.integrator.restart()
         self.next_ns = None
 
+    def follow(self, integrator):
+        """Sample another integrator (a new model; the counters go on), from its first advance."""
+        self.integrator = integrator
+        self.next_ns = None
+
     def retime(self, period_ns):
         """Change the output period; the next output is one period after the grid time."""
         self.period_ns = _positive_int('period_ns', period_ns)

@@ -1,0 +1,462 @@
+"""
+Plumbing shared by the nodes: the ``main()`` pattern, error lines, the parameter table.
+
+Neither node imports the other; both import this module.
+
+Parameters. Each node lists its parameters once, in a tuple of :class:`Param`
+(name, default, description, check). :meth:`ParameterTable.declare` declares
+them all (a ``ParameterDescriptor`` with the description) and checks the
+start-up values: a bad one is a :class:`DiscusError`, which :func:`run_node`
+prints as one line (``<node>: error: parameter <name>: <reason>``) with exit
+status 2. :meth:`ParameterTable.update` applies the same checks to a
+set-parameters request and returns the reason of a refusal, for
+``SetParametersResult(successful=False, reason=...)``. A check is a callable
+``check(name, value)`` returning why the value is refused, or None; the
+factories below build them from ranges, so tightening a range is a change of
+its numbers in the table.
+
+Times and rates. A parameter that becomes an integer count of nanoseconds on
+the node clock (a duration, or the period of a rate) is checked by
+:func:`duration_s` or :func:`rate_hz`: besides its range, the nanosecond count
+must be between 1 and ``MAX_NS`` (2**63 - 1, the range of ROS time), so that
+1e-300 Hz or 1e300 s is refused with the reason instead of overflowing.
+
+Process. :func:`run_node` applies two process-wide settings on request, for
+the integration thread of ``response_node``: the BLAS libraries limited to one
+thread (threadpoolctl; the per-tick products are small, so BLAS workers only
+add wake-up latency and fight the integration thread for the cores) and a
+short GIL switch interval (``sys.setswitchinterval``), so that the integration
+thread gets the interpreter back soon while an executor callback runs.
+"""
+
+from dataclasses import dataclass
+import math
+import sys
+import threading
+import time
+from typing import Any, Callable
+
+from discus_ros.core.errors import DiscusError
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+#: Largest count of nanoseconds a time or duration may have (ROS time is a signed 64-bit count).
+MAX_NS = 2 ** 63 - 1
+
+#: QoS of the latched topics: late subscribers get the last message.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def default_model_file():
+    """Return the packaged default model path as a string."""
+    from discus_ros.core.resources import default_model_path
+    return str(default_model_path())
+
+
+def error_line(exc):
+    """Return the one-line message of an exception (core errors carry their own)."""
+    if isinstance(exc, DiscusError):
+        text = str(exc)
+    else:
+        text = f'{type(exc).__name__}: {exc}'
+    return ' '.join(text.split())
+
+
+def load_station(model_file):
+    """
+    Load and validate a station model, then check it fits in memory.
+
+    Raises
+    ------
+    DiscusError
+        The file cannot be read or is invalid (ModelError naming file, component and
+        field), or the model is too large for the memory available.
+
+    """
+    from discus_ros.core.model import load_model
+    try:
+        from discus_ros.core.memory import check_memory
+    except ModuleNotFoundError as exc:
+        if exc.name != 'discus_ros.core.memory':
+            raise
+        from discus_ros.core.model import check_memory
+    station = load_model(model_file)
+    check_memory(station)
+    return station
+
+
+# ---------------------------------------------------------------------------- checks
+
+def _real(value):
+    return isinstance(value, float) and math.isfinite(value)
+
+
+def _interval(low, high, low_open, high_open):
+    """Return the interval as text: '> 0', '>= 0', 'in (0, 100]', ..."""
+    if high is None:
+        return f'{">" if low_open else ">="} {low:g}'
+    return f'in {"(" if low_open else "["}{low:g}, {high:g}{")" if high_open else "]"}'
+
+
+def real(low=None, high=None, low_open=False, high_open=False, note=''):
+    """
+    Return a check of a finite float, optionally in a range.
+
+    Parameters
+    ----------
+    low, high : float, optional
+        Bounds (None: unbounded).
+    low_open, high_open : bool
+        Whether the bound itself is excluded.
+    note : str
+        Meaning of special values, shown in the reason, e.g. ``'0: no limit'``.
+
+    """
+    suffix = f' ({note})' if note else ''
+    if low is None and high is None:
+        text = 'a finite number'
+    elif low is None:
+        text = f'a finite number {"<" if high_open else "<="} {high:g}'
+    elif high is None:
+        text = f'a finite number {_interval(low, high, low_open, high_open)}'
+    else:
+        text = f'a number {_interval(low, high, low_open, high_open)}'
+
+    def check(name, value):
+        ok = _real(value)
+        if ok and low is not None:
+            ok = value > low if low_open else value >= low
+        if ok and high is not None:
+            ok = value < high if high_open else value <= high
+        return None if ok else f'{name} must be {text}{suffix}'
+    return check
+
+
+def _nanoseconds(seconds):
+    """Return ``seconds`` as rounded integer nanoseconds, or None beyond ``MAX_NS``."""
+    ns = seconds * 1e9
+    if not math.isfinite(ns) or abs(ns) > MAX_NS:
+        return None
+    return int(round(ns))
+
+
+def duration_s(note=''):
+    """Return a check of a duration (s) > 0 whose nanosecond count is 1 to ``MAX_NS``."""
+    base = real(0.0, low_open=True, note=note)
+
+    def check(name, value):
+        reason = base(name, value)
+        if reason:
+            return reason
+        ns = _nanoseconds(value)
+        if ns is None or ns < 1:
+            return (f'{name} = {value!r} s is not representable: it must be a whole number of '
+                    f'nanoseconds from 1 ns to {MAX_NS} ns (about 292 years)')
+        return None
+    return check
+
+
+def rate_hz(high=None, zero=None):
+    """
+    Return a check of a rate (Hz) whose period is 1 ns to ``MAX_NS`` long.
+
+    Parameters
+    ----------
+    high : float, optional
+        Largest rate accepted.
+    zero : str, optional
+        Meaning of 0 (for example ``'0: off'``); None: 0 is refused.
+
+    """
+    if zero is None:
+        base = real(0.0, high, low_open=True)
+    else:
+        base = real(0.0, high, note=zero)
+
+    def check(name, value):
+        reason = base(name, value)
+        if reason or value == 0.0:
+            return reason
+        ns = _nanoseconds(1.0 / value)
+        if ns is None or ns < 1:
+            return (f'{name} = {value!r} Hz is not representable: its period must be a whole '
+                    f'number of nanoseconds from 1 ns to {MAX_NS} ns (about 292 years)')
+        return None
+    return check
+
+
+def integer(low=0, note=''):
+    """Return a check of a whole number (an int, not a bool) >= ``low``."""
+    suffix = f' ({note})' if note else ''
+
+    def check(name, value):
+        if isinstance(value, int) and not isinstance(value, bool) and value >= low:
+            return None
+        return f'{name} must be an integer >= {low}{suffix}'
+    return check
+
+
+def flag():
+    """Return a check of a bool."""
+    def check(name, value):
+        return None if isinstance(value, bool) else f'{name} must be true or false'
+    return check
+
+
+def text(what='a file name'):
+    """Return a check of a non-empty string."""
+    def check(name, value):
+        return None if isinstance(value, str) and value else f'{name} must be {what}'
+    return check
+
+
+def choice(*options):
+    """Return a check of a string that is one of ``options``."""
+    def check(name, value):
+        if value in options:
+            return None
+        return f'{name} {value!r}: must be one of ' + ', '.join(repr(o) for o in options)
+    return check
+
+
+def nanoseconds(seconds):
+    """Return a duration (s) accepted by :func:`duration_s` or :func:`rate_hz` in ns (>= 1)."""
+    return max(1, int(round(seconds * 1e9)))
+
+
+# ---------------------------------------------------------------------------- table
+
+@dataclass(frozen=True)
+class Param:
+    """
+    One node parameter: declared once, checked the same way at start and at run time.
+
+    Attributes
+    ----------
+    name : str
+        Parameter name.
+    default : bool, int, float or str
+        Default value (its type is the parameter's type).
+    description : str
+        ``ParameterDescriptor.description`` (``ros2 param describe``).
+    check : callable
+        ``check(name, value)`` -> reason (str) or None; see the module docstring.
+
+    """
+
+    name: str
+    default: Any
+    description: str
+    check: Callable[[str, Any], Any]
+
+
+class ParameterTable:
+    """
+    The parameters of a node, with their checks.
+
+    Parameters
+    ----------
+    params : sequence of Param
+        Every parameter of the node, in declaration order.
+    constraints : sequence of callable, optional
+        ``constraint(values)`` -> (name, reason) or None, over the dict of all values
+        (relations between parameters, such as an output rate at most the integration rate).
+
+    """
+
+    def __init__(self, params, constraints=()):
+        self.params = {p.name: p for p in params}
+        self.constraints = tuple(constraints)
+
+    def reason(self, values):
+        """Return (name, reason) of the first refused value of ``values`` (a dict), or None."""
+        for name, value in values.items():
+            param = self.params.get(name)
+            why = param.check(name, value) if param else None
+            if why:
+                return name, why
+        for constraint in self.constraints:
+            refused = constraint(values)
+            if refused:
+                return refused
+        return None
+
+    def declare(self, node):
+        """
+        Declare every parameter on ``node``; return the dict of their start-up values.
+
+        Raises
+        ------
+        DiscusError
+            ``parameter <name>: <reason>`` for the first value refused.
+
+        """
+        for p in self.params.values():
+            node.declare_parameter(p.name, p.default,
+                                   ParameterDescriptor(description=p.description))
+        values = {name: node.get_parameter(name).value for name in self.params}
+        refused = self.reason(values)
+        if refused:
+            raise DiscusError(f'parameter {refused[0]}: {refused[1]}')
+        return values
+
+    def update(self, values, params):
+        """
+        Apply a set-parameters request to ``values``; return (new values, result).
+
+        Parameters of the request not in the table are left to the caller. ``result``
+        is None when every value is accepted, else the refusal as a
+        ``SetParametersResult(successful=False, reason=...)``.
+        """
+        new = dict(values)
+        new.update({p.name: p.value for p in params if p.name in self.params})
+        refused = self.reason(new)
+        if refused:
+            return values, SetParametersResult(successful=False, reason=refused[1])
+        return new, None
+
+
+# ---------------------------------------------------------------------------- running
+
+class KeyedWarnings:
+    """
+    Warnings of a node logged at most once every ``period_s`` per key.
+
+    rclpy's ``throttle_duration_sec`` throttles per call site; this throttles per
+    key, e.g. (reason, frame), so one bad publisher does not hide another.
+    """
+
+    def __init__(self, node, period_s=1.0):
+        self._logger = node.get_logger()
+        self._period_s = period_s
+        self._last = {}
+
+    def warn(self, key, message):
+        """Log ``message`` unless a warning with ``key`` was logged less than a period ago."""
+        now = time.monotonic()
+        if now - self._last.get(key, -math.inf) >= self._period_s:
+            self._last[key] = now
+            self._logger.warning(message)
+
+
+class Ticker:
+    """
+    Calls ``tick(now_ns)`` on a node's clock: a ROS timer on sim time, else a thread.
+
+    With ``use_sim_time`` an rclpy timer of the node clock at ``rate_hz`` ticks as
+    /clock advances. On the wall clock a dedicated thread sleeps to the node-clock
+    time ``next_wake_ns()`` (ns; None: not known yet, poll), calls ``tick(now_ns)``,
+    then ``after_tick(deadline_ns)`` with the steady-clock time
+    (``time.monotonic_ns`` scale) of the following wake-up, for work that fits in the
+    slack; there is no wake-up per integration period, and a plain thread keeps the
+    times far better than an rclpy timer (executor overhead and jitter per wake-up).
+    Its sleeps are bounded (50 ms) so that stopping and re-timing are seen.
+    """
+
+    def __init__(self, node, tick, next_wake_ns, after_tick=None):
+        self._node = node
+        self._tick = tick
+        self._next = next_wake_ns
+        self._after = after_tick
+        self._timer = None
+        self._thread = None
+        self._stop = threading.Event()
+
+    @property
+    def thread_running(self):
+        """Return whether the wall-clock thread is alive."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def start(self, rate_hz, sim_time):
+        """(Re)start: a timer at ``rate_hz`` on sim time, else the thread (kept if running)."""
+        if self._timer is not None:
+            self._node.destroy_timer(self._timer)
+            self._timer = None
+        if sim_time:
+            self.stop()
+            self._timer = self._node.create_timer(
+                1.0 / rate_hz, lambda: self._tick(self._node.get_clock().now().nanoseconds))
+        elif self._thread is None:
+            self._stop = threading.Event()
+            self._thread = threading.Thread(target=self._run, args=(self._stop,),
+                                            name='integration', daemon=True)
+            self._thread.start()
+
+    def stop(self, timeout=5.0):
+        """Stop the thread (if any) and wait for it, at most ``timeout`` s."""
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join(timeout=timeout)
+            self._thread = None
+
+    def _run(self, stop):
+        clock = self._node.get_clock()
+        while not stop.is_set():
+            if clock.ros_time_is_active:
+                time.sleep(0.001)     # use_sim_time is being set: this thread is about to stop
+                continue
+            wake = self._next()
+            now = clock.now().nanoseconds
+            if wake is not None and now < wake:
+                time.sleep(min(wake - now, 50000000) * 1e-9)
+                continue
+            if not self._node.context.ok():
+                break
+            self._tick(now)
+            wake = self._next()
+            if wake is not None and self._after is not None:
+                self._after(time.monotonic_ns() + wake - clock.now().nanoseconds)
+
+
+def run_node(name, make_node, make_executor, args=None, blas_threads=None,
+             switch_interval_s=None):
+    """
+    Run a node until shutdown: the Jazzy ``main()`` pattern shared by both executables.
+
+    A start-up :class:`DiscusError` (bad model file or parameter) is one line on
+    stderr and exit status 2; SIGINT/SIGTERM end it with status 0.
+
+    Parameters
+    ----------
+    name : str
+        Executable name, in the error line.
+    make_node, make_executor : callable
+        Build the node (after ``rclpy.init``) and its executor.
+    args : list of str, optional
+        Command line for ``rclpy.init``.
+    blas_threads : int, optional
+        Limit the BLAS libraries to this many threads once the node is built (its
+        model loaded them), through threadpoolctl; None: unchanged.
+    switch_interval_s : float, optional
+        ``sys.setswitchinterval`` for the process; None: unchanged.
+
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node()
+        if blas_threads is not None:
+            from threadpoolctl import threadpool_limits
+            threadpool_limits(limits=blas_threads, user_api='blas')
+        if switch_interval_s is not None:
+            sys.setswitchinterval(switch_interval_s)
+        executor = make_executor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except DiscusError as exc:
+        print(f'{name}: error: {error_line(exc)}', file=sys.stderr)
+        return 2
+    except RuntimeError:
+        # A signal shut the context down while the executor was taking a message.
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
