@@ -1,0 +1,161 @@
+"""
+Node plumbing (discus_ros.node_common): parameter checks, start-up and run-time refusals, main().
+
+A parameter is checked by the same function at start (one error line, exit
+status 2) and in the set-parameters callback (``successful=False`` with the
+reason). Times and rates that would not fit a 64-bit nanosecond count, or round
+to 0 ns, are refused instead of crashing the conversion.
+"""
+
+import math
+import re
+import subprocess
+import sys
+
+from conftest import EXAMPLE_MODEL, ROOT
+import pytest
+
+
+@pytest.mark.parametrize('check, value, match', [
+    (('rate_hz', {}), 0.0, 'must be a finite number > 0'),
+    (('rate_hz', {}), math.inf, 'finite number > 0'),
+    (('rate_hz', {}), 1e-300, 'not representable'),
+    (('rate_hz', {}), 1e300, 'not representable'),                # a period of 0 ns
+    (('rate_hz', {'zero': '0: off'}), -1.0, r'>= 0 \(0: off\)'),
+    (('rate_hz', {'high': 100.0, 'zero': '0: off'}), 100.5, r'in \[0, 100\]'),
+    (('duration_s', {}), 1e300, 'not representable'),
+    (('duration_s', {}), 1e-12, 'not representable'),             # 0 ns
+    (('duration_s', {}), -1.0, '> 0'),
+    (('real', {}), math.nan, 'finite number'),
+    (('integer', {'note': '0: all'}), -3, r'integer >= 0 \(0: all\)'),
+    (('integer', {}), True, 'integer'),
+    (('flag', {}), 1, 'true or false'),
+    (('text', {}), '', 'file name'),
+    (('choice', ('a', 'b')), 'c', "'a', 'b'"),
+], ids=lambda v: repr(v) if not isinstance(v, tuple) else v[0])
+def test_checks_refuse_with_a_reason(check, value, match):
+    from discus_ros import node_common
+    factory, args = check
+    fn = getattr(node_common, factory)
+    made = fn(*args) if isinstance(args, tuple) else fn(**args)
+    reason = made('x', value)
+    assert reason and reason.startswith('x') and '\n' not in reason
+    assert re.search(match, reason), reason
+
+
+@pytest.mark.parametrize('check, value', [
+    (('rate_hz', {}), 1e-9), (('rate_hz', {}), 1e9), (('rate_hz', {'zero': 'off'}), 0.0),
+    (('duration_s', {}), 1e-9), (('duration_s', {}), 9.2e9), (('real', {}), -5.0),
+    (('integer', {}), 0), (('flag', {}), False), (('text', {}), 'f.yaml'),
+    (('choice', ('a', 'b')), 'b'),
+])
+def test_checks_accept_representable_values(check, value):
+    from discus_ros import node_common
+    factory, args = check
+    fn = getattr(node_common, factory)
+    made = fn(*args) if isinstance(args, tuple) else fn(**args)
+    assert made('x', value) is None
+
+
+def response_node(ros, **params):
+    from rclpy.parameter import Parameter
+    from discus_ros.response_node import ResponseNode
+    params.setdefault('model_file', EXAMPLE_MODEL)
+    return ros.add(ResponseNode(context=ros.context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in params.items()]))
+
+
+@pytest.mark.parametrize('name, value', [
+    ('rate_hz', 1e-300), ('rate_hz', 1e300), ('wrench_timeout_s', 1e300),
+    ('wrench_timeout_s', 1e-12), ('max_stamp_lead_s', 1e300), ('marker_rate_hz', 1e-300),
+    ('publish_rate_hz', 1e-300),
+])
+def test_response_node_refuses_unrepresentable_times_at_start(ros, name, value):
+    from discus_ros.core.errors import DiscusError
+    with pytest.raises(DiscusError) as info:
+        response_node(ros, **{name: value})
+    text = str(info.value)
+    assert text.startswith(f'parameter {name}: ') and 'not representable' in text
+    assert '\n' not in text
+
+
+def test_response_node_refuses_at_run_time_with_the_same_reason(ros):
+    from rclpy.parameter import Parameter
+    node = response_node(ros, rate_hz=50.0)
+    for name, value in [('rate_hz', 1e-300), ('wrench_timeout_s', 1e300),
+                        ('max_stamp_lead_s', 1e-12), ('marker_rate_hz', 1e-300),
+                        ('publish_rate_hz', 60.0)]:
+        res = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful and name in res.reason, (name, res.reason)
+        assert node.get_parameter(name).value != value
+    # A valid change still goes through; a batch with one bad value changes nothing.
+    assert node.set_parameters([Parameter('wrench_timeout_s', value=2.0)])[0].successful
+    res = node.set_parameters_atomically([Parameter('wrench_timeout_s', value=3.0),
+                                          Parameter('rate_hz', value=-1.0)])
+    assert not res.successful and 'rate_hz' in res.reason
+    assert node.get_parameter('wrench_timeout_s').value == 2.0
+
+
+def test_modal_server_refuses_unrepresentable_animation_times(ros):
+    from rclpy.parameter import Parameter
+    from discus_ros.core.errors import DiscusError
+    from discus_ros.modal_server import ModalServer
+    with pytest.raises(DiscusError, match='parameter animation_rate_hz: .*not representable'):
+        ModalServer(context=ros.context, parameter_overrides=[
+            Parameter('model_file', value=EXAMPLE_MODEL),
+            Parameter('animation_rate_hz', value=1e-300)])
+    server = ros.add(ModalServer(context=ros.context, parameter_overrides=[
+        Parameter('model_file', value=EXAMPLE_MODEL)]))
+    for name, value in [('animation_rate_hz', 1e-300), ('animation_period_s', 1e300)]:
+        res = server.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful and 'not representable' in res.reason, res.reason
+
+
+def test_bad_parameter_at_start_is_one_line_and_exit_2(processes):
+    proc = processes.start('run', 'response_node', '--ros-args', '-p',
+                           f'model_file:={EXAMPLE_MODEL}', '-p', 'rate_hz:=1e-300')
+    proc.wait(timeout=60.0)
+    out = processes.output(proc)
+    assert proc.returncode == 2, out
+    lines = [line for line in out.splitlines() if 'error' in line]
+    assert lines == [lines[0]] and lines[0].startswith('response_node: error: parameter rate_hz')
+    assert 'Traceback' not in out
+
+
+def test_no_node_imports_the_other():
+    code = ('import sys, importlib; importlib.import_module(sys.argv[1]); '
+            'print(sorted(m for m in sys.modules if m.startswith("discus_ros.")))')
+    for node, other in (('response_node', 'modal_server'), ('modal_server', 'response_node')):
+        done = subprocess.run([sys.executable, '-c', code, f'discus_ros.{node}'], cwd=ROOT,
+                              capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, done.stderr
+        assert f'discus_ros.{other}' not in done.stdout and 'discus_ros.node_common' in done.stdout
+
+
+def test_run_node_limits_blas_threads_and_sets_the_switch_interval():
+    """The main pattern with its process settings, on a probe executor that stops at once."""
+    code = """
+import sys
+import numpy, scipy.linalg
+from rclpy.node import Node
+from threadpoolctl import threadpool_info
+from discus_ros.node_common import run_node
+
+
+class Probe:
+    def add_node(self, node):
+        pass
+
+    def spin(self):
+        threads = sorted({i['num_threads'] for i in threadpool_info() if i['user_api'] == 'blas'})
+        print(threads, round(sys.getswitchinterval() * 1e6))
+        raise KeyboardInterrupt
+
+
+sys.exit(run_node('probe', lambda: Node('probe'), Probe, ['probe'], blas_threads=1,
+                  switch_interval_s=0.0002))
+"""
+    done = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ['[1]', '200'], done.stdout      # 1 thread, 200 us
