@@ -19,6 +19,7 @@
     max_modes: 0               # retained elastic modes (0: all)
     max_frequency_hz: 0.0      # retained up to this frequency (Hz; 0: no limit)
     residual_correction: true  # static contribution of the truncated modes in the loads
+    pose_reference: primary    # module_poses in the primary's body frame (or mean_axes)
     wrench_timeout_s: 1.0      # a wrench older than this stops acting (s)
     max_stamp_lead_s: 1.0      # wrenches stamped further ahead than this are dropped (s)
     marker_rate_hz: 0.0        # rate of deformation_markers (Hz; 0: off; 10 for RViz)

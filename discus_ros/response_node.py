@@ -10,6 +10,7 @@ thread waking at each output's grid time; with ``use_sim_time`` a ROS-clock time
 ``rate_hz``).
 """
 
+import math
 import sys
 import threading
 
@@ -18,8 +19,8 @@ from discus_ros import ros_convert
 from discus_ros.core.errors import DiscusError, InputError
 from discus_ros.core.realtime import GridIntegrator, OutputSchedule, WrenchAdmission
 from discus_ros.markers import DeformationMarkers
-from discus_ros.node_common import (default_model_file, duration_s, error_line, flag, integer,
-                                    KeyedWarnings, load_station, nanoseconds, Param,
+from discus_ros.node_common import (choice, default_model_file, duration_s, error_line, flag,
+                                    integer, KeyedWarnings, load_station, nanoseconds, Param,
                                     ParameterTable, rate_hz, real, run_node, text, Ticker)
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
@@ -44,6 +45,9 @@ PARAMETERS = ParameterTable([
           real(0.0, note='0: no limit')),
     Param('residual_correction', True,
           'Add the static (residual) contribution of the truncated modes to the loads', flag()),
+    Param('pose_reference', 'primary', "Frame of module_poses: 'primary' (the primary "
+          "module's body frame) or 'mean_axes' (the station's mean axes)",
+          choice('primary', 'mean_axes')),
     Param('wrench_timeout_s', 1.0, 'A wrench older than this (s) stops acting', duration_s()),
     Param('max_stamp_lead_s', 1.0,
           'A wrench stamped further than this (s) ahead of the node clock is dropped',
@@ -59,10 +63,11 @@ PARAMETERS = ParameterTable([
                 if v['publish_rate_hz'] > v['rate_hz'] else None])
 #: Parameters that define the response model (a change rebuilds it).
 MODEL_PARAMETERS = ('model_file', 'damping_ratio', 'max_modes', 'max_frequency_hz',
-                    'residual_correction')
+                    'residual_correction', 'pose_reference')
 
 
-def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual_correction):
+def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual_correction,
+                pose_reference):
     """Load a station; return it and its :class:`~discus_ros.core.response.ResponseModel`."""
     from discus_ros.core.response import ResponseModel
     station = load_station(model_file)
@@ -70,7 +75,8 @@ def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual
                                   damping_ratio=None if damping_ratio < 0 else damping_ratio,
                                   max_modes=max_modes or None,
                                   max_frequency_hz=max_frequency_hz or None,
-                                  residual_correction=residual_correction)
+                                  residual_correction=residual_correction,
+                                  pose_reference=pose_reference)
 
 
 class ResponseNode(Node):
@@ -149,7 +155,7 @@ class ResponseNode(Node):
         from discus_ros.core.response import ResponseSimulator
         from discus_ros.scene import Scene
         self._model, self._sim, self._scene = model, ResponseSimulator(model), Scene(model.system)
-        self._primary, self._station_name = station.primary.name, station.name
+        self._station_name = station.name
         self._integ = GridIntegrator(self._sim, self._period_ns(), self._admission.timeout_ns)
         self._schedule.follow(self._integ)
         for child in set(self._load_pubs) - set(model.interface_names):
@@ -162,7 +168,7 @@ class ResponseNode(Node):
         zero = ros_convert.nanoseconds_stamp(0)
         self._load_msgs = [(self._load_pubs[c], ros_convert.wrench_message([0.0] * 6, c, zero))
                            for c in model.interface_names]
-        self._pose_msg = ros_convert.pose_array_message([], [], self._primary, zero)
+        self._pose_msg = ros_convert.pose_array_message([], [], model.pose_frame_id, zero)
 
     def _publish_rate(self):
         return self._params['publish_rate_hz'] or self._params['rate_hz']
@@ -207,8 +213,10 @@ class ResponseNode(Node):
                                   + ', '.join(self._model.frame_names) + ')')
             try:
                 applied = self._model.wrench(frame, values)
-            except InputError as exc:
-                return self._drop('non_finite', frame, error_line(exc))
+            except InputError as exc:      # not 6 finite numbers, or beyond the bounds
+                finite = all(math.isfinite(v) for v in values)
+                return self._drop('out_of_bounds' if finite else 'non_finite', frame,
+                                  error_line(exc))
             now_ns = self.get_clock().now().nanoseconds
             stamp_ns = ros_convert.stamp_nanoseconds(msg.header.stamp)
             reason, stamp_ns = self._admission.check_stamp(stamp_ns, now_ns)

@@ -344,7 +344,8 @@ def test_wrench_admission_by_stamp():
     assert adm.drop('stale') == 1 and adm.drop('stale') == 2
     adm.drop('unknown_frame')
     adm.accept()
-    assert adm.dropped == {'unknown_frame': 1, 'non_finite': 0, 'future_stamp': 0, 'stale': 2}
+    assert adm.dropped == {'unknown_frame': 1, 'non_finite': 0, 'out_of_bounds': 0,
+                           'future_stamp': 0, 'stale': 2}
     assert adm.accepted == 1
     assert adm.take_new_drops() == 3 and adm.take_new_drops() == 0
     adm.drop('non_finite')

@@ -250,7 +250,9 @@ def test_pulses_shorter_than_an_output_period_are_integrated_per_period(ros):
     with open(EXAMPLE_MODEL) as f:
         data = yaml.safe_load(f)
     mass = sum(float(c['mass']) for c in data['modules'] + data.get('appendages', []))
-    st = Station(ros, rate_hz=1000.0, publish_rate_hz=10.0, damping_ratio=0.02)
+    # Mean axes: rigid_body() is the drift along the rigid-body modes (the closed form below).
+    st = Station(ros, rate_hz=1000.0, publish_rate_hz=10.0, damping_ratio=0.02,
+                 pose_reference='mean_axes')
     states = []
     st.probe.create_subscription(Float64MultiArray, 'modal_state', states.append, 10)
     st.advance_to(1.0)
@@ -343,16 +345,17 @@ def test_bad_wrenches_dropped_counted_and_harmless(ros):
     st.advance_to(10.1)
     bad = [('NoSuchModule', np.ones(6), None), ('Lab', [1.0, math.nan, 0, 0, 0, 0], None),
            ('Lab', [0, 0, math.inf, 0, 0, 0], None), ('Lab', np.ones(6), 1000.0),
-           ('', np.ones(6), None)]
+           ('', np.ones(6), None), ('Lab', [1e9, 0, 0, 0, 0, 0], None)]
     for frame, wrench, stamp in bad:
         st.send(frame, wrench, stamp)
 
     def dropped():
         return sum(v for k, v in st.node.counters.items() if k.startswith('dropped'))
-    assert wait_for(lambda: dropped() == 5, 10.0)
+    assert wait_for(lambda: dropped() == 6, 10.0)
     counters = st.node.counters
     assert counters['dropped_unknown_frame'] == 2
     assert counters['dropped_non_finite'] == 2
+    assert counters['dropped_out_of_bounds'] == 1          # 1e9 N: beyond max_force_n
     assert counters['dropped_future_stamp'] == 1
     assert counters['accepted'] == 0
     st.advance_to(10.2)
@@ -405,6 +408,25 @@ def test_reset_and_parameters(ros, tmp_path):
     assert st.node.model.mode_count == 4
     st.advance_to(2.5)
     st.advance_to(2.6)
+
+
+def test_pose_reference_names_the_frame_of_module_poses(ros):
+    """'primary': poses in the primary's body frame; 'mean_axes': in the station's mean axes."""
+    from rclpy.parameter import Parameter
+    from geometry_msgs.msg import PoseArray
+    st = Station(ros, rate_hz=50.0, pose_reference='mean_axes')
+    poses = Collector(st.probe, PoseArray, 'module_poses')
+    st.advance_to(1.0)
+    assert wait_for(poses.last, 10.0)
+    assert poses.last().header.frame_id == 'Core/mean_axes' == st.node.model.pose_frame_id
+    model = st.node.model
+    assert st.node.set_parameters([Parameter('pose_reference', value='primary')])[0].successful
+    assert st.node.model is not model                      # a model parameter: rebuilt
+    st.advance_to(2.0)                                     # new grid: its origin is an output
+    assert wait_for(lambda: poses.last().header.frame_id == 'Core', 10.0)
+    res = st.node.set_parameters([Parameter('pose_reference', value='body')])[0]
+    assert not res.successful and 'pose_reference' in res.reason and 'mean_axes' in res.reason
+    assert st.node.get_parameter('pose_reference').value == 'primary'
 
 
 def test_discus_run_subprocess_latency_path(ros, processes):

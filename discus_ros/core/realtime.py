@@ -411,7 +411,7 @@ class OutputSchedule:
 
 
 #: Reasons :class:`WrenchAdmission` counts a wrench dropped for.
-DROP_REASONS = ('unknown_frame', 'non_finite', 'future_stamp', 'stale')
+DROP_REASONS = ('unknown_frame', 'non_finite', 'out_of_bounds', 'future_stamp', 'stale')
 
 
 class WrenchAdmission:
