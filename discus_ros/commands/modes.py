@@ -18,7 +18,11 @@ def add_arguments(parser):
 def format_table(result):
     """Return the text table of a :class:`~discus_ros.core.modes.ModalResult`."""
     st = result.system.station
-    lines = [f'{st.name}: {result.system.dof} DOF, {result.rigid_body_modes} rigid-body modes, '
+    zero = f'{min(result.rigid_body_modes, 6)} rigid-body modes'
+    if result.mechanism_modes:
+        zero += (f' and {result.mechanism_modes} mechanism mode'
+                 f'{"s" if result.mechanism_modes > 1 else ""}')
+    lines = [f'{st.name}: {result.system.dof} DOF, {zero}, '
              f'{result.count} elastic modes ({result.method} solver)',
              '',
              f'{"Mode":>4}  {"Frequency (Hz)":>14}  {"Description":<36}  {"KE %":>5}  '
@@ -39,8 +43,11 @@ def run(args):
     import json
     from discus_ros.core.modes import solve_modes
     station = load(args)
+    import sys
     result = solve_modes(station, count=args.count, max_frequency_hz=args.max_frequency,
                          method=args.method)
+    for warning in result.warnings:
+        print(f'discus: warning: {warning}', file=sys.stderr)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
     else:

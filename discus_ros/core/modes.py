@@ -33,7 +33,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
-from .assembly import assemble, System
+from .assembly import assemble, interface_null_space, System
 from .errors import InputError, SolverError
 from .frames import inertia_about_com
 
@@ -81,6 +81,8 @@ class ModalResult:
     rigid_body_shapes: np.ndarray
     method: str
     _descriptions: list = None
+    #: One-line warnings about the accuracy of this solution (see :func:`stiffness_warnings`).
+    warnings: tuple = ()
 
     @property
     def omega_rad_s(self):
@@ -91,6 +93,11 @@ class ModalResult:
     def rigid_body_modes(self):
         """Return the number of zero-frequency modes (6, plus one per mechanism DOF)."""
         return self.rigid_body_shapes.shape[1]
+
+    @property
+    def mechanism_modes(self):
+        """Return the number of zero-frequency modes beyond the 6 rigid-body modes."""
+        return self.rigid_body_modes - 6
 
     @property
     def count(self):
@@ -177,7 +184,49 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
         shapes = shapes * np.sign(shapes[big, np.arange(shapes.shape[1])])
     rigid = system.from_absolute(_mass_orthonormalise(system.to_absolute(null),
                                                       system.mass_absolute))
-    return ModalResult(system, freqs, shapes, rigid, method)
+    warn = tuple(stiffness_warnings(system)) if method == 'sparse' else ()
+    return ModalResult(system, freqs, shapes, rigid, method, warnings=warn)
+
+
+#: Stiffness-to-mass ratio of an interface direction, relative to the softest of the model,
+#: beyond which the sparse path's factorisation costs more than about 1e-6 of the low
+#: frequencies (the dense path recomputes them in flexibility form instead).
+CONDITIONING_LIMIT = 1.0e10
+_DOF_NAMES = ('x', 'y', 'z', 'rx', 'ry', 'rz')
+
+
+def stiffness_warnings(system, limit=CONDITIONING_LIMIT):
+    r"""
+    Return a warning per interface direction stiff enough to cost the sparse path accuracy.
+
+    Every interface stiffness direction *v* (an eigenvector of :math:`K_i`, eigenvalue *w*)
+    and appendage mode has a frequency scale :math:`w / (v^T M_{ii} v)` (its Rayleigh
+    quotient in the paper's coordinates). When the largest exceeds ``limit`` times the
+    smallest, a factorisation of :math:`K - \sigma M` loses the soft part of the stiff
+    pivots to rounding: the low frequencies drift. Each such direction is named with its
+    interface and dominant DOF.
+    """
+    station = system.station
+    m = system.mass
+    scales = []
+    for i, mod in enumerate(station.modules[1:], start=1):
+        w, v = np.linalg.eigh(mod.interface.stiffness)
+        block = m[6 * i:6 * i + 6, 6 * i:6 * i + 6].toarray()
+        for wk, vk in zip(w, v.T):
+            if wk > 0.0:
+                scales.append((wk / (vk @ block @ vk), mod.name, _DOF_NAMES[np.argmax(abs(vk))]))
+    for a in station.appendages:
+        scales += [(om ** 2, None, None) for om in a.omega_rad_s]
+    if not scales:
+        return []
+    soft = min(sc for sc, _, _ in scales)
+    out = []
+    for sc, name, dof in scales:
+        if name is not None and sc > limit * soft:
+            out.append(f"interface of module '{name}', DOF {dof}: stiffness {sc / soft:.1e} "
+                       'times the softest of the model; the sparse solver loses accuracy '
+                       '(the dense path does not: --method dense up to a few thousand DOF)')
+    return out
 
 
 def _solve_dense(system, n0, k, max_frequency_hz):
@@ -186,17 +235,86 @@ def _solve_dense(system, n0, k, max_frequency_hz):
     if k == 0:
         return np.zeros(0), np.zeros((system.dof, 0))
     hi = n0 + k - 1
+    n = system.dof
     try:
-        if system.dof <= 400 or 2 * (hi + 1) > system.dof:
+        if n <= 400 or 2 * (hi + 1) > n:
             # The full solution, sliced: LAPACK's subset driver (gvx) is an order of magnitude
             # slower on small dense models here (about 30 ms against 2 ms at 96 DOF).
-            lam, vec = sla.eigh(kk, m)
-            lam, vec = lam[:hi + 1], vec[:, :hi + 1]
+            lam_all = sla.eigh(kk, m)
+            lam, vec = lam_all[0][:hi + 1], lam_all[1][:, :hi + 1]
+            lam_max = lam_all[0][-1]
         else:
             lam, vec = sla.eigh(kk, m, subset_by_index=[0, hi])
+            lam_max = sla.eigh(kk, m, eigvals_only=True, subset_by_index=[n - 1, n - 1])[0]
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise SolverError(f'dense eigen-solution failed: {exc}') from None
-    return lam[n0:], vec[:, n0:]
+    lam, vec = lam[n0:], vec[:, n0:]
+    lam_min = lam[0] if len(lam) else 0.0
+    if lam_min > 0.0 and lam_max / lam_min > SPREAD_LIMIT:
+        lam, vec = _refine_low_modes(system, m, lam, vec, np.sqrt(lam_max * lam_min))
+    return lam, vec
+
+
+#: Eigenvalue spread (largest / lowest elastic) beyond which the dense path recomputes the low
+#: modes in flexibility form: LAPACK's absolute error eps * lambda_max would exceed 1e-7 of the
+#: lowest eigenvalue (a "rigid" interface of 1e18 N/m on modules of 1e8 N/m).
+SPREAD_LIMIT = 1.0e8
+
+
+def _refine_low_modes(system, m, lam, vec, crossover):
+    r"""
+    Recompute the elastic modes below ``crossover`` in flexibility form; keep the others.
+
+    K is block diagonal in the paper's coordinates, so its square-root flexibility is exact
+    block by block: :math:`S = \mathrm{blockdiag}(V_b \Lambda_b^{-1/2})` over the range of
+    every block (:math:`S^T K S = I`). With the zero-frequency basis *N* and the projection
+    :math:`P = I - N (N^T M N)^{-1} N^T M` (elastic modes are M-orthogonal to *N*),
+    :math:`\phi = P S z` turns :math:`K\phi = \lambda M\phi` into the standard problem
+
+    .. math:: C z = \mu z, \qquad C = S^T P^T M P S, \quad \mu = 1/\lambda .
+
+    The lowest modes are the largest :math:`\mu`, accurate to :math:`\epsilon\,\|C\| =
+    \epsilon/\lambda_{min}`: a very stiff interface only adds tiny entries to *C* (its
+    flexibility), where in the stiffness form it sets the error of every eigenvalue to
+    :math:`\epsilon\,\lambda_{max}`. Above ``crossover`` (the geometric mean of the two
+    ends, where both forms are equally accurate) the stiffness form's modes are kept.
+    """
+    station = system.station
+    n = system.dof
+    cols = []
+    for i, mod in enumerate(station.modules[1:], start=1):
+        w, v = np.linalg.eigh(mod.interface.stiffness)
+        keep = w > 0.0
+        keep[:interface_null_space(mod.interface.stiffness).shape[1]] = False
+        block = np.zeros((n, int(keep.sum())))
+        block[6 * i:6 * i + 6] = v[:, keep] / np.sqrt(w[keep])
+        cols.append(block)
+    for j, app in enumerate(station.appendages):
+        rows = np.arange(n)[system.components[system.n_modules + j].dofs]
+        block = np.zeros((n, app.mode_count))
+        block[rows, np.arange(app.mode_count)] = 1.0 / np.sqrt(app.modal_masses
+                                                               * app.omega_rad_s ** 2)
+        cols.append(block)
+    s = np.hstack(cols) if cols else np.zeros((n, 0))
+    null = system.zero_mode_basis()
+    mn = m @ null
+    ms = m @ s
+    gram = null.T @ mn
+    coupling = np.linalg.solve(gram, mn.T @ s)                    # (N^T M N)^-1 N^T M S
+    c = s.T @ ms - (mn.T @ s).T @ coupling
+    try:
+        mu, z = np.linalg.eigh(0.5 * (c + c.T))
+    except np.linalg.LinAlgError as exc:
+        raise SolverError(f'dense eigen-solution (flexibility form) failed: {exc}') from None
+    order = np.argsort(mu)[::-1]
+    mu, z = mu[order], z[:, order]
+    low = int(np.count_nonzero(mu > 1.0 / crossover))
+    low = min(low, len(lam))
+    mu, z = mu[:low], z[:, :low]
+    shapes = (s @ z - null @ (coupling @ z)) / np.sqrt(mu)
+    out_lam = np.concatenate([1.0 / mu, lam[low:]])
+    out_vec = np.hstack([shapes, vec[:, low:]])
+    return out_lam, out_vec
 
 
 def _shift(system):
