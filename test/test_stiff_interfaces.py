@@ -103,6 +103,6 @@ def test_within_1e6_once_a_million_times_the_other_interfaces_and_no_drift(sweep
 def test_the_sparse_path_warns_about_the_stiff_interface():
     warnings = stiffness_warnings(solve_modes(with_lab_stiffness(1e20), method='dense').system)
     assert warnings and all("module 'Lab'" in w for w in warnings), warnings
-    assert {w.split('DOF ')[1].split(':')[0] for w in warnings} == {'x', 'y', 'z', 'rx', 'ry',
-                                                                      'rz'}
+    dofs = {w.split('DOF ')[1].split(':')[0] for w in warnings}
+    assert dofs == {'x', 'y', 'z', 'rx', 'ry', 'rz'}
     assert stiffness_warnings(solve_modes(load_model(EXAMPLE)).system) == []
