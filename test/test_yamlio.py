@@ -66,7 +66,7 @@ def test_load_yaml_errors_are_one_line_naming_the_file(tmp_path, text, what, fra
 def test_unreadable_files(tmp_path):
     with pytest.raises(ModelError, match=r'nowhere.yaml: cannot read file: No such file'):
         load_yaml(tmp_path / 'nowhere.yaml')
-    with pytest.raises(ModelError, match=r'cannot read file: Is a directory'):
+    with pytest.raises(ModelError, match=r'not a regular file \(a directory\)'):
         load_yaml(tmp_path)
     binary = tmp_path / 'binary.yaml'
     binary.write_bytes(b'\xff\xfe\x00name: \x80\x81')

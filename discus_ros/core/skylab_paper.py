@@ -145,10 +145,9 @@ def load_paper(path=None):
         The file does not hold the expected tables.
 
     """
-    import yaml
+    from .yamlio import load_yaml
     path = config_file(PAPER_FILE) if path is None else path
-    with open(path) as handle:
-        data = yaml.safe_load(handle)
+    data = load_yaml(path, 'paper tables')
 
     def fail(message, field=None):
         return ModelError(message, str(path), None, field)
