@@ -102,7 +102,7 @@ def test_matrix6_symmetric_psd():
                                   np.diag([1.0, 2, 3, 4, 5, 6]))
     k = np.eye(6)
     k[0, 1] = 0.5
-    assert 'not symmetric (entry [0][1] = 0.5, [1][0] = 0)' in \
+    assert 'not symmetric (entry [0][1] = 0.5, [1][0] = 0; relative tolerance 1e-06)' in \
         message(schema.matrix6, k.tolist(), WHERE, 'k')
     assert 'not positive semi-definite (eigenvalue -1)' in \
         message(schema.matrix6, [1, 1, 1, 1, 1, -1], WHERE, 'k')

@@ -85,7 +85,7 @@ def _mass_properties(data, ctx):
 
 def _pose(data, ctx, prefix):
     pos = schema.vector(data['position'], 3, ctx, prefix + 'position')
-    rpy = schema.vector(data.get('rpy', [0.0, 0.0, 0.0]), 3, ctx, prefix + 'rpy')
+    rpy = schema.angles(data.get('rpy', [0.0, 0.0, 0.0]), ctx, prefix + 'rpy')
     return pos, rpy, rpy_to_matrix(rpy)
 
 
@@ -107,7 +107,8 @@ def _parse_module(data, ctx):
         itf = data['interface']
         _check_keys(itf, _INTERFACE_KEYS, ('position', 'stiffness'), ctx, 'interface.')
         pos, rpy, rot = _pose(itf, ctx, 'interface.')
-        stiff = schema.matrix6(itf['stiffness'], ctx, 'interface.stiffness')
+        stiff = schema.matrix6(itf['stiffness'], ctx, 'interface.stiffness',
+                               upper=schema.MAX_STIFFNESS)
         damp = (schema.matrix6(itf['damping'], ctx, 'interface.damping')
                 if 'damping' in itf else None)
         interface = Interface(pos, rpy, rot, stiff, damp)
@@ -291,7 +292,9 @@ def model_from_dict(data, source='<dict>'):
         for comp in comps:
             if comp.name in names:
                 raise ctx.sub(f"{kind} '{comp.name}'").error(
-                    'name', f'duplicate name (also a {names[comp.name]})')
+                    'name', f'duplicate name (also an {names[comp.name]})'
+                    if names[comp.name][0] in 'aeiou' else
+                    f'duplicate name (also a {names[comp.name]})')
             names[comp.name] = kind
 
     primaries = [m for m in modules if m.parent is None]

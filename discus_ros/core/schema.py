@@ -18,9 +18,12 @@ location's error on a bad value. A location is any object with a method
 
 Numbers are ``int`` or ``float`` (never ``bool``, never a numeric string) and
 finite. Matrices come as lists of rows. A 6x6 stiffness or damping matrix must
-be symmetric, :math:`|K_{ij} - K_{ji}| \le 10^{-9} \max|K|`, and positive
-semi-definite, :math:`\lambda_{min} \ge -10^{-9} \lambda_{max}`; it may be
-given as the list of its 6 diagonal terms.
+be symmetric, :math:`|K_{ij} - K_{ji}| \le 10^{-6} \max|K|` (a matrix exported
+with 7 significant digits passes and is symmetrised), and positive
+semi-definite, :math:`\lambda_{min} \ge -10^{-9} \lambda_{max}`, and its
+largest eigenvalue may be bounded (a stiffness: :data:`MAX_STIFFNESS`); it may
+be given as the list of its 6 diagonal terms. Angles (``rpy``) are radians,
+within :math:`\pm 2\pi` (:func:`angles`: 90 is a slip for degrees).
 """
 
 import math
@@ -38,8 +41,12 @@ FREE_KEYS = frozenset({'notes', 'description'})
 AXES = {'x': 0, 'y': 1, 'z': 2}
 
 # Relative tolerances of the matrix checks.
-_SYM_RTOL = 1e-9
+_SYM_RTOL = 1e-6
 _PSD_RTOL = 1e-9
+#: Largest interface stiffness eigenvalue accepted (N/m, N m/rad): far above a rigid joint
+#: (the frequencies of a station converge once an interface is 1e6 times the others, and stay
+#: right up to 1e20); beyond it, a typo such as 3e80 for 3e8.
+MAX_STIFFNESS = 1.0e24
 
 
 class Location:
@@ -232,11 +239,12 @@ def matrix(value, rows, cols, where, field):
     return arr
 
 
-def matrix6(value, where, field):
+def matrix6(value, where, field, upper=None):
     """
     Check a symmetric positive semi-definite 6x6 matrix; return it symmetrised.
 
-    A list of 6 numbers is the diagonal of a diagonal matrix.
+    A list of 6 numbers is the diagonal of a diagonal matrix. ``upper`` bounds
+    the largest eigenvalue (with the reason in the message).
     """
     if isinstance(value, (list, tuple)) and len(value) == 6 and all(
             not isinstance(v, (list, tuple)) for v in value):
@@ -246,13 +254,28 @@ def matrix6(value, where, field):
     scale = max(np.max(np.abs(mat)), 1e-300)
     if np.max(np.abs(mat - mat.T)) > _SYM_RTOL * scale:
         i, j = np.unravel_index(np.argmax(np.abs(mat - mat.T)), mat.shape)
-        raise where.error(field, f'not symmetric (entry [{i}][{j}] = {mat[i, j]:g}, '
-                                 f'[{j}][{i}] = {mat[j, i]:g})')
+        raise where.error(field, f'not symmetric (entry [{i}][{j}] = {mat[i, j]:.10g}, '
+                                 f'[{j}][{i}] = {mat[j, i]:.10g}; relative tolerance '
+                                 f'{_SYM_RTOL:g})')
     mat = 0.5 * (mat + mat.T)
     eig = np.linalg.eigvalsh(mat)
     if eig[0] < -_PSD_RTOL * max(eig[-1], 0.0) or (eig[-1] <= 0.0 and eig[0] < 0.0):
         raise where.error(field, f'not positive semi-definite (eigenvalue {eig[0]:.6g})')
+    if upper is not None and eig[-1] > upper:
+        raise where.error(field, f'eigenvalue {eig[-1]:.3g} is beyond {upper:.0e}: not a '
+                                 'physical stiffness (a typo? 1e6 times the other interfaces '
+                                 'is already rigid)')
     return mat
+
+
+def angles(value, where, field):
+    """Check ``[roll, pitch, yaw]`` in radians within +-2 pi; return an array."""
+    out = vector(value, 3, where, field)
+    for i, a in enumerate(out):
+        if abs(a) > 2.0 * math.pi + 1e-9:
+            raise where.error(f'{field}[{i}]', f'{a:g} is beyond 2 pi: angles are in radians '
+                                               f'({a:g} deg = {math.radians(a):.6g} rad)')
+    return out
 
 
 # --------------------------------------------------------------------------- words
