@@ -8,4 +8,4 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 . "$root/tools/setup.sh"
 cd "$root"
 python -m pytest test -p no:cacheprovider "$@"
-bash tools/colcon_test.sh test/test_lint.py test/test_ros_*.py
+bash tools/colcon_test.sh test/test_lint.py test/ros

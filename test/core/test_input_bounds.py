@@ -15,7 +15,7 @@ from discus_ros.core.response import (MAX_FORCE_N, MAX_TORQUE_NM, ResponseModel,
                                       ResponseSimulator)
 import numpy as np
 import pytest
-from test_response import EXAMPLE
+from response_reference import EXAMPLE
 
 
 @pytest.fixture(scope='module')

@@ -14,7 +14,7 @@ from discus_ros.core.modes import solve_modes
 from discus_ros.core.yamlio import dump
 import numpy as np
 import pytest
-from test_response import EXAMPLE
+from response_reference import EXAMPLE
 
 
 @pytest.fixture(scope='module')

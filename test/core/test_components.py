@@ -8,7 +8,7 @@ from discus_ros.core.modes import count_below, solve_modes
 import numpy as np
 import pytest
 
-EXAMPLE = Path(__file__).resolve().parents[1] / 'config' / 'example_station.yaml'
+EXAMPLE = Path(__file__).resolve().parents[2] / 'config' / 'example_station.yaml'
 
 
 @pytest.fixture(scope='module')

@@ -20,7 +20,7 @@ import pytest
 from test_scene import example_data
 
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXAMPLE = os.path.join(ROOT, 'config', 'example_station.yaml')
 
 

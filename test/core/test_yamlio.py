@@ -12,7 +12,7 @@ from discus_ros.core.yamlio import dump, load_yaml, parse_yaml
 import pytest
 import yaml
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXAMPLE = os.path.join(ROOT, 'config', 'example_station.yaml')
 
 

@@ -18,7 +18,7 @@ from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes, stiffness_warnings
 import numpy as np
 import pytest
-from test_response import EXAMPLE
+from response_reference import EXAMPLE
 
 MODES = 10                     # compared: every elastic mode of the merged model (12) but 2
 

@@ -19,7 +19,7 @@ from discus_ros.core.realtime import GridIntegrator, OutputSchedule, WrenchAdmis
 from discus_ros.core.response import ResponseModel, ResponseSimulator
 import numpy as np
 import pytest
-from test_response import EXAMPLE, Reference, rel
+from response_reference import EXAMPLE, Reference, rel
 
 MS = 1000000                  # ns
 W1 = [200.0, 50.0, -30.0, 5.0, 0.0, 20.0]

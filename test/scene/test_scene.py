@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import yaml
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXAMPLE = os.path.join(ROOT, 'config', 'example_station.yaml')
 
 #: Drawing geometry for the example station (module frames: x along the module).

@@ -14,7 +14,7 @@ from discus_ros.core.errors import ModelError
 from discus_ros.core.model import load_model
 from discus_ros.core.yamlio import DEFAULT_MAX_FILE_BYTES, load_yaml, max_file_bytes, read_bytes
 import pytest
-from test_response import EXAMPLE
+from response_reference import EXAMPLE
 
 
 def test_dev_zero_is_refused_before_reading():

@@ -19,7 +19,7 @@ from discus_ros.core.model import check_memory, load_model, model_from_dict
 import pytest
 import yaml
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 BASE = {
     'format_version': 1,

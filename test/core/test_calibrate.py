@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXAMPLE = os.path.join(ROOT, 'config', 'example_station.yaml')
 TRUE = {'stiffness:Lab': 1.3, 'stiffness:Arm:ry': 0.7, 'frequency:Solar Wing:1': 1.1}
 

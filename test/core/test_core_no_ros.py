@@ -13,7 +13,7 @@ import sys
 import discus_ros.core
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 CORE_MODULES = sorted(f'discus_ros.core.{m.name}'
                       for m in pkgutil.iter_modules(discus_ros.core.__path__))
 ROS_PREFIXES = ('rclpy', 'rosidl', 'rcl_interfaces', 'geometry_msgs', 'std_msgs',
