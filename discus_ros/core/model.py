@@ -30,7 +30,7 @@ from .memory import available_memory_bytes, check_memory, estimate_memory_bytes
 from .schema import FREE_KEYS, Location, NAME_PATTERN
 from .station import (Appendage, DampingSpec, Interface, LoadPoint, Node, RigidModule,
                       Station)
-from .yamlio import load_yaml, yaml_loader
+from .yamlio import load_yaml
 
 FORMAT_VERSION = 1
 
@@ -48,9 +48,6 @@ _DAMPING_KEYS = {'ratio', 'modes'}
 
 # Relative tolerance of the triangle inequality of principal moments.
 _TRIANGLE_RTOL = 1e-4
-
-#: Old private name of :func:`~.yamlio.yaml_loader` (test_scene still imports it).
-_yaml_loader = yaml_loader
 
 __all__ = ['Appendage', 'DampingSpec', 'FORMAT_VERSION', 'Interface', 'LoadPoint',
            'NAME_PATTERN', 'Node', 'RigidModule', 'Station', 'available_memory_bytes',

@@ -201,6 +201,20 @@ class Scene:
             self._parts.append(_Part(body, local, -1 if flexible else index,
                                      index if flexible else -1, psi, prim))
 
+    def local_points(self, body):
+        """Return the points of ``body`` (of :attr:`bodies`) in its component's frame (copy)."""
+        return self._part(body).local.copy()
+
+    def is_flexible(self, body):
+        """Return whether ``body`` deforms with its appendage's modes (an elastic field)."""
+        return self._part(body).psi is not None
+
+    def _part(self, body):
+        for part in self._parts:
+            if part.body is body:
+                return part
+        raise InputError(f'not a body of this scene: {body!r}')
+
     # ---------------------------------------------------------------- motion
 
     def _motion(self, q):

@@ -13,8 +13,9 @@ import subprocess
 import sys
 
 from discus_ros.core.errors import InputError, ModelError
-from discus_ros.core.model import _yaml_loader, model_from_dict
+from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import solve_modes
+from discus_ros.core.yamlio import load_yaml
 from discus_ros.scene import marker_data, mode_vector, Scene, Spine
 import numpy as np
 import pytest
@@ -37,8 +38,7 @@ GEOMETRY = {
 
 def example_data(geometry=True):
     """Return the example station's data, with the drawing geometry if asked."""
-    with open(EXAMPLE, 'rb') as handle:
-        data = yaml.load(handle, Loader=_yaml_loader())
+    data = load_yaml(EXAMPLE)
     if geometry:
         for comp in data['modules'] + data['appendages']:
             comp['geometry'] = copy.deepcopy(GEOMETRY[comp['name']])
@@ -291,11 +291,10 @@ def wing_field(scene, mode):
     q = np.zeros(system.dof)
     q[system.components[system.component_names.index('WingA')].dofs.start + mode] = 1.0
     body = [b for b in scene.bodies if b.component == 'WingA'][0]
-    part = [p for p in scene._parts if p.body is body][0]
-    assert part.psi is not None
+    assert scene.is_flexible(body)
     # The appendage frame is turned by +90 deg about z: station = Rz(90) local.
     u = scene.displacements(q)[scene.bodies.index(body)]
-    return part.local, u @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]])
+    return scene.local_points(body), u @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]])
 
 
 def test_cubic_deflection_and_linear_twist_are_reproduced():
@@ -437,8 +436,7 @@ def test_documented_skylab_geometry_fits_the_packaged_model():
         text = handle.read()
     start = text.index('```yaml\n# key: component name') + len('```yaml\n')
     geometry = yaml.safe_load(text[start:text.index('\n```\n', start)])
-    with open(os.path.join(ROOT, 'config', 'skylab.yaml'), 'rb') as handle:
-        data = yaml.load(handle, Loader=_yaml_loader())
+    data = load_yaml(os.path.join(ROOT, 'config', 'skylab.yaml'))
     names = [c['name'] for c in data['modules'] + data['appendages']]
     assert sorted(geometry) == sorted(names)
     for comp in data['modules'] + data['appendages']:
