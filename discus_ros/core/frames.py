@@ -182,3 +182,20 @@ def small_rotation_quaternions(base, theta, left=None):
     out = np.matmul(left, q)[..., 0]
     out *= np.copysign(1.0, out[..., 3:])
     return out
+
+
+def matrix_to_rpy(rot):
+    """
+    Return fixed-axis roll, pitch, yaw (rad) of a rotation matrix: the inverse of rpy_to_matrix.
+
+    Pitch is in [-pi/2, pi/2]; at pitch +-pi/2 (gimbal lock) roll is set to 0.
+    """
+    m = np.asarray(rot, dtype=float)
+    pitch = float(np.arcsin(np.clip(-m[2, 0], -1.0, 1.0)))
+    if abs(m[2, 0]) < 1.0 - 1e-12:
+        roll = float(np.arctan2(m[2, 1], m[2, 2]))
+        yaw = float(np.arctan2(m[1, 0], m[0, 0]))
+    else:
+        roll = 0.0
+        yaw = float(np.arctan2(-m[0, 1], m[1, 1]))
+    return np.array([roll, pitch, yaw])

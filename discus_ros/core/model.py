@@ -28,18 +28,20 @@ from .frames import inertia_about_com, inertia_tensor, rigid_mass_matrix, rpy_to
 from .geometry_schema import parse_geometry
 from .memory import available_memory_bytes, check_memory, estimate_memory_bytes
 from .schema import FREE_KEYS, Location, NAME_PATTERN
-from .station import (Appendage, DampingSpec, Interface, LoadPoint, Node, RigidModule,
-                      Station)
+from .station import (Appendage, Articulation, DampingSpec, Interface, LoadPoint, Node,
+                      RigidModule, Station)
 from .yamlio import load_yaml
 
 FORMAT_VERSION = 1
 
-_TOP_KEYS = {'format_version', 'name', 'modules', 'appendages', 'load_points', 'damping'}
+_TOP_KEYS = {'format_version', 'name', 'modules', 'appendages', 'load_points', 'damping',
+             'vehicles'}
 _MODULE_KEYS = {'name', 'group', 'parent', 'mass', 'center_of_mass', 'inertia',
                 'interface', 'longitudinal_axis', 'geometry'}
 _INTERFACE_KEYS = {'position', 'rpy', 'stiffness', 'damping'}
 _APPENDAGE_KEYS = {'name', 'group', 'parent', 'mount', 'mass', 'center_of_mass', 'inertia',
-                   'modes', 'nodes', 'geometry', 'beam', 'longitudinal_axis'}
+                   'modes', 'nodes', 'geometry', 'beam', 'longitudinal_axis', 'articulation'}
+_ARTICULATION_KEYS = {'axis', 'angle'}
 _MOUNT_KEYS = {'position', 'rpy'}
 _MODES_KEYS = {'frequencies_hz', 'modal_masses', 'participation', 'labels', 'damping_ratios'}
 _NODE_KEYS = {'name', 'position', 'shapes'}
@@ -49,7 +51,7 @@ _DAMPING_KEYS = {'ratio', 'modes'}
 # Relative tolerance of the triangle inequality of principal moments.
 _TRIANGLE_RTOL = 1e-4
 
-__all__ = ['Appendage', 'DampingSpec', 'FORMAT_VERSION', 'Interface', 'LoadPoint',
+__all__ = ['Appendage', 'Articulation', 'DampingSpec', 'FORMAT_VERSION', 'Interface', 'LoadPoint',
            'NAME_PATTERN', 'Node', 'RigidModule', 'Station', 'available_memory_bytes',
            'check_memory', 'estimate_memory_bytes', 'load_model', 'model_from_dict']
 
@@ -88,12 +90,14 @@ def _pose(data, ctx, prefix):
 
 # --------------------------------------------------------------------------- components
 
-def _parse_module(data, ctx):
+def _parse_module(data, ctx, kind='module'):
     if not isinstance(data, dict):
         raise ctx.error(None, f'expected a mapping, got {schema.kind(data)}')
     name = schema.name(data.get('name'), ctx)
-    ctx = ctx.sub(f"module '{name}'")
+    ctx = ctx.sub(f"{kind} '{name}'")
     _check_keys(data, _MODULE_KEYS, ('name', 'mass', 'center_of_mass', 'inertia'), ctx)
+    if kind == 'vehicle' and data.get('parent') is None:
+        raise ctx.error('parent', 'missing (a vehicle docks at a port of a module)')
     group = schema.text(data['group'], ctx, 'group') if 'group' in data else name
     mass, com, inertia = _mass_properties(data, ctx)
     parent = interface = None
@@ -190,13 +194,25 @@ def _parse_appendage(data, ctx):
     if data.get('nodes') is not None and not isinstance(data['nodes'], list):
         raise ctx.error('nodes', 'expected a list')
 
+    articulation = None
+    if data.get('articulation') is not None:
+        art = data['articulation']
+        _check_keys(art, _ARTICULATION_KEYS, ('axis',), ctx, 'articulation.')
+        axis = schema.vector(art['axis'], 3, ctx, 'articulation.axis')
+        norm = float(np.linalg.norm(axis))
+        if abs(norm - 1.0) > 1e-6:
+            raise ctx.error('articulation.axis', f'must be a unit vector, got length {norm:.6g}')
+        angle = schema.angles([art.get('angle', 0.0), 0.0, 0.0], ctx, 'articulation.angle')[0]
+        articulation = Articulation(axis / norm, float(angle))
+
     return Appendage(name=name, group=group, parent=parent, mount_position=pos, mount_rpy=rpy,
                      mount_rotation=rot, mass=mass, center_of_mass=com, inertia=inertia,
                      frequencies_hz=freqs, modal_masses=mu, participation=part, labels=labels,
                      damping_ratios=zeta, nodes=tuple(nodes),
                      geometry=parse_geometry(data.get('geometry'), ctx),
                      longitudinal_axis=schema.axis(data.get('longitudinal_axis'), ctx,
-                                                   'longitudinal_axis'))
+                                                   'longitudinal_axis'),
+                     articulation=articulation)
 
 
 def _parse_load_point(data, ctx):
@@ -282,10 +298,12 @@ def model_from_dict(data, source='<dict>'):
     load_points = [_parse_load_point(p, ctx.sub(f'load_points[{i}]'))
                    for i, p in enumerate(items('load_points'))]
     damping = _parse_damping(data.get('damping'), ctx)
+    vehicles = [_parse_module(v, ctx.sub(f'vehicles[{i}]'), 'vehicle')
+                for i, v in enumerate(items('vehicles'))]
 
     names = {}
     for kind, comps in (('module', modules), ('appendage', appendages),
-                        ('load point', load_points)):
+                        ('load point', load_points), ('vehicle', vehicles)):
         for comp in comps:
             if comp.name in names:
                 raise ctx.sub(f"{kind} '{comp.name}'").error(
@@ -301,9 +319,13 @@ def model_from_dict(data, source='<dict>'):
                                    f'found {len(primaries)}: {found}')
     primary = primaries[0]
     by_name = {m.name: m for m in modules}
+    vehicle_names = {v.name for v in vehicles}
     for comp, kind in [(m, 'module') for m in modules if m.parent] + \
                       [(a, 'appendage') for a in appendages] + \
-                      [(p, 'load point') for p in load_points]:
+                      [(p, 'load point') for p in load_points] + \
+                      [(v, 'vehicle') for v in vehicles]:
+        if kind == 'load point' and comp.parent in vehicle_names:
+            continue        # a thruster or port of a vehicle: a wrench frame once docked
         if comp.parent not in by_name:
             hint = ' (parents must be rigid modules)' if comp.parent in names else ''
             raise ctx.sub(f"{kind} '{comp.name}'").error(
@@ -313,8 +335,11 @@ def model_from_dict(data, source='<dict>'):
 
     ordered = [primary] + [m for m in modules if m is not primary]
     return Station(name=name, modules=tuple(ordered), appendages=tuple(appendages),
-                   load_points=tuple(load_points), damping=damping, source=source,
-                   raw=copy.deepcopy(data))
+                   load_points=tuple(p for p in load_points if p.parent in by_name),
+                   damping=damping, source=source, raw=copy.deepcopy(data),
+                   vehicles=tuple(vehicles),
+                   vehicle_load_points=tuple(p for p in load_points
+                                             if p.parent in vehicle_names))
 
 
 def load_model(path):

@@ -438,6 +438,30 @@ class ResponseSimulator:
                 return f'{name} beyond {STATE_LIMIT:g}'
         return None
 
+    def modal_coordinates(self):
+        """Return (x, v): modal displacements and velocities in the basis order (copies)."""
+        return self._x.copy(), self._v.copy()
+
+    def reconfigure(self, model, x, v):
+        """
+        Continue on another model (a new configuration) from the modal state ``(x, v)``.
+
+        The time is kept; the held input is cleared (the caller sets the wrenches acting
+        in the new configuration). :func:`discus_ros.core.configuration.carry_state`
+        gives ``(x, v)`` from the physical state.
+        """
+        x = np.asarray(x, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if x.shape != (model.n_modal,) or v.shape != (model.n_modal,):
+            raise InputError(f'reconfigure: expected {model.n_modal} modal coordinates, got '
+                             f'{x.shape} and {v.shape}')
+        self.model = model
+        self._steps = StepCache(model.omega_rad_s, model.damping)
+        self._n = model.n_modal
+        self._feed = np.zeros(model.input_maps.shape[1])
+        self._x, self._v = x.copy(), v.copy()
+        self._out = None
+
     def coordinates(self, drift=False):
         """
         Return the paper's generalised coordinates q = Phi x of the retained modes (n,).

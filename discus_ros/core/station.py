@@ -55,6 +55,20 @@ class RigidModule:
 
 
 @dataclass(frozen=True)
+class Articulation:
+    """
+    A drive of an appendage: rigid rotation about ``axis`` through the mount point.
+
+    ``axis`` is a unit vector in the mount frame; ``angle`` (rad) the angle at
+    the start (the appendage frame is the mount frame turned by ``angle`` about
+    ``axis``). See :mod:`discus_ros.core.configuration`.
+    """
+
+    axis: np.ndarray
+    angle: float = 0.0
+
+
+@dataclass(frozen=True)
 class Node:
     """Recovery node of an appendage: position and per-mode shapes [t(3), r(3)]."""
 
@@ -84,6 +98,7 @@ class Appendage:
     nodes: tuple = ()
     geometry: Optional[dict] = None
     longitudinal_axis: Optional[int] = None
+    articulation: Optional[Articulation] = None
 
     @property
     def mode_count(self):
@@ -128,6 +143,10 @@ class Station:
     ``modules[0]`` is the primary module; the other modules follow in file
     order, then the appendages in file order. This is the order of the
     generalised coordinates (see :mod:`discus_ros.core.assembly`).
+    ``vehicles`` are modules that are not attached (they dock during a run:
+    :mod:`discus_ros.core.configuration` puts a docked one after the modules);
+    ``vehicle_load_points`` are the load points on them (wrench frames once
+    docked).
     """
 
     name: str
@@ -137,6 +156,8 @@ class Station:
     damping: DampingSpec = field(default_factory=DampingSpec)
     source: str = '<dict>'
     raw: dict = field(default_factory=dict, repr=False, compare=False)
+    vehicles: tuple = ()
+    vehicle_load_points: tuple = ()
 
     @property
     def primary(self):
