@@ -77,7 +77,7 @@ class Configuration:
     angles: tuple = ()
 
     def angle(self, appendage):
-        """Look up the angle (rad) of an articulated appendage, by name."""
+        """Look up the articulation of an appendage, by name: its angle in rad."""
         for name, value in self.angles:
             if name == appendage:
                 return value
