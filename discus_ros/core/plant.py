@@ -307,7 +307,11 @@ class Plant:
 
     @property
     def damping_ratios(self):
-        r"""Return :math:`d_m / (2\omega_m)` (0 for the zero-frequency modes)."""
+        r"""
+        Return :math:`d_m / (2\omega_m)` (0 for the zero-frequency modes).
+
+        The modal ratio plus the projected component damping, when there is any.
+        """
         with np.errstate(divide='ignore', invalid='ignore'):
             return np.where(self.omega_rad_s > 0.0,
                             self.damping / (2.0 * np.maximum(self.omega_rad_s, 1e-300)), 0.0)
@@ -528,7 +532,11 @@ def plant(model, inputs, outputs, max_modes=None, max_frequency_hz=None, damping
     frame_cols = []
     input_names = []
     for frame, comps in in_specs:
-        index = rm.frame_index(frame)
+        index = rm.frames.wrench_index(frame)
+        if index is None:
+            raise InputError(f'input {frame!r}: unknown frame (frames: '
+                             + ', '.join(rm.frame_names) + '; components after the frame: '
+                             + ','.join(WRENCH_COMPONENTS) + ')')
         for c in comps:
             frame_cols.append((index, c))
             input_names.append(f'{frame}.{WRENCH_COMPONENTS[c]}')

@@ -194,3 +194,279 @@ def test_static_correction_gives_the_low_frequency_loads_of_the_full_model(stati
     # Mode displacement: the static part of 15 truncated modes is missing.
     assert errors[False] > 0.1
     assert pair_errors(full.frequency_response(freqs).response, want) < 1e-8
+
+
+# ---------------------------------------------------------------------------- time domain
+
+def rotation_vector(nominal, quaternion):
+    """Return theta (..., 3) with quaternion = nominal * q(theta) (the inverse of the pose map)."""
+    x, y, z, w = np.moveaxis(np.asarray(nominal, dtype=float), -1, 0)
+    conj = np.stack([-x, -y, -z, w], axis=-1)
+    rel_q = (quaternion_left_matrices(conj.reshape(-1, 4))
+             @ np.asarray(quaternion).reshape(-1, 4, 1))[..., 0]
+    rel_q *= np.sign(rel_q[:, 3:])
+    v = rel_q[:, :3]
+    s = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(s, rel_q[:, 3])
+    return v * np.where(s > 0, angle / np.maximum(s, 1e-300), 2.0)[:, None]
+
+
+def small_motions(model, positions, quaternions):
+    """Return (P, 6) small motions of the pose frames from positions and quaternions."""
+    return np.hstack([positions - model.nominal_positions,
+                      rotation_vector(model.nominal_quaternions, quaternions)])
+
+
+def test_step_response_equals_discus_simulate(station, capsys):
+    from discus_ros.cli import main as cli_main
+    wrench = [120.0, -40.0, 60.0, 15.0, -25.0, 30.0]
+    duration = 3.0
+    argv = ['simulate', EXAMPLE, '--wrench', 'docking_port=' + ','.join(map(str, wrench)),
+            '--duration', str(duration), '--dt', '0.01', '--damping', '0.02', '--json']
+    assert cli_main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    model = ResponseModel(station, damping_ratio=0.02)
+    children, frames = model.interface_names, model.pose_names
+    loads = [f'load:{c}' for c in children]
+    poses = [f'pose:{f}' for f in frames]
+    times = np.linspace(0.0, duration, 301)
+    u = np.tile(wrench, (len(times), 1))
+    want_loads = np.array([doc['interface_loads'][c]['force'] + doc['interface_loads'][c]['torque']
+                           for c in children])
+    pos = np.array([doc['poses'][f]['position'] for f in frames])
+    quat = np.array([doc['poses'][f]['orientation'] for f in frames])
+    relative = small_motions(model, pos, quat)                      # relative to the primary
+    rigid = np.concatenate([doc['rigid_body']['position'], rotation_vector(
+        [0, 0, 0, 1], doc['rigid_body']['orientation'])[0]])        # the primary's motion
+    # Inertial small motion: the pose composed (to first order) with the primary's motion.
+    inertial = relative.copy()
+    inertial[:, :3] += rigid[:3] + np.cross(rigid[3:], model.nominal_positions)
+    inertial[:, 3:] += np.einsum('pji,j->pi', model.nominal_rotations, rigid[3:])
+    for rigid_body, want_poses in ((True, inertial), (False, relative)):
+        p = plant(station, ['docking_port'], loads + poses, damping_ratio=0.02,
+                  rigid_body=rigid_body)
+        _, y, _ = scipy.signal.lsim((p.A, p.B, p.C, p.D), u, times)
+        got = y[-1]
+        n = 6 * len(children)
+        assert rel(got[:n].reshape(-1, 6), want_loads) < 1e-8
+        assert rel(got[n:].reshape(-1, 6), want_poses) < 1e-8
+        control = pytest.importorskip('control')
+        resp = control.forced_response(p.to_control(), times, u.T)
+        assert rel(resp.outputs[:, -1], got) < 1e-9
+
+
+def test_discrete_plant_equals_the_integrator_step_by_step(station):
+    model = ResponseModel(station, damping_ratio=0.01, max_modes=8, recovery_dtype=np.float64)
+    children = model.interface_names
+    outputs = [f'load:{c}' for c in children] + [f'pose:{f}' for f in model.pose_names]
+    dt = 0.02
+    flex = plant(model, ['Core', 'WingA/tip'], outputs, rigid_body=False, dt=dt)
+    full = plant(model, ['Core', 'WingA/tip'], outputs[:len(children)], dt=dt)
+    assert flex.dt == full.dt == dt
+    sim = ResponseSimulator(model)
+    rng = np.random.default_rng(5)
+    x_flex = np.zeros(flex.A.shape[0])
+    x_full = np.zeros(full.A.shape[0])
+    n0, k = model.rigid_body_modes, model.mode_count
+    worst = 0.0
+    for _ in range(200):
+        u = rng.normal(size=12) * np.array([100, 100, 100, 50, 50, 50, 5, 5, 5, 1, 1, 1])
+        sim.step(dt, {'Core': u[:6], 'WingA/tip': u[6:]})
+        x_flex = flex.A @ x_flex + flex.B @ u
+        x_full = full.A @ x_full + full.B @ u
+        # The simulator's outputs after a step are those with the step's wrench still held.
+        z = flex.C @ x_flex + flex.D @ u
+        loads = sim.interface_load_array()
+        relative = small_motions(model, *sim.pose_arrays())
+        s = sim.modal_state
+        y_modal = np.concatenate([s[:n0], s[2 * n0:2 * n0 + k]])
+        v_modal = np.concatenate([s[n0:2 * n0], s[2 * n0 + k:]])
+        assert rel(x_full[0::2], y_modal) < 1e-11
+        assert rel(x_full[1::2], v_modal) < 1e-11
+        assert rel(x_flex[0::2], y_modal[6:]) < 1e-11
+        n = 6 * len(children)
+        worst = max(worst, rel(z[:n].reshape(-1, 6), loads),
+                    rel(full.C @ x_full + full.D @ u, loads.ravel()),
+                    rel(z[n:].reshape(-1, 6), relative))
+    assert worst < 1e-10
+
+
+def test_discretise_equals_python_control_zero_order_hold(station):
+    control = pytest.importorskip('control')
+    p = plant(station, INPUTS, ['load:Lab', 'pose:WingA/tip'], damping_ratio=0.01)
+    for dt in (0.001, 0.05, 1.0):
+        mine = p.discretise(dt)
+        theirs = control.c2d(p.to_control(), dt, method='zoh')
+        assert rel(mine.A, theirs.A) < 1e-11
+        assert rel(mine.B, theirs.B) < 1e-11
+        assert np.array_equal(mine.C, theirs.C) and np.array_equal(mine.D, theirs.D)
+    # The discrete frequency response against python-control's.
+    d = p.discretise(0.05)
+    freqs = np.array([0.01, 0.2, 0.5, 1.6, 4.0])
+    ours = d.frequency_response(freqs).response
+    resp = control.frequency_response(d.to_control(), 2 * np.pi * freqs)
+    theirs = np.moveaxis(resp.complex.reshape(len(d.output_names), len(d.input_names), -1),
+                         -1, 0)
+    assert rel(ours, theirs) < 1e-9
+
+
+def test_to_control_names_and_frequency_response(station):
+    control = pytest.importorskip('control')
+    p = plant(station, ['Core:mx,my', 'WingA/tip:fz'], ['load:Lab:fx,mz', 'velocity:Arm:wx'],
+              max_modes=4)
+    sys_c = p.to_control()
+    assert isinstance(sys_c, control.StateSpace) and sys_c.isctime()
+    assert sys_c.input_labels == ['Core_mx', 'Core_my', 'WingA/tip_fz']
+    assert sys_c.output_labels == ['load:Lab_fx', 'load:Lab_mz', 'velocity:Arm_wx']
+    assert sys_c.state_labels[:2] == ['q_rigid1', 'qd_rigid1']
+    assert sys_c.state_labels[12:] == ['q1', 'qd1', 'q2', 'qd2', 'q3', 'qd3', 'q4', 'qd4']
+    freqs = np.array([0.02, 0.5, 0.52, 3.0])
+    resp = control.frequency_response(sys_c, 2 * np.pi * freqs)
+    theirs = np.moveaxis(resp.complex.reshape(3, 3, -1), -1, 0)
+    assert rel(p.frequency_response(freqs).response, theirs) < 1e-9
+
+
+# ---------------------------------------------------------------------------- closed forms
+
+def station_inertia(st):
+    """Return (mass, centre of mass, inertia about it) of the whole station, primary axes."""
+    bodies = {c.name for c in st.modules + st.appendages}
+    m6 = rigid_mass_about(st, (np.eye(3), np.zeros(3)), bodies)
+    mass = m6[0, 0]
+    com = np.array([m6[5, 1], m6[3, 2], m6[4, 0]]) / mass          # M6[3:, :3] = m [c]x
+    return mass, com, inertia_about_com(mass, com, m6[3:, 3:])
+
+
+def test_low_frequency_loads_are_the_outboard_inertial_loads(station):
+    # A force at a module (Lab, off the centre of mass): at low frequency the station moves as
+    # a rigid body, a0 = M6^-1 T^T w about the primary origin, and every interface carries the
+    # inertia of what is outboard of it, M6_sub (T_child a0), less the force itself where it
+    # acts outboard (on the Lab's own interface).
+    poses = nominal_poses(station)
+    bodies = {c.name for c in station.modules + station.appendages}
+    m6 = rigid_mass_about(station, (np.eye(3), np.zeros(3)), bodies)
+    children = [m.name for m in station.modules[1:]] + [a.name for a in station.appendages]
+    w = np.array([300.0, -120.0, 80.0, 0.0, 0.0, 0.0])
+    r_lab, p_lab = poses['Lab']
+    a0 = np.linalg.solve(m6, motion_transform(r_lab, p_lab).T @ w)
+    expected = []
+    for c in children:
+        r, p = poses[c]
+        load = rigid_mass_about(station, (r, p), subtree(station, c)) @ (motion_transform(r, p)
+                                                                         @ a0)
+        if 'Lab' in subtree(station, c):
+            load -= motion_transform(r.T @ r_lab, r.T @ (p_lab - p)).T @ w
+        expected.append(load)
+    expected = np.concatenate(expected)
+    f = 1e-5 * 0.5                    # Hz, 1e-5 of the first mode
+    for max_modes in (None, 3):
+        for rigid_body in (True, False):
+            p = plant(station, ['Lab:fx,fy,fz'], [f'load:{c}' for c in children],
+                      max_modes=max_modes, rigid_body=rigid_body)
+            got = p.frequency_response([f]).response[0] @ w[:3]
+            assert rel(got, expected) < 1e-7, (max_modes, rigid_body)
+            # At 0 Hz itself the flex-only plant is finite: D carries the rigid-body inertia.
+            if not rigid_body:
+                assert rel(p.frequency_response([0.0]).response[0] @ w[:3], expected) < 1e-8
+
+
+def test_low_frequency_attitude_is_the_rigid_body_attitude(station):
+    # A torque at the primary: alpha = I_c^-1 tau about the centre of mass, so every frame
+    # turns by -alpha / omega^2 (its own axes) and its origin moves by -(alpha x (p - c)) / w^2.
+    mass, com, inertia = station_inertia(station)
+    tau = np.array([20.0, -50.0, 35.0])
+    alpha = np.linalg.solve(inertia, tau)
+    poses = nominal_poses(station)
+    frames = ['Core', 'Lab', 'Arm', 'WingA']
+    p = plant(station, ['Core:mx,my,mz'], [f'pose:{f}' for f in frames])
+    flex = plant(station, ['Core:mx,my,mz'], [f'pose:{f}' for f in frames], rigid_body=False)
+    for f in (1e-4, 1e-3):
+        w = 2 * np.pi * f
+        got = (p.frequency_response([f]).response[0] @ tau).reshape(-1, 6)
+        for frame, g in zip(frames, got):
+            r, pos = poses[frame]
+            want = -np.concatenate([np.cross(alpha, pos - com), r.T @ alpha]) / w ** 2
+            assert rel(g.real, want) < 1e-6 and np.max(np.abs(g.imag)) < 1e-6 * np.max(
+                np.abs(want)), frame
+        # Flex-only: the relative poses tend to the static (inertia-relief) deformation.
+        low = flex.frequency_response([f, f / 10]).response @ tau
+        assert rel(low[0], low[1]) < 1e-5
+        assert np.max(np.abs(low[0])) < 1e-6 * np.max(np.abs(got))
+
+
+# ---------------------------------------------------------------------------- signals, errors
+
+def test_names_and_modal_form(station):
+    outputs = ['load:Lab', 'pose:Arm:rx,ry', 'velocity:WingA/tip:vz',
+               'acceleration:Lab:ax,alpha_z']
+    p = plant(station, ['Core', 'WingA/tip:fz'], outputs, max_modes=5, damping_ratio=0.03, component_damping=False)
+    assert p.input_names == ('Core.fx', 'Core.fy', 'Core.fz', 'Core.mx', 'Core.my', 'Core.mz',
+                             'WingA/tip.fz')
+    assert p.output_names == ('load:Lab.fx', 'load:Lab.fy', 'load:Lab.fz', 'load:Lab.mx',
+                              'load:Lab.my', 'load:Lab.mz', 'pose:Arm.rx', 'pose:Arm.ry',
+                              'velocity:WingA/tip.vz', 'acceleration:Lab.ax',
+                              'acceleration:Lab.alpha_z')
+    assert p.state_names[:2] == ('q_rigid1', 'qd_rigid1')
+    assert p.state_names[12:14] == ('q1', 'qd1') and len(p.state_names) == 2 * (6 + 5)
+    assert p.mode_names[6] == 'mode1'
+    assert p.mode_descriptions[6].startswith('mode 1, 0.5') and 'Solar Wing' in \
+        p.mode_descriptions[6]
+    assert np.allclose(p.damping_ratios[6:], 0.03) and np.all(p.damping_ratios[:6] == 0)
+    assert np.all(p.frequencies_hz[:6] == 0) and np.all(np.diff(p.frequencies_hz[6:]) >= 0)
+    # A is block diagonal per mode: [[0, 1], [-omega^2, -d]]; C is the modal maps interleaved.
+    blocks = np.array([p.A[2 * m:2 * m + 2, 2 * m:2 * m + 2] for m in range(p.mode_count)])
+    assert np.allclose(blocks[:, 1, 0], -p.omega_rad_s ** 2)
+    assert np.count_nonzero(p.A) == np.count_nonzero(blocks)
+    assert np.array_equal(p.B[1::2], p.modal_input) and not p.B[0::2].any()
+    assert np.array_equal(p.C[:, 0::2], p.modal_output_displacement)
+    assert np.array_equal(p.C[:, 1::2], p.modal_output_velocity)
+    assert set(OUTPUT_KINDS) == {'load', 'pose', 'velocity', 'acceleration'}
+    flex = plant(station, ['Core'], ['load:Lab'], rigid_body=False)
+    assert flex.rigid_body_modes == 0 and flex.state_names[:2] == ('q1', 'qd1')
+    assert not flex.inertial_poses and p.inertial_poses
+
+
+@pytest.mark.parametrize('inputs, outputs, options, match', [
+    (['Nowhere'], ['load:Lab'], {}, 'unknown frame'),
+    (['Core:fq'], ['load:Lab'], {}, "input 'Core:fq': unknown frame"),
+    (['Core'], ['load:Core'], {}, 'unknown interface child'),
+    (['Core'], ['pose:Nowhere'], {}, 'unknown pose frame'),
+    (['Core'], ['speed:Lab'], {}, "unknown kind 'speed'"),
+    (['Core'], ['Lab'], {}, 'expected KIND:NAME'),
+    (['Core'], ['load:Lab:fx,fx'], {}, 'given twice'),
+    (['Core', 'Core:fx'], ['load:Lab'], {}, "input 'Core.fx' given twice"),
+    ([], ['load:Lab'], {}, 'no inputs'),
+    (['Core'], [], {}, 'no outputs'),
+    (['Core'], ['load:Lab'], {'dt': 0.0}, 'sample time'),
+    (['Core'], ['load:Lab'], {'dt': float('nan')}, 'sample time'),
+    (['Core'], ['load:Lab'], {'damping_ratio': -0.1}, 'damping ratio'),
+    (['Core'], ['load:Lab'], {'pose_reference': 'inertial'}, 'pose reference'),
+], ids=['frame', 'component', 'child', 'pose-frame', 'kind', 'no-kind', 'twice-component',
+        'twice-input', 'no-inputs', 'no-outputs', 'dt-zero', 'dt-nan', 'damping',
+        'reference'])
+def test_bad_signals_and_options(station, inputs, outputs, options, match):
+    with pytest.raises(InputError, match=match):
+        plant(station, inputs, outputs, **options)
+
+
+def test_model_options_are_refused_with_a_response_model(station):
+    model = ResponseModel(station, max_modes=4)
+    with pytest.raises(InputError, match='max_modes'):
+        plant(model, ['Core'], ['load:Lab'], max_modes=3)
+    assert plant(model, ['Core'], ['load:Lab']).mode_count == 6 + 4
+
+
+def test_parse_specs():
+    assert parse_input('WingA/tip') == ('WingA/tip', tuple(range(6)))
+    assert parse_input('Core:mz,fx') == ('Core', (5, 0))
+    assert parse_input(('Core', ['mx', 2])) == ('Core', (3, 2))
+    assert parse_output('pose:WingA/tip:rx') == ('pose', 'WingA/tip', (3,))
+    assert parse_output('acceleration:Lab:alpha_z') == ('acceleration', 'Lab', (5,))
+    assert parse_output(('load', 'Lab', None)) == ('load', 'Lab', tuple(range(6)))
+
+
+def test_plant_imports_no_ros():
+    code = ('import sys; import discus_ros.core.plant; '
+            "assert 'rclpy' not in sys.modules and 'control' not in sys.modules and "
+            "'matplotlib' not in sys.modules")
+    subprocess.run([sys.executable, '-c', code], check=True, cwd=ROOT, env=dict(os.environ))
