@@ -399,7 +399,8 @@ def test_low_frequency_attitude_is_the_rigid_body_attitude(station):
 def test_names_and_modal_form(station):
     outputs = ['load:Lab', 'pose:Arm:rx,ry', 'velocity:WingA/tip:vz',
                'acceleration:Lab:ax,alpha_z']
-    p = plant(station, ['Core', 'WingA/tip:fz'], outputs, max_modes=5, damping_ratio=0.03, component_damping=False)
+    p = plant(station, ['Core', 'WingA/tip:fz'], outputs, max_modes=5, damping_ratio=0.03,
+              component_damping=False)
     assert p.input_names == ('Core.fx', 'Core.fy', 'Core.fz', 'Core.mx', 'Core.my', 'Core.mz',
                              'WingA/tip.fz')
     assert p.output_names == ('load:Lab.fx', 'load:Lab.fy', 'load:Lab.fz', 'load:Lab.mx',
