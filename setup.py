@@ -27,7 +27,7 @@ setup(
     packages=find_packages(exclude=['test', 'test.*']),
     data_files=data_files,
     install_requires=['setuptools'],
-    extras_require={'plot': ['matplotlib'], 'fe': ['pyyeti']},
+    extras_require={'plot': ['matplotlib'], 'fe': ['pyyeti'], 'control': ['control']},
     zip_safe=True,
     maintainer='discus_ros developers',
     maintainer_email='discus-ros@example.com',
