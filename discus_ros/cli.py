@@ -23,6 +23,9 @@ COMMANDS = {
     'calibrate': ('discus_ros.commands.calibrate', 'fit model parameters to target frequencies'),
     'run': ('discus_ros.commands.run', 'run a node, as ros2 run discus_ros NODE would'),
     'launch': ('discus_ros.commands.launch', 'start both nodes with config/discus.yaml'),
+    'import': ('discus_ros.commands.import_fe',
+               'an appendage entry from an FE model (matrices or NASTRAN OP4)'),
+    'check': ('discus_ros.commands.check', 'model checks of an FE component or a model file'),
     'demo': ('discus_ros.commands.demo', 'both nodes on Skylab: modes, a docking impulse, loads'),
 }
 

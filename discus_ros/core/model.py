@@ -40,7 +40,8 @@ _MODULE_KEYS = {'name', 'group', 'parent', 'mass', 'center_of_mass', 'inertia',
                 'interface', 'longitudinal_axis', 'geometry'}
 _INTERFACE_KEYS = {'position', 'rpy', 'stiffness', 'damping'}
 _APPENDAGE_KEYS = {'name', 'group', 'parent', 'mount', 'mass', 'center_of_mass', 'inertia',
-                   'modes', 'nodes', 'geometry', 'beam', 'longitudinal_axis', 'articulation'}
+                   'modes', 'nodes', 'geometry', 'beam', 'longitudinal_axis', 'articulation',
+                   'fe'}
 _ARTICULATION_KEYS = {'axis', 'angle'}
 _MOUNT_KEYS = {'position', 'rpy'}
 _MODES_KEYS = {'frequencies_hz', 'modal_masses', 'participation', 'labels', 'damping_ratios'}
@@ -127,6 +128,10 @@ def _parse_appendage(data, ctx):
         raise ctx.error(None, f'expected a mapping, got {schema.kind(data)}')
     name = schema.name(data.get('name'), ctx)
     ctx = ctx.sub(f"appendage '{name}'")
+    if 'fe' in data:
+        # A finite-element source (docs/fe-import.md), read relative to the model file.
+        from ..fe.appendage import expand_fe
+        data = expand_fe(data, ctx)
     if 'beam' in data:
         # A beam idealisation: the package computes mass properties and cantilever modes.
         from .beam import expand_beam
