@@ -19,6 +19,8 @@ from discus_ros.core.errors import DiscusError
 COMMANDS = {
     'modes': ('discus_ros.commands.modes', 'free-free modes of a station (table or JSON)'),
     'simulate': ('discus_ros.commands.simulate', 'forced response to constant wrenches'),
+    'plant': ('discus_ros.commands.plant', 'the flexible plant (A, B, C, D) for control design'),
+    'bode': ('discus_ros.commands.bode', 'Bode plot of the plant, the modes marked by name'),
     'plot': ('discus_ros.commands.plot', 'mode-shape, spectrum and energy pictures'),
     'calibrate': ('discus_ros.commands.calibrate', 'fit model parameters to target frequencies'),
     'run': ('discus_ros.commands.run', 'run a node, as ros2 run discus_ros NODE would'),
