@@ -60,7 +60,7 @@ def add_arguments(parser):
     add_plant_options(parser)
     parser.add_argument('--discrete', metavar='DT',
                         help='export the exact zero-order-hold discrete plant of sample time '
-                             'DT (s), the integrator\'s own')
+                             "DT (s), the integrator's own")
     parser.add_argument('-o', '--output-file', required=True, metavar='FILE',
                         help='output file: .npz, .mat (MATLAB) or .json')
 
