@@ -224,7 +224,7 @@ def write_csv(response, path):
     try:
         with open(path, 'w') as fh:
             fh.write(','.join(cols) + '\n')
-            np.savetxt(fh, np.column_stack(data), fmt='%.10g', delimiter=',')
+            np.savetxt(fh, np.column_stack(data), fmt='%.12g', delimiter=',')
     except OSError as exc:
         raise InputError(f'{path}: cannot write: {exc.strerror or exc}') from None
 
