@@ -172,8 +172,8 @@ def run(args):
     model = load_component(spec)
     report = component_checks(model)
     text = report_text(report, args.json)
-    print(text, file=sys.stdout if args.output else sys.stderr)
     if not report['passed'] and not args.accept_failed_checks:
+        print(text, file=sys.stderr)
         main = spec.get('file') or spec.get('stiffness')
         raise ModelError('component check failed: ' + '; '.join(report['failures']) +
                          ' (nothing written; --accept-failed-checks writes it anyway)', main)
@@ -195,7 +195,8 @@ def run(args):
                 fh.write(header + body)
         except OSError as exc:
             raise ModelError(f'cannot write: {exc.strerror or exc}', args.output) from None
-        print(f'\nwrote {args.output}')
+        print(text + f'\n\nwrote {args.output}')
     else:
+        print(text, file=sys.stderr)
         sys.stdout.write(header + body)
     return 0

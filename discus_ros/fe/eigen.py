@@ -108,19 +108,20 @@ def clamped_modes(kff, mff, count=None, max_frequency_hz=None, source=None, dof_
                          'not restrain the component (rigid-body or mechanism eigenvalue in the '
                          'clamped problem)', source)
     if not isinstance(pivots, str):
-        neg = np.nonzero(pivots < 0.0)[0]
         diag = np.abs(kff.diagonal())
         ratio = diag / np.maximum(np.abs(pivots), 1e-300)
         worst = int(np.argmax(ratio))
-        if neg.size:
-            raise ModelError(f'the clamped stiffness has {neg.size} negative eigenvalue'
-                             f'{"s" if neg.size > 1 else ""} (negative pivot at '
-                             f'{dof_name(int(neg[0]))}): not positive definite', source)
+        # A pivot lost in rounding is a zero eigenvalue (whatever its sign), not a negative one.
         if ratio[worst] > MAX_PIVOT_RATIO:
             raise ModelError(f'the clamped stiffness is singular (pivot ratio '
                              f'{ratio[worst]:.3g} at {dof_name(worst)}): the boundary does not '
                              'restrain the component (rigid-body or mechanism eigenvalue in '
                              'the clamped problem)', source)
+        neg = np.nonzero(pivots < 0.0)[0]
+        if neg.size:
+            raise ModelError(f'the clamped stiffness has {neg.size} negative eigenvalue'
+                             f'{"s" if neg.size > 1 else ""} (negative pivot at '
+                             f'{dof_name(int(neg[0]))}): not positive definite', source)
     lam_max = None if max_frequency_hz is None else (2.0 * np.pi * max_frequency_hz) ** 2
     if n <= DENSE_MAX:
         lam, phi = _dense(kff, mff)

@@ -43,6 +43,8 @@ class UnitSystem:
     name: str
     length_m: float
     mass_kg: float
+    length_name: str
+    mass_name: str
     force_name: str
 
     @property
@@ -51,9 +53,9 @@ class UnitSystem:
         return self.mass_kg * self.length_m
 
     def describe(self):
-        """Return e.g. ``'mm-kg-s (length mm = 0.001 m, mass kg, force mN = 0.001 N)'``."""
-        length, mass, _ = self.name.split('-')
-        return (f'{self.name} (length {length} = {self.length_m:g} m, mass {mass} = '
+        """Return e.g. ``'mm-kg-s (length mm = 0.001 m, mass kg = 1 kg, force mN = ...)'``."""
+        return (f'{self.name} (length {self.length_name} = {self.length_m:g} m, mass '
+                f'{self.mass_name} = '
                 f'{self.mass_kg:g} kg, force {self.force_name} = {self.force_n:g} N)')
 
     def dof_scale(self, kinds):
@@ -69,10 +71,10 @@ class UnitSystem:
 
 #: The unit systems ``--units`` accepts (aliases point to the same system).
 UNITS = {
-    'SI': UnitSystem('m-kg-s', 1.0, 1.0, 'N'),
-    'mm-kg-s': UnitSystem('mm-kg-s', 1e-3, 1.0, 'mN'),
-    'mm-t-s': UnitSystem('mm-t-s', 1e-3, 1e3, 'N'),
-    'in-lbf-s': UnitSystem('in-lbf_s2/in-s', INCH_M, LBF_N / INCH_M, 'lbf'),
+    'SI': UnitSystem('SI', 1.0, 1.0, 'm', 'kg', 'N'),
+    'mm-kg-s': UnitSystem('mm-kg-s', 1e-3, 1.0, 'mm', 'kg', 'mN'),
+    'mm-t-s': UnitSystem('tonne-mm-s', 1e-3, 1e3, 'mm', 'tonne', 'N'),
+    'in-lbf-s': UnitSystem('in-lbf-s', INCH_M, LBF_N / INCH_M, 'in', 'lbf s^2/in', 'lbf'),
 }
 _ALIASES = {'si': 'SI', 'm-kg-s': 'SI', 'mm-kg-s': 'mm-kg-s', 'tonne-mm-s': 'mm-t-s',
             'mm-t-s': 'mm-t-s', 't-mm-s': 'mm-t-s', 'mm-tonne-s': 'mm-t-s',
