@@ -13,6 +13,11 @@ def add_arguments(parser):
     parser.add_argument('--json', action='store_true', help='print the result as JSON')
     parser.add_argument('--method', choices=('auto', 'dense', 'sparse'), default='auto',
                         help='eigen-solver (default: dense up to 800 DOF, else sparse)')
+    parser.add_argument('--dock', action='append', default=[], metavar='VEHICLE',
+                        help='the modes with this vehicle docked (repeatable)')
+    parser.add_argument('--angle', action='append', default=[], metavar='APPENDAGE=RAD',
+                        help='the modes with an articulated appendage at this angle '
+                             '(repeatable)')
 
 
 def format_table(result):
@@ -41,9 +46,10 @@ def format_table(result):
 def run(args):
     """Run ``discus modes``."""
     import json
-    from discus_ros.core.modes import solve_modes
-    station = load(args)
     import sys
+
+    from discus_ros.core.modes import solve_modes
+    station = configured(load(args), args.dock, args.angle)
     result = solve_modes(station, count=args.count, max_frequency_hz=args.max_frequency,
                          method=args.method)
     for warning in result.warnings:
@@ -53,3 +59,22 @@ def run(args):
     else:
         print(format_table(result))
     return 0
+
+
+def configured(station, docked, angles):
+    """Return the station of the configuration named by ``--dock`` and ``--angle``."""
+    if not docked and not angles:
+        return station
+    from discus_ros.core.configuration import configured_station, initial_configuration
+    from discus_ros.core.schema import CommandLine, parse_number
+    conf = initial_configuration(station)
+    for vehicle in docked:
+        conf = conf.with_vehicle(vehicle)
+    for text in angles:
+        name, sep, value = text.partition('=')
+        if not sep:
+            from discus_ros.core.errors import InputError
+            raise InputError(f'--angle {text!r}: expected APPENDAGE=RAD')
+        conf = conf.with_angle(name.strip(), parse_number(value, CommandLine(),
+                                                          f'--angle {name.strip()}'))
+    return configured_station(station, conf)

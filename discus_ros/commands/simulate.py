@@ -1,4 +1,10 @@
-"""``discus simulate``: forced response of a station to constant wrenches applied from t = 0."""
+"""
+``discus simulate``: forced response of a station to wrenches and configuration changes.
+
+``--wrench`` gives constant wrenches from t = 0; ``--scenario FILE`` a timeline of wrenches
+(constant, pulses, histories), dockings, undockings and articulations
+(:mod:`discus_ros.core.scenario`, docs/scenarios.md).
+"""
 
 import math
 
@@ -28,6 +34,12 @@ def add_arguments(parser):
     parser.add_argument('--pose-reference', choices=('primary', 'mean_axes'), default='primary',
                         help="poses relative to the primary module's body (default), or in "
                              "the station's mean axes (frame <primary>/mean_axes)")
+    parser.add_argument('--scenario', metavar='FILE',
+                        help='a timeline of wrenches, dockings and articulations (YAML, '
+                             'docs/scenarios.md)')
+    parser.add_argument('--articulation-step', default='0.0175', metavar='RAD',
+                        help='largest angle between two re-syntheses of a driven '
+                             'articulation (default: 0.0175 rad, 1 deg)')
     parser.add_argument('--json', action='store_true', help='print the final state as JSON')
     parser.add_argument('--csv', metavar='FILE', help='write the time series to FILE')
     parser.add_argument('--every', default='1', metavar='K',
@@ -59,14 +71,64 @@ def parse_wrench(text):
     return frame, out
 
 
-def _header(model):
+def _header(interfaces, poses):
     cols = ['time', 'rigid_x', 'rigid_y', 'rigid_z', 'rigid_qx', 'rigid_qy', 'rigid_qz',
             'rigid_qw']
-    for child in model.interface_names:
+    for child in interfaces:
         cols += [f'{child}.{c}' for c in ('fx', 'fy', 'fz', 'tx', 'ty', 'tz')]
-    for frame in model.pose_names:
+    for frame in poses:
         cols += [f'{frame}.{c}' for c in ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw')]
     return cols
+
+
+class _CsvWriter:
+    """The time series across configuration changes: a column for every child and frame."""
+
+    def __init__(self, handle, interfaces, poses, every):
+        self.handle = handle
+        self.every = every
+        self.count = 0
+        self.last_time = None
+        self.load_col = {c: 8 + 6 * i for i, c in enumerate(interfaces)}
+        base = 8 + 6 * len(interfaces)
+        self.pose_col = {f: base + 7 * i for i, f in enumerate(poses)}
+        self.width = base + 7 * len(poses)
+        handle.write(','.join(_header(interfaces, poses)) + '\n')
+
+    def __call__(self, model, rec):
+        import numpy as np
+        n = len(rec.times)
+        rows = np.full((n, self.width), np.nan)
+        rows[:, 0] = rec.times
+        rows[:, 1:4] = rec.rigid_positions
+        rows[:, 4:8] = rec.rigid_quaternions
+        for k, child in enumerate(rec.interface_names):
+            c = self.load_col[child]
+            rows[:, c:c + 6] = rec.interface_loads[:, k]
+        for k, frame in enumerate(rec.pose_names):
+            c = self.pose_col[frame]
+            rows[:, c:c + 3] = rec.positions[:, k]
+            rows[:, c + 3:c + 7] = rec.quaternions[:, k]
+        keep = (self.count + np.arange(1, n + 1)) % self.every == 0
+        self.count += n
+        for row in rows[keep]:
+            self.handle.write(','.join('' if v != v else f'{v:.10g}' for v in row) + '\n')
+        if keep.any():
+            self.last_time = rows[keep][-1, 0]
+
+
+def _scenario(args, station, wrenches):
+    """Return the scenario: the file's events, plus the --wrench ones from t = 0."""
+    from discus_ros.core.scenario import load_scenario, scenario_from_dict, Scenario
+    events = [{'time': 0.0, 'wrench': {'frame': f, 'value': list(v)}}
+              for f, v in wrenches.items()]
+    extra = scenario_from_dict({'events': events}, '--wrench')
+    if not args.scenario:
+        return extra
+    scenario = load_scenario(args.scenario, station)
+    first = [e.__class__(**{**e.__dict__, 'index': -1 - k}) for k, e in enumerate(extra.events)]
+    return Scenario(tuple(sorted(first + list(scenario.events),
+                                 key=lambda e: (e.time, e.index))), scenario.source)
 
 
 def run(args):
@@ -84,7 +146,8 @@ def _run(args):
     import numpy as np
 
     from discus_ros.core.errors import InputError
-    from discus_ros.core.response import ResponseModel, ResponseSimulator, RunResult
+    from discus_ros.core.response import ResponseModel
+    from discus_ros.core.scenario import run_scenario
 
     duration = _number(args.duration, '--duration', positive=True)
     dt = _number(args.dt, '--dt', positive=True)
@@ -92,6 +155,12 @@ def _run(args):
                                                         nonnegative=True)
     modes = None if args.modes is None else _count(args.modes, '--modes')
     every = _count(args.every, '--every')
+    step = _number(args.articulation_step, '--articulation-step', positive=True)
+    steps = int(math.floor(duration / dt + 1e-9))
+    if steps > MAX_STEPS:
+        raise InputError(f'--duration {args.duration} / --dt {args.dt}: {steps:.3g} steps, '
+                         f'more than {MAX_STEPS:.0e} (raise --dt: the integration is exact '
+                         'for any step)')
     wrenches = {}
     for text in args.wrench:
         frame, values = parse_wrench(text)
@@ -99,44 +168,29 @@ def _run(args):
             raise InputError(f'--wrench {frame}: given twice')
         wrenches[frame] = values
     station = load(args)
-    model = ResponseModel(station, damping_ratio=damping, max_modes=modes,
-                          residual_correction=not args.no_residual,
-                          pose_reference=args.pose_reference)
-    model.wrenches(wrenches)        # checked before any output is written
-    sim = ResponseSimulator(model)
+    options = {'damping_ratio': damping, 'max_modes': modes,
+               'residual_correction': not args.no_residual,
+               'pose_reference': args.pose_reference}
+    start = ResponseModel(station, **options)
+    for frame, values in wrenches.items():     # checked before any output is written
+        if frame in start.frame_names or not args.scenario:
+            start.wrench(frame, values)
+    scenario = _scenario(args, station, wrenches)
 
-    steps = int(math.floor(duration / dt + 1e-9))
-    if steps > MAX_STEPS:
-        raise InputError(f'--duration {args.duration} / --dt {args.dt}: {steps:.3g} steps, '
-                         f'more than {MAX_STEPS:.0e} (raise --dt: the integration is exact '
-                         'for any step)')
-    last = duration - steps * dt
-    if last <= 1e-12 * duration:
-        last = 0.0
     csv_file = open(args.csv, 'w') if args.csv else None
     try:
+        writer = None
         if csv_file:
-            csv_file.write(','.join(_header(model)) + '\n')
-
-        def write(rec):
-            rows = np.hstack([rec.times[:, None], rec.rigid_positions, rec.rigid_quaternions,
-                              rec.interface_loads.reshape(len(rec.times), -1),
-                              np.concatenate([rec.positions, rec.quaternions],
-                                             axis=2).reshape(len(rec.times), -1)])
-            np.savetxt(csv_file, rows, fmt='%.10g', delimiter=',')
-
-        result = sim.run(dt, steps, wrenches, every=every if csv_file else steps + 1,
-                         poses=csv_file is not None, sink=write if csv_file else None)
-        peaks = result.load_peaks
-        if last:
-            sim.step(last, wrenches)
-            loads = sim.interface_load_array()
-            np.maximum(peaks, np.abs(loads), out=peaks)
-            if csv_file:
-                pos, quat = sim.pose_arrays()
-                rpos, rquat = sim.rigid_body()
-                write(RunResult(np.array([sim.time]), loads[None], pos[None], quat[None],
-                                rpos[None], rquat[None], None, None, (), ()))
+            from discus_ros.core.scenario import vehicles_in_order
+            names = _union_names(station, scenario, vehicles_in_order)
+            writer = _CsvWriter(csv_file, *names, every)
+        result = run_scenario(station, scenario, duration, dt, options, step, sink=writer,
+                              poses=writer is not None)
+        sim = result.simulator
+        if writer is not None and (writer.last_time is None or
+                                   writer.last_time < sim.time - 1e-9 * max(dt, 1.0)):
+            from discus_ros.core.scenario import _sink_state_of
+            writer(sim.model, _sink_state_of(sim, sim.time))
     finally:
         if csv_file:
             csv_file.close()
@@ -144,9 +198,12 @@ def _run(args):
     if unhealthy:
         raise InputError(f'the response overflowed ({unhealthy}): shorten --duration or '
                          'reduce the wrenches')
+    model = sim.model
     loads = sim.interface_loads()
     poses = sim.poses()
     rpos, rquat = sim.rigid_body()
+    peaks = {c: result.load_peaks.get(c, (np.zeros(6), np.zeros(6)))
+             for c in result.interface_names}
     if args.json:
         doc = {
             'time': sim.time,
@@ -156,10 +213,21 @@ def _run(args):
                       for f, (p, q) in poses.items()},
             'rigid_body': {'position': rpos.tolist(), 'orientation': rquat.tolist()},
             'pose_frame': model.pose_frame_id,
+            'interface_load_peaks': {c: {'force': pk[:3].tolist(), 'torque': pk[3:].tolist(),
+                                         'time_s': tm.tolist()}
+                                     for c, (pk, tm) in peaks.items()},
+            'events': [_plain(e) for e in result.events],
+            'configuration': result.configuration.describe(),
         }
         print(json.dumps(doc, indent=2, allow_nan=False))
         return 0
-    print(f'{station.name}: {model.mode_count} elastic modes, t = {sim.time:g} s')
+    print(f'{station.name}: {model.mode_count} elastic modes, t = {sim.time:g} s'
+          + (f', {result.configuration.describe()}' if result.events and args.scenario
+             else ''))
+    for e in result.events if args.scenario else ():
+        extra = f', re-synthesis {e["resynthesis_s"] * 1e3:.1f} ms' \
+            if e.get('resynthesis_s') else ''
+        print(f'  {e["time_s"]:10.4f} s  {e["action"]} {e["target"]}{extra}')
     what = ('motion of the primary' if model.pose_reference == 'primary'
             else 'rigid-body drift of the primary')
     print(f'{what}: position '
@@ -168,8 +236,9 @@ def _run(args):
     print('')
     print(f'{"interface load (N, N m)":<24} {"fx":>11} {"fy":>11} {"fz":>11} {"tx":>11} '
           f'{"ty":>11} {"tz":>11}')
-    for (child, w), peak in zip(loads.items(), peaks):
-        print(f'{child + " final":<24} ' + ' '.join(f'{v:>11.4g}' for v in w))
+    for child, (peak, _) in peaks.items():
+        if child in loads:
+            print(f'{child + " final":<24} ' + ' '.join(f'{v:>11.4g}' for v in loads[child]))
         print(f'{child + " peak |.|":<24} ' + ' '.join(f'{v:>11.4g}' for v in peak))
     print('')
     print(f'{"pose in " + model.pose_frame_id:<24} {"x":>11} {"y":>11} {"z":>11} {"qx":>11} '
@@ -178,3 +247,22 @@ def _run(args):
         print(f'{frame:<24} ' + ' '.join(f'{v:>11.6g}' for v in p) + ' '
               + ' '.join(f'{v:>11.6g}' for v in q))
     return 0
+
+
+def _union_names(station, scenario, vehicles_in_order):
+    """Return (children, pose frames) of every configuration the run goes through."""
+    from discus_ros.core.configuration import (Configuration, configured_station,
+                                               initial_configuration)
+    conf = initial_configuration(station)
+    union = configured_station(station, Configuration(tuple(vehicles_in_order(scenario)),
+                                                      conf.angles))
+    interfaces = [m.name for m in union.modules[1:]] + [a.name for a in union.appendages]
+    poses = ([m.name for m in union.modules] + [a.name for a in union.appendages]
+             + [f'{a.name}/{nd.name}' for a in union.appendages for nd in a.nodes])
+    return interfaces, poses
+
+
+def _plain(entry):
+    """Return an event log entry with JSON-ready values."""
+    import numpy as np
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in entry.items()}

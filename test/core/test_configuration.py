@@ -257,7 +257,7 @@ def test_angle_step_is_the_limit_of_a_fast_slew():
     q = model.basis @ dx
     # M dq = -m dtheta: the body turns back by I_w / (I_a + I_w) of the step (rigid part).
     rigid = model.basis[:, :6] @ dx[:6]
-    assert rigid[3] == pytest.approx(-I_W / (I_A + I_W) * 0.3, rel=0.05)
+    assert rigid[3] == pytest.approx(-I_W / (I_A + I_W) * 0.3, rel=1e-12)
     assert np.isfinite(q).all()
 
 

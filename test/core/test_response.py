@@ -402,12 +402,30 @@ def test_simulate_json_matches_core(station, capsys):
                    '--json'])
     assert rc == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) == {'time', 'interface_loads', 'poses', 'rigid_body', 'pose_frame'}
+    assert set(doc) == {'time', 'interface_loads', 'poses', 'rigid_body', 'pose_frame',
+                        'interface_load_peaks', 'events', 'configuration'}
     assert doc['pose_frame'] == 'Core'
     assert doc['time'] == pytest.approx(2.5)
+    assert doc['configuration'] == 'docked: none'
+    assert [(e['time_s'], e['action'], e['target']) for e in doc['events']] == [
+        (0.0, 'wrench', 'docking_port'), (0.0, 'wrench', 'WingA/tip')]
     model = ResponseModel(station)
     sim = ResponseSimulator(model)
-    sim.step(2.5, {'docking_port': [100, 0, -20, 0, 0, 50], 'WingA/tip': [0, 0, 3, 0, 0, 0]})
+    wrenches = {'docking_port': [100, 0, -20, 0, 0, 50], 'WingA/tip': [0, 0, 3, 0, 0, 0]}
+    peaks = {c: np.zeros(6) for c in model.interface_names}
+    times = {c: np.zeros(6) for c in model.interface_names}
+    for k in range(1, 26):                  # the peaks over every step of 0.1 s
+        sim.step(0.1, wrenches)
+        for c, w in sim.interface_loads().items():
+            better = np.abs(w) > peaks[c]
+            peaks[c][better] = np.abs(w)[better]
+            times[c][better] = 0.1 * k
+    for c in model.interface_names:
+        got = doc['interface_load_peaks'][c]
+        assert rel(got['force'] + got['torque'], peaks[c]) < 1e-9, c
+        assert np.allclose(got['time_s'], times[c], atol=1e-9), c
+    sim = ResponseSimulator(model)
+    sim.step(2.5, wrenches)
     assert set(doc['interface_loads']) == set(model.interface_names)
     for child, w in sim.interface_loads().items():
         got = doc['interface_loads'][child]

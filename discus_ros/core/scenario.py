@@ -1,0 +1,660 @@
+r"""
+Scenarios: a timeline of loads and configuration changes in simulated time.
+
+A scenario file (YAML, read by :func:`~discus_ros.core.yamlio.load_yaml`) is a mapping with
+``events``, a list of mappings, each with ``time`` (s, >= 0) and one action:
+
+* ``wrench: {frame: F, value: [6]}`` -- a constant wrench ``[Fx, Fy, Fz, Mx, My, Mz]`` (N,
+  N m) at frame *F* (its axes) from ``time``, held to the end or to ``until: T`` (a pulse);
+  ``wrench: {frame: F, file: CSV}`` -- a time history: a CSV file (relative to the scenario
+  file) with the header ``time,fx,fy,fz,mx,my,mz``, times (s) counted from the event's
+  ``time``, ``interpolation: linear`` (default) or ``held``; it stops after its last sample.
+  A wrench at a frame replaces the one acting there; wrenches at different frames add up.
+* ``dock: VEHICLE`` with ``velocity: [vx, vy, vz, wx, wy, wz]`` -- the vehicle (a ``vehicles``
+  entry of the model) captures at its port with that velocity relative to the port, in the
+  interface frame (m/s, rad/s; default zero).
+* ``undock: VEHICLE`` -- the vehicle is released (a wrench at its load points stops).
+* ``articulate: {appendage: A, angle: RAD}`` -- a step to ``angle`` (the limit of a fast
+  slew); ``articulate: {appendage: A, rate: RAD_S, until: T}`` -- driven at ``rate`` from
+  ``time`` to ``until`` (re-synthesised at least every ``articulation_step`` rad, at the
+  middle angle of each sub-interval).
+
+The configuration physics (how the state is carried over) is
+:mod:`discus_ros.core.configuration`. Between changes the input is constant and the response
+exact (zero-order hold, :class:`~discus_ros.core.response.ResponseSimulator`): events fall at
+their exact times, not on the output grid. A linear history is held over each step at its
+value at the step's middle (the exact mean of a linear segment: its sample times are
+breakpoints); a held history changes at its sample times.
+
+:func:`run_scenario` returns a :class:`ScenarioResult`: the final state, each interface load's
+peak magnitude per component with the time it was reached (over every step, across the
+changes), and the changes as they happened (with the re-synthesis time of each new
+configuration); samples on the output grid go to a ``sink`` (e.g. a CSV writer).
+"""
+
+from dataclasses import dataclass, field
+import math
+import os
+from typing import Optional
+
+import numpy as np
+
+from . import schema
+from .configuration import (carry_state, ConfigurationCache, configured_station,
+                            DEFAULT_ARTICULATION_STEP, slew_impulse)
+from .errors import InputError, ModelError
+from .schema import Location
+from .yamlio import load_yaml, read_bytes
+
+_EVENT_ACTIONS = ('wrench', 'dock', 'undock', 'articulate')
+_WRENCH_KEYS = {'frame', 'value', 'file', 'interpolation', 'until'}
+_ARTICULATE_KEYS = {'appendage', 'angle', 'rate', 'until'}
+_HISTORY_COLUMNS = ['time', 'fx', 'fy', 'fz', 'mx', 'my', 'mz']
+#: Most samples a wrench history file may hold.
+MAX_HISTORY_SAMPLES = 10 ** 7
+
+
+@dataclass(frozen=True)
+class Event:
+    """
+    One event of a scenario (see the module docstring).
+
+    Attributes
+    ----------
+    index : int
+        Its position in the file (events at the same time happen in file order).
+    time : float
+        When (s).
+    action : str
+        ``'wrench'``, ``'dock'``, ``'undock'`` or ``'articulate'``.
+    target : str
+        The frame, vehicle or appendage.
+    value : ndarray, optional
+        Wrench value (6,), or capture velocity (6,).
+    history : tuple of ndarray, optional
+        ``(times (s, from ``time``), values (S, 6))`` of a wrench history.
+    interpolation : str
+        ``'linear'`` or ``'held'`` (histories).
+    angle, rate, until : float, optional
+        Articulation step angle (rad), drive rate (rad/s), end time (s; also of a wrench).
+
+    """
+
+    index: int
+    time: float
+    action: str
+    target: str
+    value: Optional[np.ndarray] = None
+    history: Optional[tuple] = None
+    interpolation: str = 'linear'
+    angle: Optional[float] = None
+    rate: Optional[float] = None
+    until: Optional[float] = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A checked timeline: events sorted by time (file order within a time)."""
+
+    events: tuple
+    source: str = '<dict>'
+
+
+def load_scenario(path, station=None):
+    """
+    Read a scenario file; check it (and against ``station`` when given).
+
+    Raises
+    ------
+    ModelError
+        One line naming the file, the event and the field.
+
+    """
+    source = os.fspath(path)
+    return scenario_from_dict(load_yaml(source, 'scenario'), source, station)
+
+
+def scenario_from_dict(data, source='<dict>', station=None):
+    """Build a :class:`Scenario` from parsed data (see :func:`load_scenario`)."""
+    where = Location(source)
+    schema.check_keys(data, {'events', 'format_version'}, ('events',), where, '',
+                      schema.FREE_KEYS)
+    items = data['events']
+    if not isinstance(items, list):
+        raise where.error('events', f'expected a list, got {schema.kind(items)}')
+    base = os.path.dirname(os.path.abspath(source)) if source != '<dict>' else os.getcwd()
+    events = [_event(item, i, where.sub(f'events[{i}]'), base) for i, item in enumerate(items)]
+    events.sort(key=lambda e: (e.time, e.index))
+    scenario = Scenario(tuple(events), source)
+    if station is not None:
+        check_against(scenario, station)
+    return scenario
+
+
+def _event(item, index, where, base):
+    if not isinstance(item, dict):
+        raise where.error(None, f'expected a mapping, got {schema.kind(item)}')
+    actions = [a for a in _EVENT_ACTIONS if a in item]
+    if len(actions) != 1:
+        raise where.error(None, 'expected exactly one action of ' + ', '.join(_EVENT_ACTIONS)
+                          + (f', got {", ".join(actions)}' if actions else ''))
+    action = actions[0]
+    allowed = {'time', action} | ({'velocity'} if action == 'dock' else set())
+    schema.check_keys(item, allowed, ('time',), where, '', schema.FREE_KEYS)
+    time = schema.number(item['time'], where, 'time', nonnegative=True)
+    body = item[action]
+    if action in ('dock', 'undock'):
+        target = schema.name(body, where, action)
+        velocity = (schema.vector(item['velocity'], 6, where, 'velocity')
+                    if action == 'dock' and 'velocity' in item else np.zeros(6))
+        return Event(index, time, action, target,
+                     value=velocity if action == 'dock' else None)
+    if action == 'wrench':
+        schema.check_keys(body, _WRENCH_KEYS, ('frame',), where, 'wrench.', schema.FREE_KEYS)
+        frame = _frame_name(body['frame'], where, 'wrench.frame')
+        until = _until(body, time, where, 'wrench.until')
+        if ('value' in body) == ('file' in body):
+            raise where.error('wrench', 'expected one of value or file')
+        if 'value' in body:
+            return Event(index, time, action, frame, value=schema.vector(
+                body['value'], 6, where, 'wrench.value'), until=until)
+        interpolation = body.get('interpolation', 'linear')
+        if interpolation not in ('linear', 'held'):
+            raise where.error('wrench.interpolation',
+                              f'expected linear or held, got {interpolation!r}')
+        path = schema.text(body['file'], where, 'wrench.file')
+        path = path if os.path.isabs(path) else os.path.join(base, path)
+        return Event(index, time, action, frame, history=read_history(path), until=until,
+                     interpolation=interpolation)
+    schema.check_keys(body, _ARTICULATE_KEYS, ('appendage',), where, 'articulate.',
+                      schema.FREE_KEYS)
+    target = schema.name(body['appendage'], where, 'articulate.appendage')
+    if ('angle' in body) == ('rate' in body):
+        raise where.error('articulate', 'expected one of angle (a step) or rate (a drive)')
+    if 'angle' in body:
+        angle = schema.number(body['angle'], where, 'articulate.angle')
+        if 'until' in body:
+            raise where.error('articulate.until', 'only with rate (a step has no end)')
+        return Event(index, time, action, target, angle=angle)
+    rate = schema.number(body['rate'], where, 'articulate.rate')
+    until = _until(body, time, where, 'articulate.until')
+    if until is None:
+        raise where.error('articulate.until', 'missing (a drive at a rate needs an end time)')
+    return Event(index, time, action, target, rate=rate, until=until)
+
+
+def _frame_name(value, where, field):
+    """Check a wrench frame: a name, or ``<appendage>/<node>``."""
+    text = schema.text(value, where, field)
+    for part in text.split('/'):
+        if not schema.NAME_PATTERN.match(part):
+            raise where.error(field, f'not a frame name: {text!r}')
+    return text
+
+
+def _until(body, time, where, field):
+    if body.get('until') is None:
+        return None
+    until = schema.number(body['until'], where, field, nonnegative=True)
+    if until <= time:
+        raise where.error(field, f'{until:g} s is not after the event time {time:g} s')
+    return until
+
+
+def read_history(path):
+    """
+    Read a wrench history CSV (header ``time,fx,fy,fz,mx,my,mz``); return (times, values).
+
+    Raises
+    ------
+    ModelError
+        One line naming the file and the row: a wrong header, a non-number, times not
+        increasing, fewer than 2 rows.
+
+    """
+    text = read_bytes(path).decode('utf-8', errors='replace')
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith('#')]
+    if not lines:
+        raise ModelError('empty wrench history', path)
+    header = [c.strip().lower() for c in lines[0].split(',')]
+    if header != _HISTORY_COLUMNS:
+        raise ModelError(f'expected the header {",".join(_HISTORY_COLUMNS)}, got '
+                         f'{lines[0].strip()!r}', path)
+    if len(lines) - 1 > MAX_HISTORY_SAMPLES:
+        raise ModelError(f'more than {MAX_HISTORY_SAMPLES} samples', path)
+    rows = []
+    for k, line in enumerate(lines[1:], start=2):
+        parts = line.split(',')
+        try:
+            row = [float(p) for p in parts]
+        except ValueError:
+            raise ModelError(f'line {k}: expected 7 numbers, got {line.strip()!r}', path) \
+                from None
+        if len(row) != 7 or not all(math.isfinite(v) for v in row):
+            raise ModelError(f'line {k}: expected 7 finite numbers', path)
+        rows.append(row)
+    data = np.array(rows)
+    if len(data) < 2:
+        raise ModelError('a history needs at least 2 samples', path)
+    if np.any(np.diff(data[:, 0]) <= 0):
+        k = int(np.argmax(np.diff(data[:, 0]) <= 0)) + 3
+        raise ModelError(f'line {k}: times must increase', path)
+    if data[0, 0] < 0:
+        raise ModelError('line 2: times are counted from the event time and must be >= 0',
+                         path)
+    return data[:, 0].copy(), data[:, 1:].copy()
+
+
+def check_against(scenario, station):
+    """
+    Check a scenario's names against a station and its timeline of docked vehicles.
+
+    Raises
+    ------
+    ModelError
+        An unknown vehicle, appendage or frame, a vehicle docked twice or undocked while
+        not docked, an articulation of an appendage without one (naming the event).
+
+    """
+    vehicles = {v.name for v in station.vehicles}
+    articulated = {a.name for a in station.appendages if a.articulation is not None}
+    frames = _all_frames(station)
+    docked = set()
+    for e in scenario.events:
+        where = Location(scenario.source, f'events[{e.index}]')
+        if e.action == 'dock':
+            if e.target not in vehicles:
+                raise where.error('dock', f"unknown vehicle '{e.target}' (vehicles: "
+                                  f"{', '.join(sorted(vehicles)) or 'none'})")
+            if e.target in docked:
+                raise where.error('dock', f"'{e.target}' is already docked at {e.time:g} s")
+            docked.add(e.target)
+        elif e.action == 'undock':
+            if e.target not in docked:
+                raise where.error('undock', f"'{e.target}' is not docked at {e.time:g} s")
+            docked.discard(e.target)
+        elif e.action == 'articulate' and e.target not in articulated:
+            raise where.error('articulate.appendage', f"'{e.target}' has no articulation "
+                              f"(articulated: {', '.join(sorted(articulated)) or 'none'})")
+        elif e.action == 'wrench' and e.target not in frames:
+            raise where.error('wrench.frame', f"unknown frame '{e.target}'")
+
+
+def _all_frames(station):
+    names = {m.name for m in station.modules + station.vehicles}
+    names |= {p.name for p in station.load_points + station.vehicle_load_points}
+    for a in station.appendages:
+        names |= {f'{a.name}/{nd.name}' for nd in a.nodes}
+    return names
+
+
+def vehicles_in_order(scenario):
+    """Return the vehicles docked at some time, in the order they first dock."""
+    out = []
+    for e in scenario.events:
+        if e.action == 'dock' and e.target not in out:
+            out.append(e.target)
+    return out
+
+
+@dataclass
+class ScenarioResult:
+    """
+    What :func:`run_scenario` reports.
+
+    Attributes
+    ----------
+    simulator : ResponseSimulator
+        At the final time, on the final configuration's model.
+    configuration : Configuration
+        The final configuration.
+    load_peaks : dict
+        Child -> (peak magnitude of each load component (6,), time of each peak (6,)), over
+        every step of the run, across the configuration changes.
+    events : list of dict
+        The changes as they happened: ``time_s``, ``event`` (its index in the file),
+        ``action``, ``target``, ``configuration`` (after it), ``resynthesis_s`` (seconds to
+        build a new configuration's model, 0 when it was cached) and details.
+    interface_names, pose_names : list of str
+        Every child and pose frame that existed during the run (the CSV columns).
+
+    """
+
+    simulator: object
+    configuration: object
+    load_peaks: dict = field(default_factory=dict)
+    events: list = field(default_factory=list)
+    interface_names: list = field(default_factory=list)
+    pose_names: list = field(default_factory=list)
+
+
+class _Runner:
+    """The state of a scenario run (one use)."""
+
+    def __init__(self, station, scenario, dt, model_options, articulation_step, sink):
+        self.cache = ConfigurationCache(station, model_options)
+        self.scenario = scenario
+        self.dt = dt
+        self.step = float(articulation_step)
+        self.sink = sink
+        self.conf = self.cache.initial
+        self.model = self.cache.model(self.conf)
+        from .response import ResponseSimulator
+        self.sim = ResponseSimulator(self.model)
+        self.wrenches = {}          # frame -> Event acting there (constant or history)
+        self.rates = {}             # appendage -> (rate, until) of the drives running
+        # The angles of the driven appendages now (the model in use is at the middle angle of
+        # the last sub-interval, within articulation_step / 2 of these).
+        self.angles = dict(self.conf.angles)
+        self.peaks = {}
+        self.log = []
+        self.input_key = None
+        union = configured_station(station, self.conf.__class__(
+            tuple(vehicles_in_order(scenario)), self.conf.angles))
+        frames = _StationNames(union)
+        self.interface_names, self.pose_names = frames.interfaces, frames.poses
+
+    # -------------------------------------------------------------- configuration
+
+    def switch(self, conf, capture=None, old_rates=None):
+        """Carry the state to ``conf``; return the seconds its model took to build (0: cached)."""
+        cached = self.cache.cached(conf)
+        new = self.cache.model(conf)
+        built = 0.0 if cached else self.cache.build_seconds.get(conf, 0.0)
+        rates = {a: r for a, (r, _) in self.rates.items()}
+        x, v = carry_state(self.model, new, *self.sim.modal_coordinates(),
+                           rates if old_rates is None else old_rates, rates, capture)
+        self.sim.reconfigure(new, x, v)
+        self.model, self.conf = new, conf
+        self.input_key = None
+        return built
+
+    def true_configuration(self):
+        """Return the configuration with the driven appendages at their angles now."""
+        conf = self.conf
+        for appendage in self.rates:
+            conf = conf.with_angle(appendage, self.angles[appendage])
+        return conf
+
+    def record(self, time, event, **details):
+        entry = {'time_s': time, 'event': event.index, 'action': event.action,
+                 'target': event.target}
+        entry.update(details)
+        entry['configuration'] = self.conf.describe()
+        self.log.append(entry)
+
+    # -------------------------------------------------------------- events
+
+    def apply(self, e, t):
+        if e.action == 'dock':
+            conf = self.true_configuration().with_vehicle(e.target)
+            built = self.switch(conf, capture={e.target: e.value})
+            self.record(t, e, velocity=e.value.tolist(), resynthesis_s=built)
+        elif e.action == 'undock':
+            stopped = [f for f, w in self.wrenches.items()
+                       if f not in self._frames_after_undock(e.target)]
+            for f in stopped:
+                del self.wrenches[f]
+            built = self.switch(self.true_configuration().with_vehicle(e.target, docked=False))
+            self.record(t, e, resynthesis_s=built, wrenches_stopped=stopped)
+        elif e.action == 'wrench':
+            if e.target not in self.model.frame_names:
+                raise InputError(f'{self.scenario.source}: events[{e.index}]: wrench at '
+                                 f'{e.target!r} at {t:g} s: no such frame in this '
+                                 f'configuration ({self.conf.describe()})')
+            self.wrenches[e.target] = e
+            self.input_key = None
+            self.record(t, e, until_s=e.until, history=e.history is not None)
+        elif e.rate is None:
+            self.slew(e.target, e.angle)
+            self.record(t, e, angle=e.angle)
+        else:
+            old = {a: r for a, (r, _) in self.rates.items()}
+            conf = self.true_configuration()
+            self.rates[e.target] = (e.rate, e.until)
+            built = self.switch(conf, old_rates=old)      # the drive's start: p kept
+            self.record(t, e, rate=e.rate, until_s=e.until, resynthesis_s=built)
+
+    def _frames_after_undock(self, vehicle):
+        conf = self.true_configuration().with_vehicle(vehicle, docked=False)
+        return set(self.cache.model(conf).frame_names)
+
+    def slew(self, appendage, angle):
+        """Step ``appendage`` to ``angle``: a fast slew in sub-steps of ``articulation_step``."""
+        if appendage in self.rates:
+            raise InputError(f'articulate {appendage!r}: a step while it is driven at a rate')
+        start = self.conf.angle(appendage)
+        count = max(1, int(math.ceil(abs(angle - start) / self.step)))
+        for k in range(count):
+            a0 = start + (angle - start) * k / count
+            a1 = start + (angle - start) * (k + 1) / count
+            self.switch(self.conf.with_angle(appendage, 0.5 * (a0 + a1)))
+            x, v = self.sim.modal_coordinates()
+            self.sim.reconfigure(self.model, x + slew_impulse(self.model, appendage, a1 - a0),
+                                 v)
+        self.switch(self.conf.with_angle(appendage, angle))
+        self.angles[appendage] = angle
+
+    # -------------------------------------------------------------- input
+
+    def input_vector(self, t0, t1):
+        """Return the input vector over [t0, t1] (wrenches acting; histories sampled)."""
+        mid = 0.5 * (t0 + t1)
+        values = []
+        for frame, e in self.wrenches.items():
+            at = mid if e.interpolation == 'linear' else t0
+            value = e.value if e.history is None else _sample(e, at)
+            if value is not None:
+                values.append(self.model.wrench(frame, value))
+        return self.model.input_vector(values)
+
+    def varying(self):
+        """Return whether a history acts (the input changes every step)."""
+        return any(e.history is not None for e in self.wrenches.values())
+
+    def expire(self, t):
+        """Stop the wrenches whose ``until`` (or history) ended at ``t``."""
+        for frame, e in list(self.wrenches.items()):
+            end = e.until if e.until is not None else (
+                e.time + e.history[0][-1] if e.history is not None else None)
+            if end is not None and end <= t + 1e-12:
+                del self.wrenches[frame]
+
+    # -------------------------------------------------------------- peaks
+
+    def peak(self, t, loads):
+        for child, load in zip(self.model.interface_names, loads):
+            peaks, times = self.peaks.setdefault(child, (np.zeros(6), np.zeros(6)))
+            mag = np.abs(load)
+            better = mag > peaks
+            peaks[better] = mag[better]
+            times[better] = t
+
+    def merge_peaks(self, result):
+        for child, peaks, times in zip(result.interface_names, result.load_peaks,
+                                       result.load_peak_times):
+            old, old_t = self.peaks.setdefault(child, (np.zeros(6), np.zeros(6)))
+            better = peaks > old
+            old[better] = peaks[better]
+            old_t[better] = times[better]
+
+
+@dataclass
+class _StationNames:
+    """Interface children and pose frames of a station, in the response model's order."""
+
+    station: object
+    interfaces: list = field(init=False)
+    poses: list = field(init=False)
+
+    def __post_init__(self):
+        st = self.station
+        self.interfaces = [m.name for m in st.modules[1:]] + [a.name for a in st.appendages]
+        self.poses = ([m.name for m in st.modules] + [a.name for a in st.appendages]
+                      + [f'{a.name}/{nd.name}' for a in st.appendages for nd in a.nodes])
+
+
+def _sample(event, t):
+    """Return a history's value at scenario time ``t`` (None after its last sample)."""
+    times, values = event.history
+    s = t - event.time
+    if s > times[-1] or s < times[0]:
+        return None if s > times[-1] else np.zeros(6)
+    if event.interpolation == 'held':
+        k = int(np.searchsorted(times, s, side='right')) - 1
+        return values[k]
+    return np.array([np.interp(s, times, values[:, c]) for c in range(6)])
+
+
+def _change_times(scenario, duration, step):
+    """Return the sorted times at which the input or the configuration may change."""
+    out = {0.0, duration}
+    for e in scenario.events:
+        out.add(e.time)
+        if e.until is not None:
+            out.add(e.until)
+        if e.history is not None:
+            out.update(e.time + e.history[0])
+        if e.rate is not None and e.rate != 0.0:
+            span = e.until - e.time
+            count = max(1, int(math.ceil(abs(e.rate) * span / step)))
+            out.update(e.time + span * k / count for k in range(1, count))
+    return sorted(t for t in out if 0.0 <= t <= duration)
+
+
+def run_scenario(station, scenario, duration, dt, model_options=None,
+                 articulation_step=DEFAULT_ARTICULATION_STEP, sink=None, poses=True):
+    """
+    Run a scenario from rest for ``duration`` seconds; samples every ``dt`` go to ``sink``.
+
+    Parameters
+    ----------
+    station : Station
+        The model as read (nothing docked, the initial angles).
+    scenario : Scenario
+        The timeline (checked against ``station`` here).
+    duration, dt : float
+        Run length and output step (s).
+    model_options : dict, optional
+        Keyword arguments of :class:`~discus_ros.core.response.ResponseModel`.
+    articulation_step : float
+        Largest angle (rad) between two re-syntheses of a driven articulation.
+    sink : callable, optional
+        Called as ``sink(model, result)`` per recorded chunk: the ResponseModel in use and
+        the :class:`~discus_ros.core.response.RunResult` of output samples on it
+        (``result.interface_names`` / ``pose_names`` say which columns they fill).
+    poses : bool
+        Recover the poses at the samples (for the sink).
+
+    Returns
+    -------
+    ScenarioResult
+
+    """
+    check_against(scenario, station)
+    if not articulation_step > 0.0:
+        raise InputError(f'articulation step must be > 0 rad, got {articulation_step!r}')
+    run = _Runner(station, scenario, dt, model_options, articulation_step, sink)
+    changes = _change_times(scenario, duration, articulation_step)
+    pending = list(scenario.events)
+    t = 0.0
+    for c_next in changes[1:] + [None]:
+        # Events at t, in file order; expired wrenches and drives first.
+        run.expire(t)
+        for appendage, (rate, until) in list(run.rates.items()):
+            if until <= t + 1e-12:
+                old = {a: r for a, (r, _) in run.rates.items()}
+                conf = run.true_configuration()
+                del run.rates[appendage]
+                run.switch(conf, old_rates=old)      # the drive stops at its angle: p kept
+        while pending and pending[0].time <= t + 1e-12:
+            run.apply(pending.pop(0), t)
+        if c_next is None:
+            break
+        _integrate(run, t, c_next, poses)
+        t = c_next
+    result = ScenarioResult(run.sim, run.conf, run.peaks, run.log, run.interface_names,
+                            run.pose_names)
+    return result
+
+
+def _integrate(run, t0, t1, poses):
+    """Advance from ``t0`` to ``t1`` (no change in between), recording the output grid."""
+    dt = run.dt
+    if t1 <= t0:
+        return
+    if run.rates:
+        # A driven articulation: the configuration at the middle angle of this sub-interval.
+        conf = run.conf
+        for appendage, (rate, _) in run.rates.items():
+            conf = conf.with_angle(appendage, run.angles[appendage] + 0.5 * rate * (t1 - t0))
+        run.switch(conf)
+    grid = _grid_times(t0, t1, dt)
+    t = t0
+    if run.varying():
+        for g in grid + ([t1] if not grid or grid[-1] < t1 - 1e-12 else []):
+            u = run.input_vector(t, g)
+            run.sim.step_input(g - t, u)
+            run.peak(g, run.sim.interface_load_array())
+            if _on_grid(g, dt) and run.sink is not None:
+                _sink_state(run, g, poses)
+            t = g
+    else:
+        u = run.input_vector(t0, t1)
+        if grid and grid[0] > t + 1e-12:
+            run.sim.step_input(grid[0] - t, u)
+            run.peak(grid[0], run.sim.interface_load_array())
+            if run.sink is not None:
+                _sink_state(run, grid[0], poses)
+            t = grid[0]
+        full = max(0, len(grid) - 1)
+        if full:
+            result = run.sim.run(dt, full, _active(run), every=1, poses=poses,
+                                 sink=None if run.sink is None else
+                                 (lambda chunk: run.sink(run.model, chunk)))
+            run.merge_peaks(result)
+            t = run.sim.time
+        if t1 > t + 1e-12:
+            run.sim.step_input(t1 - t, u)
+            run.peak(t1, run.sim.interface_load_array())
+            if _on_grid(t1, dt) and run.sink is not None:
+                _sink_state(run, t1, poses)
+        run.sim.hold_input(u)
+    # Keep the clock exact at the change time (the steps add up to it within rounding).
+    run.sim.time = t1
+    for appendage, (rate, _) in run.rates.items():
+        run.angles[appendage] += rate * (t1 - t0)
+
+
+def _active(run):
+    """Return {frame: value} of the constant wrenches acting (for ResponseSimulator.run)."""
+    return {f: e.value for f, e in run.wrenches.items() if e.history is None}
+
+
+def _grid_times(t0, t1, dt):
+    """Return the output grid times k dt in (t0, t1]."""
+    first = int(math.floor(t0 / dt + 1e-9)) + 1
+    last = int(math.floor(t1 / dt + 1e-9))
+    return [k * dt for k in range(first, last + 1)]
+
+
+def _on_grid(t, dt):
+    return abs(t / dt - round(t / dt)) < 1e-9
+
+
+def _sink_state(run, t, poses):
+    """Send the present state (one sample at time ``t``) to the sink."""
+    run.sink(run.model, _sink_state_of(run.sim, t, poses))
+
+
+def _sink_state_of(sim, t, poses=True):
+    """Return the present state of ``sim`` as a one-sample RunResult at time ``t``."""
+    from .response import RunResult
+    loads = sim.interface_load_array()[None]
+    pos = quat = rpos = rquat = None
+    if poses:
+        p, q = sim.pose_arrays()
+        r, rq = sim.rigid_body()
+        pos, quat, rpos, rquat = p[None], q[None], r[None], rq[None]
+    return RunResult(np.array([t]), loads, pos, quat, rpos, rquat, None, None,
+                     tuple(sim.model.interface_names), tuple(sim.model.pose_names))
