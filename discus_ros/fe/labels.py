@@ -78,36 +78,42 @@ def labels_from_shapes(shapes, positions, grid_mass, grid_rot_inertia):
     a = long_axis(pos, m)
     s = pos @ a
     extent = max(float(np.ptp(s)), float(np.max(np.linalg.norm(pos, axis=1))), 1e-300)
-    sections = np.unique(np.round(s / (1e-6 * extent)), return_inverse=True)[1]
+    sections = np.unique(np.round(s / (1e-6 * extent)), return_inverse=True)[1].ravel()
+    count = np.bincount(sections)
+    sec_mass = np.bincount(sections, weights=m)
+    multi = (count[sections] >= 2) & (sec_mass[sections] > 0.0)
+    w = np.where(multi, m / np.where(sec_mass > 0.0, sec_mass, 1.0)[sections], 0.0)
+
+    def section_mean(v):
+        """Return, per grid, the mass-weighted mean of ``v`` (grids, ...) over its section."""
+        flat = v.reshape(len(m), -1)
+        sums = np.stack([np.bincount(sections, weights=w * c, minlength=count.size)
+                         for c in flat.T], axis=1)
+        return sums[sections].reshape(v.shape)
+
     perp = pos - np.outer(s, a)
+    rho = perp - section_mean(perp)
+    norm = np.linalg.norm(rho, axis=1)
+    ok = multi & (norm > 1e-9 * extent)
+    tang = np.zeros_like(rho)
+    tang[ok] = np.cross(a, rho[ok] / norm[ok, None])
     j_a = np.einsum('i,gij,j->g', a, grid_rot_inertia, a)
+    shapes = np.asarray(shapes, dtype=float)
+    u, th = shapes[:, :, :3], shapes[:, :, 3:]
+    ua = u @ a
+    u_perp = u - ua[:, :, None] * a
+    # Per mode: motion tangential to the axis after removing each section's mean translation.
+    rest = u_perp - np.moveaxis(section_mean(np.moveaxis(u_perp, 0, 1)), 1, 0)
+    along = np.einsum('mgi,gi->mg', rest, tang)
+    transverse = u_perp - along[:, :, None] * tang
+    axial = np.sum(m * ua ** 2, axis=1)
+    twist = np.sum(j_a * (th @ a) ** 2, axis=1) + np.sum(m * along ** 2, axis=1)
+    tensors = np.einsum('mgi,g,mgj->mij', transverse, m, transverse)
+    bending = np.trace(tensors, axis1=1, axis2=2)
     labels = []
-    for shape in np.asarray(shapes, dtype=float):
-        u, th = shape[:, :3], shape[:, 3:]
-        ua = u @ a
-        u_perp = u - np.outer(ua, a)
-        axial = float(np.sum(m * ua ** 2))
-        twist = float(np.sum(j_a * (th @ a) ** 2))
-        transverse = u_perp.copy()
-        for sec in np.unique(sections):
-            idx = sections == sec
-            if np.count_nonzero(idx) < 2 or m[idx].sum() <= 0.0:
-                continue
-            w = m[idx] / m[idx].sum()
-            rest = u_perp[idx] - w @ u_perp[idx]
-            rho = perp[idx] - w @ perp[idx]
-            norm = np.linalg.norm(rho, axis=1)
-            ok = norm > 1e-9 * extent
-            tang = np.zeros_like(rho)
-            tang[ok] = np.cross(a, rho[ok] / norm[ok, None])
-            along = np.einsum('ij,ij->i', rest, tang)
-            twist += float(np.sum(m[idx] * along ** 2))
-            transverse[idx] = u_perp[idx] - along[:, None] * tang
-        tensor = (transverse * m[:, None]).T @ transverse
-        bending = float(np.trace(tensor))
-        kind = int(np.argmax([bending, twist, axial]))
+    for i, kind in enumerate(np.argmax(np.stack([bending, twist, axial], axis=1), axis=1)):
         if kind == 0:
-            labels.append(_label('Bending', np.linalg.eigh(tensor)[1][:, -1]))
+            labels.append(_label('Bending', np.linalg.eigh(tensors[i])[1][:, -1]))
         elif kind == 1:
             labels.append(_label('Twisting', a))
         else:
