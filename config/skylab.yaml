@@ -55,7 +55,7 @@ modules:
   center_of_mass: [3.0, 0.0, 0.0]
   inertia: [22006.1226, 228259.58539999998, 230564.14815, 0.0, 0.0, 0.0]
   longitudinal_axis: x
-  geometry:
+  geometry: &id010
   - type: cylinder
     radius: 1.3
     length: 3.2
@@ -199,6 +199,9 @@ appendages:
     - [10.892059305178897, -4.5, 0.0]
     - [10.892059305178897, 4.5, 0.0]
     - [0.0, 4.5, 0.0]
+  articulation:
+    axis: [1.0, 0.0, 0.0]
+    angle: 0.0
   beam:
     length: 10.892059305178897
     mass_per_length: 80.42556283029825
@@ -231,6 +234,9 @@ appendages:
     - [10.892059305178897, -4.5, 0.0]
     - [10.892059305178897, 4.5, 0.0]
     - [0.0, 4.5, 0.0]
+  articulation:
+    axis: [1.0, 0.0, 0.0]
+    angle: 0.0
   beam:
     length: 10.892059305178897
     mass_per_length: 80.42556283029825
@@ -300,3 +306,20 @@ load_points:
 - name: atm_interface
   parent: OWS
   position: *id009
+- name: mda_radial_port
+  parent: OWS
+  position: &id011 [10.0, 0.0, -1.5]
+  rpy: &id012 [0.0, 1.5707963267948966, 0.0]
+vehicles:
+- name: Rescue_CSM
+  group: Rescue CSM
+  parent: OWS
+  mass: 12340.0
+  center_of_mass: [3.0, 0.0, 0.0]
+  inertia: [22006.1226, 228259.58539999998, 230564.14815, 0.0, 0.0, 0.0]
+  longitudinal_axis: x
+  geometry: *id010
+  interface:
+    position: *id011
+    rpy: *id012
+    stiffness: [30000000.0, 30000000.0, 30000000.0, 43000000.0, 13000000.0, 14000000.0]

@@ -55,7 +55,7 @@ modules:
   center_of_mass: [3.0, 0.0, 0.0]
   inertia: [22006.1226, 228259.58539999998, 230564.14815, 0.0, 0.0, 0.0]
   longitudinal_axis: x
-  geometry:
+  geometry: &id012
   - type: cylinder
     radius: 1.3
     length: 3.2
@@ -74,7 +74,7 @@ modules:
   interface:
     position: [12.0, 0.0, 0.0]
     rpy: [0.0, 0.0, 0.0]
-    stiffness: [30000000.0, 30000000.0, 30000000.0, 43000000.0, 13000000.0, 14000000.0]
+    stiffness: &id015 [30000000.0, 30000000.0, 30000000.0, 43000000.0, 13000000.0, 14000000.0]
 appendages:
 - name: ATM_SA_1
   group: ATM Solar Array
@@ -196,6 +196,9 @@ appendages:
     - [10.892059305178897, -4.5, 0.0]
     - [10.892059305178897, 4.5, 0.0]
     - [0.0, 4.5, 0.0]
+  articulation:
+    axis: [1.0, 0.0, 0.0]
+    angle: 0.0
   beam:
     length: 10.892059305178897
     mass_per_length: 80.42556283029825
@@ -228,6 +231,9 @@ appendages:
     - [10.892059305178897, -4.5, 0.0]
     - [10.892059305178897, 4.5, 0.0]
     - [0.0, 4.5, 0.0]
+  articulation:
+    axis: [1.0, 0.0, 0.0]
+    angle: 0.0
   beam:
     length: 10.892059305178897
     mass_per_length: 80.42556283029825
@@ -293,3 +299,20 @@ load_points:
 - name: atm_interface
   parent: OWS
   position: *id011
+- name: mda_radial_port
+  parent: OWS
+  position: &id013 [10.0, 0.0, -1.5]
+  rpy: &id014 [0.0, 1.5707963267948966, 0.0]
+vehicles:
+- name: Rescue_CSM
+  group: Rescue CSM
+  parent: OWS
+  mass: 12340.0
+  center_of_mass: [3.0, 0.0, 0.0]
+  inertia: [22006.1226, 228259.58539999998, 230564.14815, 0.0, 0.0, 0.0]
+  longitudinal_axis: x
+  geometry: *id012
+  interface:
+    position: *id013
+    rpy: *id014
+    stiffness: *id015

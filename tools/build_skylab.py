@@ -66,6 +66,11 @@ OWS_SA_PANEL_WIDTH = 9.0     # OWS array system drawn 9 m wide (drawing only)
 #: Interface stiffness before calibration, [x, y, z, rx, ry, rz] in N/m and N m/rad.
 ATM_STIFFNESS = [2.0e7, 2.0e7, 2.0e7, 4.0e6, 6.3e6, 1.04e6]
 CSM_STIFFNESS = [3.0e7, 3.0e7, 3.0e7, 4.3e7, 1.3e7, 1.4e7]
+# A CSM-class visiting vehicle (a rescue CSM) for the scenario examples (docs/scenarios.md): it
+# is not attached at the start and captures at the MDA's radial port, below the MDA (-z), its
+# x axis pointing out of the port. Not part of the paper's configuration.
+MDA_RADIAL_PORT = [10.0, 0.0, -1.5]
+MDA_RADIAL_RPY = [0.0, math.pi / 2, 0.0]
 
 #: Canister cantilever (gimbal suspension) modes: label, DOF, frequency (Hz). The lowest and
 #: highest are the paper's range; the others are calibrated or assumed.
@@ -285,6 +290,13 @@ def build_initial():
          'interface': {'position': [CSM_PORT_X, 0.0, 0.0], 'rpy': [0.0, 0.0, 0.0],
                        'stiffness': CSM_STIFFNESS}},
     ]
+    vehicles = [
+        {'name': 'Rescue_CSM', 'group': 'Rescue CSM', 'parent': 'OWS', 'mass': m_csm,
+         'center_of_mass': [CSM_COM, 0.0, 0.0], 'inertia': i_csm + [0.0, 0.0, 0.0],
+         'longitudinal_axis': 'x', 'geometry': GEOMETRY['CSM'],
+         'interface': {'position': MDA_RADIAL_PORT, 'rpy': MDA_RADIAL_RPY,
+                       'stiffness': CSM_STIFFNESS}},
+    ]
     appendages = []
     for k in range(4):
         yaw = math.pi / 4 + k * math.pi / 2
@@ -301,6 +313,9 @@ def build_initial():
             'mount': {'position': [OWS_SA_X, side * OWS_RADIUS, 0.0],
                       'rpy': [0.0, 0.0, side * math.pi / 2]},
             'geometry': _panel(ows_beam['length'], OWS_SA_PANEL_WIDTH),
+            # A drive about the wing's long axis (hypothetical: Skylab's wings were fixed),
+            # at 0 rad the paper's configuration; for the scenario examples.
+            'articulation': {'axis': [1.0, 0.0, 0.0], 'angle': 0.0},
             'beam': dict(ows_beam)})
     appendages.append({
         'name': 'Canister', 'group': 'Canister', 'parent': 'ATM',
@@ -319,7 +334,10 @@ def build_initial():
         'load_points': [
             {'name': 'csm_docking_port', 'parent': 'OWS', 'position': [CSM_PORT_X, 0.0, 0.0]},
             {'name': 'atm_interface', 'parent': 'OWS', 'position': ATM_INTERFACE},
+            {'name': 'mda_radial_port', 'parent': 'OWS', 'position': MDA_RADIAL_PORT,
+             'rpy': MDA_RADIAL_RPY},
         ],
+        'vehicles': vehicles,
     }
 
 
