@@ -390,7 +390,7 @@ def test_low_frequency_attitude_is_the_rigid_body_attitude(station):
                 np.abs(want)), frame
         # Flex-only: the relative poses tend to the static (inertia-relief) deformation.
         low = flex.frequency_response([f, f / 10]).response @ tau
-        assert rel(low[0], low[1]) < 1e-5
+        assert rel(low[0], low[1]) < 1e-4           # the damping term falls as f
         assert np.max(np.abs(low[0])) < 1e-6 * np.max(np.abs(got))
 
 
