@@ -133,3 +133,25 @@ def test_unknown_units_and_bad_files(tmp_path):
     with pytest.raises(ModelError, match=r"g2\.csv: grid table: no column 'z'"):
         load_component(dict(spec, grids=str(tmp_path / 'g2.csv')))
     assert issubclass(ModelError, ValueError) and issubclass(InputError, ValueError)
+
+
+def test_model_file_fe_errors_name_the_model_appendage_and_field(tmp_path):
+    from discus_ros.core.model import load_model
+    spec = write(tmp_path, *beam())
+    model = tmp_path / 'station.yaml'
+    head = ('name: s\nmodules:\n  - {name: hub, mass: 60.0, center_of_mass: [0, 0, 0], '
+            'inertia: [9, 11, 13, 0, 0, 0]}\nappendages:\n  - name: boom_a\n    parent: hub\n'
+            '    mount: {position: [0, 0, 0]}\n')
+    model.write_text(head + '    fe: {format: matrices, mass: M.mtx, stiffness: K.mtx, '
+                     'grids: g.csv, boundary: 99}\n')
+    with pytest.raises(ModelError) as exc:
+        load_model(model)
+    assert one_line(exc) == (f"{model}: appendage 'boom_a', field 'fe': {spec['grids']}: "
+                             'boundary grid 99 not found (the table has 7 grids, ids 1 to 7)')
+    model.write_text(head + '    mass: 1.0\n    fe: {format: matrices}\n')
+    with pytest.raises(ModelError, match="field 'mass': computed from 'fe'; give one or the "
+                                         'other'):
+        load_model(model)
+    model.write_text(head + '    fe: {format: nastran}\n')
+    with pytest.raises(ModelError, match="field 'fe.format': expected matrices or op4"):
+        load_model(model)
