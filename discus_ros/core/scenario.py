@@ -566,7 +566,10 @@ def run_scenario(station, scenario, duration, dt, model_options=None,
                 old = {a: r for a, (r, _) in run.rates.items()}
                 conf = run.true_configuration()
                 del run.rates[appendage]
-                run.switch(conf, old_rates=old)      # the drive stops at its angle: p kept
+                built = run.switch(conf, old_rates=old)  # the drive stops at its angle: p kept
+                run.log.append({'time_s': t, 'event': None, 'action': 'articulation_end',
+                                'target': appendage, 'angle': conf.angle(appendage),
+                                'resynthesis_s': built, 'configuration': conf.describe()})
         while pending and pending[0].time <= t + 1e-12:
             run.apply(pending.pop(0), t)
         if c_next is None:
