@@ -137,6 +137,8 @@ class ResponseModel:
         (:data:`MAX_FORCE_N`, :data:`MAX_TORQUE_NM`): a larger wrench is refused
         where it enters (:meth:`wrench`), so that no finite but absurd input
         can overflow the state.
+    solver : {'auto', 'dense', 'sparse'}
+        The eigen-solver when ``modes`` is not given (:func:`~discus_ros.core.modes.solve_modes`).
 
     Attributes
     ----------
@@ -174,7 +176,7 @@ class ResponseModel:
     def __init__(self, station, damping_ratio=None, max_modes=None, max_frequency_hz=None,
                  residual_correction=True, component_damping=True, modes=None,
                  recovery_dtype=None, pose_reference='primary', max_force_n=MAX_FORCE_N,
-                 max_torque_nm=MAX_TORQUE_NM):
+                 max_torque_nm=MAX_TORQUE_NM, solver='auto'):
         for name, bound in (('max_force_n', max_force_n), ('max_torque_nm', max_torque_nm)):
             if not (isinstance(bound, (int, float)) and math.isfinite(bound) and bound > 0):
                 raise InputError(f'{name} must be a finite number > 0, got {bound!r}')
@@ -184,7 +186,8 @@ class ResponseModel:
             raise InputError(f'pose reference must be one of {", ".join(POSE_REFERENCES)}, '
                              f'got {pose_reference!r}')
         if modes is None:
-            modes = solve_modes(station, count=max_modes, max_frequency_hz=max_frequency_hz)
+            modes = solve_modes(station, count=max_modes, max_frequency_hz=max_frequency_hz,
+                                method=solver)
         elif max_modes is not None or max_frequency_hz is not None:
             keep = np.ones(modes.count, dtype=bool)
             if max_modes is not None:
