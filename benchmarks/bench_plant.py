@@ -52,12 +52,14 @@ def outputs(model):
 
 
 def timed(fn, repeat=3):
-    """Return (best time in s, last result) of ``repeat`` calls."""
+    """Return (best time in s, result of that call) of ``repeat`` calls."""
     best, result = np.inf, None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - t0)
+        out = fn()
+        t = time.perf_counter() - t0
+        if t < best:
+            best, result = t, out
     return best, result
 
 
@@ -80,7 +82,6 @@ def main():
              t_solve)]
     tmp = tempfile.mkdtemp()
     npz = os.path.join(tmp, 'plant.npz')
-    parts = {}
 
     def export():
         t0 = time.perf_counter()
@@ -89,10 +90,9 @@ def main():
         p = plant(model, INPUTS, outputs(model))
         t2 = time.perf_counter()
         write_plant(p, npz)
-        parts.update(model=t1 - t0, plant=t2 - t1, write=time.perf_counter() - t2)
-        return p
+        return p, {'model': t1 - t0, 'plant': t2 - t1, 'write': time.perf_counter() - t2}
 
-    t_export, p = timed(export)         # (the parts are those of the last run)
+    t_export, (p, parts) = timed(export)
     assert p.mode_count == count + 6 and len(p.input_names) == 20 and len(p.output_names) == 100
     rows.append(('**export**: response model + plant + .npz', t_export))
     rows.append(('  response model from the modes (maps, static correction)', parts['model']))
