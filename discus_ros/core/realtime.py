@@ -47,11 +47,32 @@ the latest one (the earlier ones are skipped and counted); the lateness of an
 output is the time from the oldest output due to its publication, and it is
 late when that exceeds *T* (the deadline of an output is the next one's time).
 
-Admission by stamp (:class:`WrenchAdmission`). A wrench stamped more than
-``max_lead_ns`` ahead of the clock, or older than ``timeout_ns``, is refused;
-a zero stamp means "now" (the arrival time).
+Admission (:class:`WrenchAdmission`). One message is checked in this order:
+its frame (one of the model's), its values (six finite numbers within the
+model's force and torque bounds, :meth:`ResponseModel.wrench`), its stamp (a
+valid time: ``sec >= 0`` and ``nanosec < 1e9``), then its time: a wrench
+stamped more than ``max_lead_ns`` ahead of the clock, or older than
+``timeout_ns``, is refused; a zero stamp means "now" (the arrival time). A
+refusal is a :class:`Drop`, counted by reason; its message quotes at most
+:data:`QUOTE_CHARS` characters of what the peer sent (:func:`clipped`).
+
+The whole of it (:class:`RealtimeResponse`): a simulator on a clock, for the
+node, in one object: wrenches received (admission, held on the grid), ticks
+(the output due published, the state checked), counters.
+
+State health. After every advance the simulator's state is checked
+(:meth:`ResponseSimulator.health`); one that is not physical (not finite, or
+beyond the state limit) is reset to rest with the held wrenches forgotten
+before anything is published, counted, and its reason kept: a poisoned state
+never reaches an output and never outlives the tick that found it.
+
+Lost messages (:class:`SequenceGaps`). The middleware gives each message the
+sequence number its publisher wrote it with but not the publisher; gaps in
+the runs of increasing numbers estimate the messages lost on the way (a flood
+beyond what the subscriber takes, a full history).
 """
 
+from collections import OrderedDict
 from dataclasses import dataclass
 import math
 
@@ -60,6 +81,16 @@ from .response import AppliedWrench
 
 #: Periods a late :meth:`GridIntegrator.advance` integrates one by one (beyond: merged).
 DEFAULT_MAX_CATCH_UP = 20000
+#: Characters of a peer's text (a frame id) quoted in a message or used as a key.
+QUOTE_CHARS = 80
+
+
+def clipped(text, limit=QUOTE_CHARS):
+    """Return ``text`` cut to ``limit`` characters, saying how long it was when cut."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    return f'{text[:limit]}... ({len(text)} characters)'
 
 
 class GridIntegrator:
@@ -411,12 +442,37 @@ class OutputSchedule:
 
 
 #: Reasons :class:`WrenchAdmission` counts a wrench dropped for.
-DROP_REASONS = ('unknown_frame', 'non_finite', 'out_of_bounds', 'future_stamp', 'stale')
+DROP_REASONS = ('unknown_frame', 'non_finite', 'out_of_bounds', 'invalid_stamp', 'future_stamp',
+                'stale')
+
+
+@dataclass(frozen=True)
+class Drop:
+    """
+    A wrench refused by :meth:`WrenchAdmission.admit`.
+
+    Attributes
+    ----------
+    reason : str
+        One of :data:`DROP_REASONS`.
+    frame : str
+        The frame id, :func:`clipped`.
+    message : str
+        Why, in one line (the frame quoted clipped).
+    count : int
+        Wrenches dropped for this reason so far, this one included.
+
+    """
+
+    reason: str
+    frame: str
+    message: str
+    count: int
 
 
 class WrenchAdmission:
     """
-    Admission of wrenches by stamp, and the counts of accepted and dropped ones.
+    Admission of wrenches (frame, values, stamp), and the counts of accepted and dropped ones.
 
     Parameters
     ----------
@@ -440,6 +496,55 @@ class WrenchAdmission:
         self.accepted = 0
         self.dropped = dict.fromkeys(DROP_REASONS, 0)
         self._reported = 0
+
+    def admit(self, model, frame, values, stamp, now_ns):
+        """
+        Check one wrench message; return ``(wrench, stamp_ns)`` or a :class:`Drop` (counted).
+
+        Parameters
+        ----------
+        model : ResponseModel
+            The model in service (frames and bounds).
+        frame : str
+            ``header.frame_id``.
+        values : sequence of 6 float
+            ``[Fx, Fy, Fz, Mx, My, Mz]``.
+        stamp : (int, int)
+            ``header.stamp`` as ``(sec, nanosec)``.
+        now_ns : int
+            Clock time of the arrival.
+
+        Returns
+        -------
+        (AppliedWrench, int) or Drop
+            The checked wrench and the stamp it counts from (module docstring),
+            else the refusal. Accepted wrenches are counted by :meth:`accept`.
+
+        """
+        quoted = clipped(frame)
+        if frame not in model.frame_names:
+            return self._drop('unknown_frame', quoted, f'unknown frame {quoted!r} (frames: '
+                              + ', '.join(model.frame_names) + ')')
+        try:
+            wrench = model.wrench(frame, values)
+        except InputError as exc:       # not 6 finite numbers, or beyond the bounds
+            finite = all(math.isfinite(v) for v in values)
+            return self._drop('out_of_bounds' if finite else 'non_finite', quoted,
+                              ' '.join(str(exc).split()))
+        sec, nanosec = (int(v) for v in stamp)
+        if sec < 0 or not 0 <= nanosec < 1000000000:
+            return self._drop('invalid_stamp', quoted, f'frame {quoted!r}: stamp sec={sec}, '
+                              f'nanosec={nanosec} is not a time (sec >= 0, nanosec < 1e9)')
+        reason, stamp_ns = self.check_stamp(sec * 1000000000 + nanosec, now_ns)
+        if reason:
+            lead = (stamp_ns - int(now_ns)) * 1e-9
+            return self._drop(reason, quoted, f'frame {quoted!r}: stamp ' + (
+                f'{lead:.3f} s ahead of the clock' if reason == 'future_stamp' else
+                f'{-lead:.3f} s old, older than the wrench timeout'))
+        return wrench, stamp_ns
+
+    def _drop(self, reason, frame, message):
+        return Drop(reason, frame, message, self.drop(reason))
 
     def check_stamp(self, stamp_ns, now_ns):
         """
@@ -471,6 +576,237 @@ class WrenchAdmission:
         total = sum(self.dropped.values())
         fresh, self._reported = total - self._reported, total
         return fresh
+
+
+class SequenceGaps:
+    """
+    Messages lost on the way, estimated from the publishers' sequence numbers.
+
+    Each message carries the number its publisher wrote it with (1, 2, 3, ...
+    per publisher; rmw's ``publication_sequence_number``) but not which
+    publisher sent it. The numbers are sorted into at most ``runs`` runs: a
+    number continues the run whose last number is the largest below it, and a
+    jump in that run counts the numbers skipped as lost; a number that
+    continues no run (a new or restarted publisher) starts one, replacing the
+    run used least long ago. Exact for one publisher (of any number of
+    frames); with several publishers a loss may be counted in another's run,
+    so the total is an estimate. Memory: ``runs`` integers.
+
+    Attributes
+    ----------
+    lost : int
+        Messages counted as lost.
+
+    """
+
+    def __init__(self, runs=8):
+        self._runs = OrderedDict()          # run id -> last number, least recently used first
+        self._max_runs = _positive_int('runs', runs)
+        self._next_id = 0
+        self.lost = 0
+        self._reported = 0
+
+    @property
+    def runs(self):
+        """Return the number of runs followed (at most ``runs``)."""
+        return len(self._runs)
+
+    def record(self, number):
+        """Record a message's sequence number (None or < 1: unknown, ignored); return its gap."""
+        if number is None or number < 1:
+            return 0
+        number = int(number)
+        best = max(((last, run) for run, last in self._runs.items() if last < number),
+                   default=None)
+        if best is None:
+            if len(self._runs) >= self._max_runs:
+                self._runs.popitem(last=False)
+            self._runs[self._next_id] = number
+            self._next_id += 1
+            return 0
+        last, run = best
+        self._runs[run] = number
+        self._runs.move_to_end(run)
+        gap = number - last - 1
+        self.lost += gap
+        return gap
+
+    def take_new_losses(self):
+        """Return the messages counted as lost since the previous call."""
+        fresh, self._reported = self.lost - self._reported, self.lost
+        return fresh
+
+
+class RealtimeResponse:
+    """
+    A response on a clock: admission, grid integration, output schedule, state health.
+
+    Parameters
+    ----------
+    period_ns, publish_period_ns : int
+        Integration and output periods (ns).
+    timeout_ns, max_lead_ns : int
+        Wrench timeout and largest stamp lead (ns), :class:`WrenchAdmission`.
+    max_force_n, max_torque_nm : float, optional
+        Wrench bounds applied to every model installed (None: the model's own).
+
+    Attributes
+    ----------
+    admission : WrenchAdmission
+    gaps : SequenceGaps
+    schedule : OutputSchedule
+    simulator : ResponseSimulator
+        The state (None before :meth:`install`).
+    integrator : GridIntegrator
+    resets : int
+        States found not physical and reset to rest.
+    unhealthy : str
+        Reason of the last reset ('' before any).
+
+    """
+
+    def __init__(self, period_ns, publish_period_ns, timeout_ns, max_lead_ns, max_force_n=None,
+                 max_torque_nm=None):
+        self.admission = WrenchAdmission(timeout_ns, max_lead_ns)
+        self.gaps = SequenceGaps()
+        self.schedule = OutputSchedule(None, publish_period_ns)
+        self.period_ns = _positive_int('period_ns', period_ns)
+        self.simulator = self.integrator = None
+        self.resets, self.unhealthy = 0, ''
+        self._reported_resets = 0
+        self._bounds = None
+        self.set_limits(timeout_ns, max_lead_ns, max_force_n, max_torque_nm)
+
+    def install(self, simulator):
+        """Put ``simulator`` in service (a new model): a new grid, no held wrenches."""
+        self.simulator = simulator
+        self.integrator = GridIntegrator(simulator, self.period_ns, self.admission.timeout_ns)
+        self.schedule.follow(self.integrator)
+        self._apply_bounds()
+
+    def retime(self, period_ns, publish_period_ns):
+        """Change the integration and output periods (the grid goes on from its time)."""
+        self.period_ns = _positive_int('period_ns', period_ns)
+        self.integrator.retime(period_ns)
+        self.schedule.retime(publish_period_ns)
+
+    def set_limits(self, timeout_ns, max_lead_ns, max_force_n=None, max_torque_nm=None):
+        """
+        Change the wrench timeout and the largest stamp lead (ns), and the wrench bounds.
+
+        The bounds (N, N m; None: unchanged) apply to the model in service at once and
+        to every model installed later (``ResponseModel.max_force_n``, ``max_torque_nm``).
+        """
+        self.admission.timeout_ns = _positive_int('timeout_ns', timeout_ns)
+        self.admission.max_lead_ns = _positive_int('max_lead_ns', max_lead_ns)
+        if max_force_n is not None:
+            self._bounds = (float(max_force_n), float(max_torque_nm))
+        if self.integrator is not None:
+            self.integrator.timeout_ns = self.admission.timeout_ns
+            self._apply_bounds()
+
+    def _apply_bounds(self):
+        if self._bounds is not None:
+            self.simulator.model.max_force_n, self.simulator.model.max_torque_nm = self._bounds
+
+    def reset(self):
+        """Put the station at rest and forget the held wrenches."""
+        self.simulator.reset()
+        self.integrator.clear()
+
+    def receive(self, frame, values, stamp, now_ns, sequence=None):
+        """
+        Take one wrench message arriving at ``now_ns``; return None (held) or its :class:`Drop`.
+
+        ``stamp`` is ``(sec, nanosec)``, ``sequence`` the publisher's sequence number
+        (:class:`SequenceGaps`; None: unknown). See :meth:`WrenchAdmission.admit`.
+        """
+        self.gaps.record(sequence)
+        result = self.admission.admit(self.simulator.model, frame, values, stamp, now_ns)
+        if isinstance(result, Drop):
+            return result
+        self.integrator.hold(result[0], now_ns, result[1])
+        self.admission.accept()
+        return None
+
+    def tick(self, now_ns, publish, clock_ns=None):
+        """
+        Integrate to the latest output due by ``now_ns`` and ``publish(output)`` it.
+
+        Parameters
+        ----------
+        now_ns : int
+            Clock time of the tick.
+        publish : callable
+            ``publish(output)`` (:class:`Output`), the state then at ``output.time_ns``.
+        clock_ns : callable, optional
+            The clock after publishing, for the lateness counters (wall clock). None
+            (simulated time): the state then follows the clock up to ``now_ns``.
+
+        Returns
+        -------
+        list of str
+            Reasons of the states reset to rest in this tick (module docstring).
+
+        """
+        reasons = []
+        output = self.schedule.advance(now_ns)
+        self._check_health(reasons)
+        if output is not None:
+            publish(output)
+            self.schedule.published(output, None if clock_ns is None else clock_ns())
+        if clock_ns is None:
+            self.integrator.advance(now_ns)
+            self._check_health(reasons)
+        return reasons
+
+    def _check_health(self, reasons):
+        reason = self.simulator.health()
+        if reason:
+            self.reset()
+            self.resets += 1
+            self.unhealthy = reason
+            reasons.append(reason)
+
+    def counters(self):
+        """Return the counters as a dict of int (drops by reason, accepted, lost, ticks, ...)."""
+        integ, schedule = self.integrator, self.schedule
+        out = {f'dropped_{k}': v for k, v in self.admission.dropped.items()}
+        out.update(accepted=self.admission.accepted, lost=self.gaps.lost, ticks=integ.ticks,
+                   missed_ticks=integ.merged, outputs=schedule.outputs,
+                   missed_outputs=schedule.missed, late_outputs=schedule.late,
+                   state_resets=self.resets)
+        return out
+
+    def status(self):
+        """
+        Return (problems, values) since the previous call, for a status report.
+
+        ``problems`` is [(level, text)]: ``'ERROR'`` for states reset to rest,
+        ``'WARN'`` for wrenches dropped or lost before reception; ``values`` the
+        counters, the response time, the wrenches acting, the frames, the pose order
+        and the largest output lateness since the previous call.
+        """
+        sim, model = self.simulator, self.simulator.model
+        values = {'elastic_modes': model.mode_count, 'sim_time_s': f'{sim.time:.6f}',
+                  'active_wrenches': ', '.join(sorted(self.integrator.active())),
+                  'frames': ', '.join(model.frame_names),
+                  'pose_order': ', '.join(model.pose_names),
+                  **self.counters(), 'output_lateness_max_ms':
+                      f'{self.schedule.take_max_lateness_ns() * 1e-6:.3f}'}
+        return self._take_problems(), values
+
+    def _take_problems(self):
+        drops, lost = self.admission.take_new_drops(), self.gaps.take_new_losses()
+        resets, self._reported_resets = self.resets - self._reported_resets, self.resets
+        problems = []
+        if resets:
+            problems.append(('ERROR', f'state reset to rest {resets} time(s): {self.unhealthy}'))
+        if drops:
+            problems.append(('WARN', f'{drops} wrenches dropped in the last second'))
+        if lost:
+            problems.append(('WARN', f'{lost} wrenches lost before reception in the last second'))
+        return problems
 
 
 def _positive_int(name, value):

@@ -13,9 +13,12 @@ and ``WrenchAdmission`` (the node's output times, lateness counters and stamp
 checks) are checked in integer nanoseconds against times written out by hand.
 """
 
+import re
+
 from discus_ros.core.errors import InputError
 from discus_ros.core.model import load_model
-from discus_ros.core.realtime import GridIntegrator, OutputSchedule, WrenchAdmission
+from discus_ros.core.realtime import (clipped, Drop, GridIntegrator, OutputSchedule,
+                                      SequenceGaps, WrenchAdmission)
 from discus_ros.core.response import ResponseModel, ResponseSimulator
 import numpy as np
 import pytest
@@ -345,10 +348,75 @@ def test_wrench_admission_by_stamp():
     adm.drop('unknown_frame')
     adm.accept()
     assert adm.dropped == {'unknown_frame': 1, 'non_finite': 0, 'out_of_bounds': 0,
-                           'future_stamp': 0, 'stale': 2}
+                           'invalid_stamp': 0, 'future_stamp': 0, 'stale': 2}
     assert adm.accepted == 1
     assert adm.take_new_drops() == 3 and adm.take_new_drops() == 0
     adm.drop('non_finite')
     assert adm.take_new_drops() == 1
     with pytest.raises(InputError):
         WrenchAdmission(0, MS)
+
+
+@pytest.mark.parametrize('frame, wrench, stamp, reason, match', [
+    ('x' * 10000, W1, (5, 0), 'unknown_frame',
+     r"unknown frame 'x{80}\.\.\. \(10000 characters\)'"),
+    ('Core', [1.0, np.nan, 0, 0, 0, 0], (5, 0), 'non_finite', 'finite'),
+    ('Core', [1e308, 0, 0, 0, 0, 0], (5, 0), 'out_of_bounds', r'exceeds the bound 1e\+08 N'),
+    ('Core', W1, (5, 1000000000), 'invalid_stamp', r'nanosec=1000000000 is not a time'),
+    ('Core', W1, (-1, 0), 'invalid_stamp', r'sec=-1'),
+    ('Core', W1, (7, 0), 'future_stamp', r'2\.000 s ahead'),
+    ('Core', W1, (3, 0), 'stale', r'2\.000 s old'),
+], ids=['unknown', 'nan', 'huge', 'nanosec', 'negative', 'future', 'stale'])
+def test_admission_checks_frame_values_and_stamp_in_order(setup, frame, wrench, stamp, reason,
+                                                          match):
+    _, model, _ = setup
+    adm = WrenchAdmission(timeout_ns=1000 * MS, max_lead_ns=1000 * MS)
+    drop = adm.admit(model, frame, np.asarray(wrench, dtype=float), stamp, ORIGIN)
+    assert isinstance(drop, Drop) and drop.reason == reason and drop.count == 1
+    assert re.search(match, drop.message), drop.message
+    assert len(drop.message) < 500 and len(drop.frame) < 120      # a peer's text is clipped
+    assert adm.dropped[reason] == 1 and adm.accepted == 0
+
+
+def test_admission_returns_the_checked_wrench_and_its_stamp(setup):
+    _, model, _ = setup
+    adm = WrenchAdmission(timeout_ns=1000 * MS, max_lead_ns=1000 * MS)
+    wrench, stamp_ns = adm.admit(model, 'Core', np.asarray(W1), (5, 250), ORIGIN)
+    assert wrench.frame == 'Core' and stamp_ns == ORIGIN + 250
+    assert adm.admit(model, 'Core', np.asarray(W1), (0, 0), ORIGIN)[1] == ORIGIN   # zero: now
+    assert sum(adm.dropped.values()) == 0
+
+
+def test_clipped_keeps_short_text_and_names_the_length():
+    assert clipped('Core') == 'Core'
+    assert clipped('y' * 81) == 'y' * 80 + '... (81 characters)'
+
+
+def test_sequence_gaps_one_publisher_is_exact():
+    gaps = SequenceGaps()
+    for n in (1, 2, 3, 7, 8, 20):             # 4..6 and 9..19 lost
+        gaps.record(n)
+    assert gaps.lost == 3 + 11
+    assert gaps.take_new_losses() == 14 and gaps.take_new_losses() == 0
+    assert gaps.record(None) == 0 and gaps.record(0) == 0 and gaps.lost == 14
+
+
+def test_sequence_gaps_tell_interleaved_publishers_and_restarts_apart():
+    gaps = SequenceGaps(runs=4)
+    a, b = iter(range(100, 200)), iter(range(1, 100))
+    for _ in range(50):                       # two publishers, interleaved, nothing lost
+        gaps.record(next(a))
+        gaps.record(next(b))
+    assert gaps.lost == 0
+    gaps.record(1)                            # a third publisher starts (or one restarts)
+    gaps.record(2)
+    assert gaps.lost == 0
+    gaps.record(next(a) + 5)                  # publisher a lost 5
+    assert gaps.lost == 5
+
+
+def test_sequence_gaps_memory_is_bounded():
+    gaps = SequenceGaps(runs=8)
+    for start in range(10000, 0, -1):          # 10,000 publishers that never continue
+        gaps.record(start)
+    assert gaps.runs == 8
