@@ -7,16 +7,20 @@ apply), except the standard ``/diagnostics``.
 Node parameters
     ``model_file`` (string, default: the packaged Skylab model),
     ``max_modes`` (int, 0 = all), ``max_frequency_hz`` (double, 0 = no limit).
-    Changing any of them at run time loads the new model, or rejects the
-    change with the one-line error and keeps the old one.
+    Changing any of them at run time loads the new model on a worker thread
+    (the file's metadata checked in the callback); the old model serves until
+    the new one is in service; a failed load keeps it, restores the
+    parameters and shows the one-line error on /diagnostics.
     Animation (RViz): ``animate_mode`` (int, 0 = off, elastic modes numbered
     from 1), ``animation_rate_hz`` (double, 10), ``animation_period_s``
     (double, 2: one oscillation cycle shown over this time, whatever the
     mode's frequency), ``animation_scale`` (double, 0 = automatic).
 Services (std_srvs/srv/Trigger)
     ``get_modes``: ``message`` is the JSON document of ``discus modes --json``.
-    ``reload_model``: re-read ``model_file``; on error the old model stays in
-    service and the answer is ``success=false`` with the one-line error.
+    ``reload_model``: re-read ``model_file`` (worker thread); on error the old
+    model stays in service and the answer is ``success=false`` with the
+    one-line error. ``get_modes`` keeps a request history of 100
+    (:data:`GET_MODES_QOS`).
 Topics (reliable, transient local, depth 1: late joiners get the last value)
     ``mode_frequencies``, ``mode_shapes`` (std_msgs/Float64MultiArray, layouts
     in :mod:`discus_ros.ros_convert`), republished on every (re)load;
@@ -35,23 +39,27 @@ A loaded model is one immutable snapshot (result, JSON, messages) swapped in
 by a single reference assignment, so a service call never sees half of it.
 """
 
+import functools
 import json
 import sys
-import threading
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros import ros_convert
 from discus_ros.core.errors import DiscusError
 from discus_ros.markers import ANIMATION_QOS, ModeAnimation
-from discus_ros.node_common import (default_model_file, duration_s, error_line, integer,
-                                    LATCHED_QOS, load_station, Param, ParameterTable, rate_hz,
-                                    real, run_node, text)
+from discus_ros.node_common import (at_start, BackgroundLoader, default_model_file,
+                                    duration_s, failed_response, guarded, integer, LATCHED_QOS,
+                                    load_station, model_file_problem, Param, ParameterTable,
+                                    rate_hz, real, refused, run_node, summarise, text)
+from discus_ros.node_watch import GraphWatch
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
@@ -73,12 +81,32 @@ PARAMETERS = ParameterTable([
           'this time (s), whatever its frequency', duration_s()),
     Param('animation_scale', 0.0, 'Magnification of the mass-normalised mode shape (0: '
           'automatic, largest displacement 12 % of the station size)',
-          real(0.0, note='0: automatic')),
+          real(0.0, 1e9, note='0: automatic')),
 ])
 #: The parameters that define the model (a change loads it).
 MODEL_PARAMETERS = ('model_file', 'max_modes', 'max_frequency_hz')
 ANIMATION_PARAMETERS = ('animate_mode', 'animation_rate_hz', 'animation_period_s',
                         'animation_scale')
+#: QoS of get_modes: a request history of 100, so a fleet of callers in flight at once is
+#: answered (the default 10 silently dropped the 11th; docs/robustness.md).
+GET_MODES_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
+#: Seconds reload_model waits for its load before it answers "still loading".
+RELOAD_TIMEOUT_S = 60.0
+
+
+def model_key(values):
+    """Return the values of the model parameters (what defines a model) as a tuple."""
+    return tuple(values[n] for n in MODEL_PARAMETERS)
+
+
+def checked_snapshot(key, animate_mode):
+    """Return the :class:`ModalSnapshot` of ``key``; a DiscusError if it lacks the mode."""
+    snapshot = ModalSnapshot(*key)
+    reason = mode_out_of_range(animate_mode, snapshot)
+    if reason:
+        raise DiscusError(reason)
+    return snapshot
 
 
 def mode_out_of_range(mode, snapshot):
@@ -127,13 +155,9 @@ class ModalServer(Node):
 
     def __init__(self, **kwargs):
         super().__init__('modal_server', **kwargs)
-        self._load_lock = threading.Lock()
-        self._reloads = 0
-        self._failures = 0
-        self._last_error = ''
         self._params = PARAMETERS.declare(self)
         # Fails loudly at start (a node without a model is useless); later loads never do.
-        self._snapshot = ModalSnapshot(*(self._params[n] for n in MODEL_PARAMETERS))
+        self._snapshot = at_start(ModalSnapshot, *model_key(self._params))
         reason = mode_out_of_range(self._params['animate_mode'], self._snapshot)
         if reason:
             raise DiscusError(f'parameter {reason}')
@@ -144,11 +168,16 @@ class ModalServer(Node):
         self._animation = ModeAnimation(
             self, lambda: (self._snapshot.scene, self._snapshot.result.shapes))
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # Loads run on a worker thread; they are put in service in the default group, with
+        # the parameter services (a failed load restores the parameters).
+        self._loader = BackgroundLoader(self, self._on_loaded, model_key(self._params))
+        self._watch = GraphWatch(self)
         # get_modes may answer while a reload runs (it reads one snapshot reference).
         query_group = ReentrantCallbackGroup()
-        load_group = MutuallyExclusiveCallbackGroup()
-        self.create_service(Trigger, 'get_modes', self.on_get_modes, callback_group=query_group)
-        self.create_service(Trigger, 'reload_model', self.on_reload, callback_group=load_group)
+        self.create_service(Trigger, 'get_modes', self.on_get_modes, qos_profile=GET_MODES_QOS,
+                            callback_group=query_group)
+        self.create_service(Trigger, 'reload_model', self.on_reload,
+                            callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(1.0, self.on_diagnostics, callback_group=query_group,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -168,30 +197,24 @@ class ModalServer(Node):
         """Return the :class:`~discus_ros.markers.ModeAnimation` drawing ``mode_markers``."""
         return self._animation
 
-    def _load(self, params, animate_mode=None):
-        """
-        Load a snapshot for ``params``; return None on success or the error line.
+    @property
+    def loader(self):
+        """Return the :class:`~discus_ros.node_common.BackgroundLoader` of the model."""
+        return self._loader
 
-        With ``animate_mode`` given, a model without that mode is rejected too.
-        """
-        with self._load_lock:
-            try:
-                snapshot = ModalSnapshot(*(params[n] for n in MODEL_PARAMETERS))
-                reason = None if animate_mode is None else mode_out_of_range(animate_mode,
-                                                                             snapshot)
-                if reason:
-                    raise DiscusError(reason)
-            except Exception as exc:  # noqa: B902 - nothing may escape into spin
-                self._failures += 1
-                self._last_error = error_line(exc)
-                self.get_logger().error(f'model not loaded: {self._last_error}')
-                return self._last_error
-            self._snapshot = snapshot
-            self._reloads += 1
-            self._last_error = ''
-            self._publish_model()
+    def _on_loaded(self, key, snapshot, error):
+        """Put a loaded snapshot in service (executor thread); else restore the parameters."""
+        if error:
+            self.get_logger().error(f'model not loaded, the one in service stays: {error}')
+            restore = [Parameter(n, value=v)
+                       for n, v in zip(MODEL_PARAMETERS, self._loader.in_service)]
+            if mode_out_of_range(self._params['animate_mode'], self._snapshot):
+                restore.append(Parameter('animate_mode', value=0))
+            self.set_parameters(restore)
+            return
+        self._snapshot = snapshot
+        self._publish_model()
         self.get_logger().info(f'loaded {snapshot.model_file}: {snapshot.result.count} modes')
-        return None
 
     def _publish_model(self):
         snap = self._snapshot
@@ -199,50 +222,65 @@ class ModalServer(Node):
         self._shape_pub.publish(snap.shapes_msg)
         self._station_pub.publish(snap.station_markers_msg)
 
+    def _request(self, params, force=False):
+        """Ask the loader for the model of ``params`` (checked against ``animate_mode``)."""
+        key, mode = model_key(params), params['animate_mode']
+        return self._loader.request(key, functools.partial(checked_snapshot, key, mode), force)
+
+    @guarded(refused)
     def on_set_parameters(self, params):
-        """Validate parameter changes and load the model they describe."""
-        new, refused = PARAMETERS.update(self._params, params)
-        if refused:
-            return refused
-        mode = new['animate_mode']
-        if any(p.name in MODEL_PARAMETERS for p in params):
-            reason = self._load(new, animate_mode=mode)
-        else:
-            reason = mode_out_of_range(mode, self._snapshot)
+        """Validate parameter changes; load the model they describe in the background."""
+        new, refusal = PARAMETERS.update(self._params, params)
+        if refusal:
+            return refusal
+        key, changed = model_key(new), model_key(new) != model_key(self._params)
+        # Only the file's metadata here: it is read on the loader's thread.
+        reason = (changed and key != self._loader.in_service
+                  and model_file_problem(new['model_file']))
+        if not changed:
+            reason = mode_out_of_range(new['animate_mode'], self._snapshot)
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         old, self._params = self._params, new
+        if changed and self._request(new):
+            self.get_logger().info(f'loading {key[0]} (the model in service stays until then)')
         if any(new[n] != old[n] for n in ANIMATION_PARAMETERS):
             self._animation.configure(*(new[n] for n in ANIMATION_PARAMETERS))
         return SetParametersResult(successful=True)
 
+    @guarded(failed_response)
     def on_get_modes(self, request, response):
         """Answer ``get_modes`` with the JSON of ``discus modes --json``."""
         response.success = True
         response.message = self._snapshot.json
         return response
 
+    @guarded(failed_response)
     def on_reload(self, request, response):
-        """Re-read ``model_file``; keep the old model when it fails."""
-        error = self._load(self._params)
+        """Re-read ``model_file`` (worker thread) and answer the outcome; keep the old on error."""
+        error = self._loader.wait(self._request(self._params, force=True), RELOAD_TIMEOUT_S)
         response.success = error is None
+        if error == 'timeout':
+            error = (f'still loading after {RELOAD_TIMEOUT_S:g} s; the outcome will be on '
+                     '/diagnostics')
         response.message = error or f'loaded {self._snapshot.model_file}'
         return response
 
+    @guarded(lambda self, exc: None)
     def on_diagnostics(self):
         """Publish the node status on /diagnostics."""
         snap = self._snapshot
         res = snap.result
-        level = ros_convert.WARN if self._last_error else ros_convert.OK
-        message = f'last load failed: {self._last_error}' if self._last_error else 'model loaded'
+        problems, values = self._watch.check()
+        more, load_values = self._loader.status()
+        level, message = summarise(problems + more, 'model loaded')
         freqs = ', '.join(f'{f:.4g}' for f in res.frequencies_hz[:6])
         status = ros_convert.diagnostic_status(
             f'{self.get_fully_qualified_name()}: model', level, message,
             res.system.station.name,
             {'model_file': snap.model_file, 'dof': res.system.dof,
              'rigid_body_modes': res.rigid_body_modes, 'elastic_modes': res.count,
-             'first_frequencies_hz': freqs, 'reloads': self._reloads,
-             'failed_loads': self._failures})
+             'first_frequencies_hz': freqs, **load_values, **values})
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status]
@@ -251,8 +289,8 @@ class ModalServer(Node):
 
 def main(args=None):
     """Run the ``modal_server`` node until shutdown."""
-    # Several threads: get_modes answers while a reload is running.
-    return run_node('modal_server', ModalServer, lambda: MultiThreadedExecutor(num_threads=2),
+    # Several threads: get_modes answers while a reload_model call waits for its load.
+    return run_node('modal_server', ModalServer, lambda: MultiThreadedExecutor(num_threads=3),
                     args)
 
 

@@ -29,8 +29,12 @@ short GIL switch interval (``sys.setswitchinterval``), so that the integration
 thread gets the interpreter back soon while an executor callback runs.
 """
 
+from collections import OrderedDict
 from dataclasses import dataclass
+import functools
 import math
+import os
+import stat
 import sys
 import threading
 import time
@@ -84,6 +88,256 @@ def load_station(model_file):
     station = load_model(model_file)
     check_memory(station)
     return station
+
+
+def at_start(build, *args):
+    """
+    Return ``build(*args)``, any failure as a :class:`DiscusError` line (start-up: exit 2).
+
+    A node's model is loaded once in its constructor, before it spins: a bad file
+    is then one error line and exit status 2 (:func:`run_node`), not a traceback.
+    """
+    try:
+        return build(*args)
+    except DiscusError:
+        raise
+    except Exception as exc:  # noqa: B902 - one line at start, not a traceback
+        raise DiscusError(error_line(exc)) from None
+
+
+def model_file_problem(path):
+    """
+    Return why ``path`` cannot be a model file, from its metadata only (None: it may be).
+
+    The cheap check of a set-parameters callback (the file itself is read on a
+    worker thread, :class:`BackgroundLoader`): the file exists, is a regular
+    file and is within the size limit of every read
+    (:func:`discus_ros.core.yamlio.max_file_bytes`).
+    """
+    from discus_ros.core.yamlio import max_file_bytes
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        return f'{path}: cannot read file: {exc.strerror or exc}'
+    if not stat.S_ISREG(info.st_mode):
+        return f'{path}: not a regular file'
+    limit = max_file_bytes()
+    if info.st_size > limit:
+        return (f'{path}: file of {info.st_size / 2 ** 20:.1f} MiB is larger than the limit '
+                f'of {limit / 2 ** 20:.1f} MiB (DISCUS_MAX_FILE_MB)')
+    return None
+
+
+def guarded(fallback):
+    """
+    Return a decorator of node callbacks: an exception is logged, never raised into spin.
+
+    ``fallback(self, exc, *args)`` gives the callback's result instead (a refused
+    ``SetParametersResult``, a failed service response, None for a timer).
+    """
+    def decorate(method):
+        @functools.wraps(method)
+        def wrapper(self, *args):
+            try:
+                return method(self, *args)
+            except Exception as exc:  # noqa: B902 - nothing may escape into spin
+                if self.context.ok():       # (not a shutdown racing the callback)
+                    self.get_logger().error(f'{method.__name__} failed: {error_line(exc)}',
+                                            throttle_duration_sec=1.0)
+                return fallback(self, exc, *args)
+        return wrapper
+    return decorate
+
+
+def refused(self, exc, *args):
+    """Return the refusal of a set-parameters request whose callback failed."""
+    return SetParametersResult(successful=False, reason=f'internal error: {error_line(exc)}')
+
+
+def failed_response(self, exc, request, response):
+    """Return a std_srvs/Trigger response saying the callback failed."""
+    response.success, response.message = False, f'internal error: {error_line(exc)}'
+    return response
+
+
+#: Order of the levels of :func:`summarise`.
+LEVELS = ('OK', 'WARN', 'ERROR')
+
+
+def summarise(problems, ok_message):
+    """
+    Return (level, message) of a /diagnostics status from ``problems`` [(level, text)].
+
+    Levels are names (``'OK'``, ``'WARN'``, ``'ERROR'``); the level returned is the
+    worst problem's as a ``DiagnosticStatus`` level, the message the problems'
+    texts, worst first, or ``ok_message`` (OK) when there are none.
+    """
+    from discus_ros import ros_convert
+    if not problems:
+        return ros_convert.OK, ok_message
+    ordered = sorted(problems, key=lambda p: LEVELS.index(p[0]), reverse=True)
+    return getattr(ros_convert, ordered[0][0]), '; '.join(text for _, text in ordered)
+
+
+class BackgroundLoader:
+    """
+    Load models on a worker thread; put them in service on the node's executor thread.
+
+    ``request(key, build)`` asks for the model ``key`` (the parameters that define
+    it, hashable): ``build()`` runs on a worker thread, so a slow or huge file
+    never stalls the node's callbacks, and the model in service stays until the
+    new one is ready. Then ``install(key, model, error)`` runs on the executor
+    thread (a guard condition; ``error`` is the one-line reason of a failure,
+    ``model`` None then), for the latest request only: a load superseded by a
+    newer request while it ran is discarded. One worker at a time; requests
+    made meanwhile collapse into the latest.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Node of the guard condition.
+    install : callable
+        ``install(key, model, error)``, on the executor thread.
+    in_service : hashable
+        Key of the model in service at start.
+    callback_group : rclpy callback group, optional
+        Group of the guard condition (default: the node's).
+
+    Attributes
+    ----------
+    in_service : hashable
+        Key of the model in service.
+    loads, failures : int
+        Models put in service, loads failed (superseded ones not counted).
+    last_error : str
+        Reason of the last failure ('' after a success).
+
+    """
+
+    def __init__(self, node, install, in_service, callback_group=None):
+        self._install = install
+        self._logger = node.get_logger()
+        self._guard = node.create_guard_condition(self._deliver, callback_group=callback_group)
+        self._cond = threading.Condition()
+        self._wanted = None         # (key, build, ticket) waiting for the worker
+        self._latest = (in_service, 0)      # (key, ticket) of the latest request
+        self._settled = 0           # ticket of the latest request delivered or cancelled
+        self._done = None           # (key, model, error, ticket) waiting for delivery
+        self._worker = None
+        self._outcome = (0, None)   # (ticket, error) of the last delivery
+        self.in_service = in_service
+        self.loads = 0
+        self.failures = 0
+        self.last_error = ''
+
+    @property
+    def loading(self):
+        """Return the key being loaded (requested, not yet in service or failed), or None."""
+        with self._cond:
+            key, ticket = self._latest
+            return None if ticket == self._settled else key
+
+    def request(self, key, build, force=False):
+        """
+        Ask for model ``key`` built by ``build()``; return the request's ticket.
+
+        Asking for the model in service (without ``force``, which re-reads it)
+        cancels a pending load instead; the ticket is then None.
+        """
+        with self._cond:
+            ticket = self._latest[1] + 1
+            self._latest = (key, ticket)
+            if key == self.in_service and not force:
+                self._wanted, self._settled = None, ticket
+                self._cond.notify_all()
+                return None
+            self._wanted = (key, build, ticket)
+            if self._worker is None:
+                self._worker = threading.Thread(target=self._work, name='model-loader',
+                                                daemon=True)
+                self._worker.start()
+            return ticket
+
+    def wait(self, ticket, timeout):
+        """
+        Wait at most ``timeout`` s for request ``ticket`` to be settled; return its outcome.
+
+        Returns
+        -------
+        str or None
+            None: in service; else why not: the load's one-line error, ``'superseded'``
+            (a later request replaced it) or ``'timeout'`` (still loading).
+
+        """
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while self._settled < ticket:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return 'timeout'
+                self._cond.wait(left)
+            done, error = self._outcome
+            return error if done == ticket else 'superseded'
+
+    def status(self):
+        """
+        Return (problems [(level, text)], values) for /diagnostics.
+
+        WARN while the last load failed, a note while one runs; values
+        ``model_loading`` (the file, ``key[0]``, of the load running, else ''),
+        ``reloads``, ``failed_loads``, ``last_load_error``.
+        """
+        loading = self.loading
+        loading = str(loading[0]) if loading else ''
+        problems = [('WARN', f'last model load failed: {self.last_error}')] if (
+            self.last_error) else []
+        if loading:
+            problems.append(('OK', f'loading {loading}'))
+        return problems, {'model_loading': loading, 'reloads': self.loads,
+                          'failed_loads': self.failures, 'last_load_error': self.last_error}
+
+    def _work(self):
+        while True:
+            with self._cond:
+                job, self._wanted = self._wanted, None
+                if job is None:
+                    self._worker = None
+                    return
+            key, build, ticket = job
+            try:
+                done = (key, build(), None, ticket)
+            except Exception as exc:  # noqa: B902 - the outcome, on /diagnostics
+                done = (key, None, error_line(exc), ticket)
+            with self._cond:
+                self._done = done
+            try:
+                self._guard.trigger()
+            except Exception:  # noqa: B902 - the node is being destroyed
+                return
+
+    def _deliver(self):
+        with self._cond:
+            done, self._done = self._done, None
+            if done is None or done[3] != self._latest[1]:
+                return          # superseded: a newer request was made
+        key, model, error, ticket = done
+        if error is None:
+            try:
+                self._install(key, model, None)
+            except Exception as exc:  # noqa: B902 - a failed installation is a failed load
+                error = error_line(exc)
+        with self._cond:
+            if error is None:
+                self.in_service, self.loads, self.last_error = key, self.loads + 1, ''
+            else:
+                self.failures, self.last_error = self.failures + 1, error
+            self._outcome, self._settled = (ticket, error), ticket
+            self._cond.notify_all()
+        if error is not None:
+            try:
+                self._install(key, None, error)
+            except Exception as exc:  # noqa: B902 - nothing may escape into spin
+                self._logger.error(f'model load failure not handled: {error_line(exc)}')
 
 
 # ---------------------------------------------------------------------------- checks
@@ -321,23 +575,61 @@ class ParameterTable:
 
 class KeyedWarnings:
     """
-    Warnings of a node logged at most once every ``period_s`` per key.
+    Warnings of a node logged at most once every ``period_s`` per key, in bounded memory.
 
     rclpy's ``throttle_duration_sec`` throttles per call site; this throttles per
-    key, e.g. (reason, frame), so one bad publisher does not hide another.
+    key, e.g. (reason, frame), so one bad publisher does not hide another. Keys
+    come from peers (a frame id), so memory is bounded: a key is forgotten once
+    its period has passed (it would be logged again anyway), at most ``max_keys``
+    are remembered, and while that many are in their period a warning of a new
+    key is not logged but counted, and the count is logged once a period. Keys
+    and messages should quote a peer's text clipped
+    (:func:`discus_ros.core.realtime.clipped`).
+
+    Attributes
+    ----------
+    logged, suppressed : int
+        Warnings logged, and those not logged because too many keys were in their period.
+
     """
 
-    def __init__(self, node, period_s=1.0):
+    def __init__(self, node, period_s=1.0, max_keys=256):
         self._logger = node.get_logger()
         self._period_s = period_s
-        self._last = {}
+        self._max_keys = max_keys
+        self._last = OrderedDict()          # key -> time logged, oldest first
+        self._lock = threading.Lock()
+        self._held_back = 0                 # suppressed since the last summary
+        self._summary_time = -math.inf
+        self.logged = 0
+        self.suppressed = 0
+
+    @property
+    def keys(self):
+        """Return the number of keys remembered (at most ``max_keys``)."""
+        return len(self._last)
 
     def warn(self, key, message):
         """Log ``message`` unless a warning with ``key`` was logged less than a period ago."""
         now = time.monotonic()
-        if now - self._last.get(key, -math.inf) >= self._period_s:
-            self._last[key] = now
-            self._logger.warning(message)
+        with self._lock:
+            last = self._last
+            while last and now - next(iter(last.values())) >= self._period_s:
+                last.popitem(last=False)
+            if key in last:
+                return
+            if len(last) >= self._max_keys:
+                self.suppressed += 1
+                self._held_back += 1
+                if now - self._summary_time < self._period_s:
+                    return
+                self._summary_time, count, self._held_back = now, self._held_back, 0
+                message = (f'{count} warnings not logged in the last {self._period_s:g} s: '
+                           f'more than {self._max_keys} distinct sources (last: {message})')
+            else:
+                last[key] = now
+            self.logged += 1
+        self._logger.warning(message)
 
 
 class Ticker:

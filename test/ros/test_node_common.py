@@ -65,17 +65,24 @@ def response_node(ros, **params):
         Parameter(k, value=v) for k, v in params.items()]))
 
 
-@pytest.mark.parametrize('name, value', [
-    ('rate_hz', 1e-300), ('rate_hz', 1e300), ('wrench_timeout_s', 1e300),
-    ('wrench_timeout_s', 1e-12), ('max_stamp_lead_s', 1e300), ('marker_rate_hz', 1e-300),
-    ('publish_rate_hz', 1e-300),
+@pytest.mark.parametrize('name, value, match', [
+    ('rate_hz', 1e-300, 'not representable'), ('rate_hz', 1e300, r'in \(0, 1e\+06\]'),
+    ('wrench_timeout_s', 1e300, 'not representable'),
+    ('wrench_timeout_s', 1e-12, 'not representable'),
+    ('max_stamp_lead_s', 1e300, 'not representable'),
+    ('marker_rate_hz', 1e-300, 'not representable'),
+    ('publish_rate_hz', 1e-300, 'not representable'),
+    ('publish_rate_hz', 2e4, r'in \[0, 10000\]'),
+    ('max_force_n', 0.0, r'in \(0, 1e\+12\]'), ('max_torque_nm', 1e300, r'in \(0, 1e\+13\]'),
+    ('deformation_scale', 1e300, r'in \[-1e\+09, 1e\+09\]'),
+    ('damping_ratio', 1e300, r'<= 10'),
 ])
-def test_response_node_refuses_unrepresentable_times_at_start(ros, name, value):
+def test_response_node_refuses_unrepresentable_values_at_start(ros, name, value, match):
     from discus_ros.core.errors import DiscusError
     with pytest.raises(DiscusError) as info:
         response_node(ros, **{name: value})
     text = str(info.value)
-    assert text.startswith(f'parameter {name}: ') and 'not representable' in text
+    assert text.startswith(f'parameter {name}: ') and re.search(match, text), text
     assert '\n' not in text
 
 

@@ -197,11 +197,15 @@ def test_animated_mode_moves_where_the_mode_moves(ros):
     assert 'out of range' in server.set_parameters(
         [Parameter('animate_mode', value=result.count + 1)])[0].reason
     assert server.get_parameter('animate_mode').value == 1
-    # A model with fewer modes than the animated one is rejected too.
+    # A model with fewer modes than the animated one is not put in service (it is loaded in
+    # the background: the parameter is restored and the reason is the loader's last error).
     res = server.set_parameters([Parameter('animate_mode', value=5)])[0]
     assert res.successful
     res = server.set_parameters([Parameter('max_modes', value=3)])[0]
-    assert not res.successful and 'animate_mode 5' in res.reason
+    assert res.successful, res.reason
+    assert wait_for(lambda: 'animate_mode 5' in server.loader.last_error, 10.0)
+    assert wait_for(lambda: server.get_parameter('max_modes').value == 0, 10.0)
+    assert server.snapshot.result.count == result.count
     for name, value in (('animation_rate_hz', 0.0), ('animation_period_s', -1.0),
                         ('animation_scale', math.inf)):
         res = server.set_parameters([Parameter(name, value=value)])[0]

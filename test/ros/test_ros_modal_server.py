@@ -85,18 +85,25 @@ def test_parameters_validated_and_model_switched(ros, tmp_path):
     assert wait_for(lambda: len(freqs[-1].data) == 3, 10.0)
     assert trigger(ros, client, 'get_modes').message == core_document(EXAMPLE_MODEL, count=3)
 
+    # A missing file is refused at once (its metadata); an invalid one is read on the loader's
+    # thread: the old model stays in service, the parameter is restored, the reason logged.
+    res = server.set_parameters([Parameter('model_file', value=str(tmp_path / 'no.yaml'))])[0]
+    assert not res.successful and 'no.yaml: cannot read file' in res.reason
     bad = tmp_path / 'bad.yaml'
     bad.write_text('format_version: 1\nname: Bad\nmodules:\n  - name: Core\n    mass: -5.0\n')
     res = server.set_parameters([Parameter('model_file', value=str(bad))])[0]
-    assert not res.successful
-    assert 'bad.yaml' in res.reason and '\n' not in res.reason
-    assert server.get_parameter('model_file').value == EXAMPLE_MODEL
+    assert res.successful, res.reason
+    assert wait_for(lambda: server.loader.failures == 1, 10.0)
+    assert 'bad.yaml' in server.loader.last_error and '\n' not in server.loader.last_error
+    assert wait_for(lambda: server.get_parameter('model_file').value == EXAMPLE_MODEL, 10.0)
     assert trigger(ros, client, 'get_modes').message == core_document(EXAMPLE_MODEL, count=3)
 
     other = renamed_model(tmp_path, 'Other station', stiffness_scale=2.0)
     res = server.set_parameters([Parameter('model_file', value=str(other))])[0]
     assert res.successful, res.reason
+    assert wait_for(lambda: server.snapshot.model_file == str(other), 10.0)
     assert trigger(ros, client, 'get_modes').message == core_document(other, count=3)
+    assert server.loader.last_error == ''
 
 
 def test_reload_bad_file_keeps_old_model(ros, tmp_path):

@@ -397,15 +397,26 @@ def test_reset_and_parameters(ros, tmp_path):
                         ('max_modes', -3), ('damping_ratio', math.nan)]:
         res = st.node.set_parameters([Parameter(name, value=value)])[0]
         assert not res.successful and name in res.reason, (name, res.reason)
+    # A file that is missing or not a regular file is refused at once, from its metadata.
+    for path, reason in ((tmp_path / 'missing.yaml', 'cannot read file'),
+                         (tmp_path, 'not a regular file')):
+        res = st.node.set_parameters([Parameter('model_file', value=str(path))])[0]
+        assert not res.successful and reason in res.reason, res.reason
+    # A regular file is read in the background: an invalid one leaves the model in service and
+    # restores the parameter, with the reason on /diagnostics (the loader's last_error).
     bad = tmp_path / 'bad.yaml'
     bad.write_text('format_version: 1\nname: Bad\nmodules: []\n')
     model = st.node.model
     res = st.node.set_parameters([Parameter('model_file', value=str(bad))])[0]
-    assert not res.successful and 'bad.yaml' in res.reason
-    assert st.node.model is model
+    assert res.successful, res.reason
+    assert wait_for(lambda: st.node.loader.failures == 1, 10.0)
+    assert 'bad.yaml' in st.node.loader.last_error
+    assert wait_for(lambda: st.node.get_parameter('model_file').value == EXAMPLE_MODEL, 10.0)
+    assert st.node.model is model and st.node.loader.loading is None
     res = st.node.set_parameters([Parameter('max_modes', value=4)])[0]
     assert res.successful, res.reason
-    assert st.node.model.mode_count == 4
+    assert wait_for(lambda: st.node.model.mode_count == 4, 10.0)
+    assert st.node.loader.last_error == ''
     st.advance_to(2.5)
     st.advance_to(2.6)
 
@@ -421,7 +432,7 @@ def test_pose_reference_names_the_frame_of_module_poses(ros):
     assert poses.last().header.frame_id == 'Core/mean_axes' == st.node.model.pose_frame_id
     model = st.node.model
     assert st.node.set_parameters([Parameter('pose_reference', value='primary')])[0].successful
-    assert st.node.model is not model                      # a model parameter: rebuilt
+    assert wait_for(lambda: st.node.model is not model, 10.0)   # a model parameter: rebuilt
     st.advance_to(2.0)                                     # new grid: its origin is an output
     assert wait_for(lambda: poses.last().header.frame_id == 'Core', 10.0)
     res = st.node.set_parameters([Parameter('pose_reference', value='body')])[0]
