@@ -105,9 +105,11 @@ def rename_all(data, prefix='Zz'):
     """Return a copy with every component renamed (parents follow)."""
     data = copy.deepcopy(data)
     new = {}
-    for comp in data['modules'] + data.get('appendages', []) + data.get('load_points', []):
+    comps = (data['modules'] + data.get('appendages', []) + data.get('load_points', [])
+             + data.get('vehicles', []))
+    for comp in comps:
         new[comp['name']] = prefix + comp['name'][::-1]
-    for comp in data['modules'] + data.get('appendages', []) + data.get('load_points', []):
+    for comp in comps:
         comp['name'] = new[comp['name']]
         if comp.get('parent') is not None:
             comp['parent'] = new[comp['parent']]
