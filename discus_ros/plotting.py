@@ -46,7 +46,8 @@ def _matplotlib():
     return Figure, FigureCanvasAgg, collections
 
 
-def _new_figure(size):
+def new_figure(size):
+    """Return a matplotlib Figure of ``size`` pixels with its Agg canvas (no pyplot)."""
     figure_cls, canvas_cls, _ = _matplotlib()
     width, height = size
     fig = figure_cls(figsize=(width / _DPI, height / _DPI), dpi=_DPI)
@@ -60,7 +61,8 @@ def _font_size(size):
     return float(np.clip(11.0 * min(width / 1200.0, height / 900.0) ** 0.5, 6.0, 16.0))
 
 
-def _rc(size):
+def style(size):
+    """Return the rc context of the package's pictures for a picture of ``size`` pixels."""
     import matplotlib
     fs = _font_size(size)
     return matplotlib.rc_context({'font.size': fs, 'axes.titlesize': fs, 'axes.labelsize': fs,
@@ -210,8 +212,8 @@ def deformation_figure(scene, q, scale=None, title=None, size=DEFAULT_SIZE, subt
     front, top, end = view_axes(scene)
     lw = max(0.8, 1.6 * _font_size(size) / 11.0)
 
-    with _rc(size):
-        fig = _new_figure(size)
+    with style(size):
+        fig = new_figure(size)
         gs = fig.add_gridspec(2, 2, width_ratios=[ext[front[0]], ext[end[0]]],
                               height_ratios=[ext[front[1]], ext[top[1]]],
                               left=0.07, right=0.98, bottom=0.07, top=0.88,
@@ -287,8 +289,8 @@ def spectrum_figure(result, size=DEFAULT_SIZE):
     system = result.system
     desc = result.descriptions()
     from matplotlib import ticker
-    with _rc(size):
-        fig = _new_figure(size)
+    with style(size):
+        fig = new_figure(size)
         ax = fig.add_axes([0.08, 0.1, 0.62, 0.8])
         modes = np.array([d.mode for d in desc])
         freqs = np.array([d.frequency_hz for d in desc])
@@ -333,8 +335,8 @@ def energy_figure(result, size=DEFAULT_SIZE, by='component'):
         ke, pe = ke @ pick, pe @ pick
     else:
         cols = names
-    with _rc(size):
-        fig = _new_figure(size)
+    with style(size):
+        fig = new_figure(size)
         gs = fig.add_gridspec(1, 3, width_ratios=[1, 1, 0.05], left=0.07, right=0.93,
                               bottom=0.2, top=0.9, wspace=0.12)
         image = None

@@ -139,7 +139,7 @@ def bode_figure(p, response, marked, size=(1200, 900), title=None):
     import numpy as np
 
     from discus_ros.core.errors import InputError
-    from discus_ros.plotting import _new_figure, _rc, check_size
+    from discus_ros.plotting import check_size, new_figure, style
     from discus_ros.scene import group_color
     size = check_size(size)
     n_out, n_in = len(response.output_names), len(response.input_names)
@@ -150,8 +150,8 @@ def bode_figure(p, response, marked, size=(1200, 900), title=None):
     mag = response.magnitude
     phase = response.phase_deg
     labels = mode_labels(p, marked)
-    with _rc(size):
-        fig = _new_figure(size)
+    with style(size):
+        fig = new_figure(size)
         heights = []
         for _ in range(n_out):
             heights += [1.6, 1.0]
