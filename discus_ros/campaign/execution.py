@@ -1,0 +1,295 @@
+"""
+Running a campaign: in one loop in this process, or on Dask (a local cluster or a scheduler).
+
+The runs still missing from the table (all of them, or those a resumed campaign lacks) are
+grouped into tasks: runs of one case, at most ``batch`` of them (a case is one task when it
+has that few runs; a large case is split so that it spreads over the workers). The
+campaign (the model, the cases' scenarios, everything a run needs) is sent to the workers
+once (``client.scatter(campaign, broadcast=True)``), and every task gets that future, not a
+copy. Results come back as they finish (``distributed.as_completed``) and are appended to
+``runs.csv`` at once (:class:`~discus_ros.campaign.table.RunTable`): an interruption loses only
+the tasks running at that moment.
+
+Dask re-runs the tasks of a worker that dies on another worker (up to
+``distributed.scheduler.allowed-failures`` times); a task that still fails that way
+(``KilledWorker``, or its data lost with every worker that held it) is submitted again here,
+the campaign scattered again first, up to :data:`MAX_RESUBMITS` times. An error of a run (a
+:class:`~discus_ros.core.errors.DiscusError`: an invalid dispersed model, a solver failure)
+stops the campaign with its one-line message naming the run.
+
+``distributed`` is imported only here and only for a Dask run (an optional extra:
+``pip install 'dask[distributed]'`` or the ``campaign`` extra). A LocalCluster spawns its
+worker processes, which import the main module again: start it from a module with an
+``if __name__ == '__main__':`` guard (the ``discus`` command is one).
+"""
+
+from dataclasses import dataclass
+import math
+import os
+import sys
+import time
+
+from .runner import run_batch
+from .table import RunTable
+from ..core.errors import DiscusError, InputError
+
+#: Runs per task by default at most (about a few seconds of work for a Skylab docking).
+DEFAULT_BATCH = 8
+#: Times a task lost with its worker is submitted again by the campaign.
+MAX_RESUBMITS = 3
+
+
+@dataclass
+class Outcome:
+    """
+    What :func:`run_campaign` did.
+
+    Attributes
+    ----------
+    ran : int
+        Runs computed now.
+    done, total : int
+        Runs in the table and runs of the campaign.
+    complete : bool
+        Every run is in the table (it is sorted by run).
+    seconds : float
+        Wall time of the runs (from the first submission).
+    workers : int
+        Workers used (0: in this process).
+    resubmitted : int
+        Tasks submitted again after their worker was lost.
+
+    """
+
+    ran: int
+    done: int
+    total: int
+    complete: bool
+    seconds: float
+    workers: int
+    resubmitted: int = 0
+
+
+class Progress:
+    """
+    A progress line on a stream: runs done, rate and time left.
+
+    On a terminal the line is redrawn in place; elsewhere (a log) a line is printed at most
+    every ``interval`` seconds and at the end.
+    """
+
+    def __init__(self, total, already=0, stream=None, enabled=True, interval=10.0):
+        self.total = total
+        self.done = already
+        self.already = already
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = enabled
+        self.tty = enabled and hasattr(self.stream, 'isatty') and self.stream.isatty()
+        self.interval = interval
+        self.start = time.monotonic()
+        self._last = -math.inf
+
+    def line(self):
+        """Return the progress text."""
+        ran = self.done - self.already
+        elapsed = time.monotonic() - self.start
+        rate = ran / elapsed if elapsed > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        width = 24
+        filled = int(width * self.done / self.total) if self.total else width
+        bar = '#' * filled + '.' * (width - filled)
+        return (f'{self.done:>{len(str(self.total))}}/{self.total} runs [{bar}] '
+                f'{rate:.3g} runs/s, {_duration(left)} left')
+
+    def update(self, count):
+        """Count ``count`` more runs done."""
+        self.done += count
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if self.tty:
+            self.stream.write('\r' + self.line())
+            self.stream.flush()
+        elif now - self._last >= self.interval or self.done >= self.total:
+            self.stream.write(self.line() + '\n')
+            self.stream.flush()
+            self._last = now
+
+    def close(self):
+        """End the line (elsewhere than a terminal: print the last state if not yet shown)."""
+        if self.tty:
+            self.stream.write('\n')
+        elif self.enabled and self.done < self.total and self.done > self.already:
+            self.stream.write(self.line() + '\n')
+        self.stream.flush()
+
+
+def _duration(seconds):
+    if not math.isfinite(seconds):
+        return '?'
+    seconds = int(round(seconds))
+    if seconds < 60:
+        return f'{seconds} s'
+    if seconds < 3600:
+        return f'{seconds // 60} min {seconds % 60:02d} s'
+    return f'{seconds // 3600} h {seconds % 3600 // 60:02d} min'
+
+
+def plan_tasks(campaign, runs, batch):
+    """Return the tasks: lists of at most ``batch`` runs of one case, in run order."""
+    tasks, current = [], []
+    for run in sorted(runs):
+        if current and (len(current) >= batch or
+                        campaign.case_of(run) != campaign.case_of(current[0])):
+            tasks.append(current)
+            current = []
+        current.append(run)
+    if current:
+        tasks.append(current)
+    return tasks
+
+
+def default_batch(campaign, count, workers):
+    """Return the runs per task: the file's ``batch``, else at least 4 tasks per worker."""
+    if campaign.batch:
+        return campaign.batch
+    return max(1, min(DEFAULT_BATCH, math.ceil(count / (4 * max(1, workers)))))
+
+
+def run_campaign(campaign, directory, workers=None, scheduler=None, serial=False,
+                 resume=False, limit=None, batch=None, progress=True, stream=None,
+                 log=None):
+    """
+    Run a campaign's missing runs, streaming them to ``directory``; return an :class:`Outcome`.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The checked campaign.
+    directory : str
+        Output directory (``runs.csv``, ``campaign.json``).
+    workers : int, optional
+        Worker processes of the local cluster (default: the CPUs of this machine).
+    scheduler : str, optional
+        Address of a running Dask scheduler (instead of a local cluster).
+    serial : bool
+        Run in this process, one run after the other, without Dask (the same table).
+    resume : bool
+        Continue the table in ``directory`` (else an existing table is refused).
+    limit : int, optional
+        Run at most this many of the missing runs (the rest later with ``resume``).
+    batch : int, optional
+        Runs per task (default :func:`default_batch`).
+    progress : bool
+        Show the progress line.
+    stream : file, optional
+        Where the progress line goes (default: stderr).
+    log : callable, optional
+        Called with one-line notes (a worker lost, a task submitted again).
+
+    """
+    log = log or (lambda text: None)
+    table = RunTable(directory, campaign, resume)
+    try:
+        todo = [r for r in range(campaign.total_runs) if r not in table.done]
+        if limit is not None:
+            todo = todo[:limit]
+        bar = Progress(campaign.total_runs, len(table.done), stream, progress)
+        start = time.monotonic()
+        resubmitted = 0
+        if not todo:
+            used = 0
+        elif serial:
+            used = 0
+            for run in todo:
+                table.write(run_batch(campaign, [run]))
+                bar.update(1)
+        else:
+            used, resubmitted = _on_dask(campaign, todo, table, bar, workers, scheduler,
+                                         batch, log)
+        seconds = time.monotonic() - start
+        bar.close()
+    finally:
+        complete = table.close()
+    return Outcome(len(todo), len(table.done), campaign.total_runs, complete, seconds, used,
+                   resubmitted)
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise InputError('a Dask campaign needs dask.distributed: pip install '
+                         "'dask[distributed]' (the campaign extra), or run it with "
+                         '--serial') from None
+    return distributed
+
+
+def _on_dask(campaign, todo, table, bar, workers, scheduler, batch, log):
+    """Run the runs ``todo`` on Dask; return (workers, tasks submitted again)."""
+    distributed = _distributed()
+    cluster = None
+    if scheduler:
+        try:
+            client = distributed.Client(scheduler, timeout='20s')
+        except (OSError, ValueError, TypeError) as exc:
+            raise InputError(f'--scheduler {scheduler}: cannot connect: {exc}') from None
+    else:
+        workers = workers or os.cpu_count() or 1
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                           processes=True, dashboard_address=None)
+        client = distributed.Client(cluster)
+    try:
+        threads = sum(client.nthreads().values()) or 1
+        size = batch or default_batch(campaign, len(todo), threads)
+        tasks = plan_tasks(campaign, todo, size)
+        shared = client.scatter(campaign, broadcast=True)
+        pending = {}
+
+        def submit(task):
+            future = client.submit(run_batch, shared, task, pure=False)
+            pending[future] = task
+            return future
+
+        queue = distributed.as_completed([submit(task) for task in tasks])
+        tries = {}
+        resubmitted = 0
+        for future in queue:
+            task = pending.pop(future)
+            try:
+                rows = future.result()
+            except DiscusError:
+                raise
+            except _lost(distributed) as exc:
+                tries[task[0]] = tries.get(task[0], 0) + 1
+                if tries[task[0]] > MAX_RESUBMITS:
+                    raise InputError(f'runs {task[0]}-{task[-1]}: lost with their worker '
+                                     f'{tries[task[0]]} times ({type(exc).__name__})') from None
+                log(f'runs {task[0]}-{task[-1]}: {type(exc).__name__} (a worker was lost); '
+                    'submitting them again')
+                shared = client.scatter(campaign, broadcast=True)
+                resubmitted += 1
+                queue.add(submit(task))
+                continue
+            bar.update(table.write(rows))
+        return threads, resubmitted
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _lost(distributed):
+    """Return the exceptions of a task lost with its worker (or its data)."""
+    from concurrent.futures import CancelledError
+    kinds = [CancelledError, distributed.KilledWorker]
+    for name in ('FutureCancelledError', 'CommClosedError'):
+        kind = getattr(distributed, name, None) or getattr(distributed.client, name, None)
+        if isinstance(kind, type):
+            kinds.append(kind)
+    try:
+        from distributed.comm.core import CommClosedError
+        kinds.append(CommClosedError)
+    except ImportError:
+        pass
+    return tuple(kinds)
