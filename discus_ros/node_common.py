@@ -593,7 +593,7 @@ class KeyedWarnings:
 
     """
 
-    def __init__(self, node, period_s=1.0, max_keys=256):
+    def __init__(self, node, period_s=1.0, max_keys=64):
         self._logger = node.get_logger()
         self._period_s = period_s
         self._max_keys = max_keys

@@ -2,7 +2,9 @@
 ``discus demo``: both nodes on the packaged Skylab model, a docking impulse, the loads it causes.
 
 Starts ``modal_server`` and ``response_node`` as subprocesses (``discus run``)
-on a private ROS domain (random ``ROS_DOMAIN_ID``, localhost discovery),
+on the ROS domain of ``--domain-id``, else of an exported ``ROS_DOMAIN_ID``
+(so that RViz or ``ros2 topic`` on that domain sees the demo), else on a
+private one (a random ``ROS_DOMAIN_ID`` and localhost discovery),
 asks ``get_modes`` for the modes and prints the first ones, applies a demo
 wrench (by default a docking impulse at the docking port: a force along the
 port frame's x axis held for half a second), prints the peak and final
@@ -13,33 +15,95 @@ interface loads seen on ``interface_loads/<child>``, and stops everything
 import argparse
 import json
 import os
-import random
 import tempfile
 import time
 
 #: Docking impulse of the demo: -1000 lbf (4448 N) along the port's x axis, for 0.5 s.
 DEFAULT_FORCE_N = -4448.0
 DEFAULT_DURATION_S = 0.5
+#: Largest ROS domain id: Fast DDS's port formula (7400 + 250 id + ...) must stay below 65536.
+MAX_DOMAIN_ID = 232
+#: Longest time of any phase of the demo (s): it is a demonstration, not a run.
+MAX_SECONDS = 3600.0
+
+
+def _argument_error(text):
+    return argparse.ArgumentTypeError(text)
+
+
+def seconds(text):
+    """Argparse type: a time in (0, :data:`MAX_SECONDS`] s."""
+    from discus_ros.commands.common import positive_float
+    value = positive_float(text)
+    if value > MAX_SECONDS:
+        raise _argument_error(f'must be at most {MAX_SECONDS:g} s, got {text}')
+    return value
+
+
+def force(text):
+    """Argparse type: a finite force within the node's default bound (N)."""
+    from discus_ros.core.response import MAX_FORCE_N
+    try:
+        value = float(text)
+    except ValueError:
+        raise _argument_error(f'expected a number, got {text!r}') from None
+    if not abs(value) <= MAX_FORCE_N:
+        raise _argument_error(f'must be a finite number of at most {MAX_FORCE_N:g} N in '
+                              f'magnitude (max_force_n), got {text}')
+    return value
+
+
+def domain_id(text, source='--domain-id'):
+    """Return a ROS domain id read from ``text`` (0 to :data:`MAX_DOMAIN_ID`)."""
+    from discus_ros.core.errors import InputError
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        value = -1
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise InputError(f'{source}: a ROS domain id is a whole number from 0 to '
+                         f'{MAX_DOMAIN_ID}, got {text!r}')
+    return value
+
+
+def _domain_argument(text):
+    from discus_ros.core.errors import InputError
+    try:
+        return domain_id(text)
+    except InputError as exc:
+        raise _argument_error(str(exc).split(': ', 1)[1]) from None
+
+
+def choose_domain(requested=None, environ=None):
+    """Return (domain id, private): ``requested``, else ROS_DOMAIN_ID, else a random one."""
+    import random
+    environ = os.environ if environ is None else environ
+    if requested is not None:
+        return requested, False
+    if environ.get('ROS_DOMAIN_ID', '').strip():
+        return domain_id(environ['ROS_DOMAIN_ID'], 'ROS_DOMAIN_ID'), False
+    return random.randint(1, 100), True
 
 
 def add_arguments(parser):
     """Add the arguments of ``discus demo``."""
-    from discus_ros.commands.common import positive_float, positive_int
+    from discus_ros.commands.common import positive_int
     parser.add_argument('model', nargs='?', metavar='MODEL',
                         help='station model file (YAML); default: the packaged Skylab model')
     parser.add_argument('--frame', help='frame the wrench acts at (default: the docking port, '
                                         'else the first load point, else the primary module)')
-    parser.add_argument('--force', type=float, default=DEFAULT_FORCE_N, metavar='N',
+    parser.add_argument('--force', type=force, default=DEFAULT_FORCE_N, metavar='N',
                         help=f"force along the frame's x axis (N, default {DEFAULT_FORCE_N:g})")
-    parser.add_argument('--duration', type=positive_float, default=DEFAULT_DURATION_S,
+    parser.add_argument('--duration', type=seconds, default=DEFAULT_DURATION_S,
                         metavar='S', help='how long the force acts (s, default 0.5)')
-    parser.add_argument('--observe', type=positive_float, default=3.0, metavar='S',
+    parser.add_argument('--observe', type=seconds, default=3.0, metavar='S',
                         help='how long the loads are watched after the impulse (s, default 3)')
     parser.add_argument('--modes', type=positive_int, default=10, metavar='N',
                         help='number of modes printed (default 10)')
-    parser.add_argument('--domain-id', type=int, metavar='ID',
-                        help='ROS_DOMAIN_ID of the demo (default: a random free-looking one)')
-    parser.add_argument('--timeout', type=positive_float, default=60.0, metavar='S',
+    parser.add_argument('--domain-id', type=_domain_argument, metavar='ID',
+                        help='ROS_DOMAIN_ID of the demo (default: the exported ROS_DOMAIN_ID, '
+                             'else a random one with localhost discovery)')
+    parser.add_argument('--timeout', type=seconds, default=60.0, metavar='S',
                         help=argparse.SUPPRESS)
 
 
@@ -146,9 +210,10 @@ def run(args):
     station = load_station(model_file)
     frame = choose_frame(station, args.frame)
     children = [m.name for m in station.modules[1:]] + [a.name for a in station.appendages]
-    domain = args.domain_id if args.domain_id is not None else random.randint(1, 100)
+    domain, private = choose_domain(args.domain_id)
     os.environ['ROS_DOMAIN_ID'] = str(domain)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    if private:
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='discus-demo-log-'))
     print(f'discus demo: {station.name} ({model_file}), ROS_DOMAIN_ID={domain}')
     log = tempfile.TemporaryFile()

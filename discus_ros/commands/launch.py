@@ -6,7 +6,10 @@ as ``discus run`` subprocesses with the shared parameter file
 config/discus.yaml (or ``--params-file``); extra ``--ros-args`` go to both
 (``-r __ns:=/skylab``, ``-p use_sim_time:=true``). Ctrl-C (SIGINT) or SIGTERM
 stops both; when one node exits, the other is stopped too. Nothing is left
-running: each child gets SIGINT, then SIGKILL after a timeout.
+running: each child gets SIGINT, then SIGKILL after a timeout; and on Linux
+each child is started with a parent-death signal (``prctl(PR_SET_PDEATHSIG,
+SIGTERM)``), so a launcher killed outright (SIGKILL, no chance to stop them)
+takes its nodes with it instead of leaving them orphaned.
 """
 
 import os
@@ -56,9 +59,35 @@ def stop(procs, timeout=STOP_TIMEOUT_S):
             proc.wait()
 
 
+#: prctl option: the signal a process gets when its parent dies (linux/prctl.h).
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent():
+    """
+    Return a ``preexec_fn`` that makes the child get SIGTERM when this process dies.
+
+    Linux only (``prctl(PR_SET_PDEATHSIG)``, kept across ``exec``); None elsewhere.
+    The function is looked up here, in the parent, so that the child runs no import.
+    """
+    try:
+        import ctypes
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    parent = os.getpid()
+
+    def preexec():
+        prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent:          # the parent died before the call
+            os.kill(os.getpid(), signal.SIGTERM)
+    return preexec
+
+
 def start(params_file, ros_args=(), env=None, **popen_kwargs):
-    """Start both nodes; return their Popen objects."""
+    """Start both nodes (each dies with this process); return their Popen objects."""
     env = dict(os.environ if env is None else env)
+    popen_kwargs.setdefault('preexec_fn', die_with_parent())
     procs = []
     try:
         for executable, _ in NODES:
