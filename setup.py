@@ -28,7 +28,7 @@ setup(
     data_files=data_files,
     install_requires=['setuptools'],
     extras_require={'plot': ['matplotlib'], 'fe': ['pyyeti'], 'control': ['control'],
-                    'campaign': ['dask[distributed]', 'matplotlib']},
+                    'campaign': ['dask[distributed]', 'matplotlib'], 'bag': ['rosbags']},
     zip_safe=True,
     maintainer='discus_ros developers',
     maintainer_email='discus-ros@example.com',

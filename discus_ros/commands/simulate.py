@@ -44,6 +44,12 @@ def add_arguments(parser):
     parser.add_argument('--csv', metavar='FILE', help='write the time series to FILE')
     parser.add_argument('--every', default='1', metavar='K',
                         help='write every K-th step to the CSV file (default: 1)')
+    parser.add_argument('--bag', metavar='DIR',
+                        help='record the run as a rosbag2 MCAP bag in DIR, every step: the '
+                             'topics of response_node and the applied wrenches '
+                             '(docs/recordings.md)')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace an existing bag at --bag DIR')
 
 
 def _number(text, option, positive=False, nonnegative=False):
@@ -177,16 +183,27 @@ def _run(args):
             start.wrench(frame, values)
     scenario = _scenario(args, station, wrenches)
 
+    bag = None
+    if args.bag:
+        from discus_ros import recording
+        recording.prepare_directory(args.bag, args.overwrite)
     csv_file = open(args.csv, 'w') if args.csv else None
     try:
+        if args.bag:
+            bag = recording.BagWriter(args.bag, recording.applied_wrenches(scenario, duration,
+                                                                           station))
         writer = None
         if csv_file:
             from discus_ros.core.scenario import vehicles_in_order
             names = _union_names(station, scenario, vehicles_in_order)
             writer = _CsvWriter(csv_file, *names, every)
-        result = run_scenario(station, scenario, duration, dt, options, step, sink=writer,
-                              poses=writer is not None)
+        sinks = [s for s in (writer, bag) if s is not None]
+        result = run_scenario(station, scenario, duration, dt, options, step,
+                              sink=(lambda m, r: [s(m, r) for s in sinks]) if sinks else None,
+                              poses=bool(sinks))
         sim = result.simulator
+        if bag is not None:
+            bag.finish(sim)
         if writer is not None and (writer.last_time is None or
                                    writer.last_time < sim.time - 1e-9 * max(dt, 1.0)):
             from discus_ros.core.scenario import _sink_state_of
@@ -194,6 +211,8 @@ def _run(args):
     finally:
         if csv_file:
             csv_file.close()
+        if bag is not None:
+            bag.close()
     unhealthy = sim.health()
     if unhealthy:
         raise InputError(f'the response overflowed ({unhealthy}): shorten --duration or '
