@@ -11,6 +11,7 @@ import math
 import re
 import subprocess
 import sys
+import time
 
 from conftest import EXAMPLE_MODEL, ROOT
 import pytest
@@ -166,3 +167,93 @@ sys.exit(run_node('probe', lambda: Node('probe'), Probe, ['probe'], blas_threads
                           text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ['[1]', '200'], done.stdout      # 1 thread, 200 us
+
+
+class _Logger:
+    def __init__(self):
+        self.lines = []
+
+    def warning(self, message):
+        self.lines.append(message)
+
+    error = warning
+
+
+class _Node:
+    def __init__(self):
+        self.logger = _Logger()
+
+    def get_logger(self):
+        return self.logger
+
+
+def test_keyed_warnings_memory_is_bounded_under_unique_keys():
+    import tracemalloc
+    from discus_ros.node_common import KeyedWarnings
+    node = _Node()
+    warnings = KeyedWarnings(node, period_s=60.0, max_keys=64)
+    tracemalloc.start()
+    before = tracemalloc.get_traced_memory()[0]
+    for i in range(100000):                   # a peer sending a new frame id each time
+        warnings.warn(('unknown_frame', f'frame{i}' + 'x' * 80), f'dropped {i}')
+    grown = tracemalloc.get_traced_memory()[0] - before
+    tracemalloc.stop()
+    assert warnings.keys == 64 and warnings.suppressed == 100000 - 64
+    assert len(node.logger.lines) == 65        # 64 keys, then one summary a period
+    assert 'more than 64 distinct sources' in node.logger.lines[-1]
+    assert grown < 200000, grown               # unbounded: about 20 MB
+    warnings.warn(('unknown_frame', 'frame0' + 'x' * 80), 'again')
+    assert len(node.logger.lines) == 65        # still throttled within its period
+
+
+def test_keyed_warnings_forget_keys_once_their_period_passed():
+    from discus_ros.node_common import KeyedWarnings
+    node = _Node()
+    warnings = KeyedWarnings(node, period_s=0.05, max_keys=4)
+    for i in range(4):
+        warnings.warn(i, f'w{i}')
+    time.sleep(0.06)
+    warnings.warn(9, 'w9')
+    assert warnings.keys == 1 and node.logger.lines[-1] == 'w9'
+
+
+def test_background_loader_installs_the_latest_request_only(ros):
+    import threading
+    from discus_ros.node_common import BackgroundLoader
+    node = ros.node('loader_probe')
+    installed, gate = [], threading.Event()
+    loader = BackgroundLoader(node, lambda key, model, error: installed.append((key, model,
+                                                                                error)), 'a')
+
+    def slow(value):
+        def build():
+            gate.wait(10.0)
+            return value
+        return build
+    first = loader.request('b', slow('B'))
+    second = loader.request('c', slow('C'))          # supersedes b while b loads
+    assert loader.loading == 'c'
+    gate.set()
+    assert loader.wait(second, 10.0) is None and loader.wait(first, 1.0) == 'superseded'
+    assert installed == [('c', 'C', None)] and loader.in_service == 'c'
+
+    def fail():
+        raise ValueError('broken file')
+    third = loader.request('d', fail)
+    assert loader.wait(third, 10.0) == 'ValueError: broken file'
+    assert installed[-1] == ('d', None, 'ValueError: broken file')
+    assert loader.in_service == 'c' and loader.failures == 1 and loader.loading is None
+    problems, values = loader.status()
+    assert problems == [('WARN', 'last model load failed: ValueError: broken file')]
+    assert values['failed_loads'] == 1 and values['reloads'] == 1
+    assert loader.request('c', fail) is None          # the model in service: nothing to do
+    assert loader.wait(loader.request('c', slow('C2'), force=True), 10.0) is None
+    assert installed[-1] == ('c', 'C2', None) and loader.last_error == ''
+
+
+def test_summarise_orders_by_level():
+    from discus_ros.node_common import summarise
+    from discus_ros.ros_convert import ERROR, OK
+    assert summarise([], 'running') == (OK, 'running')
+    assert summarise([('WARN', 'w'), ('ERROR', 'e'), ('OK', 'o')], 'running') == (
+        ERROR, 'e; w; o')
