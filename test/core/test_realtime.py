@@ -420,3 +420,33 @@ def test_sequence_gaps_memory_is_bounded():
     for start in range(10000, 0, -1):          # 10,000 publishers that never continue
         gaps.record(start)
     assert gaps.runs == 8
+
+
+def test_realtime_response_resets_a_poisoned_state_before_publishing(setup):
+    from discus_ros.core.realtime import RealtimeResponse
+    _, model, _ = setup
+    run = RealtimeResponse(MS, 10 * MS, 1000 * MS, 1000 * MS, max_force_n=50.0,
+                           max_torque_nm=5.0)
+    run.install(ResponseSimulator(model))
+    assert model.max_force_n == 50.0                       # the node's bounds, applied
+    published = []
+
+    def publish(output):
+        published.append((output.time_ns, run.simulator.health(),
+                          np.abs(run.simulator.modal_state).max()))
+    drop = run.receive('Core', np.asarray([60.0, 0, 0, 0, 0, 0]), (5, 0), ORIGIN)
+    assert drop.reason == 'out_of_bounds'                  # 60 N beyond the 50 N bound
+    assert run.receive('Core', np.asarray([40.0, 0, 0, 0, 0, 0]), (5, 0), ORIGIN) is None
+    assert run.tick(ORIGIN, publish) == []
+    state = run.simulator.modal_state
+    state[:] = 1e200                                       # as an overflow would leave it
+    run.simulator.set_modal_state(state)
+    reasons = run.tick(ORIGIN + 10 * MS, publish, clock_ns=lambda: ORIGIN + 10 * MS)
+    assert reasons == ['modal state beyond 1e+100'] and run.resets == 1
+    assert published[-1][1] is None and published[-1][2] == 0.0   # reset, then published
+    assert run.integrator.active() == {}                   # the held wrench forgotten
+    problems, values = run.status()
+    assert problems[0] == ('ERROR', 'state reset to rest 1 time(s): modal state beyond 1e+100')
+    assert values['state_resets'] == 1 and values['dropped_out_of_bounds'] == 1
+    assert run.status()[0] == []                           # reported once
+    model.max_force_n, model.max_torque_nm = 1e8, 1e9      # the shared fixture's defaults
