@@ -29,6 +29,7 @@ COMMANDS = {
                'an appendage entry from an FE model (matrices or NASTRAN OP4)'),
     'check': ('discus_ros.commands.check', 'model checks of an FE component or a model file'),
     'demo': ('discus_ros.commands.demo', 'both nodes on Skylab: modes, a docking impulse, loads'),
+    'replay': ('discus_ros.commands.replay', "publish a bag's wrenches again on wrench"),
     'campaign': ('discus_ros.commands.campaign',
                  'dispersed runs over cases on Dask; campaign report DIR for statistics'),
 }
