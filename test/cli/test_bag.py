@@ -292,3 +292,12 @@ def test_missing_rosbags_is_one_line(tmp_path, capsys, monkeypatch):
     assert err == ['discus: error: recording a bag needs the rosbags package: pip install '
                    "rosbags (or the package's extra: pip install .[bag])"]
     assert not (tmp_path / 'b').exists()
+
+
+def test_recording_imports_neither_ros_nor_rosbags_until_used():
+    code = ('import sys, discus_ros.recording, discus_ros.commands.replay, '
+            'discus_ros.commands.simulate; '
+            'print(sorted(m for m in ("rclpy", "rosbags", "mcap") if m in sys.modules))')
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=60, env=dict(os.environ))
+    assert proc.returncode == 0 and proc.stdout.strip() == '[]', proc.stderr
