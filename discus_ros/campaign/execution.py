@@ -37,6 +37,8 @@ from ..core.errors import DiscusError, InputError
 DEFAULT_BATCH = 8
 #: Times a task lost with its worker is submitted again by the campaign.
 MAX_RESUBMITS = 3
+#: Seconds to wait for a scheduler given by address.
+CONNECT_TIMEOUT = '10s'
 
 
 @dataclass
@@ -189,28 +191,30 @@ def run_campaign(campaign, directory, workers=None, scheduler=None, serial=False
 
     """
     log = log or (lambda text: None)
-    table = RunTable(directory, campaign, resume)
+    client = None if serial else _Cluster(workers, scheduler)
     try:
-        todo = [r for r in range(campaign.total_runs) if r not in table.done]
-        if limit is not None:
-            todo = todo[:limit]
-        bar = Progress(campaign.total_runs, len(table.done), stream, progress)
-        start = time.monotonic()
-        resubmitted = 0
-        if not todo:
-            used = 0
-        elif serial:
-            used = 0
-            for run in todo:
-                table.write(run_batch(campaign, [run]))
-                bar.update(1)
-        else:
-            used, resubmitted = _on_dask(campaign, todo, table, bar, workers, scheduler,
-                                         batch, log)
-        seconds = time.monotonic() - start
-        bar.close()
+        table = RunTable(directory, campaign, resume)
+        try:
+            todo = [r for r in range(campaign.total_runs) if r not in table.done]
+            if limit is not None:
+                todo = todo[:limit]
+            bar = Progress(campaign.total_runs, len(table.done), stream, progress)
+            start = time.monotonic()
+            used = resubmitted = 0
+            if todo and serial:
+                for run in todo:
+                    table.write(run_batch(campaign, [run]))
+                    bar.update(1)
+            elif todo:
+                used, resubmitted = _on_dask(client.connect(), campaign, todo, table, bar,
+                                             batch, log)
+            seconds = time.monotonic() - start
+            bar.close()
+        finally:
+            complete = table.close()
     finally:
-        complete = table.close()
+        if client is not None:
+            client.close()
     return Outcome(len(todo), len(table.done), campaign.total_runs, complete, seconds, used,
                    resubmitted)
 
@@ -225,58 +229,81 @@ def _distributed():
     return distributed
 
 
-def _on_dask(campaign, todo, table, bar, workers, scheduler, batch, log):
+class _Cluster:
+    """A Dask client: of a local cluster started here, or of a running scheduler."""
+
+    def __init__(self, workers, scheduler):
+        self.distributed = _distributed()
+        self.workers = workers
+        self.scheduler = scheduler
+        self.client = self.cluster = None
+        if scheduler:
+            # Connect first: a wrong address is reported before anything is written.
+            self.connect()
+
+    def connect(self):
+        """Return the client (started on first use)."""
+        if self.client is not None:
+            return self.client
+        distributed = self.distributed
+        if self.scheduler:
+            try:
+                self.client = distributed.Client(self.scheduler, timeout=CONNECT_TIMEOUT)
+            except (OSError, ValueError, TypeError) as exc:
+                raise InputError(f'--scheduler {self.scheduler}: cannot connect: '
+                                 f'{str(exc).splitlines()[0] if str(exc) else exc!r}') \
+                    from None
+        else:
+            workers = self.workers or os.cpu_count() or 1
+            self.cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                                    processes=True, dashboard_address=None)
+            self.client = distributed.Client(self.cluster)
+        return self.client
+
+    def close(self):
+        """Close the client and the local cluster."""
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _on_dask(client, campaign, todo, table, bar, batch, log):
     """Run the runs ``todo`` on Dask; return (workers, tasks submitted again)."""
     distributed = _distributed()
-    cluster = None
-    if scheduler:
+    threads = sum(client.nthreads().values()) or 1
+    size = batch or default_batch(campaign, len(todo), threads)
+    tasks = plan_tasks(campaign, todo, size)
+    shared = client.scatter(campaign, broadcast=True)
+    pending = {}
+
+    def submit(task):
+        future = client.submit(run_batch, shared, task, pure=False)
+        pending[future] = task
+        return future
+
+    queue = distributed.as_completed([submit(task) for task in tasks])
+    tries = {}
+    resubmitted = 0
+    for future in queue:
+        task = pending.pop(future)
         try:
-            client = distributed.Client(scheduler, timeout='20s')
-        except (OSError, ValueError, TypeError) as exc:
-            raise InputError(f'--scheduler {scheduler}: cannot connect: {exc}') from None
-    else:
-        workers = workers or os.cpu_count() or 1
-        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
-                                           processes=True, dashboard_address=None)
-        client = distributed.Client(cluster)
-    try:
-        threads = sum(client.nthreads().values()) or 1
-        size = batch or default_batch(campaign, len(todo), threads)
-        tasks = plan_tasks(campaign, todo, size)
-        shared = client.scatter(campaign, broadcast=True)
-        pending = {}
-
-        def submit(task):
-            future = client.submit(run_batch, shared, task, pure=False)
-            pending[future] = task
-            return future
-
-        queue = distributed.as_completed([submit(task) for task in tasks])
-        tries = {}
-        resubmitted = 0
-        for future in queue:
-            task = pending.pop(future)
-            try:
-                rows = future.result()
-            except DiscusError:
-                raise
-            except _lost(distributed) as exc:
-                tries[task[0]] = tries.get(task[0], 0) + 1
-                if tries[task[0]] > MAX_RESUBMITS:
-                    raise InputError(f'runs {task[0]}-{task[-1]}: lost with their worker '
-                                     f'{tries[task[0]]} times ({type(exc).__name__})') from None
-                log(f'runs {task[0]}-{task[-1]}: {type(exc).__name__} (a worker was lost); '
-                    'submitting them again')
-                shared = client.scatter(campaign, broadcast=True)
-                resubmitted += 1
-                queue.add(submit(task))
-                continue
-            bar.update(table.write(rows))
-        return threads, resubmitted
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+            rows = future.result()
+        except DiscusError:
+            raise
+        except _lost(distributed) as exc:
+            tries[task[0]] = tries.get(task[0], 0) + 1
+            if tries[task[0]] > MAX_RESUBMITS:
+                raise InputError(f'runs {task[0]}-{task[-1]}: lost with their worker '
+                                 f'{tries[task[0]]} times ({type(exc).__name__})') from None
+            log(f'runs {task[0]}-{task[-1]}: {type(exc).__name__} (a worker was lost); '
+                'submitting them again')
+            shared = client.scatter(campaign, broadcast=True)
+            resubmitted += 1
+            queue.add(submit(task))
+            continue
+        bar.update(table.write(rows))
+    return threads, resubmitted
 
 
 def _lost(distributed):
