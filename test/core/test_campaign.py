@@ -311,8 +311,12 @@ def test_a_bad_sampled_factor_names_the_run(tmp_path):
 
 
 def test_resumed_campaign_equals_one_run_straight_through(tmp_path):
+    # The calibrate kinds, a coupling among them (its column name has a comma: quoted).
     disp = [{'parameter': 'stiffness:Lab', 'distribution': 'normal', 'sigma': 0.1},
-            {'parameter': 'stiffness:Visitor:x', 'distribution': 'log-normal', 'sigma': 0.2}]
+            {'parameter': 'stiffness:Visitor:x', 'distribution': 'log-normal', 'sigma': 0.2},
+            {'parameter': 'stiffness:Arm:y,rz', 'distribution': 'uniform', 'low': 0.5,
+             'high': 1.5},
+            {'parameter': 'mass:Visitor', 'distribution': 'normal', 'sigma': 0.05}]
     campaign = load_campaign(docking_campaign(tmp_path, disp, samples=3))
     straight = tmp_path / 'straight'
     run_campaign(campaign, str(straight), serial=True, progress=False)
@@ -330,6 +334,8 @@ def test_resumed_campaign_equals_one_run_straight_through(tmp_path):
     third = run_campaign(campaign, str(pieces), serial=True, progress=False, resume=True)
     assert (third.ran, third.done, third.complete) == (3, 9, True)
     assert (pieces / 'runs.csv').read_bytes() == (straight / 'runs.csv').read_bytes()
+    rows = table(pieces / 'runs.csv')
+    assert 0.5 <= float(rows[0]['stiffness:Arm:y,rz']) < 1.5 and rows[0]['mass:Visitor']
     meta = json.loads((pieces / 'campaign.json').read_text())
     assert meta['complete'] and meta['total_runs'] == 9
     # Nothing left to do: a resume runs nothing and keeps the table.
