@@ -125,8 +125,8 @@ def test_a_huge_model_file_loads_off_the_executor_thread(ros, tmp_path):
         assert time.monotonic() - start < 1.0, 'the reset service stalled during the load'
         answered += 1
     assert answered >= 2, 'the load was too fast to show anything'
-    assert wait_for(lambda: node.model is not model, 10.0)
-    assert node.loader.loads == 1 and node.loader.last_error == ''
+    assert wait_for(lambda: node.loader.loads == 1, 10.0)      # counted once installed
+    assert node.model is not model and node.loader.last_error == ''
 
 
 def test_a_fifo_or_device_as_model_file_is_refused_at_once(ros, tmp_path):

@@ -103,7 +103,7 @@ def test_parameters_validated_and_model_switched(ros, tmp_path):
     assert res.successful, res.reason
     assert wait_for(lambda: server.snapshot.model_file == str(other), 10.0)
     assert trigger(ros, client, 'get_modes').message == core_document(other, count=3)
-    assert server.loader.last_error == ''
+    assert wait_for(lambda: server.loader.last_error == '', 10.0)    # set once installed
 
 
 def test_reload_bad_file_keeps_old_model(ros, tmp_path):

@@ -416,7 +416,7 @@ def test_reset_and_parameters(ros, tmp_path):
     res = st.node.set_parameters([Parameter('max_modes', value=4)])[0]
     assert res.successful, res.reason
     assert wait_for(lambda: st.node.model.mode_count == 4, 10.0)
-    assert st.node.loader.last_error == ''
+    assert wait_for(lambda: st.node.loader.last_error == '', 10.0)   # set once installed
     st.advance_to(2.5)
     st.advance_to(2.6)
 
