@@ -44,7 +44,7 @@ def add_arguments(parser):
                         help='wait up to S s for a subscriber before starting (default 10)')
     parser.add_argument('--ros-args', nargs=argparse.REMAINDER, default=[], dest='ros_args',
                         metavar='ARG', help='ROS arguments of the replay node (remapping, '
-                                            'namespace, use_sim_time)')
+                                            'namespace), after BAG and the options')
 
 
 def publish_plan(node, publisher, plan, stop, end_offset=0, clock_ns=None):
