@@ -360,6 +360,9 @@ class RunResult:
         The time of each peak (s; the first time it was reached).
     interface_names, pose_names : tuple of str
         Row names.
+    modal_states : ndarray (L, 2 (n0 + k)) or None
+        The modal state at the samples, in the layout of
+        :attr:`ResponseSimulator.modal_state` (with ``poses``).
 
     """
 
@@ -373,6 +376,7 @@ class RunResult:
     load_peak_times: np.ndarray
     interface_names: tuple
     pose_names: tuple
+    modal_states: Optional[np.ndarray] = None
 
 
 class ResponseSimulator:
@@ -661,7 +665,8 @@ class ResponseSimulator:
             pick = index % every == 0
             if pick.any():
                 rec = _record(m, times[pick], loads[pick],
-                              rest_rec.apply(xs[pick], vs[pick], feed_rest) if poses else None)
+                              rest_rec.apply(xs[pick], vs[pick], feed_rest) if poses else None,
+                              (xs[pick], vs[pick]) if poses else None)
                 if sink is not None:
                     sink(rec)
                 else:
@@ -690,16 +695,20 @@ def _rigid(model, out):
     return d[..., :3].copy(), quat
 
 
-def _record(model, times, loads, rest):
+def _record(model, times, loads, rest, states=None):
     """Return the samples of one chunk (``rest``: the pose and rigid rows, or None)."""
     names = (tuple(model.interface_names), tuple(model.pose_names))
-    pos = quat = rpos = rquat = None
+    pos = quat = rpos = rquat = modal = None
     if rest is not None:
         full = np.concatenate([loads, rest], axis=1)
         pos, quat = _poses(model, full)
         rpos, rquat = _rigid(model, full)
+    if states is not None:
+        n0 = model.rigid_body_modes
+        x, v = states
+        modal = np.concatenate([x[:, :n0], v[:, :n0], x[:, n0:], v[:, n0:]], axis=1)
     return RunResult(times, loads.reshape(len(times), -1, 6), pos, quat, rpos, rquat,
-                     None, None, *names)
+                     None, None, *names, modal_states=modal)
 
 
 def _concatenate(model, parts, peaks, peak_times, poses):
@@ -716,7 +725,8 @@ def _concatenate(model, parts, peaks, peak_times, poses):
                      cat('positions', (0, p, 3)), cat('quaternions', (0, p, 4)),
                      cat('rigid_positions', (0, 3)), cat('rigid_quaternions', (0, 4)),
                      peaks.reshape(-1, 6), peak_times.reshape(-1, 6),
-                     tuple(model.interface_names), tuple(model.pose_names))
+                     tuple(model.interface_names), tuple(model.pose_names),
+                     modal_states=cat('modal_states', (0, 2 * model.n_modal)))
 
 
 def _wrench_value(name, value):

@@ -660,4 +660,5 @@ def _sink_state_of(sim, t, poses=True):
         r, rq = sim.rigid_body()
         pos, quat, rpos, rquat = p[None], q[None], r[None], rq[None]
     return RunResult(np.array([t]), loads, pos, quat, rpos, rquat, None, None,
-                     tuple(sim.model.interface_names), tuple(sim.model.pose_names))
+                     tuple(sim.model.interface_names), tuple(sim.model.pose_names),
+                     modal_states=sim.modal_state[None] if poses else None)

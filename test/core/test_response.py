@@ -194,6 +194,8 @@ def test_batch_run_records_the_same_samples_as_stepping(station):
         assert rel(loads[j], sim.interface_load_array()) < 1e-9
         assert np.allclose(quats[j], sim.pose_arrays()[1], atol=1e-12)
         pos, quat = sim.rigid_body()
+        np.testing.assert_allclose(result.modal_states[j], sim.modal_state, rtol=1e-9,
+                                   atol=1e-12 * np.abs(sim.modal_state).max())
         assert np.allclose(result.rigid_positions[j], pos, rtol=1e-9, atol=1e-15)
         assert np.allclose(result.rigid_quaternions[j], quat, atol=1e-12)
     # Peaks over every step (not only the recorded ones), with the time they were reached.
