@@ -16,8 +16,7 @@ namespace:
   poses in ``model.pose_names`` order (so the array grows when a vehicle docks);
 * ``/modal_state``: std_msgs/msg/Float64MultiArray, one dimension ``state`` of size
   2 n0 + 2 k, ``[q (n0), q_dot (n0), eta (k), eta_dot (k)]`` (``ros_convert.state_message``);
-  one message, the final state (the samples a sink receives carry the outputs, not the
-  modal state);
+  one message per sample (its size changes with the configuration's modes);
 * ``/wrench``: geometry_msgs/msg/WrenchStamped, ``frame_id`` the frame the wrench acts at,
   the wrenches applied (:func:`applied_wrenches`): one message per frame each time its value
   changes -- at its start, at each sample of a history, and a zero wrench when it stops
@@ -315,6 +314,8 @@ class BagWriter:
         for j, t in enumerate(result.times):
             self.write_sample(t, model, result.interface_loads[j], result.positions[j],
                               result.quaternions[j])
+            if result.modal_states is not None:
+                self.write_state(t, result.modal_states[j])
 
     def finish(self, sim):
         """
@@ -332,7 +333,7 @@ class BagWriter:
             positions, quaternions = sim.pose_arrays()
             self.write_sample(sim.time, sim.model, sim.interface_load_array(), positions,
                               quaternions)
-        self.write_state(sim.time, sim.modal_state)
+            self.write_state(sim.time, sim.modal_state)
         self._flush_wrenches(seconds_nanoseconds(sim.time))
         self.finished = True
 

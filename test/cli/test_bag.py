@@ -145,9 +145,12 @@ def test_constant_wrenches_bag_equals_the_csv_and_json(tmp_path, capsys):
                 for topic, _, t, m in messages if topic == '/wrench']
     assert sorted(wrenches) == [(0, 'Core', CORE_TORQUE), (0, 'docking_port', LAB_FORCE)]
 
-    # modal_state: the final state, as the core's run gives it.
+    # modal_state: one per sample (as the poses), the last the final state of the core's run.
     states = [(t, m) for topic, _, t, m in messages if topic == '/modal_state']
-    assert len(states) == 1 and states[0][0] == round(doc['time'] * 1e9)
+    pose_times = [t for topic, _, t, m in messages if topic == '/module_poses']
+    assert [t for t, _ in states] == pose_times
+    assert states[-1][0] == round(doc['time'] * 1e9)
+    states = states[-1:]
     station = load_model(EXAMPLE)
     scenario = scenario_from_dict({'events': [
         {'time': 0.0, 'wrench': {'frame': 'docking_port', 'value': LAB_FORCE}},
