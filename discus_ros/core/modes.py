@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .assembly import assemble, interface_null_space, System
@@ -71,7 +72,11 @@ class ModalResult:
     rigid_body_shapes : ndarray (n, n0)
         Mass-normalised basis of the zero-frequency modes.
     method : str
-        ``'dense'`` or ``'sparse'``.
+        ``'dense'``, ``'sparse'`` or ``'lanczos'`` (see :func:`solve_modes`).
+    details : dict
+        How the sparse path solved it: ``path`` (``'sliced'`` or ``'lanczos'``),
+        ``slices``, ``reduced_dof``, ``deflated``, ``max_residual``; empty for the dense
+        path.
 
     """
 
@@ -83,6 +88,7 @@ class ModalResult:
     _descriptions: list = None
     #: One-line warnings about the accuracy of this solution (see :func:`stiffness_warnings`).
     warnings: tuple = ()
+    details: dict = None
 
     @property
     def omega_rad_s(self):
@@ -140,8 +146,12 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
         for the sparse path); fewer are returned if the model has fewer.
     max_frequency_hz : float, optional
         Keep only modes up to this frequency (Hz); with ``count`` both apply.
-    method : {'auto', 'dense', 'sparse'}
-        Solver; ``'auto'`` picks dense up to :data:`DENSE_LIMIT` DOF.
+    method : {'auto', 'dense', 'sparse', 'lanczos'}
+        Solver; ``'auto'`` picks dense up to :data:`DENSE_LIMIT` DOF, else sparse. The
+        sparse path deflates identical appendage modes exactly and slices the spectrum
+        with Sturm counts (shift-invert Lanczos per slice, see :class:`_Arrowhead`);
+        ``'lanczos'`` is the single-shift Lanczos on the whole model (the sparse path
+        before issue 16, and its fallback).
 
     Returns
     -------
@@ -166,12 +176,14 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
         n_elastic = min(n_elastic, int(count))
     if method == 'auto':
         method = 'dense' if n <= DENSE_LIMIT else 'sparse'
+    details = {}
     if method == 'dense':
         lam, shapes = _solve_dense(system, n0, n_elastic, max_frequency_hz)
-    elif method == 'sparse':
+    elif method in ('sparse', 'lanczos'):
         if count is None and max_frequency_hz is None:
             n_elastic = min(n_elastic, 100)
-        lam, shapes = _solve_sparse(system, n0, n_elastic, max_frequency_hz)
+        solve = _solve_sparse if method == 'sparse' else _solve_lanczos
+        lam, shapes, details = solve(system, n0, n_elastic, max_frequency_hz)
     else:
         raise InputError(f'unknown method {method!r}')
     freqs = np.sqrt(np.maximum(lam, 0.0)) / (2.0 * np.pi)
@@ -184,8 +196,8 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
         shapes = shapes * np.sign(shapes[big, np.arange(shapes.shape[1])])
     rigid = system.from_absolute(_mass_orthonormalise(system.to_absolute(null),
                                                       system.mass_absolute))
-    warn = tuple(stiffness_warnings(system)) if method == 'sparse' else ()
-    return ModalResult(system, freqs, shapes, rigid, method, warnings=warn)
+    warn = tuple(stiffness_warnings(system)) if method != 'dense' else ()
+    return ModalResult(system, freqs, shapes, rigid, method, warnings=warn, details=details)
 
 
 #: Stiffness-to-mass ratio of an interface direction, relative to the softest of the model,
@@ -351,12 +363,29 @@ def count_below(system, lam):
 
 
 def _solve_sparse(system, n0, k, max_frequency_hz):
+    """Solve by the structured path, or by single-shift Lanczos where it cannot certify."""
     n = system.dof
     if k == 0:
-        return np.zeros(0), np.zeros((n, 0))
+        return np.zeros(0), np.zeros((n, 0)), {}
+    if n0 + k >= n - 1 and max_frequency_hz is None:
+        # ARPACK finds at most n - 1 eigenpairs: all of them is a dense problem anyway.
+        return _solve_dense(system, n0, k, max_frequency_hz) + ({'path': 'dense'},)
+    try:
+        # Under a cut-off only the modes below it are wanted: the Sturm counts say how many.
+        return _solve_structured(system, n0, k, max_frequency_hz)
+    except _StructuredFailure as exc:
+        lam, shapes, details = _solve_lanczos(system, n0, k, max_frequency_hz)
+        details['fallback'] = str(exc)
+        return lam, shapes, details
+
+
+def _solve_lanczos(system, n0, k, max_frequency_hz):
+    n = system.dof
+    if k == 0:
+        return np.zeros(0), np.zeros((n, 0)), {}
     if n0 + k >= n - 1:
         # ARPACK finds at most n - 1 eigenpairs: all of them is a dense problem anyway.
-        return _solve_dense(system, n0, k, max_frequency_hz)
+        return _solve_dense(system, n0, k, max_frequency_hz) + ({'path': 'dense'},)
     kabs = system.stiffness_absolute.tocsc()
     mabs = system.mass_absolute.tocsc()
     sigma = _shift(system)
@@ -386,10 +415,449 @@ def _solve_sparse(system, n0, k, max_frequency_hz):
         # With a frequency cut-off, ask for more until the cut-off is passed.
         if (max_frequency_hz is None or want >= n - 1 or
                 np.sqrt(max(lam[-1], 0.0)) / (2 * np.pi) > max_frequency_hz):
-            return lam, system.from_absolute(vec)
+            return lam, system.from_absolute(vec), {'path': 'lanczos'}
         want = min(n - 1, 2 * want)
     raise SolverError('Lanczos eigen-solution did not find every eigenvalue below '
                       f'{np.sqrt(max(top, 0.0)) / (2 * np.pi):.6g} Hz')
+
+
+# ---------------------------------------------------------------------------- structured path
+
+class _Arrowhead:
+    r"""
+    The absolute-coordinate eigenproblem with identical appendage modes deflated exactly.
+
+    In absolute coordinates an appendage mode couples only to its parent's 6 DOF, through
+    the mass matrix. Mass-normalised (:math:`\tilde a = \sqrt{\mu}\,a`), its mass is 1, its
+    stiffness :math:`\omega^2` and its coupling row :math:`c = L X / \sqrt{\mu}`. The modes
+    of one module sharing one frequency exactly (identical appendages, identical modes)
+    form a group whose mass and stiffness are :math:`I` and :math:`\omega^2 I`; an
+    orthogonal change of its coordinates :math:`\tilde a = U b` (:math:`B = U S V^T`, the
+    SVD of the group's coupling rows) keeps them so and leaves at most six coordinates
+    coupled to the module (:math:`S V^T`). The others are exact eigenvectors at
+    :math:`\omega^2` with no rigid motion (*deflated*); the rest is the *reduced* problem:
+    the rigid DOF plus the coupled coordinates, again an arrowhead.
+
+    Its :math:`K - \sigma M` eliminates every modal coordinate exactly (pivots
+    :math:`\omega^2 - \sigma`) onto the Schur complement on the rigid DOF,
+
+    .. math:: S(\sigma) = K_{rr} - \sigma M_{rr}
+              - \sigma^2 \sum_b c_b c_b^T / (\omega_b^2 - \sigma),
+
+    tree-sparse (the sum adds 6x6 blocks on the diagonal). So a solve costs two sparse
+    products and one small sparse solve, and by Sylvester's law the number of reduced
+    eigenvalues below :math:`\sigma` is the number of negative pivots of :math:`S` plus the
+    number of coupled coordinates with :math:`\omega_b^2 < \sigma`.
+    """
+
+    #: Singular values of a group below this fraction of its largest are taken as zero.
+    RANK_RTOL = 1.0e-12
+
+    def __init__(self, system):
+        st = system.station
+        self.system = system
+        nr = self.n_rigid = system.n_rigid
+        apps = st.appendages
+        if apps:
+            dof = np.concatenate([np.arange(system.components[system.n_modules + j].dofs.start,
+                                            system.components[system.n_modules + j].dofs.stop)
+                                  for j in range(len(apps))])
+            parent = np.concatenate([np.full(a.mode_count, system.appendage_parent[j])
+                                     for j, a in enumerate(apps)])
+            omega = np.concatenate([a.omega_rad_s for a in apps])
+            mu = np.concatenate([a.modal_masses for a in apps])
+            rows = np.concatenate([(a.participation @ system.mount_transform[j])
+                                   / np.sqrt(a.modal_masses)[:, None]
+                                   for j, a in enumerate(apps)])
+        else:
+            dof = parent = np.zeros(0, dtype=int)
+            omega = mu = np.zeros(0)
+            rows = np.zeros((0, 6))
+        # Groups: the modes of one module with exactly the same frequency.
+        order = np.lexsort((omega, parent))
+        key_change = np.flatnonzero((np.diff(parent[order]) != 0) | (np.diff(omega[order]) != 0))
+        starts = np.concatenate([[0], key_change + 1]) if len(order) else np.zeros(0, int)
+        stops = np.concatenate([starts[1:], [len(order)]]) if len(order) else starts
+        # Reduced coordinates: (full modal DOF rows, weights) per column of Q, coupling rows.
+        q_rows, q_cols, q_vals = [], [], []
+        d_rows, d_cols, d_vals, d_lam = [], [], [], []
+        red_c, red_w2, red_mod = [], [], []
+        single = order[starts[stops - starts == 1]]
+        nred = len(single)
+        q_rows.append(dof[single])
+        q_cols.append(np.arange(nred))
+        q_vals.append(1.0 / np.sqrt(mu[single]))
+        red_c.append(rows[single])
+        red_w2.append(omega[single] ** 2)
+        red_mod.append(parent[single])
+        nd = 0
+        for s0, s1 in zip(starts, stops):
+            if s1 - s0 == 1:
+                continue
+            idx = order[s0:s1]
+            u, sv, vt = np.linalg.svd(rows[idx], full_matrices=True)
+            r = int(np.count_nonzero(sv > self.RANK_RTOL * sv[0])) if sv[0] > 0 else 0
+            scale = 1.0 / np.sqrt(mu[idx])[:, None]
+            m = len(idx)
+            q_rows.append(np.repeat(dof[idx], r))
+            q_cols.append(np.tile(nred + np.arange(r), m))
+            q_vals.append((u[:, :r] * scale).ravel())
+            red_c.append(sv[:r, None] * vt[:r])
+            red_w2.append(np.full(r, omega[idx[0]] ** 2))
+            red_mod.append(np.full(r, parent[idx[0]]))
+            nred += r
+            if m > r:
+                d_rows.append(np.repeat(dof[idx], m - r))
+                d_cols.append(np.tile(nd + np.arange(m - r), m))
+                d_vals.append((u[:, r:] * scale).ravel())
+                d_lam.append(np.full(m - r, omega[idx[0]] ** 2))
+                nd += m - r
+        n = system.dof
+        cat = (lambda parts, dt=float: np.concatenate(parts).astype(dt) if parts else
+               np.zeros(0, dt))
+        #: Full absolute coordinates of the reduced modal coordinates (n x n_modal_reduced).
+        self.q = sp.csr_matrix((cat(q_vals), (cat(q_rows, int), cat(q_cols, int))),
+                               shape=(n, nred))
+        self.deflated_lam = cat(d_lam)
+        self.deflated = sp.csc_matrix((cat(d_vals), (cat(d_rows, int), cat(d_cols, int))),
+                                      shape=(n, nd))
+        order_d = np.argsort(self.deflated_lam, kind='stable')
+        self.deflated_lam = self.deflated_lam[order_d]
+        self.deflated = self.deflated[:, order_d]
+        self.w2 = cat(red_w2)
+        self.module = cat(red_mod, int)
+        coupling = np.vstack(red_c) if red_c else np.zeros((0, 6))
+        self.n_modal = nred
+        self.dof = nr + nred
+        # Coupling C (modal x rigid), 6 entries a row on the module's DOF.
+        cols = 6 * self.module[:, None] + np.arange(6)
+        self.c = sp.csr_matrix((coupling.ravel(), cols.ravel(),
+                                np.arange(0, 6 * nred + 1, 6)), shape=(nred, nr))
+        self.outer = (coupling[:, :, None] * coupling[:, None, :]).reshape(nred, 36)
+        self.aggregate = sp.csr_matrix((np.ones(nred), (self.module, np.arange(nred))),
+                                       shape=(system.n_modules, nred))
+        self.poles = np.unique(self.w2)
+        k_rr = system.stiffness_absolute[:nr, :nr].tocoo()
+        m_rr = system.mass_absolute[:nr, :nr].tocoo()
+        self.k = sp.bmat([[k_rr, None], [None, sp.diags(self.w2)]], format='csr')
+        self.m = sp.bmat([[m_rr, self.c.T], [self.c, sp.identity(nred)]], format='csr')
+        # The pattern of S: K_rr, M_rr and a full 6x6 block per module, sorted CSC.
+        nb = system.n_modules
+        br = (6 * np.arange(nb)[:, None, None] + np.arange(6)[:, None] + 0 * np.arange(6))
+        bc = (6 * np.arange(nb)[:, None, None] + 0 * np.arange(6)[:, None] + np.arange(6))
+        keys = np.unique(np.concatenate([k_rr.col * nr + k_rr.row, m_rr.col * nr + m_rr.row,
+                                         (bc * nr + br).ravel()]))
+        self._indices = (keys % nr).astype(np.int32)
+        self._indptr = np.searchsorted(keys // nr, np.arange(nr + 1)).astype(np.int32)
+        self._kval = np.zeros(len(keys))
+        np.add.at(self._kval, np.searchsorted(keys, k_rr.col * nr + k_rr.row), k_rr.data)
+        self._mval = np.zeros(len(keys))
+        np.add.at(self._mval, np.searchsorted(keys, m_rr.col * nr + m_rr.row), m_rr.data)
+        self._bpos = np.searchsorted(keys, (bc * nr + br).ravel())
+        # The zero-frequency modes (reduced coordinates: rigid part only), M-orthonormal.
+        null = system.to_absolute(system.zero_mode_basis())[:nr]
+        null = np.vstack([null, np.zeros((nred, null.shape[1]))])
+        self.null = _mass_orthonormalise(null, self.m)
+        self.n0 = self.null.shape[1]
+        # M = R R^T with R = [[L, C^T], [0, I]], L L^T = M_rr - C^T C (the residual mass of
+        # each module, 6x6 blocks): Lanczos runs on the standard form y = R^T x.
+        residual = m_rr.tocsr() - (self.c.T @ self.c)
+        chol = np.zeros((nb, 6, 6))
+        for i in range(nb):
+            blk = residual[6 * i:6 * i + 6, 6 * i:6 * i + 6].toarray()
+            try:
+                chol[i] = np.linalg.cholesky(0.5 * (blk + blk.T))
+            except np.linalg.LinAlgError:
+                raise _StructuredFailure('residual mass') from None
+        self._chol = chol
+        self._chol_t = np.ascontiguousarray(chol.transpose(0, 2, 1))
+        self._ct = self.c.T.tocsr()
+        self.null_y = self.to_standard(self.null)
+
+    def schur(self, sigma):
+        """Return the Schur complement S(sigma) on the rigid DOF (sparse CSC)."""
+        w = sigma * sigma / (self.w2 - sigma)
+        blocks = self.aggregate @ (self.outer * w[:, None])
+        data = self._kval - sigma * self._mval
+        data[self._bpos] -= blocks.ravel()
+        nr = self.n_rigid
+        return sp.csc_matrix((data, self._indices, self._indptr), shape=(nr, nr))
+
+    def count(self, lam):
+        """Return the number of reduced eigenvalues below ``lam`` (not at a pole)."""
+        below = int(np.count_nonzero(self.w2 < lam))
+        s = self.schur(lam)
+        try:
+            lu = spla.splu(s, permc_spec='MMD_AT_PLUS_A', diag_pivot_thresh=0.0,
+                           options={'SymmetricMode': True})
+            if np.array_equal(lu.perm_r, lu.perm_c):
+                return below + int(np.count_nonzero(lu.U.diagonal() < 0.0))
+        except RuntimeError:
+            pass
+        # Pivoted off the diagonal (or singular): the inertia of the dense matrix.
+        return below + int(np.count_nonzero(np.linalg.eigvalsh(s.toarray()) < 0.0))
+
+    def to_standard(self, x):
+        """Return y = R^T x (x: reduced coordinates, (dof,) or (dof, k))."""
+        nr, nb = self.n_rigid, self.system.n_modules
+        xr = x[:nr].reshape((nb, 6) + x.shape[1:])
+        yr = np.einsum('mji,mj...->mi...', self._chol, xr).reshape((nr,) + x.shape[1:])
+        return np.concatenate([yr, self.c @ x[:nr] + x[nr:]])
+
+    def from_standard(self, y):
+        """Return x = R^-T y (the inverse of :meth:`to_standard`)."""
+        nr, nb = self.n_rigid, self.system.n_modules
+        yr = y[:nr].reshape((nb, 6) + y.shape[1:])
+        xr = np.stack([sla.solve_triangular(self._chol[i], yr[i], trans='T', lower=True)
+                       for i in range(nb)]).reshape((nr,) + y.shape[1:])
+        return np.concatenate([xr, y[nr:] - self.c @ xr])
+
+    def operator(self, sigma):
+        r"""
+        Return the standard-form shift-invert operator :math:`P R^T (K - \sigma M)^{-1} R P`.
+
+        *P* projects out the zero-frequency modes; its eigenvalues are
+        :math:`1 / (\lambda - \sigma)` over the elastic modes.
+        """
+        nr, nb = self.n_rigid, self.system.n_modules
+        d = self.w2 - sigma
+        try:
+            lu = spla.splu(self.schur(sigma), permc_spec='MMD_AT_PLUS_A')
+        except RuntimeError as exc:
+            raise SolverError(f'sparse factorisation failed: {exc}') from None
+        c, ct, chol, chol_t = self.c, self._ct, self._chol, self._chol_t
+        null, null_t = self.null_y, np.ascontiguousarray(self.null_y.T)
+        gain = 1.0 + sigma / d
+
+        def apply(y):
+            # P commutes with the operator (the zero modes are its eigenvectors): once.
+            y = np.asarray(y, dtype=float)
+            shape = y.shape
+            y = y.reshape(self.dof, -1)
+            k = y.shape[1]
+            yr, ya = y[:nr], y[nr:]
+            # b = R y, then (K - sigma M) x = b by the Schur complement: with b_a = y_a,
+            # x_a = (y_a + sigma C x_r) / d and S x_r = b_r + sigma C^T y_a / d.
+            za = ya / d[:, None]
+            rhs = (np.einsum('mij,mjk->mik', chol, yr.reshape(nb, 6, k)).reshape(nr, k)
+                   + ct @ (ya + sigma * za))
+            xr = lu.solve(rhs)
+            cx = c @ xr
+            # R^T x = [L^T x_r, C x_r + x_a]
+            out = np.empty_like(y)
+            out[:nr] = np.einsum('mij,mjk->mik', chol_t, xr.reshape(nb, 6, k)).reshape(nr, k)
+            out[nr:] = cx * gain[:, None] + za
+            out -= null @ (null_t @ out)
+            return out.reshape(shape)
+
+        return spla.LinearOperator((self.dof, self.dof), matvec=apply, dtype=float)
+
+    def to_absolute(self, y):
+        """Map reduced coordinates (dof, k) to the system's absolute coordinates (n, k)."""
+        nr = self.n_rigid
+        out = np.asarray(self.q @ y[nr:])
+        out[:nr] += y[:nr]
+        return out
+
+
+class _StructuredFailure(Exception):
+    """The structured path could not certify its result (the single-shift path takes over)."""
+
+
+#: Elastic eigenvalues per slice of the structured path (each slice is one shift-invert
+#: Lanczos run at its centre; ARPACK's cost grows as the square of its basis).
+SLICE_SIZE = 24
+#: Relative width below which a slice is not split further (a tight cluster stays whole).
+_MIN_SLICE_WIDTH = 1.0e-7
+#: Relative distance kept between a shift or a Sturm point and a pole omega_b^2.
+_POLE_CLEARANCE = 1.0e-7
+#: Largest relative residual ||K phi - lambda M phi|| / ||K phi|| the structured path returns.
+RESIDUAL_LIMIT = 1.0e-8
+
+
+def _clear_of(lam, poles):
+    """Return ``lam`` moved up, if needed, to lie clear of every pole (sorted array)."""
+    for _ in range(1000):
+        i = np.searchsorted(poles, lam)
+        near = poles[max(i - 1, 0):i + 1]
+        bad = near[np.abs(near - lam) <= _POLE_CLEARANCE * lam]
+        if not bad.size:
+            return lam
+        lam = bad[-1] + 2.0 * _POLE_CLEARANCE * lam
+    return lam
+
+
+def _solve_structured(system, n0, k, max_frequency_hz):
+    """Lowest ``k`` elastic modes by deflation, Schur complements and spectrum slicing."""
+    n = system.dof
+    arrow = _Arrowhead(system)
+    if arrow.n0 != n0:
+        raise _StructuredFailure('zero-mode count')
+    counts = {0.0: n0}
+
+    def count_reduced(lam):
+        if lam not in counts:
+            counts[lam] = arrow.count(lam)
+        return counts[lam]
+
+    def count_all(lam):
+        return count_reduced(lam) + int(np.searchsorted(arrow.deflated_lam, lam))
+
+    # The top of the wanted range: at least k elastic eigenvalues below it (fewer only
+    # under a frequency cut-off), not many more.
+    cut = np.inf if max_frequency_hz is None else (2 * np.pi * max_frequency_hz) ** 2
+    kd = system.stiffness_absolute.diagonal()
+    md = system.mass_absolute.diagonal()
+    ratios = kd[kd > 0] / md[kd > 0]
+    lo, hi = 0.0, _clear_of(float(np.min(ratios)) if ratios.size else 1.0, arrow.poles)
+    while count_all(hi) - n0 < k and hi < cut:
+        lo, hi = hi, _clear_of(4.0 * hi, arrow.poles)
+    if hi >= cut:
+        hi = _clear_of(cut * (1.0 + 1e-9), arrow.poles)
+        if count_all(hi) - n0 < k:
+            lo = hi
+    if min(count_all(hi), n0 + k) >= n - 1:
+        raise _StructuredFailure('every mode wanted')
+    while count_all(hi) - n0 > k + SLICE_SIZE // 2 and hi - lo > _MIN_SLICE_WIDTH * hi:
+        mid = _clear_of(0.5 * (lo + hi), arrow.poles)
+        if mid >= hi:
+            break
+        if count_all(mid) - n0 >= k:
+            hi = mid
+        else:
+            lo = mid
+    # Slices of the reduced spectrum (a0, hi], split at Sturm points until small; a0 just
+    # below the lowest elastic eigenvalue (a shift far below a slice converges slowly).
+    a0 = max(lam for lam, cnt in counts.items() if cnt == n0)
+    b0 = min([lam for lam, cnt in counts.items() if cnt > n0] + [hi])
+    while b0 - a0 > 0.05 * b0:
+        mid = _clear_of(0.5 * (a0 + b0), arrow.poles)
+        if not a0 < mid < b0:
+            break
+        if count_reduced(mid) == n0:
+            a0 = mid
+        else:
+            b0 = mid
+    points = [a0, hi]
+    i = 0
+    while i < len(points) - 1:
+        a, b = points[i], points[i + 1]
+        if count_reduced(b) - count_reduced(a) > SLICE_SIZE and b - a > _MIN_SLICE_WIDTH * b:
+            mid = _clear_of(a + 0.5 * (b - a), arrow.poles)
+            if a < mid < b:
+                points.insert(i + 1, mid)
+                continue
+        i += 1
+    rng = np.random.default_rng(12345)
+    lams, vecs = [], []
+    slices = 0
+    for i in range(len(points) - 1):
+        a, b = points[i], points[i + 1]
+        c = count_reduced(b) - count_reduced(a)
+        if c == 0:
+            continue
+        lam, vec, b_new = _solve_slice(arrow, a, b, c, rng, count_reduced,
+                                       last=i == len(points) - 2)
+        slices += 1
+        if b_new != b:
+            points[i + 1] = b_new
+        lams.append(lam)
+        vecs.append(vec)
+    hi = points[-1]
+    lam_red = np.concatenate(lams) if lams else np.zeros(0)
+    vec_red = np.hstack(vecs) if vecs else np.zeros((arrow.dof, 0))
+    n_def = int(np.searchsorted(arrow.deflated_lam, hi))
+    lam_all = np.concatenate([lam_red, arrow.deflated_lam[:n_def]])
+    order = np.argsort(lam_all, kind='stable')
+    if max_frequency_hz is None or count_all(hi) - n0 >= k:
+        order = order[:k]
+    lam = lam_all[order]
+    from_red = order[order < len(lam_red)]
+    from_def = order[order >= len(lam_red)] - len(lam_red)
+    z = np.zeros((n, len(order)))
+    z[:, order < len(lam_red)] = arrow.to_absolute(vec_red[:, from_red])
+    z[:, order >= len(lam_red)] = arrow.deflated[:, from_def].toarray()
+    # The guarantees, on the assembled matrices: nothing missed below the highest mode
+    # returned (Sturm count), and small residuals.
+    if len(lam):
+        top = lam[-1] * (1.0 - 1e-8)
+        below = count_below(system, top)
+        if below is None:
+            below = count_all(top)
+        if below != n0 + int(np.count_nonzero(lam < top)):
+            raise _StructuredFailure('Sturm count')
+    kz = system.stiffness_absolute @ z
+    res = np.linalg.norm(kz - (system.mass_absolute @ z) * lam, axis=0)
+    res /= np.maximum(np.linalg.norm(kz, axis=0), np.finfo(float).tiny)
+    worst = float(np.max(res)) if res.size else 0.0
+    if worst > RESIDUAL_LIMIT:
+        raise _StructuredFailure('residual')
+    details = {'path': 'sliced', 'slices': slices, 'reduced_dof': arrow.dof,
+               'deflated': int(arrow.deflated_lam.size), 'max_residual': worst}
+    return lam, system.from_absolute(z), details
+
+
+def _solve_slice(arrow, a, b, c, rng, count_reduced, last):
+    """Return (lam, vectors, b) of the ``c`` reduced eigenvalues in [a, b) (b may move)."""
+    n0 = arrow.n0
+    size = arrow.dof - n0
+    sigma = _clear_of(0.5 * (a + b), arrow.poles)
+    extra = max(4, c // 4)
+    op = None
+    for _attempt in range(5):
+        nev = c + extra
+        if nev >= size - 1 or arrow.dof <= 2 * DENSE_LIMIT // 4:
+            lam, vec = _dense_reduced(arrow)
+        else:
+            if op is None:
+                op = arrow.operator(sigma)
+            ncv = min(arrow.dof, max(2 * nev + 1, nev + 20))
+            try:
+                nu, vec = spla.eigsh(op, k=nev, which='LM', ncv=ncv,
+                                     v0=rng.standard_normal(arrow.dof), tol=0.0)
+            except spla.ArpackError:
+                raise _StructuredFailure('ARPACK') from None
+            with np.errstate(divide='ignore'):
+                lam = sigma + 1.0 / nu
+            vec = arrow.from_standard(vec)
+        lam, vec, b, ok = _slice_pairs(lam, vec, a, b, c, arrow, count_reduced, last)
+        if ok:
+            return lam, vec, b
+        found = len(lam)
+        c = count_reduced(b) - count_reduced(a)
+        if found > c:
+            raise _StructuredFailure('slice count')
+        # Lanczos missed copies of a repeated eigenvalue: more vectors, another start.
+        extra += c - found + 8
+    raise _StructuredFailure('slice incomplete')
+
+
+def _slice_pairs(lam, vec, a, b, c, arrow, count_reduced, last):
+    """Return (lam, vec, b, complete) of the pairs in [a, b); b moves off an eigenvalue."""
+    order = np.argsort(lam)
+    lam, vec = lam[order], vec[:, order]
+    near = np.abs(lam - b) <= 1e-9 * b
+    if near.any():
+        # An eigenvalue at the slice's end: move the end into the gap above it (or, at the
+        # top of what this run found, below it) and count again.
+        top = np.flatnonzero(near)[-1]
+        low = np.flatnonzero(near)[0]
+        if top + 1 < len(lam) and lam[top + 1] - lam[top] > 1e-8 * b:
+            b = _clear_of(0.5 * (lam[top] + lam[top + 1]), arrow.poles)
+        elif low > 0 and lam[low] - lam[low - 1] > 1e-8 * b and not last:
+            b = _clear_of(0.5 * (lam[low - 1] + lam[low]), arrow.poles)
+        c = count_reduced(b) - count_reduced(a)
+    keep = (lam >= a) & (lam < b)
+    return lam[keep], vec[:, keep], b, int(np.count_nonzero(keep)) == c
+
+
+def _dense_reduced(arrow):
+    """Return every elastic eigenpair of the reduced problem (dense LAPACK, small ones)."""
+    try:
+        lam, vec = sla.eigh(arrow.k.toarray(), arrow.m.toarray())
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(f'dense eigen-solution failed: {exc}') from None
+    return lam[arrow.n0:], vec[:, arrow.n0:]
 
 
 def _mass_orthonormalise(basis, mass):
