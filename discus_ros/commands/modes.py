@@ -45,7 +45,6 @@ def format_table(result):
 
 def run(args):
     """Run ``discus modes``."""
-    import json
     import sys
 
     from discus_ros.core.modes import solve_modes
@@ -55,7 +54,8 @@ def run(args):
     for warning in result.warnings:
         print(f'discus: warning: {warning}', file=sys.stderr)
     if args.json:
-        print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
+        write_json(result.to_dict(), sys.stdout)
+        sys.stdout.write('\n')
     else:
         print(format_table(result))
     return 0
@@ -78,3 +78,66 @@ def configured(station, docked, angles):
         conf = conf.with_angle(name.strip(), parse_number(value, CommandLine(),
                                                           f'--angle {name.strip()}'))
     return configured_station(station, conf)
+
+
+def write_json(document, stream, chunk=1 << 16):
+    """
+    Write ``document`` to ``stream`` as ``json.dumps(document, indent=2, allow_nan=False)``.
+
+    The same text, streamed: the modes are encoded one by one and written in chunks of
+    about ``chunk`` characters, and a mapping whose values are all floats (the energy split
+    of a mode over hundreds of components) is encoded in one join instead of one call per
+    item. NaN or infinity raises ValueError, as ``allow_nan=False`` does.
+    """
+    buffer, size = [], 0
+    for piece in _encode(document, 0):
+        buffer.append(piece)
+        size += len(piece)
+        if size >= chunk:
+            stream.write(''.join(buffer))
+            buffer, size = [], 0
+    stream.write(''.join(buffer))
+
+
+def _encode(value, level):
+    """Yield the ``indent=2`` JSON text of ``value`` (dict, list, str, int, float, bool, None)."""
+    import json.encoder
+    key = json.encoder.encode_basestring_ascii
+    inner = '\n' + '  ' * (level + 1)
+    if isinstance(value, dict):
+        if not value:
+            yield '{}'
+            return
+        if all(type(v) is float for v in value.values()):
+            yield '{' + inner + (',' + inner).join(
+                [key(k) + ': ' + _float(v) for k, v in value.items()]) + '\n' + '  ' * level + '}'
+            return
+        yield '{'
+        first = True
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise TypeError(f'keys must be str, not {type(k).__name__}')
+            yield (inner if first else ',' + inner) + key(k) + ': '
+            first = False
+            yield from _encode(v, level + 1)
+        yield '\n' + '  ' * level + '}'
+    elif isinstance(value, (list, tuple)):
+        if not value:
+            yield '[]'
+            return
+        yield '['
+        for i, v in enumerate(value):
+            yield inner if i == 0 else ',' + inner
+            yield from _encode(v, level + 1)
+        yield '\n' + '  ' * level + ']'
+    elif isinstance(value, float):
+        yield _float(value)
+    else:
+        yield json.dumps(value)
+
+
+def _float(value):
+    """Return the JSON text of a finite float (``float.__repr__``, as the json module)."""
+    if value != value or value in (float('inf'), float('-inf')):
+        raise ValueError(f'Out of range float values are not JSON compliant: {value!r}')
+    return float.__repr__(value)

@@ -879,6 +879,53 @@ def _rigid_labels(module, weights):
     return out
 
 
+def _label_weights(system):
+    """
+    Return the strain-energy label map of :func:`describe_modes`.
+
+    ``(weights, groups, names)``: ``weights`` (pairs x n, sparse) gives, applied to the
+    squared shapes, the strain energy of each (group, label) pair; the pairs are ordered by
+    group, and within a group by first appearance over the components in coordinate order
+    (the order in which the paper-style naming meets them, which settles ties); ``groups``
+    (n_groups + 1) are the pair offsets of each group, ``names`` the labels.
+    """
+    st = system.station
+    rows, cols, vals, names, bounds = [], [], [], [], [0]
+    for group in system.groups:
+        index = {}
+        for info in system.components:
+            if info.group != group:
+                continue
+            if info.kind == 'appendage':
+                a = st.appendages[info.index]
+                dofs = np.arange(info.dofs.start, info.dofs.stop)
+                labels = a.labels
+                weight = a.modal_masses * a.omega_rad_s ** 2
+            elif info.index > 0:
+                m = st.modules[info.index]
+                dofs = np.arange(6 * info.index, 6 * info.index + 6)
+                labels = list(_TRANSLATION_LABELS) + [
+                    'Twisting' if m.longitudinal_axis == d else 'Rotation' for d in range(3)]
+                weight = np.diag(m.interface.stiffness)
+            else:
+                continue
+            for lab in labels:
+                if lab not in index:
+                    index[lab] = len(names) + len(index)
+            rows.append([index[lab] for lab in labels])
+            cols.append(dofs)
+            vals.append(weight)
+        names += sorted(index, key=index.get)
+        bounds.append(len(names))
+    if rows:
+        weights = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                        np.concatenate(cols))),
+                                shape=(len(names), system.dof))
+    else:
+        weights = sp.csr_matrix((0, system.dof))
+    return weights, np.array(bounds), names
+
+
 def describe_modes(system, frequencies_hz, shapes):
     """
     Name each mode by where its energy lies (the paper's method).
@@ -899,29 +946,19 @@ def describe_modes(system, frequencies_hz, shapes):
     group_of = np.array([system.groups.index(c.group) for c in system.components])
     n_groups = len(system.groups)
     motion = system.module_motion(shapes)
+    # Strain energy of every (group, label) pair in every mode, in one product.
+    weights, bounds, label_names = _label_weights(system)
+    energy = np.asarray(weights @ (shapes * shapes)) / ssum
+    score = np.zeros((n_groups, shapes.shape[1]))
+    np.add.at(score, group_of, kfrac + sfrac)
+    dominant = np.argmax(score, axis=0)
+    kin_lists, strain_lists = kfrac.T.tolist(), sfrac.T.tolist()
 
     out = []
     for k in range(shapes.shape[1]):
-        score = np.zeros(n_groups)
-        np.add.at(score, group_of, kfrac[:, k] + sfrac[:, k])
-        g = int(np.argmax(score))
-        labels = {}
-        for c, info in enumerate(system.components):
-            if group_of[c] != g:
-                continue
-            if info.kind == 'appendage':
-                a = st.appendages[info.index]
-                amp = shapes[info.dofs, k]
-                energy = a.modal_masses * a.omega_rad_s ** 2 * amp ** 2
-                for lab, e in zip(a.labels, energy):
-                    labels[lab] = labels.get(lab, 0.0) + e / ssum[k]
-            elif info.index > 0:
-                m = st.modules[info.index]
-                q = shapes[info.dofs, k]
-                w = np.diag(m.interface.stiffness) * q ** 2 / ssum[k]
-                for lab, e in _rigid_labels(m, w).items():
-                    labels[lab] = labels.get(lab, 0.0) + e
-        if sum(labels.values()) < 1e-9 and group_of[0] == g:
+        g = int(dominant[k])
+        part = energy[bounds[g]:bounds[g + 1], k]
+        if part.sum() < 1e-9 and group_of[0] == g:
             # Only the primary (no interface) moves: name its motion by kinetic energy at its
             # centre of mass.
             m = st.modules[0]
@@ -930,12 +967,15 @@ def describe_modes(system, frequencies_hz, shapes):
             ic = inertia_about_com(m.mass, m.center_of_mass, m.inertia)
             w = np.concatenate([m.mass * vc ** 2, np.diag(ic) * v[3:] ** 2])
             labels = _rigid_labels(m, w)
-        label = max(labels, key=labels.get) if labels else ''
+            label = max(labels, key=labels.get)
+        elif part.size:
+            label = label_names[bounds[g] + int(np.argmax(part))]
+        else:
+            label = ''
         group = system.groups[g]
         description = f'{group} {label}'.strip()
         out.append(ModeDescription(
             mode=k + 1, frequency_hz=float(frequencies_hz[k]), description=description,
-            dominant=group,
-            kinetic_energy={n: float(v) for n, v in zip(names, kfrac[:, k])},
-            strain_energy={n: float(v) for n, v in zip(names, sfrac[:, k])}))
+            dominant=group, kinetic_energy=dict(zip(names, kin_lists[k])),
+            strain_energy=dict(zip(names, strain_lists[k]))))
     return out

@@ -26,6 +26,7 @@ be given as the list of its 6 diagonal terms. Angles (``rpy``) are radians,
 within :math:`\pm 2\pi` (:func:`angles`: 90 is a slip for degrees).
 """
 
+import itertools
 import math
 import re
 
@@ -39,6 +40,8 @@ NAME_PATTERN = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 FREE_KEYS = frozenset({'notes', 'description'})
 #: Axis names and their index.
 AXES = {'x': 0, 'y': 1, 'z': 2}
+#: The types of a number (``bool`` is not one).
+_NUMBER_TYPES = frozenset({int, float})
 
 # Relative tolerances of the matrix checks.
 _SYM_RTOL = 1e-6
@@ -208,6 +211,12 @@ def vector(value, n, where, field, **checks):
         raise where.error(field, f'expected a list of {n} numbers, got {kind(value)}')
     if n is not None and len(value) != n:
         raise where.error(field, f'expected {n} numbers, got {len(value)}')
+    if len(value) > 8 and set(map(type, value)) <= _NUMBER_TYPES:
+        # Fast path for long lists; any bad element is named by the element-wise path.
+        arr = np.array(value, dtype=float)
+        if np.all(np.isfinite(arr)) and not (checks.get('positive') and np.any(arr <= 0.0)) \
+                and not (checks.get('nonnegative') and np.any(arr < 0.0)):
+            return arr
     return np.array([number(v, where, f'{field}[{i}]', **checks) for i, v in enumerate(value)])
 
 
@@ -224,9 +233,9 @@ def matrix(value, rows, cols, where, field):
         raise where.error(field, f'expected {rows} rows, got {len(value)}')
     try:
         arr = np.array(value, dtype=float)
-        ok = arr.ndim == 2 and arr.shape[1] == cols and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool)
-            for row in value for v in row)
+        # Only int and float items (not bool, not numeric strings), checked at C speed.
+        ok = arr.ndim == 2 and arr.shape[1] == cols and set(
+            map(type, itertools.chain.from_iterable(value))) <= _NUMBER_TYPES
     except (TypeError, ValueError):
         ok = False
     if not ok:

@@ -115,28 +115,177 @@ def read_bytes(path, limit=None):
         os.close(fd)
 
 
+#: Plain decimal numbers, the bulk of a model file: a float (a point or an exponent) or an
+#: int without leading zeros. Everything they match resolves as before (YAML 1.1 float or
+#: int, or :data:`FLOAT_WITH_EXPONENT`), so these skip the general resolver.
+_PLAIN_FLOAT = re.compile(r'[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?'
+                          r'|[-+]?[0-9]+[eE][-+]?[0-9]+')
+_PLAIN_INT = re.compile(r'[-+]?(?:0|[1-9][0-9]*)')
+_FLOAT_TAG = 'tag:yaml.org,2002:float'
+_INT_TAG = 'tag:yaml.org,2002:int'
+
+
 def yaml_loader():
     """
     Return the safe YAML loader class with the YAML 1.2 float rule.
 
     It is libyaml's ``CSafeLoader`` where available (else ``SafeLoader``)
     with one more implicit resolver, :data:`FLOAT_WITH_EXPONENT`, for
-    ``tag:yaml.org,2002:float``.
+    ``tag:yaml.org,2002:float``. Two fast paths give the same document
+    sooner: plain decimal numbers are resolved by one pattern each before the
+    general resolver, and a sequence's float and decimal int items are built
+    directly (``float``, ``int``) instead of through the constructor's
+    dispatch; anything else takes the general path.
     """
     global _LOADER
     if _LOADER is None:
         import yaml
         base = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
-        loader = type('DiscusLoader', (base,), {})
+        scalar_node = yaml.ScalarNode
+        float_match, int_match = _PLAIN_FLOAT.fullmatch, _PLAIN_INT.fullmatch
+
+        def resolve(self, kind, value, implicit):
+            if kind is scalar_node and implicit[0]:
+                if float_match(value):
+                    return _FLOAT_TAG
+                if int_match(value):
+                    return _INT_TAG
+            return base.resolve(self, kind, value, implicit)
+
+        def construct_sequence(self, node, deep=False):
+            if not isinstance(node, yaml.SequenceNode):
+                return base.construct_sequence(self, node, deep)
+            out = []
+            append = out.append
+            for child in node.value:
+                tag = child.tag
+                if tag == _FLOAT_TAG and type(child) is scalar_node:
+                    try:
+                        # float() accepts what YAML's float constructor reads as the same
+                        # number; the rest (.inf, 1:30.5, 1__0) raises and goes the long way.
+                        append(float(child.value))
+                        continue
+                    except ValueError:
+                        pass
+                elif tag == _INT_TAG and type(child) is scalar_node and int_match(child.value):
+                    append(int(child.value))
+                    continue
+                append(self.construct_object(child, deep=deep))
+            return out
+
+        loader = type('DiscusLoader', (base,), {'resolve': resolve,
+                                                'construct_sequence': construct_sequence})
         loader.add_implicit_resolver('tag:yaml.org,2002:float', FLOAT_WITH_EXPONENT,
                                      list('-+0123456789.'))
         _LOADER = loader
     return _LOADER
 
 
+#: A plain decimal number of a flow sequence: float (point or exponent) or int without
+#: leading zeros (``017`` is octal in YAML 1.1: left to the parser).
+_NUMBER = (r'[-+]?(?:(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|[0-9]+[eE][-+]?[0-9]+'
+           r'|0|[1-9][0-9]*)')
+#: A flow sequence of at least four plain decimal numbers (no comment, no trailing comma).
+_NUMERIC_FLOW = re.compile(r'\[[ \t\r\n]*' + _NUMBER + r'(?:[ \t\r\n]*,[ \t\r\n]*'
+                           + _NUMBER + r'){3,}[ \t\r\n]*\]')
+#: The float form of a token (else an int).
+_FLOAT_CHARS = re.compile(r'[.eE]')
+
+
+class Numbers(list):
+    """
+    A list of numbers read from a flow sequence (a plain ``list`` in every other way).
+
+    Its items are immutable, so a deep copy is a shallow one: copying a model's raw data
+    (``Station.raw``) costs one list copy per sequence, not one call per number.
+    """
+
+    __slots__ = ()
+
+    def __deepcopy__(self, memo):
+        """Return a copy (the numbers themselves are immutable)."""
+        return Numbers(self)
+
+
+def _numeric_blocks(text):
+    """
+    Return ``(text, tag, values)``: flow sequences of numbers swapped for tagged scalars.
+
+    Each flow sequence of plain decimal numbers becomes ``<tag> <index>`` padded with
+    spaces and the same line breaks (so every later line and column is unchanged) and
+    ``values[index]`` is its list, converted here by ``float``/``int`` (the numbers the
+    resolver and constructor would give). The tag is one the text does not contain.
+    None if there is nothing to swap or the text is not decodable.
+    """
+    if isinstance(text, bytes):
+        try:
+            text = text.decode('utf-8')
+        except UnicodeDecodeError:
+            return None
+    if text.startswith('\ufeff') or '[' not in text:
+        return None
+    number = 0
+    while f'!n{number}x' in text:
+        number += 1
+    tag = f'!n{number}x'
+    values, parts, last = [], [], 0
+    for match in _NUMERIC_FLOW.finditer(text):
+        body = match.group()
+        lines = body.split('\n')
+        label = f'{tag} {len(values)}'
+        if len(lines[0]) < len(label):
+            continue
+        items = body[1:-1].split(',')
+        values.append(Numbers([float(t) if _FLOAT_CHARS.search(t) else int(t)
+                               for t in items]))
+        parts.append(text[last:match.start()])
+        parts.append(label.ljust(len(lines[0])))
+        parts.extend('\n' + ' ' * len(line) for line in lines[1:])
+        last = match.end()
+    if not values:
+        return None
+    parts.append(text[last:])
+    return ''.join(parts), tag, values
+
+
+def _fast_load(text):
+    """
+    Parse with numeric flow sequences converted outside the parser; None if it cannot.
+
+    Safe by construction: a swapped sequence that was not a YAML node (inside a quoted or
+    block scalar, a comment, a plain scalar's continuation) is never constructed, and then
+    the whole text is parsed the usual way; so is any text the fast parse finds malformed
+    (its message is the usual one).
+    """
+    import yaml
+    swapped = _numeric_blocks(text)
+    if swapped is None:
+        return None
+    swapped_text, tag, values = swapped
+    used = []
+
+    def construct(loader, node):
+        index = int(loader.construct_scalar(node))
+        used.append(index)
+        return values[index]
+
+    loader = type('DiscusNumericLoader', (yaml_loader(),), {})
+    loader.add_constructor(tag, construct)
+    try:
+        data = yaml.load(swapped_text, Loader=loader)
+    except (yaml.YAMLError, ValueError, IndexError):
+        return None
+    if sorted(used) != list(range(len(values))):
+        return None
+    return data
+
+
 def parse_yaml(text, source='<text>'):
     """
     Parse YAML text (str or bytes) with the package's rules; return the document.
+
+    Flow sequences of plain decimal numbers (the bulk of a big model) are converted
+    outside the YAML parser (:func:`_fast_load`), giving the same document.
 
     Raises
     ------
@@ -145,6 +294,9 @@ def parse_yaml(text, source='<text>'):
 
     """
     import yaml
+    fast = _fast_load(text)
+    if fast is not None:
+        return fast
     try:
         return yaml.load(text, Loader=yaml_loader())
     except yaml.YAMLError as exc:
@@ -189,7 +341,15 @@ def load_yaml(path, what='model'):
     return data
 
 
+_DUMPER = None
+
+
 def dump(data):
     """Return ``data`` as YAML text (block mappings, flow lists, key order kept, 99 columns)."""
+    global _DUMPER
     import yaml
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=99)
+    if _DUMPER is None:
+        dumper = type('DiscusDumper', (yaml.SafeDumper,), {})
+        dumper.add_representer(Numbers, yaml.SafeDumper.represent_list)
+        _DUMPER = dumper
+    return yaml.dump(data, Dumper=_DUMPER, sort_keys=False, default_flow_style=None, width=99)

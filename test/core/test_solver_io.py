@@ -1,0 +1,177 @@
+"""
+Loading and writing big models fast (issue 16 point 3) without changing what is read or written.
+
+* the YAML fast path (numeric flow sequences converted outside the parser, plain decimal
+  numbers resolved and built directly) gives the same document as the general loader,
+  YAML 1.1 integers (octal, hex, underscores, sexagesimal) and the YAML 1.2 float rule
+  included, and the same messages for malformed files;
+* numbers inside strings, comments and block scalars stay text;
+* the streamed JSON of ``discus modes --json`` is byte for byte ``json.dumps(indent=2)``.
+"""
+
+import copy
+import io
+import json
+
+from discus_ros.commands.modes import write_json
+from discus_ros.core import yamlio
+from discus_ros.core.errors import ModelError
+from discus_ros.core.model import load_model, model_from_dict
+from discus_ros.core.modes import solve_modes
+from discus_ros.core.resources import config_file
+import numpy as np
+import pytest
+import yaml
+
+TRICKY = """\
+name: tricky
+a: [1, 017, 0x1F, 1_000, 1.5, 1e5, 2.0e8, .5, -.inf, .nan, 1:30, 1:30.5, 1_, 0_17]
+b: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+c: '[1.0, 2.0, 3.0, 4.0, 5.0]'
+d: |
+  [1.0, 2.0, 3.0, 4.0]
+# [1.0, 2.0, 3.0, 4.0]
+e: text
+  [1.0, 2.0, 3.0, 4.0, 6.0]
+f: &row [1.0, -2.5e-3, +3, -0, 0.0, 5.]
+g: *row
+h: [[1.0, 2.0, 3.0, 4.0], [1, 2, 3, 4], [0, 0, 0, 0]]
+i: [1.0,
+    2.0, 3.0,
+  4.0]
+j: [!!float 1, 2.0, 3.0, 4.0, 5.0]
+k:
+- 1
+- 017
+- 1e-10
+- x
+"""
+
+
+def general(text):
+    """Parse with the package's loader class alone (no numeric fast path)."""
+    return yaml.load(text, Loader=yamlio.yaml_loader())
+
+
+def reference(text):
+    """Parse with PyYAML's plain safe loader plus the YAML 1.2 float rule (no fast path)."""
+    loader = type('Reference', (yaml.SafeLoader,), {})
+    loader.add_implicit_resolver('tag:yaml.org,2002:float', yamlio.FLOAT_WITH_EXPONENT,
+                                 list('-+0123456789.'))
+    return yaml.load(text, Loader=loader)
+
+
+def test_tricky_numbers_read_as_before():
+    fast = yamlio.parse_yaml(TRICKY)
+    assert repr(fast) == repr(reference(TRICKY)) == repr(general(TRICKY))
+    assert fast['a'][1] == 15 and fast['a'][2] == 31 and fast['a'][3] == 1000
+    assert fast['c'] == '[1.0, 2.0, 3.0, 4.0, 5.0]' and fast['d'] == '[1.0, 2.0, 3.0, 4.0]\n'
+    assert fast['e'] == 'text [1.0, 2.0, 3.0, 4.0, 6.0]'
+    assert fast['f'] is fast['g']                     # an alias is the same list
+    assert [type(v) for v in fast['f']] == [float, float, int, int, float, float]
+
+
+def test_the_fast_path_is_taken_and_rejected_where_it_must():
+    assert yamlio._fast_load('a: [1.0, 2.0, 3.0, 4.0]\n') == {'a': [1.0, 2.0, 3.0, 4.0]}
+    # Inside a block scalar, a swapped sequence is never built: the general parse runs.
+    assert yamlio._fast_load('a: |\n  [1.0, 2.0, 3.0, 4.0]\n') is None
+    # A document that already uses the placeholder's tag gets another one.
+    text = 'a: !n0x 3\nb: [1.0, 2.0, 3.0, 4.0]\n'
+    with pytest.raises(ModelError, match='could not determine a constructor'):
+        yamlio.parse_yaml(text)
+
+
+@pytest.mark.parametrize('text', [
+    'a: [1.0, 2.0, 3.0, 4.0, 5.0]\nb: [1.0, 2.0, 3.0, 4.0, 5.0]\n  c: 1\n',
+    'a: !!seq [1.0, 2.0, 3.0, 4.0, 5.0]\nb: [1, 2\n',
+    'a: [1.0, 2.0, 3.0, 4.0, 5.0]\n b: [1, 2\n',
+    'modules: [1.0, 2.0, 3.0, 4.0,\n  5.0]\n\tx: 1\n',
+], ids=['indent', 'flow', 'key', 'tab'])
+def test_malformed_files_give_the_same_message(text):
+    with pytest.raises(ModelError) as fast:
+        yamlio.parse_yaml(text, 'm.yaml')
+    with pytest.raises(yaml.YAMLError) as slow:
+        general(text)
+    mark = slow.value.problem_mark
+    assert f'line {mark.line + 1}, column {mark.column + 1}' in str(fast.value)
+    assert slow.value.problem in str(fast.value)
+
+
+def big_station():
+    """Return model data of 12 modules and 40 appendages of 20 modes (random numbers)."""
+    rng = np.random.default_rng(7)
+    modules = [{'name': 'M0', 'mass': 5e4, 'center_of_mass': [5.0, 0.0, 0.0],
+                'inertia': [4e5, 2e6, 2e6, 0.0, 0.0, 0.0]}]
+    for i in range(1, 12):
+        modules.append({'name': f'M{i}', 'parent': f'M{i - 1}', 'mass': 4000.0 + i,
+                        'center_of_mass': [3.0, 0.0, 0.0], 'inertia': [2e4, 6e4, 6e4, 0, 0, 0],
+                        'interface': {'position': [6.0, 0.0, 0.0],
+                                      'rpy': [0.1 * i, 0.0, 0.0],
+                                      'stiffness': [1e8, 1e8, 2e8, 3e8, 3e8, 1e8]}})
+    appendages = []
+    for j in range(40):
+        mass = 300.0
+        frac = rng.dirichlet(np.ones(20)) * 0.5
+        part = np.sqrt(frac)[:, None] * np.sqrt([mass] * 3 + [mass * 4] * 3) \
+            * rng.choice([-1, 1], (20, 6)) / np.sqrt(6)
+        appendages.append({'name': f'A{j}', 'parent': f'M{j % 12}',
+                           'mount': {'position': [float(x) for x in rng.uniform(-2, 2, 3)]},
+                           'mass': mass, 'center_of_mass': [0.0, 0.0, 0.0],
+                           'inertia': [mass * 4] * 3 + [0.0] * 3,
+                           'modes': {'frequencies_hz': np.sort(rng.uniform(0.2, 9, 20)).tolist(),
+                                     'participation': part.tolist()}})
+    return {'name': 'Big', 'modules': modules, 'appendages': appendages}
+
+
+@pytest.mark.parametrize('style', ['flow', 'block'])
+def test_a_big_model_reads_the_same(tmp_path, style):
+    data = big_station()
+    text = (yamlio.dump(data) if style == 'flow' else
+            yaml.safe_dump(data, sort_keys=False, default_flow_style=False))
+    path = tmp_path / 'big.yaml'
+    path.write_text(text)
+    fast = yamlio.load_yaml(path)
+    assert fast == reference(text) == data
+    station = load_model(path)
+    slow = model_from_dict(reference(text), str(path))
+    np.testing.assert_array_equal(station.appendages[5].participation,
+                                  slow.appendages[5].participation)
+    # The raw data copies (numbers lists copy shallowly) and writes back the same text.
+    raw = copy.deepcopy(station.raw)
+    assert raw == data
+    if style == 'flow':
+        assert yamlio.dump(raw) == text
+
+
+def test_element_errors_are_named_as_before():
+    data = big_station()
+    data['appendages'][3]['modes']['participation'][7][2] = True
+    with pytest.raises(ModelError, match=r"participation\[7\]\[2\]': expected a number"):
+        model_from_dict(data)
+    data = big_station()
+    data['appendages'][3]['modes']['frequencies_hz'][11] = -1.0
+    with pytest.raises(ModelError, match=r"frequencies_hz\[11\]': must be > 0, got -1"):
+        model_from_dict(data)
+
+
+@pytest.fixture(scope='module')
+def skylab_document():
+    return solve_modes(load_model(config_file('skylab.yaml'))).to_dict()
+
+
+def test_streamed_json_is_the_same_text(skylab_document):
+    out = io.StringIO()
+    write_json(skylab_document, out, chunk=1000)
+    assert out.getvalue() == json.dumps(skylab_document, indent=2, allow_nan=False)
+    assert json.loads(out.getvalue()) == skylab_document
+
+
+def test_streamed_json_of_odd_values():
+    odd = {'a': [], 'b': {}, 'c': [1, 2.5, True, None, 'é"\n'], 'd': {'x': 1.0, 'y': -0.0},
+           'e': [[1.0], {'k': [{}]}], 'f': (1, 2)}
+    out = io.StringIO()
+    write_json(odd, out)
+    assert out.getvalue() == json.dumps(odd, indent=2, allow_nan=False)
+    for bad in ({'x': float('nan')}, {'x': [float('inf')]}, {'x': {'y': -float('inf')}}):
+        with pytest.raises(ValueError, match='not JSON compliant'):
+            write_json(bad, io.StringIO())
