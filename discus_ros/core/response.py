@@ -136,7 +136,9 @@ class ResponseModel:
         Bounds on the force and torque magnitudes of one wrench
         (:data:`MAX_FORCE_N`, :data:`MAX_TORQUE_NM`): a larger wrench is refused
         where it enters (:meth:`wrench`), so that no finite but absurd input
-        can overflow the state.
+        can overflow the state. Public attributes of the same names: they may be
+        changed at run time (the response node does when its parameters change);
+        the maps do not depend on them.
     solver : {'auto', 'dense', 'sparse'}
         The eigen-solver when ``modes`` is not given (:func:`~discus_ros.core.modes.solve_modes`).
 

@@ -65,6 +65,27 @@ def _check_regular(info, source, limit):
                          f'limit of {limit / 2 ** 20:.1f} MiB (DISCUS_MAX_FILE_MB)', source)
 
 
+def check_file(path, limit=None):
+    """
+    Check, without opening it, that ``path`` is a regular file within the size limit.
+
+    The cheap part of :func:`read_bytes`, for a caller that must answer at once (a node's
+    parameter callback) and read later, off its thread.
+
+    Raises
+    ------
+    ModelError
+        One line naming the file (missing, not a regular file, too large).
+
+    """
+    source = os.fspath(path)
+    try:
+        info = os.stat(source)
+    except OSError as exc:
+        raise ModelError(f'cannot read file: {exc.strerror or exc}', source) from None
+    _check_regular(info, source, max_file_bytes() if limit is None else int(limit))
+
+
 def read_bytes(path, limit=None):
     """
     Read a whole regular file of at most ``limit`` bytes.

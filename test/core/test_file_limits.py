@@ -71,3 +71,16 @@ def test_cli_refuses_in_one_line_fast(path, tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and 'not a regular file' in lines[0] and path in lines[0], lines
+
+
+def test_check_file_without_opening(tmp_path):
+    from discus_ros.core.yamlio import check_file
+    check_file(EXAMPLE)
+    fifo = tmp_path / 'pipe.yaml'
+    os.mkfifo(fifo)
+    with pytest.raises(ModelError, match=r'not a regular file \(a FIFO'):
+        check_file(fifo)                 # returns at once: a FIFO is never opened
+    with pytest.raises(ModelError, match='cannot read file: No such file'):
+        check_file(tmp_path / 'none.yaml')
+    with pytest.raises(ModelError, match='larger than the limit'):
+        check_file(EXAMPLE, limit=10)

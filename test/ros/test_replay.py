@@ -58,12 +58,13 @@ def test_recorded_modal_state_has_the_layout_of_ros_convert(tmp_path, capsys):
         states = [d for _, ch, _, d in make_reader(
             f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
             if ch.topic == '/modal_state']
-    assert len(states) == 1
-    want = ros_convert.state_message(np.asarray(states[0].data)).layout
-    got = states[0].layout
-    assert [(d.label, d.size, d.stride) for d in got.dim] == [
-        (d.label, d.size, d.stride) for d in want.dim]
-    assert got.data_offset == want.data_offset == 0
+    assert len(states) == 10                    # one per sample: 0.01 s steps to 0.1 s
+    for state in states:
+        want = ros_convert.state_message(np.asarray(state.data)).layout
+        got = state.layout
+        assert [(d.label, d.size, d.stride) for d in got.dim] == [
+            (d.label, d.size, d.stride) for d in want.dim]
+        assert got.data_offset == want.data_offset == 0
 
 
 class Loads:
