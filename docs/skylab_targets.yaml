@@ -82,6 +82,10 @@ parameters:
   bounds: [0.05, 20.0]
 - name: stiffness:CSM:rz
   bounds: [0.05, 20.0]
+- name: stiffness:ATM:x,ry
+  bounds: [0.05, 3.0]
+- name: stiffness:ATM:y,rx
+  bounds: [0.05, 3.0]
 - name: frequency:ATM Solar Array:2
   bounds: [0.5, 2.0]
 - name: frequency:ATM Solar Array:3

@@ -65,6 +65,10 @@ OWS_SA_PANEL_WIDTH = 9.0     # OWS array system drawn 9 m wide (drawing only)
 
 #: Interface stiffness before calibration, [x, y, z, rx, ry, rz] in N/m and N m/rad.
 ATM_STIFFNESS = [2.0e7, 2.0e7, 2.0e7, 4.0e6, 6.3e6, 1.04e6]
+#: Seeds of the ATM interface's translation-rotation couplings, as fractions of
+#: sqrt(K_ii K_jj): the pattern of an elastic centre below the interface point (towards the
+#: OWS), K_x,ry = -K_y,rx; their sizes are calibrated (docs/skylab.md, A11).
+ATM_COUPLINGS = {('x', 'ry'): -0.3, ('y', 'rx'): 0.3}
 CSM_STIFFNESS = [3.0e7, 3.0e7, 3.0e7, 4.3e7, 1.3e7, 1.4e7]
 # A CSM-class visiting vehicle (a rescue CSM) for the scenario examples (docs/scenarios.md): it
 # is not attached at the start and captures at the MDA's radial port, below the MDA (-z), its
@@ -217,6 +221,16 @@ def initial_scales(beam, targets_by_kind, extra_hz=None):
     return [float(s) for s in scale]
 
 
+def atm_stiffness():
+    """Return the ATM interface stiffness before calibration (6x6, N/m, N m/rad)."""
+    dofs = ('x', 'y', 'z', 'rx', 'ry', 'rz')
+    k = np.diag(ATM_STIFFNESS)
+    for (a, b), rho in ATM_COUPLINGS.items():
+        i, j = dofs.index(a), dofs.index(b)
+        k[i, j] = k[j, i] = rho * math.sqrt(k[i, i] * k[j, j])
+    return [[float(v) for v in row] for row in k]
+
+
 def build_initial():
     """Return the initial (uncalibrated) Skylab model as a dict."""
     m_ows, i_ows = rigid('OWS')
@@ -283,7 +297,7 @@ def build_initial():
          'center_of_mass': [0.0, 0.0, ATM_COM], 'inertia': i_atm + [0.0, 0.0, 0.0],
          'longitudinal_axis': 'z', 'geometry': GEOMETRY['ATM'],
          'interface': {'position': ATM_INTERFACE, 'rpy': [0.0, 0.0, 0.0],
-                       'stiffness': ATM_STIFFNESS}},
+                       'stiffness': atm_stiffness()}},
         {'name': 'CSM', 'group': 'CSM', 'parent': 'OWS', 'mass': m_csm,
          'center_of_mass': [CSM_COM, 0.0, 0.0], 'inertia': i_csm + [0.0, 0.0, 0.0],
          'longitudinal_axis': 'x', 'geometry': GEOMETRY['CSM'],
@@ -349,6 +363,9 @@ def build_targets(initial):
         {'name': 'stiffness:ATM:rz', 'bounds': [0.05, 20.0]},
         {'name': 'stiffness:CSM:ry', 'bounds': [0.05, 20.0]},
         {'name': 'stiffness:CSM:rz', 'bounds': [0.05, 20.0]},
+        # The elastic-centre couplings of the ATM interface (issue 12 point 5, docs/skylab.md).
+        {'name': 'stiffness:ATM:x,ry', 'bounds': [0.05, 3.0]},
+        {'name': 'stiffness:ATM:y,rx', 'bounds': [0.05, 3.0]},
     ]
     for k in range(2, 7):
         params.append({'name': f'frequency:ATM Solar Array:{k}', 'bounds': [0.5, 2.0]})

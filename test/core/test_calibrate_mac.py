@@ -15,6 +15,7 @@ from discus_ros.core.calibrate import (calibrate, mac_matrix, measured_map, pair
 from discus_ros.core.errors import ModelError
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import solve_modes
+from discus_ros.core.yamlio import dump
 import numpy as np
 import pytest
 from test_calibrate import _base, _truth, TRUE
@@ -98,7 +99,7 @@ def test_unpaired_target_reported_and_not_fitted(tmp_path, capsys):
     doc['modes'][-1].update(frequency_hz=60.0,
                             shape=[float(v) for v in rng.standard_normal(30)])
     model = tmp_path / 'model.yaml'
-    model.write_text(yaml.safe_dump(_with_nodes(_base())))
+    model.write_text(dump(_with_nodes(_base())))
     targets = tmp_path / 'targets.yaml'
     targets.write_text(yaml.safe_dump(doc))
     out = tmp_path / 'out.yaml'

@@ -117,10 +117,11 @@ def test_system_below_cantilever_only_on_the_elastic_support(skylab):
 
 
 #: The comparison with Table 2 as of the calibrated config/skylab.yaml (docs/skylab.md): RMS
-#: relative frequency difference 1.7389 %, 59 of 65 modes within 3 %, 63 of 65 descriptions.
+#: relative frequency difference 1.6268 %, 60 of 65 modes within 3 %, 63 of 65 descriptions
+#: (before the ATM interface couplings of issue 12 point 5: 1.7389 %, 59, 63).
 #: A model change may improve these, not worsen them.
-PINNED_RMS = 0.0174
-PINNED_WITHIN_3_PERCENT = 59
+PINNED_RMS = 0.0163
+PINNED_WITHIN_3_PERCENT = 60
 PINNED_SAME_DESCRIPTION = 63
 
 
