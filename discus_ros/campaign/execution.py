@@ -55,11 +55,15 @@ class Outcome:
     complete : bool
         Every run is in the table (it is sorted by run).
     seconds : float
-        Wall time of the runs (from the first submission).
+        Wall time of the runs: from the start of the local cluster or the connection to the
+        scheduler (``startup``) to the last result.
     workers : int
         Workers used (0: in this process).
     resubmitted : int
         Tasks submitted again after their worker was lost.
+    startup : float
+        Of ``seconds``, the start of the local cluster (or the connection): until its
+        workers are up (they import the package on their first task, counted in the runs).
 
     """
 
@@ -70,6 +74,7 @@ class Outcome:
     seconds: float
     workers: int
     resubmitted: int = 0
+    startup: float = 0.0
 
 
 class Progress:
@@ -160,7 +165,7 @@ def default_batch(campaign, count, workers):
 
 def run_campaign(campaign, directory, workers=None, scheduler=None, serial=False,
                  resume=False, limit=None, batch=None, progress=True, stream=None,
-                 log=None):
+                 log=None, client=None):
     """
     Run a campaign's missing runs, streaming them to ``directory``; return an :class:`Outcome`.
 
@@ -188,10 +193,12 @@ def run_campaign(campaign, directory, workers=None, scheduler=None, serial=False
         Where the progress line goes (default: stderr).
     log : callable, optional
         Called with one-line notes (a worker lost, a task submitted again).
+    client : distributed.Client, optional
+        Run on this client's cluster (left open), instead of ``workers`` or ``scheduler``.
 
     """
     log = log or (lambda text: None)
-    client = None if serial else _Cluster(workers, scheduler)
+    client = None if serial else _Cluster(workers, scheduler, client)
     try:
         table = RunTable(directory, campaign, resume)
         try:
@@ -201,14 +208,18 @@ def run_campaign(campaign, directory, workers=None, scheduler=None, serial=False
             bar = Progress(campaign.total_runs, len(table.done), stream, progress)
             start = time.monotonic()
             used = resubmitted = 0
+            startup = 0.0
             if todo and serial:
                 for run in todo:
                     table.write(run_batch(campaign, [run]))
                     bar.update(1)
             elif todo:
-                used, resubmitted = _on_dask(client.connect(), campaign, todo, table, bar,
-                                             batch, log)
-            seconds = time.monotonic() - start
+                # A local cluster starts here (timed); a scheduler was connected to before.
+                connected = client.connect()
+                startup = client.startup
+                used, resubmitted = _on_dask(connected, campaign, todo, table, bar, batch,
+                                             log)
+            seconds = time.monotonic() - start + (startup if scheduler else 0.0)
             bar.close()
         finally:
             complete = table.close()
@@ -216,7 +227,7 @@ def run_campaign(campaign, directory, workers=None, scheduler=None, serial=False
         if client is not None:
             client.close()
     return Outcome(len(todo), len(table.done), campaign.total_runs, complete, seconds, used,
-                   resubmitted)
+                   resubmitted, startup)
 
 
 def _distributed():
@@ -232,11 +243,14 @@ def _distributed():
 class _Cluster:
     """A Dask client: of a local cluster started here, or of a running scheduler."""
 
-    def __init__(self, workers, scheduler):
+    def __init__(self, workers, scheduler, client=None):
         self.distributed = _distributed()
         self.workers = workers
         self.scheduler = scheduler
-        self.client = self.cluster = None
+        self.cluster = None
+        self.startup = 0.0
+        self.own = client is None
+        self.client = client
         if scheduler:
             # Connect first: a wrong address is reported before anything is written.
             self.connect()
@@ -246,6 +260,7 @@ class _Cluster:
         if self.client is not None:
             return self.client
         distributed = self.distributed
+        start = time.monotonic()
         if self.scheduler:
             try:
                 self.client = distributed.Client(self.scheduler, timeout=CONNECT_TIMEOUT)
@@ -258,11 +273,12 @@ class _Cluster:
             self.cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
                                                     processes=True, dashboard_address=None)
             self.client = distributed.Client(self.cluster)
+        self.startup = time.monotonic() - start
         return self.client
 
     def close(self):
-        """Close the client and the local cluster."""
-        if self.client is not None:
+        """Close the client and the local cluster (not a client given)."""
+        if self.client is not None and self.own:
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()

@@ -88,7 +88,9 @@ def _run(args):
     outcome = run_campaign(campaign, directory, workers=args.workers, scheduler=args.scheduler,
                            serial=args.serial, resume=args.resume, limit=args.limit,
                            batch=args.batch, progress=not args.quiet, log=log)
-    where = 'in this process' if not outcome.workers else f'on {outcome.workers} workers'
+    where = 'in this process' if not outcome.workers else (
+        f'on {outcome.workers} worker{"s" if outcome.workers > 1 else ""} (of which '
+        f'{outcome.startup:.1f} s to start or connect to the cluster)')
     rate = outcome.ran / outcome.seconds if outcome.seconds > 0 else 0.0
     print(f'{outcome.ran} runs in {outcome.seconds:.1f} s {where} ({rate:.3g} runs/s); '
           f'{outcome.done} of {outcome.total} in the table'

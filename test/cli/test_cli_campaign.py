@@ -115,7 +115,8 @@ def test_same_table_on_1_and_2_workers_as_in_one_loop(short, tmp_path):
         out = tmp_path / f'w{workers}'
         done = discus('campaign', spec, '-o', out, '--workers', workers, '--batch', 1)
         assert done.returncode == 0, done.stderr
-        assert '12 runs in ' in done.stdout and f'on {workers} workers' in done.stdout
+        assert '12 runs in ' in done.stdout
+        assert f'on {workers} worker{"s" if workers > 1 else ""} (of which ' in done.stdout
         assert '12 of 12 in the table' in done.stdout
         assert (out / 'runs.csv').read_bytes() == reference, workers
         assert json.loads((out / 'campaign.json').read_text())['complete'] is True
@@ -207,7 +208,7 @@ def test_campaign_on_an_existing_cluster(short, tmp_path):
         out = tmp_path / 'out'
         done = discus('campaign', spec, '-o', out, '--scheduler', address)
         assert done.returncode == 0, done.stderr
-        assert 'on 1 workers' in done.stdout
+        assert 'on 1 worker (of which ' in done.stdout
         assert (out / 'runs.csv').read_bytes() == reference
     finally:
         for proc in reversed(procs):
