@@ -239,9 +239,10 @@ def matrix(value, rows, cols, where, field):
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        for i, row in enumerate(value):
-            vector(row, cols, where, f'{field}[{i}]')
-        raise where.error(field, f'expected rows of {cols} numbers')  # pragma: no cover
+        # The element-wise path: names a bad element, or accepts numbers of other numeric
+        # types (numpy scalars, from data built in Python rather than read from a file).
+        arr = np.array([vector(row, cols, where, f'{field}[{i}]')
+                        for i, row in enumerate(value)]).reshape(len(value), cols)
     if not np.all(np.isfinite(arr)):
         i, j = np.argwhere(~np.isfinite(arr))[0]
         raise where.error(f'{field}[{i}][{j}]', f'must be finite, got {arr[i, j]}')

@@ -161,6 +161,10 @@ def yaml_loader():
     global _LOADER
     if _LOADER is None:
         import yaml
+        # The documents hold Numbers lists (below): PyYAML's own dumpers write them as lists,
+        # so a user's yaml.safe_dump(station.raw) keeps working.
+        for dumper in (yaml.SafeDumper, yaml.Dumper):
+            dumper.add_representer(Numbers, dumper.represent_list)
         base = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
         scalar_node = yaml.ScalarNode
         float_match, int_match = _PLAIN_FLOAT.fullmatch, _PLAIN_INT.fullmatch
