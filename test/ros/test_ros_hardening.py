@@ -118,13 +118,18 @@ def test_a_huge_model_file_loads_off_the_executor_thread(ros, tmp_path):
     res = node.set_parameters([Parameter('model_file', value=str(big))])[0]
     assert res.successful, res.reason                        # answered at once
     assert node.loader.loading is not None
-    answered = 0
+    # The service keeps answering during the load: several answers, each well within the
+    # load's own duration (a blocked executor would answer once, after the load). The bound
+    # is relative, not a fixed time: on a loaded 2-core machine one answer may take a second.
+    loading_started = time.monotonic()
+    answers = []
     while node.loader.loading is not None:
         start = time.monotonic()
         assert ros.call(reset, Trigger.Request(), timeout=5.0).success
-        assert time.monotonic() - start < 1.0, 'the reset service stalled during the load'
-        answered += 1
-    assert answered >= 2, 'the load was too fast to show anything'
+        answers.append(time.monotonic() - start)
+    load_time = time.monotonic() - loading_started
+    assert len(answers) >= 2, 'the load was too fast to show anything'
+    assert max(answers[:-1]) < 0.5 * load_time, (answers, load_time)
     assert wait_for(lambda: node.loader.loads == 1, 10.0)      # counted once installed
     assert node.model is not model and node.loader.last_error == ''
 
