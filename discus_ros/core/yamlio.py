@@ -273,6 +273,29 @@ def _numeric_blocks(text):
     return ''.join(parts), tag, values
 
 
+class _Chunks:
+    """
+    The text as a stream read in chunks by a Python-level ``read``.
+
+    libyaml's parser, given a whole buffer, runs in C without releasing the GIL (0.4 s for
+    a 60 MB file): another thread of the process -- a node's executor answering services,
+    its integration thread -- would stall. Fed through a Python ``read`` it returns to the
+    interpreter every chunk, so other threads run (about 10 ms at most), at the same speed.
+    """
+
+    __slots__ = ('text', 'pos')
+
+    def __init__(self, text):
+        self.text = text
+        self.pos = 0
+
+    def read(self, size=-1):
+        """Return the next ``size`` characters (or bytes); all that is left for -1."""
+        start = self.pos
+        self.pos = len(self.text) if size is None or size < 0 else start + size
+        return self.text[start:self.pos]
+
+
 def _fast_load(text):
     """
     Parse with numeric flow sequences converted outside the parser; None if it cannot.
@@ -297,7 +320,7 @@ def _fast_load(text):
     loader = type('DiscusNumericLoader', (yaml_loader(),), {})
     loader.add_constructor(tag, construct)
     try:
-        data = yaml.load(swapped_text, Loader=loader)
+        data = yaml.load(_Chunks(swapped_text), Loader=loader)
     except (yaml.YAMLError, ValueError, IndexError):
         return None
     if sorted(used) != list(range(len(values))):
@@ -323,7 +346,7 @@ def parse_yaml(text, source='<text>'):
     if fast is not None:
         return fast
     try:
-        return yaml.load(text, Loader=yaml_loader())
+        return yaml.load(_Chunks(text), Loader=yaml_loader())
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''

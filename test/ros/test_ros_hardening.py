@@ -129,7 +129,8 @@ def test_a_huge_model_file_loads_off_the_executor_thread(ros, tmp_path):
         answers.append(time.monotonic() - start)
     load_time = time.monotonic() - loading_started
     assert len(answers) >= 2, 'the load was too fast to show anything'
-    assert max(answers[:-1]) < 0.5 * load_time, (answers, load_time)
+    # (libyaml holds the GIL through a whole buffer: yamlio feeds it in chunks so it yields.)
+    assert max(answers[:-1]) < min(0.5, 0.5 * load_time), (answers, load_time)
     assert wait_for(lambda: node.loader.loads == 1, 10.0)      # counted once installed
     assert node.model is not model and node.loader.last_error == ''
 
