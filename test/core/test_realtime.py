@@ -13,6 +13,7 @@ and ``WrenchAdmission`` (the node's output times, lateness counters and stamp
 checks) are checked in integer nanoseconds against times written out by hand.
 """
 
+import math
 import re
 
 from discus_ros.core.errors import InputError
@@ -22,6 +23,7 @@ from discus_ros.core.realtime import (clipped, Drop, GridIntegrator, OutputSched
 from discus_ros.core.response import ResponseModel, ResponseSimulator
 import numpy as np
 import pytest
+from repo_paths import SKYLAB
 from response_reference import EXAMPLE, Reference, rel
 
 MS = 1000000                  # ns
@@ -450,3 +452,140 @@ def test_realtime_response_resets_a_poisoned_state_before_publishing(setup):
     assert values['state_resets'] == 1 and values['dropped_out_of_bounds'] == 1
     assert run.status()[0] == []                           # reported once
     model.max_force_n, model.max_torque_nm = 1e8, 1e9      # the shared fixture's defaults
+
+
+# ---------------------------------------------------------------------------- configurations
+
+def _skylab_live(**kwargs):
+    from discus_ros.core.model import load_model
+    from discus_ros.core.realtime import LiveConfiguration
+    return LiveConfiguration(load_model(SKYLAB), {}, **kwargs)
+
+
+def test_live_configuration_swaps_at_a_grid_time_as_the_scenario():
+    """A docking prepared ahead applies at its grid time; the loads equal run_scenario's."""
+    from discus_ros.core.realtime import RealtimeResponse
+    from discus_ros.core.response import ResponseSimulator
+    from discus_ros.core.scenario import run_scenario, scenario_from_dict
+    live = _skylab_live()
+    dt_ns = 5000000
+    run = RealtimeResponse(dt_ns, 2 * dt_ns, 10 ** 9, 10 ** 9)
+    run.install(ResponseSimulator(live.model), live)
+    seen, swapped = {}, []
+    run.on_swap = swapped.append
+
+    def publish(output):
+        loads = run.simulator.interface_loads()
+        if 'Rescue_CSM' in loads:
+            seen[output.time_ns] = loads['Rescue_CSM'].copy()
+    t0 = 3 * 10 ** 9
+    run.tick(t0, publish)
+    # Stamped 1 s into the grid, off the output grid (odd period): the first grid time after.
+    change = live.dock('Rescue_CSM', [-0.03, 0, 0, 0, 0, 0], t0 + 201 * dt_ns - 1)
+    assert live.pending is change and not change.ready
+    live.prepare(change)
+    assert change.ready and change.resynthesis_s > 0.0
+    run.change_ready(change, t0 + 5 * dt_ns)
+    for k in range(1, 401):
+        run.tick(t0 + k * dt_ns, publish)
+        if k < 201:
+            assert run.swaps == 0
+    assert swapped == [change] and run.last_swap_ns == t0 + 201 * dt_ns
+    assert live.configuration.docked == ('Rescue_CSM',) and live.pending is None
+    assert min(seen) == t0 + 202 * dt_ns        # the first output (every 2 periods) after it
+    rows = {}
+
+    def sink(model, result):
+        if 'Rescue_CSM' in model.interface_names:
+            i = model.interface_names.index('Rescue_CSM')
+            for t, loads in zip(result.times, result.interface_loads):
+                rows[int(round(t / 0.005))] = loads[i].copy()
+    from discus_ros.core.model import load_model
+    run_scenario(load_model(SKYLAB), scenario_from_dict({'events': [
+        {'time': 1.005, 'dock': 'Rescue_CSM', 'velocity': [-0.03, 0, 0, 0, 0, 0]}]}), 2.0,
+        0.005, {}, sink=sink)
+    peak = max(np.abs(v).max() for v in rows.values())
+    common = [k for k in rows if t0 + k * dt_ns in seen]
+    assert len(common) == 100 and peak > 1e4
+    for k in common:
+        np.testing.assert_allclose(seen[t0 + k * dt_ns], rows[k], rtol=0, atol=1e-9 * peak)
+    assert run.counters()['configuration_changes'] == 1
+
+
+def test_live_configuration_requests_merge_and_refuse():
+    from discus_ros.core.errors import InputError
+    live = _skylab_live(articulation_step=0.05)
+    with pytest.raises(InputError, match='not a vehicle'):
+        live.dock('Nobody', [0.0] * 6, 0)
+    with pytest.raises(InputError, match='6 finite'):
+        live.dock('Rescue_CSM', [math.nan] + [0.0] * 5, 0)
+    with pytest.raises(InputError, match='not docked'):
+        live.undock('Rescue_CSM', 0)
+    assert live.dropped['refused_change'] == 3
+    # Positions within the step: nothing; a drive: the middle of its first sub-interval.
+    assert live.joints(['OWS_SA_1'], [0.04], [], 10) == (None, [])
+    change, drops = live.joints(['OWS_SA_1', 'Nope', 'OWS_SA_2'], [0.1, 1.0, math.inf],
+                                [-0.01, 0.0, 0.0], 10)
+    assert [d[0] for d in drops] == ['unknown_joint', 'non_finite_joint']
+    assert change.configuration.angle('OWS_SA_1') == pytest.approx(0.075)
+    assert change.stages[-1].rates == (('OWS_SA_1', -0.01),)
+    # A docking while an articulation is pending includes it; a second docking is refused.
+    dock = live.dock('Rescue_CSM', [-0.03, 0, 0, 0, 0, 0], 50)
+    assert live.pending is dock and dock.joints == change.joints and dock.time_ns == 50
+    assert dock.stages[0].configuration.docked == ('Rescue_CSM',)
+    assert dock.stages[0].configuration.angle('OWS_SA_1') == 0.0
+    with pytest.raises(InputError, match='pending'):
+        live.undock('Rescue_CSM', 60)
+    # An articulation command supersedes the pending articulation, keeps the docking.
+    step, _ = live.joints(['OWS_SA_2'], [0.12], [], 70)
+    assert step.docking == dock.docking and set(step.joints) == {'OWS_SA_1', 'OWS_SA_2'}
+    slews = [s.slew for s in step.stages if s.slew is not None]
+    assert [a for a, _ in slews] == ['OWS_SA_2'] * 3
+    assert sum(d for _, d in slews) == pytest.approx(0.12)
+    assert max(abs(d) for _, d in slews) <= 0.05
+    assert step.configuration.docked == ('Rescue_CSM',)
+    assert 'dock Rescue_CSM' in step.describe() and 'OWS_SA_2 to 0.12 rad' in step.describe()
+    with pytest.raises(InputError, match='not prepared'):
+        live.carry(step, *np.zeros((2, live.model.n_modal)))
+
+
+def test_live_configuration_step_and_drive_keep_the_momentum():
+    """A slew step moves the station by -M^-1 m dtheta (rigid part); a drive keeps p."""
+    from discus_ros.core.configuration import articulation_coupling
+    live = _skylab_live(articulation_step=0.05)
+    n = live.model.n_modal
+    change, _ = live.joints(['OWS_SA_1'], [0.1], [], 0)
+    model, x, v = live.carry(live.prepare(change), np.zeros(n), np.zeros(n))
+    assert live.configuration.angle('OWS_SA_1') == 0.1 and live.changes == 1
+    # q = -sum M_k^-1 m_k dtheta_k over the sub-steps (every mode retained: q carried exactly).
+    want = sum(-m.basis @ (m.basis.T @ articulation_coupling(m, 'OWS_SA_1')) * s.slew[1]
+               for s, m in zip(change.stages, change.models) if s.slew is not None)
+    assert len(change.stages) == 3 and model.basis.shape == (n, n)
+    np.testing.assert_allclose(model.basis @ x, want, rtol=0, atol=1e-9 * np.abs(want).max())
+    assert not np.any(v)
+    # A drive at 0.01 rad/s from rest: Phi^T (M q' + m theta') = 0.
+    change, _ = live.joints(['OWS_SA_1'], [0.1], [0.01], 0)
+    model, x2, v2 = live.carry(live.prepare(change), x, v)
+    m_j = articulation_coupling(model, 'OWS_SA_1')
+    p = model.basis.T @ (model.system.mass @ (model.basis @ v2) + m_j * 0.01)
+    assert np.abs(p).max() < 1e-12 * np.abs(model.basis.T @ m_j * 0.01).max()
+    assert live.rates == {'OWS_SA_1': 0.01}
+
+
+def test_transfer_keeps_wrenches_and_stops_those_of_frames_gone():
+    from discus_ros.core.realtime import GridIntegrator
+    from discus_ros.core.response import ResponseSimulator
+    live = _skylab_live()
+    change = live.prepare(live.dock('Rescue_CSM', [0.0] * 6, 0))
+    docked = change.models[-1]
+    sim = ResponseSimulator(docked)
+    integ = GridIntegrator(sim, 1000, 10 ** 6)
+    integ.advance(0)
+    integ.hold(docked.wrench('Rescue_CSM', [1.0, 0, 0, 0, 0, 0]), 0)
+    integ.hold(docked.wrench('OWS', [0, 2.0, 0, 0, 0, 0]), 0)
+    integ.advance(5000)
+    sim2 = ResponseSimulator(live.model)
+    new, stopped = integ.transfer(sim2)
+    assert stopped == ['Rescue_CSM'] and new.grid_ns == 5000 and new.ticks == 5
+    assert new.active() == {'OWS': (0.0, 2.0, 0.0, 0.0, 0.0, 0.0)}
+    assert new.active(5000 + 10 ** 6 + 1) == {}         # the timeout counts from its stamp
