@@ -287,6 +287,7 @@ class BackgroundLoader:
         ``model_loading`` (the file, ``key[0]``, of the load running, else ''),
         ``reloads``, ``failed_loads``, ``last_load_error``.
         """
+        self.poll()
         loading = self.loading
         loading = str(loading[0]) if loading else ''
         problems = [('WARN', f'last model load failed: {self.last_error}')] if (
@@ -315,11 +316,32 @@ class BackgroundLoader:
             except Exception:  # noqa: B902 - the node is being destroyed
                 return
 
+    def poll(self):
+        """
+        Trigger the delivery again if a result waits (a trigger can be lost; call it now and then).
+
+        A multi-threaded executor that finds the guard condition triggered while its
+        callback group is busy skips it, and the trigger is consumed; :meth:`status`
+        calls this, so a result is delivered at the latest at the next status report.
+        """
+        with self._cond:
+            waiting = self._done is not None
+        if waiting:
+            self._guard.trigger()
+        return waiting
+
     def _deliver(self):
+        # Results that came while a delivery ran (their trigger may be lost) are taken too.
+        while self._deliver_one():
+            pass
+
+    def _deliver_one(self):
         with self._cond:
             done, self._done = self._done, None
-            if done is None or done[3] != self._latest[1]:
-                return          # superseded: a newer request was made
+            if done is None:
+                return False
+            if done[3] != self._latest[1]:
+                return True     # superseded: a newer request was made
         key, model, error, ticket = done
         if error is None:
             try:
@@ -338,6 +360,7 @@ class BackgroundLoader:
                 self._install(key, None, error)
             except Exception as exc:  # noqa: B902 - nothing may escape into spin
                 self._logger.error(f'model load failure not handled: {error_line(exc)}')
+        return True
 
 
 # ---------------------------------------------------------------------------- checks
