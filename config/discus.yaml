@@ -10,6 +10,9 @@
     animation_rate_hz: 10.0    # rate of mode_markers (Hz)
     animation_period_s: 2.0    # one oscillation cycle shown over this time (s)
     animation_scale: 0.0       # magnification of the mode shape (0: automatic)
+    configuration: ''          # configuration served ('': the file's; dock=V;angle:A=RAD)
+    follow_configuration: true # the dock, undock and joint_states topics set configuration
+    articulation_step: 0.0175  # a joint moving further than this (rad) changes the angle served
 
 /**/modal_response:
   ros__parameters:
@@ -25,3 +28,5 @@
     marker_rate_hz: 0.0        # rate of deformation_markers (Hz; 0: off; 10 for RViz)
     deformation_scale: 100.0   # magnification of the drawn elastic deformation
     marker_surfaces: false     # deformation_markers with the meshes of panels (costly)
+    articulation_step: 0.0175  # largest angle (rad) between re-syntheses of a driven appendage
+    max_change_lead_s: 60.0    # a docking stamped further ahead than this is refused (s)

@@ -6,7 +6,9 @@ apply), except the standard ``/diagnostics``.
 
 Node parameters
     ``model_file`` (string, default: the packaged Skylab model),
-    ``max_modes`` (int, 0 = all), ``max_frequency_hz`` (double, 0 = no limit).
+    ``max_modes`` (int, 0 = all), ``max_frequency_hz`` (double, 0 = no limit),
+    ``configuration`` (string, ``''`` = the file's: ``dock=VEHICLE;angle:APPENDAGE=RAD``,
+    the configuration whose modes are served).
     Changing any of them at run time loads the new model on a worker thread
     (the file's metadata checked in the callback); the old model serves until
     the new one is in service; a failed load keeps it, restores the
@@ -34,13 +36,21 @@ Topic ``mode_markers`` (MarkerArray, reliable, volatile, depth 1)
     stamp zero; the cycle is drawn as round(rate x period) phases, each
     built and serialised once; a DELETEALL marker when the animation stops.
     Every marker is in the frame of the primary module (its name).
+Following the station (``follow_configuration``, default true)
+    ``dock`` (geometry_msgs/TwistStamped, frame_id the vehicle), ``undock``
+    (std_msgs/String, the vehicle) and ``joint_states`` (sensor_msgs/JointState:
+    a position more than ``articulation_step`` from the angle served) set
+    ``configuration``, so the modes served and latched are the current
+    configuration's (docs/ros.md, "Configuration changes").
 
 A loaded model is one immutable snapshot (result, JSON, messages) swapped in
 by a single reference assignment, so a service call never sees half of it.
 """
 
+from collections import OrderedDict
 import functools
 import json
+import math
 import sys
 
 from builtin_interfaces.msg import Time
@@ -49,10 +59,12 @@ from discus_ros import ros_convert
 from discus_ros.core.errors import DiscusError
 from discus_ros.markers import ANIMATION_QOS, ModeAnimation
 from discus_ros.node_common import (at_start, BackgroundLoader, default_model_file,
-                                    duration_s, failed_response, guarded, integer, LATCHED_QOS,
+                                    duration_s, error_line, failed_response, flag, guarded,
+                                    integer, KeyedWarnings, LATCHED_QOS,
                                     load_station, model_file_problem, Param, ParameterTable,
                                     rate_hz, real, refused, run_node, summarise, text)
 from discus_ros.node_watch import GraphWatch
+from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
@@ -60,7 +72,8 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Float64MultiArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -82,9 +95,18 @@ PARAMETERS = ParameterTable([
     Param('animation_scale', 0.0, 'Magnification of the mass-normalised mode shape (0: '
           'automatic, largest displacement 12 % of the station size)',
           real(0.0, 1e9, note='0: automatic')),
+    Param('configuration', '', "Configuration served: '' (the model file's) or "
+          "'dock=VEHICLE;angle:APPENDAGE=RAD;...' (items separated by ';')",
+          lambda name, value: None if isinstance(value, str) else f'{name} must be a string'),
+    Param('follow_configuration', True, 'Follow the dock, undock and joint_states topics '
+          '(they set configuration)', flag()),
+    Param('articulation_step', 0.0175, 'A joint position further than this (rad) from the '
+          'angle served changes the configuration', real(0.0, 3.2, low_open=True)),
 ])
 #: The parameters that define the model (a change loads it).
-MODEL_PARAMETERS = ('model_file', 'max_modes', 'max_frequency_hz')
+MODEL_PARAMETERS = ('model_file', 'max_modes', 'max_frequency_hz', 'configuration')
+#: Snapshots kept (configurations served recently), and model files kept parsed.
+SNAPSHOT_CACHE = 8
 ANIMATION_PARAMETERS = ('animate_mode', 'animation_rate_hz', 'animation_period_s',
                         'animation_scale')
 #: QoS of get_modes: a request history of 100, so a fleet of callers in flight at once is
@@ -100,9 +122,48 @@ def model_key(values):
     return tuple(values[n] for n in MODEL_PARAMETERS)
 
 
-def checked_snapshot(key, animate_mode):
+class SnapshotCache:
+    """
+    Snapshots by key and parsed model files, most recent kept (the loader's thread only).
+
+    A configuration change re-solves the modes of the parsed station (the file is read
+    again when its size or modification time changed).
+    """
+
+    def __init__(self, size=SNAPSHOT_CACHE):
+        self.size = size
+        self._snapshots = OrderedDict()
+        self._stations = OrderedDict()
+
+    def station(self, model_file):
+        """Return the station of ``model_file`` (parsed again if the file changed)."""
+        import os
+        info = os.stat(model_file)
+        key = (model_file, info.st_mtime_ns, info.st_size)
+        if key not in self._stations:
+            self._stations[key] = load_station(model_file)
+            while len(self._stations) > 2:
+                self._stations.popitem(last=False)
+        return self._stations[key]
+
+    def snapshot(self, key, force=False):
+        """Return the :class:`ModalSnapshot` of ``key`` (built now if not kept, or forced)."""
+        if force:
+            self._stations.clear()
+            self._snapshots.pop(key, None)
+        snap = self._snapshots.get(key)
+        if snap is None:
+            snap = ModalSnapshot(*key, station=self.station(key[0]))
+            self._snapshots[key] = snap
+            while len(self._snapshots) > self.size:
+                self._snapshots.popitem(last=False)
+        self._snapshots.move_to_end(key)
+        return snap
+
+
+def checked_snapshot(key, animate_mode, cache=None, force=False):
     """Return the :class:`ModalSnapshot` of ``key``; a DiscusError if it lacks the mode."""
-    snapshot = ModalSnapshot(*key)
+    snapshot = ModalSnapshot(*key) if cache is None else cache.snapshot(key, force)
     reason = mode_out_of_range(animate_mode, snapshot)
     if reason:
         raise DiscusError(reason)
@@ -130,16 +191,33 @@ class ModalSnapshot:
         Number of elastic modes (0: all).
     max_frequency_hz : float
         Frequency cut-off (Hz, 0: none).
+    configuration : str
+        The configuration (:func:`~discus_ros.ros_convert.configuration_from_text`; ``''``:
+        the file's).
+    station : Station, optional
+        The file's station, already parsed.
+
+    Attributes
+    ----------
+    initial, configuration : Configuration
+        The file's configuration, and the one served.
 
     """
 
-    def __init__(self, model_file, max_modes, max_frequency_hz):
+    def __init__(self, model_file, max_modes, max_frequency_hz, configuration='',
+                 station=None):
+        from discus_ros.core.configuration import configured_station, initial_configuration
         from discus_ros.core.modes import solve_modes
         from discus_ros.scene import marker_data, Scene
         self.model_file = model_file
-        self.result = solve_modes(load_station(model_file), count=max_modes or None,
+        station = load_station(model_file) if station is None else station
+        self.initial = initial_configuration(station)
+        self.configuration = ros_convert.configuration_from_text(configuration, self.initial)
+        if self.configuration != self.initial:
+            station = configured_station(station, self.configuration)
+        self.result = solve_modes(station, count=max_modes or None,
                                   max_frequency_hz=max_frequency_hz or None)
-        # Byte for byte what `discus modes --json` prints.
+        # Byte for byte what `discus modes --json` prints (with --dock/--angle).
         self.json = json.dumps(self.result.to_dict(), indent=2)
         self.frequencies_msg = ros_convert.frequencies_message(self.result.frequencies_hz)
         self.shapes_msg = ros_convert.shapes_message(self.result.shapes)
@@ -171,7 +249,18 @@ class ModalServer(Node):
         # Loads run on a worker thread; they are put in service in the default group, with
         # the parameter services (a failed load restores the parameters).
         self._loader = BackgroundLoader(self, self._on_loaded, model_key(self._params))
+        self._cache = SnapshotCache()
         self._watch = GraphWatch(self)
+        self._warnings = KeyedWarnings(self, period_s=1.0)
+        self.dropped_joints = 0
+        # Following the station: dock, undock, joint_states set `configuration`.
+        follow_group = MutuallyExclusiveCallbackGroup()
+        self.create_subscription(TwistStamped, 'dock', self.on_dock, 10,
+                                 callback_group=follow_group)
+        self.create_subscription(String, 'undock', self.on_undock, 10,
+                                 callback_group=follow_group)
+        self.create_subscription(JointState, 'joint_states', self.on_joint_states, 10,
+                                 callback_group=follow_group)
         # get_modes may answer while a reload runs (it reads one snapshot reference).
         query_group = ReentrantCallbackGroup()
         self.create_service(Trigger, 'get_modes', self.on_get_modes, qos_profile=GET_MODES_QOS,
@@ -225,7 +314,53 @@ class ModalServer(Node):
     def _request(self, params, force=False):
         """Ask the loader for the model of ``params`` (checked against ``animate_mode``)."""
         key, mode = model_key(params), params['animate_mode']
-        return self._loader.request(key, functools.partial(checked_snapshot, key, mode), force)
+        return self._loader.request(key, functools.partial(checked_snapshot, key, mode,
+                                                           self._cache, force), force)
+
+    # ------------------------------------------------------------------ following the station
+
+    def _follow(self, change, what):
+        """Set ``configuration`` to ``change(conf)`` of the configuration requested last."""
+        if not self._params['follow_configuration']:
+            return
+        try:
+            initial = self._snapshot.initial
+            conf = ros_convert.configuration_from_text(self._params['configuration'], initial)
+            new = change(conf)
+            if new is None or new == conf:
+                return
+            text = ros_convert.configuration_text(new, initial)
+            result = self.set_parameters([Parameter('configuration', value=text)])[0]
+            if not result.successful:
+                self._warnings.warn(('follow', what), f'{what} not followed: {result.reason}')
+        except Exception as exc:  # noqa: B902 - the node never dies on input
+            self._warnings.warn(('follow', what), f'{what} not followed: {error_line(exc)}')
+
+    def on_dock(self, msg):
+        """Follow a docking (``header.frame_id``: the vehicle)."""
+        self._follow(lambda conf: conf.with_vehicle(msg.header.frame_id), 'dock')
+
+    def on_undock(self, msg):
+        """Follow an undocking (``data``: the vehicle)."""
+        self._follow(lambda conf: conf.with_vehicle(msg.data, docked=False), 'undock')
+
+    def on_joint_states(self, msg):
+        """Follow the articulation angles beyond ``articulation_step`` from those served."""
+        names, positions, _ = ros_convert.joint_state_from_message(msg)
+        step = self._params['articulation_step']
+
+        def change(conf):
+            angles = dict(conf.angles)
+            if len(positions) != len(names):
+                self.dropped_joints += len(names)
+                return None
+            for name, angle in zip(names, positions):
+                if name not in angles or not math.isfinite(angle):
+                    self.dropped_joints += 1
+                elif abs(angle - angles[name]) > step:
+                    conf = conf.with_angle(name, angle)
+            return conf
+        self._follow(change, 'joint_states')
 
     @guarded(refused)
     def on_set_parameters(self, params):
@@ -237,6 +372,11 @@ class ModalServer(Node):
         # Only the file's metadata here: it is read on the loader's thread.
         reason = (changed and key != self._loader.in_service
                   and model_file_problem(new['model_file']))
+        if not reason and changed and new['model_file'] == self._snapshot.model_file:
+            try:        # the syntax and the appendages; a vehicle is checked by the load
+                ros_convert.configuration_from_text(new['configuration'], self._snapshot.initial)
+            except DiscusError as exc:
+                reason = f'configuration: {error_line(exc)}'
         if not changed:
             reason = mode_out_of_range(new['animate_mode'], self._snapshot)
         if reason:
@@ -278,7 +418,8 @@ class ModalServer(Node):
         status = ros_convert.diagnostic_status(
             f'{self.get_fully_qualified_name()}: model', level, message,
             res.system.station.name,
-            {'model_file': snap.model_file, 'dof': res.system.dof,
+            {'model_file': snap.model_file, 'configuration': snap.configuration.describe(),
+             'dropped_joints': self.dropped_joints, 'dof': res.system.dof,
              'rigid_body_modes': res.rigid_body_modes, 'elastic_modes': res.count,
              'first_frequencies_hz': freqs, **load_values, **values})
         msg = DiagnosticArray()

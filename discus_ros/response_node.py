@@ -8,7 +8,10 @@ timekeeping and the wrench admission :mod:`discus_ros.core.realtime`, the
 publications :class:`~discus_ros.response_outputs.ResponseOutputs`, the markers
 :class:`~discus_ros.markers.DeformationMarkers`, model changes
 :class:`~discus_ros.node_common.BackgroundLoader` (a worker thread), the graph
-checks :class:`~discus_ros.node_watch.GraphWatch`; this node moves messages in
+checks :class:`~discus_ros.node_watch.GraphWatch`, configuration changes
+(``dock``, ``undock``, ``joint_states``) :class:`~discus_ros.core.realtime.LiveConfiguration`
+(prepared on a second loader's worker thread, swapped in at a grid time by
+:class:`~discus_ros.core.realtime.RealtimeResponse`); this node moves messages in
 and out, ticked by :class:`~discus_ros.node_common.Ticker` (on the wall clock a
 thread waking at each output's grid time; with ``use_sim_time`` a ROS-clock
 timer at ``rate_hz``).
@@ -20,7 +23,9 @@ import threading
 
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros import ros_convert
-from discus_ros.core.realtime import RealtimeResponse
+from discus_ros.core.configuration import DEFAULT_ARTICULATION_STEP
+from discus_ros.core.errors import InputError
+from discus_ros.core.realtime import clipped, LiveConfiguration, RealtimeResponse
 from discus_ros.core.response import MAX_FORCE_N, MAX_TORQUE_NM
 from discus_ros.markers import DeformationMarkers
 from discus_ros.node_common import (at_start, BackgroundLoader, choice, default_model_file,
@@ -30,13 +35,15 @@ from discus_ros.node_common import (at_start, BackgroundLoader, choice, default_
                                     run_node, summarise, text, Ticker)
 from discus_ros.node_watch import GraphWatch
 from discus_ros.response_outputs import ResponseOutputs
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 #: Largest integration rate (Hz): a period of 1 us; 20 kHz is sustained for Skylab
@@ -81,6 +88,12 @@ PARAMETERS = ParameterTable([
     Param('marker_surfaces', False,
           'Draw the triangle meshes of panels and flexible bodies on deformation_markers '
           '(costly for meshed models; false: outlines, primitives and frames only)', flag()),
+    Param('articulation_step', DEFAULT_ARTICULATION_STEP,
+          'Largest angle (rad) between two re-syntheses of a driven appendage (joint_states)',
+          real(0.0, 3.2, low_open=True)),
+    Param('max_change_lead_s', 60.0,
+          'A docking stamped further than this (s) ahead of the node clock is refused',
+          duration_s()),
 ], constraints=[lambda v: ('publish_rate_hz', 'publish_rate_hz must not exceed rate_hz')
                 if v['publish_rate_hz'] > v['rate_hz'] else None])
 #: Parameters that define the response model (a change loads it on a worker thread).
@@ -88,18 +101,41 @@ MODEL_PARAMETERS = ('model_file', 'damping_ratio', 'max_modes', 'max_frequency_h
                     'residual_correction', 'pose_reference')
 #: QoS of the wrench subscription: reliable (a lost "off" would keep a thruster firing).
 WRENCH_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: QoS of the dock, undock and joint_states subscriptions.
+CHANGE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def model_options(damping_ratio, max_modes, max_frequency_hz, residual_correction,
+                  pose_reference):
+    """Return the ResponseModel options of the model parameters (as ``run_scenario`` takes)."""
+    return {'damping_ratio': None if damping_ratio < 0 else damping_ratio,
+            'max_modes': max_modes or None, 'max_frequency_hz': max_frequency_hz or None,
+            'residual_correction': residual_correction, 'pose_reference': pose_reference}
 
 
 def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual_correction,
-                pose_reference):
-    """Load a station; return (its name, its ResponseModel, a simulator at rest, its Scene)."""
-    from discus_ros.core.response import ResponseModel, ResponseSimulator
+                pose_reference, articulation_step=DEFAULT_ARTICULATION_STEP):
+    """
+    Load a station; return (its name, model, a simulator at rest, its Scene, its configurations).
+
+    The model is the one of the file's configuration in a
+    :class:`~discus_ros.core.realtime.LiveConfiguration` of the options.
+    """
+    from discus_ros.core.response import ResponseSimulator
     from discus_ros.scene import Scene
     station = load_station(model_file)
-    model = ResponseModel(station, damping_ratio=None if damping_ratio < 0 else damping_ratio,
-                          max_modes=max_modes or None, max_frequency_hz=max_frequency_hz or None,
-                          residual_correction=residual_correction, pose_reference=pose_reference)
-    return station.name, model, ResponseSimulator(model), Scene(model.system)
+    live = LiveConfiguration(station, model_options(
+        damping_ratio, max_modes, max_frequency_hz, residual_correction, pose_reference),
+        articulation_step)
+    model = live.model
+    return station.name, model, ResponseSimulator(model), Scene(model.system), live
+
+
+def prepare_change(live, change):
+    """Build the models of a configuration change and the new Scene (worker thread)."""
+    from discus_ros.scene import Scene
+    live.prepare(change)
+    return change, Scene(change.models[-1].system)
 
 
 def model_key(values):
@@ -119,8 +155,14 @@ class ResponseNode(Node):
         self._last_tick_ns, self._step_errors = None, 0
         self._run = RealtimeResponse(*self._periods_ns(), *self._limits(self._params))
         self._outputs = ResponseOutputs(self)
-        self._install(at_start(build_model, *model_key(self._params)))
+        self._swapped, self._change_failures, self._change_error = [], 0, ''
+        self._install(at_start(build_model, *model_key(self._params),
+                               self._params['articulation_step']))
         self._loader = BackgroundLoader(self, self._on_loaded, model_key(self._params))
+        # Re-syntheses of configurations: a worker of their own (a model reload is another).
+        self._changes = BackgroundLoader(self, self._on_prepared, None)
+        self._swap_guard = self.create_guard_condition(self._after_swap)
+        self._run.on_swap = self._on_swap
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._markers = DeformationMarkers(self, self._deformation)
         self._ticker = Ticker(self, self._tick, self._next_output_ns, self._markers.in_slack)
@@ -128,6 +170,9 @@ class ResponseNode(Node):
         self.create_subscription(WrenchStamped, 'wrench', self.on_wrench, WRENCH_QOS,
                                  event_callbacks=self._watch.subscription_events('wrench',
                                                                                  WRENCH_QOS))
+        self.create_subscription(JointState, 'joint_states', self.on_joint_states, CHANGE_QOS)
+        self.create_subscription(TwistStamped, 'dock', self.on_dock, CHANGE_QOS)
+        self.create_subscription(String, 'undock', self.on_undock, CHANGE_QOS)
         self.create_service(Trigger, 'reset', self.on_reset)
         self._start_integration()
         self._configure_markers()
@@ -167,6 +212,21 @@ class ResponseNode(Node):
         return self._ticker.thread_running
 
     @property
+    def configuration(self):
+        """Return the :class:`~discus_ros.core.realtime.LiveConfiguration` in service."""
+        return self._run.live
+
+    @property
+    def change_loader(self):
+        """Return the :class:`~discus_ros.node_common.BackgroundLoader` of re-syntheses."""
+        return self._changes
+
+    @property
+    def change_due_ns(self):
+        """Return the clock time a prepared change applies at or after (None: none ready)."""
+        return self._run.change_due_ns
+
+    @property
     def counters(self):
         """Return the counters reported on /diagnostics (dict of int)."""
         return {**self._run.counters(), 'step_errors': self._step_errors}
@@ -175,9 +235,10 @@ class ResponseNode(Node):
 
     def _install(self, loaded):
         """Put a model in service: a simulator at rest, a new grid, the load publishers."""
-        self._station_name, model, sim, self._scene = loaded
-        self._run.install(sim)
+        self._station_name, model, sim, self._scene, live = loaded
+        self._run.install(sim, live)
         self._outputs.install(model)
+        self._outputs.release()
 
     def _on_loaded(self, key, loaded, error):
         """Put a model loaded in the background in service; else restore its parameters."""
@@ -236,6 +297,103 @@ class ResponseNode(Node):
                                     f'wrench dropped ({drop.count} so far): {drop.message}')
         except Exception as exc:  # noqa: B902 - the node never dies on input
             self._warnings.warn('error', f'wrench ignored: {error_line(exc)}')
+
+    def _change_time_ns(self, stamp, now_ns):
+        """Return the time a change stamped ``stamp`` applies at or after, else raise."""
+        sec, nanosec = stamp.sec, stamp.nanosec
+        at = sec * 1000000000 + nanosec
+        why = None
+        if sec < 0 or not 0 <= nanosec < 1000000000:
+            why = f'stamp sec={sec}, nanosec={nanosec} is not a time'
+        elif at - now_ns > nanoseconds(self._params['max_change_lead_s']):
+            why = (f'stamped {(at - now_ns) * 1e-9:.3f} s ahead of the clock, more than '
+                   'max_change_lead_s')
+        if why:
+            self._run.live.dropped['refused_change'] += 1      # (under the lock)
+            raise InputError(why)
+        return max(at, now_ns)
+
+    def on_dock(self, msg):
+        """Request a docking: frame_id the vehicle, twist its capture velocity, stamp when."""
+        self._change_request(lambda live, now: live.dock(
+            *ros_convert.twist_from_message(msg), self._change_time_ns(msg.header.stamp, now)),
+            'dock', msg.header.frame_id)
+
+    def on_undock(self, msg):
+        """Request an undocking of the vehicle named by the message."""
+        self._change_request(lambda live, now: live.undock(msg.data, now), 'undock', msg.data)
+
+    def on_joint_states(self, msg):
+        """Follow the articulation angles (and rates) of a joint state."""
+        try:
+            names, positions, velocities = ros_convert.joint_state_from_message(msg)
+            with self._lock:
+                live = self._run.live
+                change, drops = live.joints(names, positions, velocities,
+                                            self.get_clock().now().nanoseconds)
+            for reason, message in drops:
+                self._warnings.warn((reason, message[:100]), message)
+            if change is not None:
+                self._prepare(live, change)
+        except Exception as exc:  # noqa: B902 - the node never dies on input
+            self._warnings.warn('error', f'joint state ignored: {error_line(exc)}')
+
+    def _change_request(self, make, action, target):
+        try:
+            with self._lock:
+                live = self._run.live
+                change = make(live, self.get_clock().now().nanoseconds)
+            self._prepare(live, change)
+            self.get_logger().info(f'{action} {clipped(target)!r} requested: preparing '
+                                   f'{change.configuration.describe()}')
+        except InputError as exc:
+            self._warnings.warn(('change', action), f'{action} refused: {error_line(exc)}')
+        except Exception as exc:  # noqa: B902 - the node never dies on input
+            self._warnings.warn('error', f'{action} ignored: {error_line(exc)}')
+
+    def _prepare(self, live, change):
+        """Build the change's models on the worker (a newer change supersedes it)."""
+        self._changes.request(change, functools.partial(prepare_change, live, change))
+
+    def _on_prepared(self, change, prepared, error):
+        """Advertise a prepared change's topics, apply it at a grid time (executor thread)."""
+        if error:
+            self._change_failures += 1
+            self._change_error = error
+            self.get_logger().error(f'configuration change failed (the station stays as it '
+                                    f'is): {error}')
+            with self._lock:
+                if self._run.live.pending is change:
+                    self._run.live.pending = None
+            return
+        change, scene = prepared
+        change.scene = scene
+        with self._lock:
+            if self._run.live.pending is not change:
+                return          # superseded, or a model reload came in between
+            # New interface topics are advertised now, before the swap (discovery takes time).
+            self._outputs.prepare(change.models[-1])
+            self._run.change_ready(change, self.get_clock().now().nanoseconds)
+
+    def _on_swap(self, change):
+        """Right after a swap (under the lock): the outputs and the scene of the new model."""
+        self._outputs.install(change.models[-1])
+        self._scene = change.scene
+        self._swapped.append((change, self._run.last_swap_ns, list(self._run.stopped_frames)))
+        self._swap_guard.trigger()
+
+    def _after_swap(self):
+        """Executor side of a swap: log it, destroy the topics of interfaces gone."""
+        with self._lock:
+            swapped, self._swapped = self._swapped, []
+            pending = self._run.live.pending
+            self._outputs.release(() if pending is None else
+                                  pending.models[-1].interface_names if pending.ready else ())
+        for change, time_ns, stopped in swapped:
+            self.get_logger().info(
+                f'configuration changed at {time_ns * 1e-9:.6f} s: {change.describe()} '
+                f'(re-synthesis {change.resynthesis_s * 1e3:.1f} ms)'
+                + (f'; wrenches stopped at {", ".join(stopped)}' if stopped else ''))
 
     def _next_output_ns(self):
         with self._lock:
@@ -301,7 +459,11 @@ class ResponseNode(Node):
                 self._run.schedule.restart()
                 self.get_logger().info(f'integrating on {"/clock" if sim_time else "the system"}'
                                        ' clock from the next tick (held wrenches forgotten)')
-        if changed and self._loader.request(key, functools.partial(build_model, *key)):
+        if new['articulation_step'] != old['articulation_step']:
+            with self._lock:
+                self._run.live.step = new['articulation_step']
+        if changed and self._loader.request(key, functools.partial(
+                build_model, *key, new['articulation_step'])):
             self.get_logger().info(f'loading {key[0]} (the model in service stays until then)')
         if switch or any(new[n] != old[n] for n in ('rate_hz', 'publish_rate_hz')):
             self._start_integration()
@@ -312,9 +474,13 @@ class ResponseNode(Node):
     def on_diagnostics(self):
         """Publish the status and the counters on /diagnostics."""
         problems, values = self._watch.check(self._sim_time)
+        self._changes.poll()        # a prepared change whose delivery trigger was lost
         with self._lock:
             parts = [self._run.status(), self._loader.status(), ([('WARN', (
-                f'{self._step_errors} ticks failed'))] if self._step_errors else [], {})]
+                f'{self._step_errors} ticks failed'))] if self._step_errors else [], {}),
+                ([('WARN', f'last configuration change failed: {self._change_error}')]
+                 if self._change_error else [], {'failed_changes': self._change_failures,
+                                                 'last_change_error': self._change_error})]
         values['model_file'] = self._loader.in_service[0]
         for more, more_values in parts:
             problems += more

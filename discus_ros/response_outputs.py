@@ -4,9 +4,11 @@ The publications of ``response_node``: interface loads, module poses, modal stat
 :class:`ResponseOutputs` takes a node, as the :mod:`discus_ros.markers` helpers
 do: it creates the publishers (``interface_loads/<child>`` per interface of the
 model in service, ``module_poses``, ``modal_state``; reliable, volatile, depth
-10) and keeps one message per topic, refilled at each output (rclpy copies a
-message when it is published, and refilling costs about a tenth of building
-one). Layouts and frames: docs/ros.md ("response_node").
+10; a configuration change's new ones made ahead by
+:meth:`ResponseOutputs.prepare`, the old ones destroyed after it by
+:meth:`ResponseOutputs.release`) and keeps one message per topic, refilled at
+each output (rclpy copies a message when it is published, and refilling costs
+about a tenth of building one). Layouts and frames: docs/ros.md ("response_node").
 """
 
 from discus_ros import ros_convert
@@ -35,20 +37,39 @@ class ResponseOutputs:
         self._pose_pub = node.create_publisher(PoseArray, 'module_poses', qos)
         self._state_pub = node.create_publisher(Float64MultiArray, 'modal_state', qos)
         self._pose_msg = None
+        self._children = set()
 
-    def install(self, model):
-        """Follow a model: a load publisher per interface (others destroyed), fresh messages."""
-        node = self._node
-        for child in set(self._load_pubs) - set(model.interface_names):
-            node.destroy_publisher(self._load_pubs.pop(child))
+    def prepare(self, model):
+        """Create the load publishers ``model`` needs and that do not exist yet (no message)."""
         for child in model.interface_names:
             if child not in self._load_pubs:
-                self._load_pubs[child] = node.create_publisher(
+                self._load_pubs[child] = self._node.create_publisher(
                     WrenchStamped, f'interface_loads/{child}', self._qos)
+
+    def install(self, model):
+        """
+        Follow a model: its load publishers (made if missing), fresh messages.
+
+        Publishers of interfaces the model lacks are kept until :meth:`release` (a
+        configuration change installs on the integration thread; the executor releases).
+        """
+        self.prepare(model)
         zero = ros_convert.nanoseconds_stamp(0)
         self._load_msgs = [(self._load_pubs[c], ros_convert.wrench_message([0.0] * 6, c, zero))
                            for c in model.interface_names]
         self._pose_msg = ros_convert.pose_array_message([], [], model.pose_frame_id, zero)
+        self._children = set(model.interface_names)
+
+    def release(self, keep=()):
+        """Destroy the load publishers of interfaces neither installed nor in ``keep``."""
+        wanted = self._children | set(keep)
+        for child in set(self._load_pubs) - wanted:
+            self._node.destroy_publisher(self._load_pubs.pop(child))
+
+    @property
+    def children(self):
+        """Return the children whose load topics exist (sorted)."""
+        return sorted(self._load_pubs)
 
     def publish(self, sim, stamp):
         """Publish the outputs of ``sim`` (a ResponseSimulator of the model) stamped ``stamp``."""

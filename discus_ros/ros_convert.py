@@ -136,6 +136,94 @@ def wrench_from_message(msg):
     return msg.header.frame_id, np.array([f.x, f.y, f.z, t.x, t.y, t.z])
 
 
+def twist_from_message(msg):
+    """Return the frame id and the 6-vector ``[vx, vy, vz, wx, wy, wz]`` of a TwistStamped."""
+    v = msg.twist.linear
+    w = msg.twist.angular
+    return msg.header.frame_id, [v.x, v.y, v.z, w.x, w.y, w.z]
+
+
+def twist_message(velocity, frame_id, stamp):
+    """Return a geometry_msgs/TwistStamped of ``[vx, vy, vz, wx, wy, wz]`` in ``frame_id``."""
+    from geometry_msgs.msg import TwistStamped
+    msg = TwistStamped()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    v = [float(c) for c in velocity]
+    msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z = v[:3]
+    msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z = v[3:]
+    return msg
+
+
+def joint_state_from_message(msg):
+    """Return (names, positions, velocities) of a sensor_msgs/JointState (lists)."""
+    return list(msg.name), list(msg.position), list(msg.velocity)
+
+
+def joint_state_message(names, positions, velocities=(), stamp=None):
+    """Return a sensor_msgs/JointState (positions in rad, velocities in rad/s, optional)."""
+    from sensor_msgs.msg import JointState
+    msg = JointState()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.name = [str(n) for n in names]
+    msg.position = [float(p) for p in positions]
+    msg.velocity = [float(v) for v in velocities]
+    return msg
+
+
+def configuration_text(configuration, initial=None):
+    """
+    Return the text naming a configuration: ``dock=VEHICLE;...;angle:APPENDAGE=RAD;...``.
+
+    The docked vehicles in docking order, then the angles that differ from ``initial``
+    (a Configuration; None: every angle); ``''`` for the initial configuration.
+    """
+    base = dict(initial.angles) if initial is not None else {}
+    parts = [f'dock={v}' for v in configuration.docked]
+    parts += [f'angle:{n}={a!r}' for n, a in configuration.angles
+              if initial is None or base.get(n) != a]
+    return ';'.join(parts)
+
+
+def configuration_from_text(text, initial):
+    """
+    Return the Configuration a text of :func:`configuration_text` names, from ``initial``.
+
+    Items are separated by ``;`` (blanks ignored): ``dock=VEHICLE`` (in docking order)
+    and ``angle:APPENDAGE=RAD``.
+
+    Raises
+    ------
+    InputError
+        An item that is neither, a number that is not finite, an unknown appendage
+        (a vehicle is checked by ``configured_station``).
+
+    """
+    from discus_ros.core.errors import InputError
+    conf = initial
+    for item in (part.strip() for part in str(text).split(';')):
+        if not item:
+            continue
+        key, sep, value = item.partition('=')
+        key, value = key.strip(), value.strip()
+        if sep and key == 'dock' and value:
+            conf = conf.with_vehicle(value)
+        elif sep and key.startswith('angle:') and key[6:].strip():
+            try:
+                angle = float(value)
+            except ValueError:
+                angle = math.nan
+            if not math.isfinite(angle):
+                raise InputError(f'configuration item {item!r}: the angle must be a finite '
+                                 'number of rad')
+            conf = conf.with_angle(key[6:].strip(), angle)
+        else:
+            raise InputError(f'configuration item {item!r}: expected dock=VEHICLE or '
+                             'angle:APPENDAGE=RAD')
+    return conf
+
+
 def wrench_message(wrench, frame_id, stamp):
     """
     Return a WrenchStamped of a 6-vector.
