@@ -19,7 +19,12 @@ domain (localhost discovery), this process being the client:
    after their grid time; ``output_lateness_max_ms``), and here the outputs received
    on one ``interface_loads`` topic and their age at arrival (arrival minus
    stamp, the stamp being the output's grid time: wake-up lateness, the
-   integration and publication, and transport), p50 / p99 / max.
+   integration and publication, and transport), p50 / p99 / max;
+5. the same with the station changing during the run (issue 13): Skylab's OWS
+   wings driven at orbital rate (2 pi / 5,600 s) through ``joint_states``
+   (10 Hz, positions and velocities) and the Rescue_CSM docking (``dock``, at
+   0.03 m/s) half-way: the changes applied and the re-synthesis time from
+   /diagnostics, with the same counters.
 
 Usage: ``python benchmarks/bench_ros.py [--quick]``.
 """
@@ -264,8 +269,48 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted):
         client.node.destroy_client(reset)
 
 
+ORBITAL_RATE = 2.0 * np.pi / 5600.0      # rad/s
+
+
+class Changes:
+    """Drive the OWS wings through joint_states and dock the Rescue_CSM half-way."""
+
+    def __init__(self, client, ns, seconds):
+        from geometry_msgs.msg import TwistStamped
+        from sensor_msgs.msg import JointState
+        self.client, self.seconds = client, seconds
+        self.joints = client.node.create_publisher(JointState, f'{ns}/joint_states', 10)
+        self.dock = client.node.create_publisher(TwistStamped, f'{ns}/dock', 10)
+
+    def ready(self):
+        return self.joints.get_subscription_count() and self.dock.get_subscription_count()
+
+    def run(self):
+        """Publish for ``seconds``: joint states every 0.1 s, the docking half-way."""
+        from discus_ros.ros_convert import (joint_state_message, nanoseconds_stamp,
+                                            twist_message)
+        t0 = time.monotonic()
+        docked = False
+        while True:
+            t = time.monotonic() - t0
+            if t >= self.seconds:
+                break
+            angle = ORBITAL_RATE * t
+            self.joints.publish(joint_state_message(['OWS_SA_1', 'OWS_SA_2'], [angle, angle],
+                                                    [ORBITAL_RATE, ORBITAL_RATE]))
+            if not docked and t >= 0.5 * self.seconds:
+                self.dock.publish(twist_message([-0.03, 0, 0, 0, 0, 0], 'Rescue_CSM',
+                                                nanoseconds_stamp(0)))
+                docked = True
+            self.client.spin_for(min(0.1, self.seconds - t))
+
+    def close(self):
+        self.client.node.destroy_publisher(self.joints)
+        self.client.node.destroy_publisher(self.dock)
+
+
 def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=0,
-               marker_rate_hz=0.0):
+               marker_rate_hz=0.0, changes=False):
     """Return a dict of the node's counter increments and the outputs' ages over ``seconds``."""
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
@@ -282,6 +327,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
                 values = {kv.key: kv.value for kv in status.values}
                 diag.append({k: int(values[k]) for k in keys})
                 diag[-1]['lateness_max_ms'] = float(values['output_lateness_max_ms'])
+                diag[-1]['values'] = values
 
     def on_load(msg):
         outputs[0] += 1
@@ -292,9 +338,10 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
             client.node.create_subscription(WrenchStamped, f'{ns}/interface_loads/{child}',
                                             on_load, 100)]
     pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
+    drive = Changes(client, ns, seconds) if changes else None
     try:
-        client.spin_until(lambda: pub.get_subscription_count() and outputs[0] > 0, 300.0,
-                          'the response node')
+        client.spin_until(lambda: pub.get_subscription_count() and outputs[0] > 0
+                          and (drive is None or drive.ready()), 300.0, 'the response node')
         pub.publish(wrench_message([1000.0, 0.0, 0.0, 0.0, 0.0, 0.0], primary,
                                    client.node.get_clock().now().to_msg()))
         client.spin_for(1.0)
@@ -305,7 +352,10 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         diag.clear()
         diag.append(start_diag)
         floor = start_sleep_floor(publish_rate_hz, seconds)     # alongside, at the output rate
-        client.spin_for(seconds)
+        if drive is None:
+            client.spin_for(seconds)
+        else:
+            drive.run()
         n = len(diag)
         client.spin_until(lambda: len(diag) > n, 10.0, 'diagnostics')
         elapsed = time.monotonic() - t0
@@ -313,13 +363,35 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         out.update(received=outputs[0] - start_out, expected=publish_rate_hz * elapsed,
                    elapsed=elapsed, lateness_max_ms=max(d['lateness_max_ms'] for d in diag[1:]),
                    age=percentiles(ages) + (1e3 * max(ages),),
-                   floor=sleep_floor_result(floor, seconds))
+                   floor=sleep_floor_result(floor, seconds), values=diag[-1]['values'])
         return out
     finally:
+        if drive is not None:
+            drive.close()
         stop(proc)
         for sub in subs:
             client.node.destroy_subscription(sub)
         client.node.destroy_publisher(pub)
+
+
+def report_changes(client, skylab, seconds):
+    """Run and print point 5: the node while the station changes."""
+    for rate, pub_rate in ((1000, 100),):
+        r = bench_rate(client, skylab, float(rate), float(pub_rate), 2 * seconds, 'c',
+                       changes=True)
+        v = r['values']
+        print(f'changing (Skylab, OWS wings at orbital rate via joint_states, Rescue_CSM '
+              f'docking half-way): {rate} Hz integration, {pub_rate} Hz output, '
+              f'{r["elapsed"]:.1f} s: {v["configuration_changes"]} configuration changes '
+              f'(last re-synthesis {float(v["last_resynthesis_s"]) * 1e3:.1f} ms, off the '
+              f'integration thread), now {v["configuration"]!r}; {r["ticks"]} periods '
+              f'integrated one by one (grid: {rate * r["elapsed"]:.0f}), '
+              f'{r["missed_ticks"]} merged; outputs {r["outputs"]} published, '
+              f'{r["missed_outputs"]} skipped, {r["late_outputs"]} past their deadline, '
+              f'max lateness (node) {r["lateness_max_ms"]:.2f} ms; received '
+              f'{r["received"]} of {r["expected"]:.0f}; alongside, a bare sleep loop: '
+              f'{r["floor"][1]} of {r["floor"][0]} periods missed, worst lateness '
+              f'{r["floor"][2]:.2f} ms')
 
 
 def machine():
@@ -339,6 +411,8 @@ def machine():
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--quick', action='store_true', help='fewer samples, shorter runs')
+    parser.add_argument('--changes-only', action='store_true',
+                        help='only the run with configuration changes (point 5)')
     args = parser.parse_args()
     os.environ['ROS_DOMAIN_ID'] = str(random.randint(1, 100))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -356,6 +430,9 @@ def main():
     print(f'models: {skylab}; synthetic 1,000-mode station ({big})')
     client = Client()
     try:
+        if args.changes_only:
+            report_changes(client, skylab, seconds)
+            return 0
         (p50, p99, n), size = bench_get_modes(client, skylab, 100 if args.quick else 500)
         print(f'get_modes round trip (Skylab, {size} B JSON): p50 {p50:.3f} ms, '
               f'p99 {p99:.3f} ms (n={n})')
@@ -375,6 +452,7 @@ def main():
             ticks, missed, worst = bench_sleep_floor(client, rate, seconds)
             print(f'floor: bare Python sleep loop at {rate:g} Hz (no ROS, on a grid): {ticks} '
                   f'wake-ups, {missed} periods without one, worst lateness {worst:.2f} ms')
+        report_changes(client, skylab, seconds)
         for j, (label, model, modes, markers, rates) in enumerate(cases):
             for i, (rate, pub_rate) in enumerate(rates):
                 r = bench_rate(client, model, float(rate), float(pub_rate), seconds, f'{j}{i}',

@@ -131,11 +131,11 @@ def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual
     return station.name, model, ResponseSimulator(model), Scene(model.system), live
 
 
-def prepare_change(live, change):
-    """Build the models of a configuration change and the new Scene (worker thread)."""
+def prepare_change(live, change, scene=True):
+    """Build the models of a configuration change and, if asked, the new Scene (worker)."""
     from discus_ros.scene import Scene
     live.prepare(change)
-    return change, Scene(change.models[-1].system)
+    return change, Scene(change.models[-1].system) if scene else None
 
 
 def model_key(values):
@@ -353,7 +353,9 @@ class ResponseNode(Node):
 
     def _prepare(self, live, change):
         """Build the change's models on the worker (a newer change supersedes it)."""
-        self._changes.request(change, functools.partial(prepare_change, live, change))
+        # The Scene (markers only, some 30 ms of Python for Skylab) only when drawn.
+        self._changes.request(change, functools.partial(
+            prepare_change, live, change, self._params['marker_rate_hz'] > 0.0))
 
     def _on_prepared(self, change, prepared, error):
         """Advertise a prepared change's topics, apply it at a grid time (executor thread)."""
@@ -426,6 +428,9 @@ class ResponseNode(Node):
     def _deformation(self):
         """Return (scene, generalised coordinates) for the markers, a copy under the lock."""
         with self._lock:
+            if self._scene is None:         # a change prepared while the markers were off
+                from discus_ros.scene import Scene
+                self._scene = Scene(self.model.system)
             return self._scene, self._run.simulator.coordinates()
 
     @guarded(failed_response)

@@ -8,8 +8,12 @@ private one (a random ``ROS_DOMAIN_ID`` and localhost discovery),
 asks ``get_modes`` for the modes and prints the first ones, applies a demo
 wrench (by default a docking impulse at the docking port: a force along the
 port frame's x axis held for half a second), prints the peak and final
-interface loads seen on ``interface_loads/<child>``, and stops everything
-(SIGINT, then SIGKILL). Every wait has a timeout; the demo never hangs.
+interface loads seen on ``interface_loads/<child>``, then, when the model has
+a visiting vehicle (Skylab: the Rescue_CSM), docks it on the ``dock`` topic
+(geometry_msgs/TwistStamped, closing at ``--capture-speed``, 0.03 m/s) and
+prints the capture load peak on ``interface_loads/<vehicle>`` and the
+configuration the response node reports, and stops everything (SIGINT, then
+SIGKILL). Every wait has a timeout; the demo never hangs.
 """
 
 import argparse
@@ -21,6 +25,10 @@ import time
 #: Docking impulse of the demo: -1000 lbf (4448 N) along the port's x axis, for 0.5 s.
 DEFAULT_FORCE_N = -4448.0
 DEFAULT_DURATION_S = 0.5
+#: Closing speed of the demo docking (m/s), along -x of the interface (into the port).
+DEFAULT_CAPTURE_SPEED = 0.03
+#: Seconds the capture loads are watched.
+CAPTURE_OBSERVE_S = 2.0
 #: Largest ROS domain id: Fast DDS's port formula (7400 + 250 id + ...) must stay below 65536.
 MAX_DOMAIN_ID = 232
 #: Longest time of any phase of the demo (s): it is a demonstration, not a run.
@@ -87,7 +95,7 @@ def choose_domain(requested=None, environ=None):
 
 def add_arguments(parser):
     """Add the arguments of ``discus demo``."""
-    from discus_ros.commands.common import positive_int
+    from discus_ros.commands.common import positive_float, positive_int
     parser.add_argument('model', nargs='?', metavar='MODEL',
                         help='station model file (YAML); default: the packaged Skylab model')
     parser.add_argument('--frame', help='frame the wrench acts at (default: the docking port, '
@@ -100,6 +108,11 @@ def add_arguments(parser):
                         help='how long the loads are watched after the impulse (s, default 3)')
     parser.add_argument('--modes', type=positive_int, default=10, metavar='N',
                         help='number of modes printed (default 10)')
+    parser.add_argument('--capture-speed', type=positive_float, default=DEFAULT_CAPTURE_SPEED,
+                        metavar='M_S', help='closing speed of the demo docking of the first '
+                        f'vehicle of the model (m/s, default {DEFAULT_CAPTURE_SPEED:g})')
+    parser.add_argument('--no-dock', action='store_true',
+                        help='no docking after the impulse')
     parser.add_argument('--domain-id', type=_domain_argument, metavar='ID',
                         help='ROS_DOMAIN_ID of the demo (default: the exported ROS_DOMAIN_ID, '
                              'else a random one with localhost discovery)')
@@ -128,7 +141,8 @@ class _Demo:
 
     def __init__(self, children, namespace):
         import rclpy
-        from geometry_msgs.msg import WrenchStamped
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import TwistStamped, WrenchStamped
         from rclpy.executors import SingleThreadedExecutor
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
@@ -142,6 +156,24 @@ class _Demo:
             self.node.create_subscription(WrenchStamped, f'interface_loads/{child}',
                                           lambda msg, c=child: self._on_load(c, msg), 10)
         self.wrench_pub = self.node.create_publisher(WrenchStamped, 'wrench', 10)
+        self.dock_pub = self.node.create_publisher(TwistStamped, 'dock', 10)
+        self.capture = []           # (stamp ns, (6,)) on interface_loads/<vehicle>
+        self.status = {}
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                      10)
+
+    def watch_capture(self, vehicle):
+        """Record ``interface_loads/<vehicle>`` (the topic appears when it docks)."""
+        from geometry_msgs.msg import WrenchStamped
+        from discus_ros.ros_convert import stamp_nanoseconds, wrench_from_message
+        self.node.create_subscription(
+            WrenchStamped, f'interface_loads/{vehicle}', lambda msg: self.capture.append(
+                (stamp_nanoseconds(msg.header.stamp), wrench_from_message(msg)[1])), 100)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            if status.name.startswith(self.node.get_namespace() + '/modal_response'):
+                self.status = {kv.key: kv.value for kv in status.values}
 
     def _on_load(self, child, msg):
         from discus_ros.ros_convert import wrench_from_message
@@ -183,6 +215,11 @@ class _Demo:
         self.wrench_pub.publish(wrench_message(
             wrench, frame, self.node.get_clock().now().to_msg()))
 
+    def dock(self, vehicle, velocity):
+        """Publish a docking request (capture now: stamp zero)."""
+        from discus_ros.ros_convert import nanoseconds_stamp, twist_message
+        self.dock_pub.publish(twist_message(velocity, vehicle, nanoseconds_stamp(0)))
+
     def close(self):
         """Destroy the node and shut the private context down."""
         import rclpy
@@ -198,6 +235,35 @@ def print_modes(doc, count):
     print(f'{"Mode":>4}  {"Frequency (Hz)":>14}  Description')
     for mode in doc['modes'][:count]:
         print(f'{mode["mode"]:>4}  {mode["frequency_hz"]:>14.4f}  {mode["description"]}')
+
+
+def dock_vehicle(demo, vehicle, speed, timeout):
+    """Dock ``vehicle`` at ``speed`` (m/s, closing); print its capture load peak."""
+    import numpy as np
+    demo.spin_until(lambda: demo.dock_pub.get_subscription_count() > 0, timeout,
+                    'the nodes to subscribe to dock')
+    print()
+    print(f'Docking: {vehicle} captures closing at {speed:g} m/s (dock topic, '
+          'geometry_msgs/TwistStamped)')
+    demo.dock(vehicle, [-speed, 0.0, 0.0, 0.0, 0.0, 0.0])
+    demo.spin_until(lambda: demo.capture, timeout, f'interface_loads/{vehicle}')
+    first = demo.capture[0][0]
+    demo.spin_until(lambda: demo.capture[-1][0] - first >= CAPTURE_OBSERVE_S * 1e9,
+                    timeout, f'{CAPTURE_OBSERVE_S:g} s of interface_loads/{vehicle}')
+    stamps = np.array([t for t, _ in demo.capture], dtype=float)
+    loads = np.array([w for _, w in demo.capture])
+    force = np.linalg.norm(loads[:, :3], axis=1)
+    k = int(np.argmax(force))
+    print(f'Capture load on interface_loads/{vehicle} over {CAPTURE_OBSERVE_S:g} s '
+          f'(the outputs of the node, {len(stamps)} messages): peak |F| {force[k]:.1f} N '
+          f'(Fx {loads[k, 0]:.1f}, Fy {loads[k, 1]:.1f}, Fz {loads[k, 2]:.1f} N) '
+          f'{(stamps[k] - first) * 1e-9:.3f} s after capture, '
+          f'peak |M| {np.linalg.norm(loads[:, 3:], axis=1).max():.1f} N m')
+    demo.spin_until(lambda: demo.status.get('configuration_changes') == '1', timeout,
+                    'the configuration on /diagnostics')
+    print(f'Response node: configuration {demo.status.get("configuration")!r}, '
+          f're-synthesis {float(demo.status.get("last_resynthesis_s") or 0) * 1e3:.1f} ms '
+          'off the integration thread')
 
 
 def run(args):
@@ -221,11 +287,13 @@ def run(args):
     namespace = f'/discus_demo_{os.getpid()}'
     procs = launch.start(launch.default_params_file(),
                          ['-p', f'model_file:={model_file}', '-p', 'rate_hz:=200.0',
-                          '-p', 'publish_rate_hz:=50.0', '-r', f'__ns:={namespace}'],
+                          '-p', 'publish_rate_hz:=100.0', '-r', f'__ns:={namespace}'],
                          stdout=log, stderr=log)
     demo = None
     try:
         demo = _Demo(children, namespace)
+        if station.vehicles and not args.no_dock:
+            demo.watch_capture(station.vehicles[0].name)
         answer = demo.call_trigger('get_modes', args.timeout)
         if not answer.success:
             raise SolverError(f'demo: get_modes failed: {answer.message}')
@@ -255,6 +323,8 @@ def run(args):
             final = demo.loads[child]
             print(f'{child:<24} {f_peak:>13.1f} {m_peak:>15.1f} '
                   f'{final[0]:>10.1f}{final[1]:>10.1f}{final[2]:>10.1f}')
+        if station.vehicles and not args.no_dock:
+            dock_vehicle(demo, station.vehicles[0].name, args.capture_speed, args.timeout)
     except Exception:
         log.seek(0)
         tail = log.read().decode(errors='replace').strip().splitlines()[-20:]

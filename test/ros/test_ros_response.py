@@ -550,3 +550,20 @@ def test_discus_demo_runs_and_stops_cleanly():
     lab = next(line for line in out.splitlines() if line.startswith('Lab '))
     assert float(lab.split()[1]) > 100.0        # the impulse reached the Lab interface
     assert 'Both nodes stopped.' in out
+    assert 'Docking' not in out                 # the example station has no vehicle
+
+
+def test_discus_demo_docks_the_rescue_csm():
+    """The README main job on Skylab: after the impulse, the Rescue_CSM docks at 0.03 m/s."""
+    import subprocess
+    from conftest import discus_command
+    done = subprocess.run(discus_command() + ['demo', '--duration', '0.1', '--observe', '0.3',
+                                              '--modes', '2'],
+                          capture_output=True, text=True, timeout=170)
+    assert done.returncode == 0, done.stdout + done.stderr
+    out = done.stdout
+    line = next(ln for ln in out.splitlines() if ln.startswith('Capture load on '
+                                                               'interface_loads/Rescue_CSM'))
+    peak = float(line.split('peak |F| ')[1].split()[0])
+    assert 12000.0 < peak < 15000.0, line       # 14.6 kN offline (docs/scenarios.md)
+    assert "configuration 'docked: Rescue_CSM" in out and 'Both nodes stopped.' in out
