@@ -193,7 +193,7 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
     # Deterministic sign: the largest-magnitude coordinate of each shape is positive.
     if shapes.size:
         big = np.argmax(np.abs(shapes), axis=0)
-        shapes = shapes * np.sign(shapes[big, np.arange(shapes.shape[1])])
+        shapes *= np.sign(shapes[big, np.arange(shapes.shape[1])])
     rigid = system.from_absolute(_mass_orthonormalise(system.to_absolute(null),
                                                       system.mass_absolute))
     warn = tuple(stiffness_warnings(system)) if method != 'dense' else ()
@@ -655,6 +655,7 @@ class _Arrowhead:
     def to_absolute(self, y):
         """Map reduced coordinates (dof, k) to the system's absolute coordinates (n, k)."""
         nr = self.n_rigid
+        y = np.ascontiguousarray(y)        # ARPACK's vectors are Fortran-ordered
         out = np.asarray(self.q @ y[nr:])
         out[:nr] += y[:nr]
         return out
@@ -751,19 +752,27 @@ def _solve_structured(system, n0, k, max_frequency_hz):
     rng = np.random.default_rng(12345)
     lams, vecs = [], []
     slices = 0
-    for i in range(len(points) - 1):
-        a, b = points[i], points[i + 1]
-        c = count_reduced(b) - count_reduced(a)
-        if c == 0:
-            continue
-        lam, vec, b_new = _solve_slice(arrow, a, b, c, rng, count_reduced,
-                                       last=i == len(points) - 2)
-        slices += 1
-        if b_new != b:
-            points[i + 1] = b_new
-        lams.append(lam)
-        vecs.append(vec)
-    hi = points[-1]
+    # One BLAS thread: ARPACK's products are level-2 on a few dozen vectors, where a second
+    # thread gains little idle and costs several times over when the other core is busy.
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(limits=1, user_api='blas'):
+        start = points[0]
+        for i in range(len(points) - 1):
+            # A slice starts where the last one ended (its end may have moved off an
+            # eigenvalue, see _slice_pairs).
+            a, b = max(points[i], start), points[i + 1]
+            if b <= a:
+                continue
+            c = count_reduced(b) - count_reduced(a)
+            if c == 0:
+                start = b
+                continue
+            lam, vec, start = _solve_slice(arrow, a, b, c, rng, count_reduced,
+                                           last=i == len(points) - 2)
+            slices += 1
+            lams.append(lam)
+            vecs.append(vec)
+    hi = max(points[-1], start)
     lam_red = np.concatenate(lams) if lams else np.zeros(0)
     vec_red = np.hstack(vecs) if vecs else np.zeros((arrow.dof, 0))
     n_def = int(np.searchsorted(arrow.deflated_lam, hi))
@@ -774,9 +783,10 @@ def _solve_structured(system, n0, k, max_frequency_hz):
     lam = lam_all[order]
     from_red = order[order < len(lam_red)]
     from_def = order[order >= len(lam_red)] - len(lam_red)
-    z = np.zeros((n, len(order)))
+    z = np.empty((n, len(order)))
     z[:, order < len(lam_red)] = arrow.to_absolute(vec_red[:, from_red])
     z[:, order >= len(lam_red)] = arrow.deflated[:, from_def].toarray()
+    del vec_red, vecs
     # The guarantees, on the assembled matrices: nothing missed below the highest mode
     # returned (Sturm count), and small residuals.
     if len(lam):
@@ -786,10 +796,14 @@ def _solve_structured(system, n0, k, max_frequency_hz):
             below = count_all(top)
         if below != n0 + int(np.count_nonzero(lam < top)):
             raise _StructuredFailure('Sturm count')
-    kz = system.stiffness_absolute @ z
-    res = np.linalg.norm(kz - (system.mass_absolute @ z) * lam, axis=0)
-    res /= np.maximum(np.linalg.norm(kz, axis=0), np.finfo(float).tiny)
-    worst = float(np.max(res)) if res.size else 0.0
+    worst = 0.0
+    for s0 in range(0, len(lam), 32):
+        # In blocks of columns: two products of the whole basis would double the memory.
+        zz = z[:, s0:s0 + 32]
+        kz = system.stiffness_absolute @ zz
+        res = np.linalg.norm(kz - (system.mass_absolute @ zz) * lam[s0:s0 + 32], axis=0)
+        res /= np.maximum(np.linalg.norm(kz, axis=0), np.finfo(float).tiny)
+        worst = max(worst, float(np.max(res)))
     if worst > RESIDUAL_LIMIT:
         raise _StructuredFailure('residual')
     details = {'path': 'sliced', 'slices': slices, 'reduced_dof': arrow.dof,
@@ -819,7 +833,7 @@ def _solve_slice(arrow, a, b, c, rng, count_reduced, last):
                 raise _StructuredFailure('ARPACK') from None
             with np.errstate(divide='ignore'):
                 lam = sigma + 1.0 / nu
-            vec = arrow.from_standard(vec)
+            vec = arrow.from_standard(np.ascontiguousarray(vec))
         lam, vec, b, ok = _slice_pairs(lam, vec, a, b, c, arrow, count_reduced, last)
         if ok:
             return lam, vec, b
