@@ -43,7 +43,7 @@ from synthetic import clustered_station, synthetic_station  # noqa: E402
 BASELINE = '7b7a52b'
 
 #: In-process phases, run with the tree on PYTHONPATH (old or new): prints one JSON line.
-PHASES = r'''
+PHASES = r"""
 import io, json, os, resource, sys, time
 t0 = time.perf_counter()
 from discus_ros.core.assembly import assemble
@@ -70,7 +70,7 @@ print(json.dumps({'import': t1 - t0, 'load': t2 - t1, 'assemble': t3 - t2, 'solv
                   'details': getattr(result, 'details', None) or {},
                   'top_hz': float(result.frequencies_hz[-1]),
                   'rss_mib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
-'''
+"""
 
 
 def machine():

@@ -254,7 +254,15 @@ def _numeric_blocks(text):
         number += 1
     tag = f'!n{number}x'
     values, parts, last = [], [], 0
-    for match in _NUMERIC_FLOW.finditer(text):
+    # From one '[' to the next (str.find), each tried by an anchored match: no regex call
+    # scans a long stretch of text (the GIL stays free for a node's other threads).
+    start = text.find('[')
+    while start >= 0:
+        match = _NUMERIC_FLOW.match(text, start)
+        if match is None:
+            start = text.find('[', start + 1)
+            continue
+        start = text.find('[', match.end())
         body = match.group()
         lines = body.split('\n')
         label = f'{tag} {len(values)}'
