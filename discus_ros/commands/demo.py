@@ -129,7 +129,9 @@ def choose_frame(station, frame=None):
             raise InputError(f'unknown frame {frame!r} (frames: {", ".join(names)})')
         return frame
     points = [p.name for p in station.load_points]
-    for key in ('mda', 'dock', 'port'):
+    # The CSM's axial docking port first (Skylab's csm_docking_port); the radial port is where
+    # the demo's visiting vehicle docks.
+    for key in ('docking_port', 'mda', 'dock', 'port'):
         for name in points:
             if key in name.lower():
                 return name
