@@ -28,8 +28,8 @@ import pytest
 from repo_paths import EXAMPLE, ROOT, SKYLAB
 import yaml
 
-pytest.importorskip('rosbags')
-pytest.importorskip('mcap_ros2.decoder')
+import mcap_ros2.decoder  # noqa: F401,I100 - the bag extras are installed by the tests
+import rosbags  # noqa: F401,I100 - (never skipped)
 
 LAB_FORCE = [120.0, -40.0, 300.0, 0.0, 5.0, 0.0]      # N, N m at docking_port
 CORE_TORQUE = [0.0, 0.0, 0.0, 10.0, 0.0, -25.0]       # N m at Core

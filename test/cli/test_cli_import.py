@@ -99,7 +99,7 @@ def test_check_of_an_fe_component_and_its_exit_status(tmp_path):
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report['passed'] and report['mass_kg'] == pytest.approx(21.6)
-    pyyeti = pytest.importorskip('pyyeti')
+    import pyyeti          # the fe extra: installed by the test command, never skipped
     ext = os.path.join(os.path.dirname(pyyeti.__file__), 'tests', 'nas2cam_extseout')
     op4 = os.path.join(ext, 'outboard.op4')
     proc = discus('check', 'op4', op4, '--boundary-grids', os.path.join(ext, 'outboard.asm'),

@@ -250,7 +250,7 @@ def test_step_response_equals_discus_simulate(station, capsys):
         n = 6 * len(children)
         assert rel(got[:n].reshape(-1, 6), want_loads) < 1e-8
         assert rel(got[n:].reshape(-1, 6), want_poses) < 1e-8
-        control = pytest.importorskip('control')
+        import control      # the control extra: installed by the test command
         resp = control.forced_response(p.to_control(), times, u.T)
         assert rel(resp.outputs[:, -1], got) < 1e-9
 
@@ -292,7 +292,7 @@ def test_discrete_plant_equals_the_integrator_step_by_step(station):
 
 
 def test_discretise_equals_python_control_zero_order_hold(station):
-    control = pytest.importorskip('control')
+    import control          # the control extra: installed by the test command
     p = plant(station, INPUTS, ['load:Lab', 'pose:WingA/tip'], damping_ratio=0.01)
     for dt in (0.001, 0.05, 1.0):
         mine = p.discretise(dt)
@@ -311,7 +311,7 @@ def test_discretise_equals_python_control_zero_order_hold(station):
 
 
 def test_to_control_names_and_frequency_response(station):
-    control = pytest.importorskip('control')
+    import control          # the control extra: installed by the test command
     p = plant(station, ['Core:mx,my', 'WingA/tip:fz'], ['load:Lab:fx,mz', 'velocity:Arm:wx'],
               max_modes=4)
     sys_c = p.to_control()

@@ -19,9 +19,7 @@ from conftest import EXAMPLE_MODEL, stop_process, wait_for
 from discus_ros.cli import main as cli_main
 from discus_ros.recording import read_wrenches, replay_plan
 import numpy as np
-import pytest
-
-pytest.importorskip('rosbags')
+import rosbags  # noqa: F401 - the bag extra is installed by the test command, never skipped
 
 FORCE = [400.0, -250.0, 600.0, 0.0, 0.0, 0.0]     # N at the docking port
 DAMPING = 0.7          # the lowest mode (0.5 Hz) decays as exp(-2.2 t): 1e-3 after 3 s
