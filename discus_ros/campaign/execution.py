@@ -294,7 +294,7 @@ def _on_dask(client, campaign, todo, table, bar, batch, log):
     pending = {}
 
     def submit(task):
-        future = client.submit(run_batch, shared, task, pure=False)
+        future = client.submit(_task, shared, task, pure=False)
         pending[future] = task
         return future
 
@@ -305,8 +305,6 @@ def _on_dask(client, campaign, todo, table, bar, batch, log):
         task = pending.pop(future)
         try:
             rows = future.result()
-        except DiscusError:
-            raise
         except _lost(distributed) as exc:
             tries[task[0]] = tries.get(task[0], 0) + 1
             if tries[task[0]] > MAX_RESUBMITS:
@@ -318,8 +316,20 @@ def _on_dask(client, campaign, todo, table, bar, batch, log):
             resubmitted += 1
             queue.add(submit(task))
             continue
+        if isinstance(rows, DiscusError):
+            raise rows
         bar.update(table.write(rows))
     return threads, resubmitted
+
+
+def _task(campaign, runs):
+    """Run a task on a worker; return its rows, or the DiscusError of a run (not raised there)."""
+    # A run's error is the campaign's one-line message, not a failure of the worker's task
+    # (which Dask would log with its traceback on every worker).
+    try:
+        return run_batch(campaign, runs)
+    except DiscusError as exc:
+        return exc
 
 
 def _lost(distributed):

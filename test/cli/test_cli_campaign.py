@@ -229,3 +229,18 @@ def test_bad_scheduler_address_is_one_line(short, tmp_path):
     assert done.stderr.startswith('discus: error: --scheduler bogus://nowhere: cannot '
                                   'connect: ') and done.stderr.count('\n') == 1, done.stderr
     assert not (tmp_path / 'out').exists()      # nothing written before connecting
+
+
+def test_an_error_of_a_run_on_a_worker_is_one_line(tmp_path):
+    # A coupling factor of 3.5-4 makes the Arm's interface stiffness indefinite (at most 3.16).
+    (tmp_path / 'camp.yaml').write_text(dump({
+        'model': EXAMPLE, 'seed': 1, 'samples': 2, 'duration': 1.0, 'dt': 0.01,
+        'dispersions': [{'parameter': 'stiffness:Arm:y,rz', 'distribution': 'uniform',
+                         'low': 3.5, 'high': 4.0}],
+        'cases': [{'name': 'c', 'events': []}], 'record': {'frequencies': 2}}))
+    done = discus('campaign', tmp_path / 'camp.yaml', '-o', tmp_path / 'out', '--workers', 1,
+                  '--quiet')
+    assert done.returncode == 2
+    assert done.stderr.count('\n') == 1, done.stderr        # no worker traceback either
+    assert done.stderr.startswith('discus: error: run ')
+    assert "the interface stiffness of 'Arm' would be indefinite" in done.stderr
