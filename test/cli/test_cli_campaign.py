@@ -21,11 +21,10 @@ from discus_ros.campaign.execution import run_campaign
 from discus_ros.campaign.spec import load_campaign
 from discus_ros.core.model import load_model
 from discus_ros.core.yamlio import dump
+import distributed  # the campaign extra: installed by the test command, never skipped
+import psutil
 import pytest
 from repo_paths import EXAMPLE, ROOT
-
-distributed = pytest.importorskip('distributed')
-psutil = pytest.importorskip('psutil')
 
 DISPERSIONS = [
     {'parameter': 'stiffness:Lab', 'distribution': 'normal', 'sigma': 0.1},
