@@ -130,7 +130,8 @@ def test_a_huge_model_file_loads_off_the_executor_thread(ros, tmp_path):
     load_time = time.monotonic() - loading_started
     assert len(answers) >= 2, 'the load was too fast to show anything'
     # (libyaml holds the GIL through a whole buffer: yamlio feeds it in chunks so it yields.)
-    assert max(answers[:-1]) < min(0.5, 0.5 * load_time), (answers, load_time)
+    # A blocked executor would stall about the whole load; a loaded machine stretches both.
+    assert max(answers[:-1]) < 0.5 * load_time, (answers, load_time)
     assert wait_for(lambda: node.loader.loads == 1, 10.0)      # counted once installed
     assert node.model is not model and node.loader.last_error == ''
 
