@@ -14,7 +14,8 @@ Stations (``benchmarks/synthetic.py``, written with the package's YAML writer, n
 For each, ``discus modes FILE --count N --json`` runs in a fresh process, alternately with
 the package as it is and with the package of a baseline commit (default: the commit before
 issue 16, extracted with ``git archive``), best and median of ``--repeat`` runs, with the
-peak RSS of each process (``os.wait4``) and the load average before each run. A second table
+peak RSS of each process (its own ``getrusage`` at exit) and the load average before each
+run. A second table
 times the phases in-process (load, assemble, solve, names, JSON) for both trees.
 
 Run: ``. .venv/bin/activate && python benchmarks/bench_clustered.py [--repeat 3] [--quick]``.
@@ -104,26 +105,30 @@ def baseline_tree(commit, where):
     return target
 
 
+#: ``python -m discus_ros.cli ...`` that reports its own peak RSS at exit (a child's
+#: rusage from wait4 counts the pages of this big process it was forked from).
+COMMAND = (
+    'import atexit, resource, runpy, sys\n'
+    'atexit.register(lambda: sys.stderr.write("\\nMAXRSS_KIB %d\\n" % '
+    'resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))\n'
+    'sys.argv = ["discus"] + sys.argv[1:]\n'
+    'runpy.run_module("discus_ros.cli", run_name="__main__")\n')
+
+
 def run_command(tree, path, count, timeout):
     """Run ``discus modes PATH --count N --json`` with ``tree``; return (s, MiB, ok)."""
     env = dict(os.environ, PYTHONPATH=str(tree))
-    cmd = [sys.executable, '-m', 'discus_ros.cli', 'modes', str(path), '--count', str(count),
-           '--json']
+    cmd = [sys.executable, '-c', COMMAND, 'modes', str(path), '--count', str(count), '--json']
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, cwd=str(tree), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    deadline = t0 + timeout
-    while True:
-        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-        if pid:
-            break
-        if time.perf_counter() > deadline:
-            proc.kill()
-            os.wait4(proc.pid, 0)
-            return None, None, False
-        time.sleep(0.01)
+    try:
+        proc = subprocess.run(cmd, env=env, cwd=str(tree), stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return None, None, False
     wall = time.perf_counter() - t0
-    return wall, usage.ru_maxrss / 1024, os.waitstatus_to_exitcode(status) == 0
+    rss = [line.split()[1] for line in proc.stderr.splitlines()
+           if line.startswith('MAXRSS_KIB')]
+    return wall, int(rss[-1]) / 1024 if rss else None, proc.returncode == 0
 
 
 def run_phases(tree, path, count, timeout):
@@ -188,7 +193,7 @@ def main():
                 wall, mib, ok = run_command(tree, path, count, args.timeout)
                 if ok:
                     times[name].append(wall)
-                    rss[name].append(mib)
+                    rss[name].append(mib or 0.0)
 
         def cell(values):
             if not values:

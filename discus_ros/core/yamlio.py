@@ -213,8 +213,6 @@ _NUMBER = (r'[-+]?(?:(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|[0-9]+[eE][
 #: A flow sequence of at least four plain decimal numbers (no comment, no trailing comma).
 _NUMERIC_FLOW = re.compile(r'\[[ \t\r\n]*' + _NUMBER + r'(?:[ \t\r\n]*,[ \t\r\n]*'
                            + _NUMBER + r'){3,}[ \t\r\n]*\]')
-#: The float form of a token (else an int).
-_FLOAT_CHARS = re.compile(r'[.eE]')
 
 
 class Numbers(list):
@@ -269,7 +267,7 @@ def _numeric_blocks(text):
         if len(lines[0]) < len(label):
             continue
         items = body[1:-1].split(',')
-        values.append(Numbers([float(t) if _FLOAT_CHARS.search(t) else int(t)
+        values.append(Numbers([float(t) if '.' in t or 'e' in t or 'E' in t else int(t)
                                for t in items]))
         parts.append(text[last:match.start()])
         parts.append(label.ljust(len(lines[0])))
