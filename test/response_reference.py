@@ -17,8 +17,8 @@ from repo_paths import EXAMPLE
 from scipy.integrate import solve_ivp
 import scipy.linalg as sla
 
-__all__ = ['EXAMPLE', 'Reference', 'damped_pin_station', 'nominal_poses', 'rel',
-           'rigid_mass_about', 'subtree', 'wrench_schedule']
+__all__ = ['EXAMPLE', 'Reference', 'damped_pin_station', 'example_with_visitor', 'nominal_poses',
+           'rel', 'rigid_mass_about', 'subtree', 'wrench_schedule']
 
 
 def damped_pin_station():
@@ -241,3 +241,14 @@ def wrench_schedule(count, seed=3):
             'Arm': [5.0 * s, 0.0, 0.0, 0.0, 1.0, 0.0],
         }))
     return out
+
+
+def example_with_visitor():
+    """Return the example station's data with a visiting vehicle that docks at the Lab's end."""
+    data = load_model(EXAMPLE).raw_copy()
+    data['vehicles'] = [{'name': 'Visitor', 'parent': 'Lab', 'mass': 4000.0,
+                         'center_of_mass': [2.0, 0.0, 0.0],
+                         'inertia': [3000.0, 30000.0, 30000.0, 0, 0, 0],
+                         'interface': {'position': [8.0, 0.0, 0.0],
+                                       'stiffness': [3e6, 2e6, 2e6, 5e6, 4e6, 4e6]}}]
+    return data

@@ -19,12 +19,12 @@ import time
 
 from discus_ros.campaign.execution import run_campaign
 from discus_ros.campaign.spec import load_campaign
-from discus_ros.core.model import load_model
 from discus_ros.core.yamlio import dump
 import distributed  # the campaign extra: installed by the test command, never skipped
 import psutil
 import pytest
 from repo_paths import EXAMPLE, ROOT
+from response_reference import example_with_visitor
 
 DISPERSIONS = [
     {'parameter': 'stiffness:Lab', 'distribution': 'normal', 'sigma': 0.1},
@@ -35,12 +35,7 @@ DISPERSIONS = [
 
 def write_campaign(folder, name, samples, duration, dt):
     """Write the example station with a visitor and a campaign of two cases; return its path."""
-    data = load_model(EXAMPLE).raw_copy()
-    data['vehicles'] = [{'name': 'Visitor', 'parent': 'Lab', 'mass': 4000.0,
-                         'center_of_mass': [2.0, 0.0, 0.0],
-                         'inertia': [3000.0, 30000.0, 30000.0, 0, 0, 0],
-                         'interface': {'position': [8.0, 0.0, 0.0],
-                                       'stiffness': [3e6, 2e6, 2e6, 5e6, 4e6, 4e6]}}]
+    data = example_with_visitor()
     (folder / 'visitor.yaml').write_text(dump(data))
     spec = {'model': 'visitor.yaml', 'seed': 99, 'samples': samples, 'duration': duration,
             'dt': dt, 'damping': 0.01, 'dispersions': DISPERSIONS,

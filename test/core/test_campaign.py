@@ -25,11 +25,11 @@ from discus_ros.campaign.stats import (bound_rank, rank_correlation, samples_nee
 from discus_ros.campaign.table import read_rows
 from discus_ros.cli import main as cli_main
 from discus_ros.core.errors import InputError, ModelError
-from discus_ros.core.model import load_model
 from discus_ros.core.yamlio import dump
 import numpy as np
 import pytest
 from repo_paths import CONFIG, EXAMPLE
+from response_reference import example_with_visitor
 
 M1, M2 = 2000.0, 500.0                  # kg
 K = 4.0e4                               # N/m, axial
@@ -44,12 +44,7 @@ def write(path, data):
 
 def visitor_model(tmp_path):
     """Write the example station with a visiting vehicle (docks at the Lab's end)."""
-    data = load_model(EXAMPLE).raw_copy()
-    data['vehicles'] = [{'name': 'Visitor', 'parent': 'Lab', 'mass': 4000.0,
-                         'center_of_mass': [2.0, 0.0, 0.0],
-                         'inertia': [3000.0, 30000.0, 30000.0, 0, 0, 0],
-                         'interface': {'position': [8.0, 0.0, 0.0],
-                                       'stiffness': [3e6, 2e6, 2e6, 5e6, 4e6, 4e6]}}]
+    data = example_with_visitor()
     return write(tmp_path / 'visitor.yaml', data)
 
 

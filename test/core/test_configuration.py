@@ -28,7 +28,7 @@ from discus_ros.core.modes import solve_modes
 from discus_ros.core.response import ResponseSimulator
 import numpy as np
 import pytest
-from response_reference import EXAMPLE
+from response_reference import EXAMPLE, example_with_visitor
 
 M1, M2 = 2000.0, 500.0              # kg
 K = 4.0e4                           # N/m, axial
@@ -262,12 +262,7 @@ def test_angle_step_is_the_limit_of_a_fast_slew():
 
 
 def with_visitor():
-    data = load_model(EXAMPLE).raw_copy()
-    data['vehicles'] = [{'name': 'Visitor', 'parent': 'Lab', 'mass': 4000.0,
-                         'center_of_mass': [2.0, 0.0, 0.0],
-                         'inertia': [3000.0, 30000.0, 30000.0, 0, 0, 0],
-                         'interface': {'position': [8.0, 0.0, 0.0],
-                                       'stiffness': [3e6, 2e6, 2e6, 5e6, 4e6, 4e6]}}]
+    data = example_with_visitor()
     return model_from_dict(data)
 
 
