@@ -109,14 +109,30 @@ class RosHarness:
         from rclpy.node import Node
         return self.add(Node(name, context=self.context))
 
-    def call(self, client, request, timeout=10.0):
-        """Call a service and return the response (fails the test on timeout)."""
+    def call(self, client, request, timeout=10.0, resend_s=5.0):
+        """
+        Call a service and return the response (fails the test on timeout).
+
+        ``service_is_ready`` can turn true when the request is matched but not yet the
+        response (a known DDS race with a service in another process): the answer is then
+        lost. The request is sent again every ``resend_s`` seconds until one answer arrives
+        (the services called this way are idempotent: get_modes, reset, the lifecycle-free
+        Trigger services), so a lost answer costs seconds, not the test.
+        """
         assert wait_for(client.service_is_ready, timeout), f'{client.srv_name} not available'
-        future = client.call_async(request)
         done = threading.Event()
-        future.add_done_callback(lambda _: done.set())
-        assert done.wait(timeout), f'{client.srv_name}: no answer within {timeout} s'
-        return future.result()
+        futures = []
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            future.add_done_callback(lambda _: done.set())
+            futures.append(future)
+            left = deadline - time.monotonic()
+            if done.wait(max(0.0, min(resend_s, left))) or left <= resend_s:
+                break
+        assert done.wait(max(0.0, deadline - time.monotonic())), \
+            f'{client.srv_name}: no answer within {timeout} s'
+        return next(f.result() for f in futures if f.done())
 
     def close(self):
         """Shut everything down and join the spin thread."""
