@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Set up .venv, run the whole test suite, then build the package with colcon in a temporary
-# workspace and run the ROS and lint tests there (judged by `colcon test-result`).
+# workspace and run, from the installed layout, the lint tests and the ROS tests of the package
+# plumbing (messages, parameter tables, node start-up; judged by `colcon test-result`). The
+# multi-process node tests run once, in the first stage.
 # Exits non-zero when any test fails. Extra arguments go to the first pytest run.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -8,4 +10,4 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 . "$root/tools/setup.sh"
 cd "$root"
 python -m pytest test -p no:cacheprovider "$@"
-bash tools/colcon_test.sh test/test_lint.py test/ros
+bash tools/colcon_test.sh test/test_lint.py test/ros/test_ros_convert.py test/ros/test_node_common.py
