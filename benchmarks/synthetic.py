@@ -24,6 +24,25 @@ def _rigid(rng, mass, length):
     return com, [ixx, iyy, izz, 0.0, 0.0, 0.0]
 
 
+def _add_random_modules(rng, modules, n_modules, max_depth):
+    """Append modules M1..M{n-1} in a random tree of at most ``max_depth`` below M0."""
+    depth = [0]
+    for i in range(1, n_modules):
+        candidates = [j for j in range(i) if depth[j] < max_depth]
+        p = int(rng.choice(candidates))
+        depth.append(depth[p] + 1)
+        mass = float(rng.uniform(2000, 10000))
+        com, inertia = _rigid(rng, mass, 6.0)
+        k_t = float(rng.uniform(5e7, 5e8))
+        k_r = float(rng.uniform(1e8, 1e9))
+        modules.append({
+            'name': f'M{i}', 'parent': f'M{p}', 'mass': mass, 'center_of_mass': com,
+            'inertia': inertia,
+            'interface': {'position': [float(x) for x in rng.uniform(-5, 5, 3)],
+                          'rpy': [float(x) for x in rng.uniform(-np.pi, np.pi, 3)],
+                          'stiffness': [k_t, k_t, 2 * k_t, k_r, k_r, 0.5 * k_r]}})
+
+
 def physical_participation(rng, m6, count):
     """
     Return ``count`` participation rows with a positive definite residual mass.
@@ -51,21 +70,7 @@ def synthetic_station(dof, modes_per_appendage=24, max_depth=5, seed=1, n_module
     n_app = max(1, int(round((dof - 6 * n_modules) / modes_per_appendage)))
     modules = [{'name': 'M0', 'mass': 50000.0, 'center_of_mass': [5.0, 0.0, 0.0],
                 'inertia': [4.0e5, 2.0e6, 2.0e6, 0.0, 0.0, 0.0], 'longitudinal_axis': 'x'}]
-    depth = [0]
-    for i in range(1, n_modules):
-        candidates = [j for j in range(i) if depth[j] < max_depth]
-        p = int(rng.choice(candidates))
-        depth.append(depth[p] + 1)
-        mass = float(rng.uniform(2000, 10000))
-        com, inertia = _rigid(rng, mass, 6.0)
-        k_t = float(rng.uniform(5e7, 5e8))
-        k_r = float(rng.uniform(1e8, 1e9))
-        modules.append({
-            'name': f'M{i}', 'parent': f'M{p}', 'mass': mass, 'center_of_mass': com,
-            'inertia': inertia,
-            'interface': {'position': [float(x) for x in rng.uniform(-5, 5, 3)],
-                          'rpy': [float(x) for x in rng.uniform(-np.pi, np.pi, 3)],
-                          'stiffness': [k_t, k_t, 2 * k_t, k_r, k_r, 0.5 * k_r]}})
+    _add_random_modules(rng, modules, n_modules, max_depth)
     appendages = []
     family = None
     for j in range(n_app):
@@ -149,21 +154,7 @@ def clustered_station(n_modules=40, n_appendages=600, modes_per_appendage=32,
                             'center_of_mass': list(bay_com), 'inertia': list(bay_inertia),
                             'interface': dict(pose, stiffness=[2e8, 2e8, 4e8, 5e8, 5e8, 2e8])})
     else:
-        depth = [0]
-        for i in range(1, n_modules):
-            candidates = [j for j in range(i) if depth[j] < 5]
-            p = int(rng.choice(candidates))
-            depth.append(depth[p] + 1)
-            mass = float(rng.uniform(2000, 10000))
-            com, inertia = _rigid(rng, mass, 6.0)
-            k_t = float(rng.uniform(5e7, 5e8))
-            k_r = float(rng.uniform(1e8, 1e9))
-            modules.append({
-                'name': f'M{i}', 'parent': f'M{p}', 'mass': mass, 'center_of_mass': com,
-                'inertia': inertia,
-                'interface': {'position': [float(x) for x in rng.uniform(-5, 5, 3)],
-                              'rpy': [float(x) for x in rng.uniform(-np.pi, np.pi, 3)],
-                              'stiffness': [k_t, k_t, 2 * k_t, k_r, k_r, 0.5 * k_r]}})
+        _add_random_modules(rng, modules, n_modules, 5)
     beam = beam_appendage(modes_per_appendage)
     per_module = -(-n_appendages // n_modules)
     mounts = [{'position': [float(x) for x in rng.uniform(-4, 4, 3)],
