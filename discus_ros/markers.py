@@ -87,6 +87,11 @@ class DeformationMarkers:
             self._timer = self._node.create_timer(1.0 / rate_hz, self.publish,
                                                   clock=_steady_clock())
 
+    def close(self):
+        """Stop drawing and destroy the publisher (not used afterwards)."""
+        self.configure(0.0, False)
+        self._node.destroy_publisher(self._pub)
+
     def in_slack(self, deadline_ns):
         """Draw if due and the cost fits before ``deadline_ns`` (``time.monotonic_ns``)."""
         period = self._period_ns
@@ -179,6 +184,11 @@ class ModeAnimation:
         # Outside the lock: destroying a timer whose callback waits for the lock would deadlock.
         if old is not None:
             self._node.destroy_timer(old)
+
+    def close(self):
+        """Stop the animation and destroy the publisher (not used afterwards)."""
+        self.configure(0, *self._settings[1:])
+        self._node.destroy_publisher(self._pub)
 
     def on_timer(self):
         """Publish the frame of the present phase."""

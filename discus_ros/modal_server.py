@@ -57,6 +57,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros import ros_convert
 from discus_ros.core.errors import DiscusError
+from discus_ros.managed_node import AUTOSTART, lifecycle_status, ManagedNode
 from discus_ros.markers import ANIMATION_QOS, ModeAnimation
 from discus_ros.node_common import (at_start, BackgroundLoader, default_model_file,
                                     duration_s, error_line, failed_response, flag, guarded,
@@ -69,7 +70,6 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import MultiThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -83,6 +83,7 @@ __all__ = ['ANIMATION_QOS', 'LATCHED_QOS', 'main', 'ModalServer', 'ModalSnapshot
 PARAMETERS = ParameterTable([
     Param('model_file', default_model_file(),
           'Station model file (YAML); default: the packaged Skylab model', text()),
+    AUTOSTART,
     Param('max_modes', 0, 'Number of elastic modes computed (0: all)', integer(note='0: all')),
     Param('max_frequency_hz', 0.0, 'Only modes up to this frequency in Hz (0: no limit)',
           real(0.0, note='0: no limit')),
@@ -228,53 +229,77 @@ class ModalSnapshot:
             marker_data(self.scene), Time(), delete_all=True)
 
 
-class ModalServer(Node):
-    """Node serving the free-free modes of a station model."""
+class ModalServer(ManagedNode):
+    """Node serving the free-free modes of a station model (a managed node)."""
 
     def __init__(self, **kwargs):
-        super().__init__('modal_server', **kwargs)
-        self._params = PARAMETERS.declare(self)
-        # Fails loudly at start (a node without a model is useless); later loads never do.
-        self._snapshot = at_start(ModalSnapshot, *model_key(self._params))
-        reason = mode_out_of_range(self._params['animate_mode'], self._snapshot)
-        if reason:
-            raise DiscusError(f'parameter {reason}')
-        self._freq_pub = self.create_publisher(Float64MultiArray, 'mode_frequencies',
-                                               LATCHED_QOS)
-        self._shape_pub = self.create_publisher(Float64MultiArray, 'mode_shapes', LATCHED_QOS)
-        self._station_pub = self.create_publisher(MarkerArray, 'station_markers', LATCHED_QOS)
-        self._animation = ModeAnimation(
-            self, lambda: (self._snapshot.scene, self._snapshot.result.shapes))
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        # Loads run on a worker thread; they are put in service in the default group, with
-        # the parameter services (a failed load restores the parameters).
-        self._loader = BackgroundLoader(self, self._on_loaded, model_key(self._params))
+        super().__init__('modal_server', PARAMETERS, **kwargs)
+        self._snapshot = self._animation = self._loader = None
         self._cache = SnapshotCache()
         self._watch = GraphWatch(self)
         self._warnings = KeyedWarnings(self, period_s=1.0)
         self.dropped_joints = 0
-        # Following the station: dock, undock, joint_states set `configuration`.
-        follow_group = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(TwistStamped, 'dock', self.on_dock, 10,
-                                 callback_group=follow_group)
-        self.create_subscription(String, 'undock', self.on_undock, 10,
-                                 callback_group=follow_group)
-        self.create_subscription(JointState, 'joint_states', self.on_joint_states, 10,
-                                 callback_group=follow_group)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # get_modes may answer while a reload runs (it reads one snapshot reference).
-        query_group = ReentrantCallbackGroup()
-        self.create_service(Trigger, 'get_modes', self.on_get_modes, qos_profile=GET_MODES_QOS,
-                            callback_group=query_group)
-        self.create_service(Trigger, 'reload_model', self.on_reload,
-                            callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_timer(1.0, self.on_diagnostics, callback_group=query_group,
+        self._query_group = ReentrantCallbackGroup()
+        self.create_timer(1.0, self.on_diagnostics, callback_group=self._query_group,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.start()
+
+    def _configure(self):
+        """Load the model; create the topics, the services and the loader (configure)."""
+        snapshot = at_start(ModalSnapshot, *model_key(self._params))
+        reason = mode_out_of_range(self._params['animate_mode'], snapshot)
+        if reason:
+            raise DiscusError(f'parameter {reason}')
+        self._snapshot = snapshot
+        self._freq_pub, self._shape_pub, self._station_pub = (
+            self.create_managed_publisher(msg_type, topic, LATCHED_QOS, overrides=True)
+            for msg_type, topic in ((Float64MultiArray, 'mode_frequencies'),
+                                    (Float64MultiArray, 'mode_shapes'),
+                                    (MarkerArray, 'station_markers')))
+        for pub in (self._freq_pub, self._shape_pub, self._station_pub):
+            self.own(pub, self.destroy_managed_publisher)
+        self._animation = self.own(ModeAnimation(
+            self, lambda: (self._snapshot.scene, self._snapshot.result.shapes)),
+            ModeAnimation.close)
+        # Loads run on a worker thread; they are put in service in the default group, with
+        # the parameter services (a failed load restores the parameters).
+        self._loader = self.own(BackgroundLoader(self, self._on_loaded, model_key(self._params)),
+                                BackgroundLoader.close)
+        # Following the station: dock, undock, joint_states set `configuration`.
+        follow_group = MutuallyExclusiveCallbackGroup()
+        for msg_type, topic, callback in ((TwistStamped, 'dock', self.on_dock),
+                                          (String, 'undock', self.on_undock),
+                                          (JointState, 'joint_states', self.on_joint_states)):
+            self.own(self.create_subscription(msg_type, topic, callback, 10,
+                                              callback_group=follow_group),
+                     self.destroy_subscription)
+        self.own(self.create_service(Trigger, 'get_modes', self.on_get_modes,
+                                     qos_profile=GET_MODES_QOS,
+                                     callback_group=self._query_group), self.destroy_service)
+        self.own(self.create_service(Trigger, 'reload_model', self.on_reload,
+                                     callback_group=MutuallyExclusiveCallbackGroup()),
+                 self.destroy_service)
+        self.get_logger().info(
+            f'{snapshot.result.system.station.name}: {snapshot.result.count} '
+            f'elastic modes from {snapshot.model_file}')
+
+    def _activate(self):
+        """Publish the model (latched) and start the animation."""
         self._publish_model()
         self._animation.configure(*(self._params[n] for n in ANIMATION_PARAMETERS))
-        self.get_logger().info(
-            f'{self._snapshot.result.system.station.name}: {self._snapshot.result.count} '
-            f'elastic modes from {self._snapshot.model_file}')
+
+    def _deactivate(self):
+        """Stop the animation (the latched messages stay with their subscribers)."""
+        if self._animation is not None:
+            self._animation.configure(0, *(self._params[n] for n in ANIMATION_PARAMETERS[1:]))
+
+    def _release(self):
+        """Drop the model and the parsed files (cleanup)."""
+        self._snapshot = self._animation = self._loader = None
+        self._cache = SnapshotCache()
 
     @property
     def snapshot(self):
@@ -321,7 +346,7 @@ class ModalServer(Node):
 
     def _follow(self, change, what):
         """Set ``configuration`` to ``change(conf)`` of the configuration requested last."""
-        if not self._params['follow_configuration']:
+        if not self._params['follow_configuration'] or not self.active:
             return
         try:
             initial = self._snapshot.initial
@@ -368,6 +393,9 @@ class ModalServer(Node):
         new, refusal = PARAMETERS.update(self._params, params)
         if refusal:
             return refusal
+        if not self.configured:         # checked against the model by the next configure
+            self._params = new
+            return SetParametersResult(successful=True)
         key, changed = model_key(new), model_key(new) != model_key(self._params)
         # Only the file's metadata here: it is read on the loader's thread.
         reason = (changed and key != self._loader.in_service
@@ -384,15 +412,17 @@ class ModalServer(Node):
         old, self._params = self._params, new
         if changed and self._request(new):
             self.get_logger().info(f'loading {key[0]} (the model in service stays until then)')
-        if any(new[n] != old[n] for n in ANIMATION_PARAMETERS):
+        if self.active and any(new[n] != old[n] for n in ANIMATION_PARAMETERS):
             self._animation.configure(*(new[n] for n in ANIMATION_PARAMETERS))
         return SetParametersResult(successful=True)
 
     @guarded(failed_response)
     def on_get_modes(self, request, response):
-        """Answer ``get_modes`` with the JSON of ``discus modes --json``."""
-        response.success = True
-        response.message = self._snapshot.json
+        """Answer ``get_modes`` with the JSON of ``discus modes --json`` (while active)."""
+        snapshot = self._snapshot
+        response.success = self.active and snapshot is not None
+        response.message = snapshot.json if response.success else (
+            f'modal_server is {self.lifecycle_state}: no modes served until it is activated')
         return response
 
     @guarded(failed_response)
@@ -409,11 +439,17 @@ class ModalServer(Node):
     @guarded(lambda self, exc: None)
     def on_diagnostics(self):
         """Publish the node status on /diagnostics."""
-        snap = self._snapshot
-        res = snap.result
+        snap, loader = self._snapshot, self._loader
         problems, values = self._watch.check()
-        more, load_values = self._loader.status()
-        level, message = summarise(problems + more, 'model loaded')
+        values['lifecycle_state'] = self.lifecycle_state
+        if snap is None or loader is None:
+            self._publish_status(ros_convert.diagnostic_status(
+                f'{self.get_fully_qualified_name()}: model', *lifecycle_status(self), '',
+                values))
+            return
+        res = snap.result
+        more, load_values = loader.status()
+        level, message = summarise(problems + more, 'model loaded' if self.active else 'inactive')
         freqs = ', '.join(f'{f:.4g}' for f in res.frequencies_hz[:6])
         status = ros_convert.diagnostic_status(
             f'{self.get_fully_qualified_name()}: model', level, message,
@@ -422,6 +458,9 @@ class ModalServer(Node):
              'dropped_joints': self.dropped_joints, 'dof': res.system.dof,
              'rigid_body_modes': res.rigid_body_modes, 'elastic_modes': res.count,
              'first_frequencies_hz': freqs, **load_values, **values})
+        self._publish_status(status)
+
+    def _publish_status(self, status):
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status]

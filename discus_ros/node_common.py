@@ -216,6 +216,8 @@ class BackgroundLoader:
 
     def __init__(self, node, install, in_service, callback_group=None):
         self._install = install
+        self._node = node
+        self._closed = False
         self._logger = node.get_logger()
         self._guard = node.create_guard_condition(self._deliver, callback_group=callback_group)
         self._cond = threading.Condition()
@@ -245,6 +247,8 @@ class BackgroundLoader:
         cancels a pending load instead; the ticket is then None.
         """
         with self._cond:
+            if self._closed:
+                return None
             ticket = self._latest[1] + 1
             self._latest = (key, ticket)
             if key == self.in_service and not force:
@@ -310,11 +314,27 @@ class BackgroundLoader:
             except Exception as exc:  # noqa: B902 - the outcome, on /diagnostics
                 done = (key, None, error_line(exc), ticket)
             with self._cond:
+                if self._closed:
+                    self._worker = None
+                    return
                 self._done = done
             try:
                 self._guard.trigger()
             except Exception:  # noqa: B902 - the node is being destroyed
                 return
+
+    def close(self):
+        """
+        Stop delivering (the node's model is dropped): a load running is discarded.
+
+        The worker thread ends after its build; the guard condition is destroyed.
+        """
+        with self._cond:
+            self._closed = True
+            self._wanted = self._done = None
+            self._settled = self._latest[1]
+            self._cond.notify_all()
+        self._node.destroy_guard_condition(self._guard)
 
     def poll(self):
         """
@@ -325,7 +345,7 @@ class BackgroundLoader:
         calls this, so a result is delivered at the latest at the next status report.
         """
         with self._cond:
-            waiting = self._done is not None
+            waiting = self._done is not None and not self._closed
         if waiting:
             self._guard.trigger()
         return waiting
@@ -699,7 +719,10 @@ class Ticker:
             self._thread.start()
 
     def stop(self, timeout=5.0):
-        """Stop the thread (if any) and wait for it, at most ``timeout`` s."""
+        """Stop the timer or the thread (if any; waiting for it at most ``timeout`` s)."""
+        if self._timer is not None:
+            self._node.destroy_timer(self._timer)
+            self._timer = None
         if self._thread is not None:
             self._stop.set()
             self._thread.join(timeout=timeout)

@@ -27,6 +27,7 @@ from discus_ros.core.configuration import DEFAULT_ARTICULATION_STEP
 from discus_ros.core.errors import InputError
 from discus_ros.core.realtime import clipped, LiveConfiguration, RealtimeResponse
 from discus_ros.core.response import MAX_FORCE_N, MAX_TORQUE_NM
+from discus_ros.managed_node import AUTOSTART, fresh_qos, lifecycle_status, ManagedNode
 from discus_ros.markers import DeformationMarkers
 from discus_ros.node_common import (at_start, BackgroundLoader, choice, default_model_file,
                                     duration_s, error_line, failed_response, flag, guarded,
@@ -39,7 +40,6 @@ from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -56,6 +56,7 @@ MAX_PUBLISH_RATE_HZ = 1e4
 PARAMETERS = ParameterTable([
     Param('model_file', default_model_file(),
           'Station model file (YAML); default: the packaged Skylab model', text()),
+    AUTOSTART,
     Param('rate_hz', 100.0, 'Integration rate (Hz, node clock, at most 1 MHz)',
           rate_hz(high=MAX_RATE_HZ)),
     Param('publish_rate_hz', 0.0, 'Output rate (Hz, at most rate_hz and 10 kHz; 0: rate_hz)',
@@ -143,58 +144,35 @@ def model_key(values):
     return tuple(values[n] for n in MODEL_PARAMETERS)
 
 
-class ResponseNode(Node):
-    """Node integrating the station response to wrench messages."""
+class ResponseNode(ManagedNode):
+    """Node integrating the station response to wrench messages (a managed node)."""
 
     def __init__(self, **kwargs):
-        super().__init__('modal_response', **kwargs)
-        self._params = PARAMETERS.declare(self)
+        super().__init__('modal_response', PARAMETERS, **kwargs)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._lock = threading.RLock()      # the response, held wrenches, schedule, params
         self._warnings = KeyedWarnings(self, period_s=1.0)   # per (reason, frame)
-        self._last_tick_ns, self._step_errors = None, 0
-        self._run = RealtimeResponse(*self._periods_ns(), *self._limits(self._params))
-        self._outputs = ResponseOutputs(self)
+        self._last_tick_ns, self._step_errors, self._is_active = None, 0, False
+        self._run = self._station_name = self._scene = None
         self._swapped, self._change_failures, self._change_error = [], 0, ''
-        self._install(at_start(build_model, *model_key(self._params),
-                               self._params['articulation_step']))
-        self._loader = BackgroundLoader(self, self._on_loaded, model_key(self._params))
-        # Re-syntheses of configurations: a worker of their own (a model reload is another).
-        self._changes = BackgroundLoader(self, self._on_prepared, None)
-        self._swap_guard = self.create_guard_condition(self._after_swap)
-        self._run.on_swap = self._on_swap
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self._markers = DeformationMarkers(self, self._deformation)
-        self._ticker = Ticker(self, self._tick, self._next_output_ns, self._markers.in_slack)
+        self._ticker = Ticker(self, self._tick, self._next_output_ns, self._in_slack)
         self._watch = GraphWatch(self)
-        self.create_subscription(WrenchStamped, 'wrench', self.on_wrench, WRENCH_QOS,
-                                 event_callbacks=self._watch.subscription_events('wrench',
-                                                                                 WRENCH_QOS))
-        self.create_subscription(JointState, 'joint_states', self.on_joint_states, CHANGE_QOS)
-        self.create_subscription(TwistStamped, 'dock', self.on_dock, CHANGE_QOS)
-        self.create_subscription(String, 'undock', self.on_undock, CHANGE_QOS)
-        self.create_service(Trigger, 'reset', self.on_reset)
-        self._start_integration()
-        self._configure_markers()
         self.create_timer(1.0, self.on_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self.on_set_parameters)
-        self.get_logger().info(
-            f'{self._station_name}: {self.model.mode_count} elastic modes, '
-            f'{self._params["rate_hz"]:g} Hz integration, '
-            f'{1e9 / self._periods_ns()[1]:g} Hz output, '
-            f'frames: {", ".join(self.model.frame_names)}')
+        self.start()
 
     # ------------------------------------------------------------------ read-only state
 
     @property
     def model(self):
-        """Return the :class:`~discus_ros.core.response.ResponseModel` in service."""
-        return self._run.simulator.model
+        """Return the :class:`~discus_ros.core.response.ResponseModel` in service (or None)."""
+        return None if self._run is None else self._run.simulator.model
 
     @property
     def simulator(self):
         """Return the :class:`~discus_ros.core.response.ResponseSimulator` in service."""
-        return self._run.simulator
+        return None if self._run is None else self._run.simulator
 
     @property
     def loader(self):
@@ -214,7 +192,7 @@ class ResponseNode(Node):
     @property
     def configuration(self):
         """Return the :class:`~discus_ros.core.realtime.LiveConfiguration` in service."""
-        return self._run.live
+        return None if self._run is None else self._run.live
 
     @property
     def change_loader(self):
@@ -230,6 +208,66 @@ class ResponseNode(Node):
     def counters(self):
         """Return the counters reported on /diagnostics (dict of int)."""
         return {**self._run.counters(), 'step_errors': self._step_errors}
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def _configure(self):
+        """Load the model; create the outputs, the inputs and the workers (configure)."""
+        params = self._params
+        loaded = at_start(build_model, *model_key(params), params['articulation_step'])
+        self._run = RealtimeResponse(*self._periods_ns(), *self._limits(params))
+        self._run.on_swap = self._on_swap
+        self._outputs = ResponseOutputs(
+            self, create=functools.partial(self.create_managed_publisher, overrides=True),
+            destroy=self.destroy_managed_publisher)
+        self._install(loaded)
+        self._loader = BackgroundLoader(self, self._on_loaded, model_key(params))
+        # Re-syntheses of configurations: a worker of their own (a model reload is another).
+        self._changes = BackgroundLoader(self, self._on_prepared, None)
+        for loader in (self._loader, self._changes):
+            self.own(loader, BackgroundLoader.close)
+        self._swap_guard = self.own(self.create_guard_condition(self._after_swap),
+                                    self.destroy_guard_condition)
+        self._markers = DeformationMarkers(self, self._deformation)
+        qos = fresh_qos(WRENCH_QOS)     # the watch keeps this profile: overridden in place
+        self.create_managed_subscription(
+            WrenchStamped, 'wrench', self.on_wrench, qos, overrides=True,
+            event_callbacks=self._watch.subscription_events('wrench', qos))
+        for msg_type, topic, callback in ((JointState, 'joint_states', self.on_joint_states),
+                                          (TwistStamped, 'dock', self.on_dock),
+                                          (String, 'undock', self.on_undock)):
+            self.own(self.create_subscription(msg_type, topic, callback, CHANGE_QOS),
+                     self.destroy_subscription)
+        self.own(self.create_service(Trigger, 'reset', self.on_reset), self.destroy_service)
+        self.get_logger().info(
+            f'{self._station_name}: {self.model.mode_count} elastic modes, '
+            f'{params["rate_hz"]:g} Hz integration, {1e9 / self._periods_ns()[1]:g} Hz '
+            f'output, frames: {", ".join(self.model.frame_names)}')
+
+    def _activate(self):
+        """Start integrating at the node clock's present (the state kept, no wrench held)."""
+        with self._lock:
+            self._run.schedule.restart()
+            self._is_active = True
+        self._start_integration()
+        self._configure_markers()
+
+    def _deactivate(self):
+        """Stop integrating and drawing; the response's state is kept."""
+        self._is_active = False
+        self._ticker.stop()
+        if self._run is not None:
+            self._markers.configure(0.0, False)
+
+    def _release(self):
+        """Drop the model and the outputs (cleanup)."""
+        if self._run is None:
+            return
+        self._outputs.close()
+        self._markers.close()
+        with self._lock:
+            self._run = self._scene = self._station_name = None
+            self._swapped = []
 
     # ------------------------------------------------------------------ setup
 
@@ -277,15 +315,17 @@ class ResponseNode(Node):
         if retime:
             self._markers.configure(self._params['marker_rate_hz'], timer=self._sim_time)
 
-    def destroy_node(self):
-        """Stop the integration thread, then destroy the node."""
-        self._ticker.stop()
-        return super().destroy_node()
+    def _in_slack(self, deadline_ns):
+        markers = getattr(self, '_markers', None)
+        if markers is not None and self._is_active:
+            markers.in_slack(deadline_ns)
 
     # ------------------------------------------------------------------ callbacks
 
     def on_wrench(self, msg, info):
         """Hold a valid wrench for its frame; drop and count an invalid one."""
+        if not self._is_active:
+            return          # inactive: nothing is integrated, a wrench is not held
         try:
             frame, values = ros_convert.wrench_from_message(msg)
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
@@ -325,6 +365,8 @@ class ResponseNode(Node):
 
     def on_joint_states(self, msg):
         """Follow the articulation angles (and rates) of a joint state."""
+        if not self._is_active:
+            return
         try:
             names, positions, velocities = ros_convert.joint_state_from_message(msg)
             with self._lock:
@@ -339,6 +381,10 @@ class ResponseNode(Node):
             self._warnings.warn('error', f'joint state ignored: {error_line(exc)}')
 
     def _change_request(self, make, action, target):
+        if not self._is_active:
+            self._warnings.warn(('change', action), f'{action} ignored: the node is '
+                                f'{self.lifecycle_state}')
+            return
         try:
             with self._lock:
                 live = self._run.live
@@ -404,6 +450,8 @@ class ResponseNode(Node):
     def _tick(self, now_ns):
         """Integrate to the node clock time ``now_ns``, publishing the output due by then."""
         with self._lock:
+            if self._run is None:
+                return
             try:
                 if self.get_clock().ros_time_is_active != self._sim_time:
                     return      # use_sim_time is changing; the clock follows after this callback
@@ -449,6 +497,10 @@ class ResponseNode(Node):
         if refusal or not isinstance(sim_time, bool):
             return refusal or SetParametersResult(successful=False,
                                                   reason='use_sim_time must be true or false')
+        if not self.configured:         # kept for the next configure
+            with self._lock:
+                self._params, self._sim_time = new, sim_time
+            return SetParametersResult(successful=True)
         key, changed = model_key(new), model_key(new) != model_key(self._params)
         # Only the file's metadata here: it is read on the loader's thread.
         problem = changed and key != self._loader.in_service and model_file_problem(key[0])
@@ -470,6 +522,10 @@ class ResponseNode(Node):
         if changed and self._loader.request(key, functools.partial(
                 build_model, *key, new['articulation_step'])):
             self.get_logger().info(f'loading {key[0]} (the model in service stays until then)')
+        if not self._is_active:
+            with self._lock:
+                self._run.retime(*self._periods_ns())
+            return SetParametersResult(successful=True)     # markers and clock: at activate
         if switch or any(new[n] != old[n] for n in ('rate_hz', 'publish_rate_hz')):
             self._start_integration()
         self._configure_markers(switch or new['marker_rate_hz'] != old['marker_rate_hz'])
@@ -479,6 +535,10 @@ class ResponseNode(Node):
     def on_diagnostics(self):
         """Publish the status and the counters on /diagnostics."""
         problems, values = self._watch.check(self._sim_time)
+        values['lifecycle_state'] = self.lifecycle_state
+        if not self.configured:
+            self._publish_status(*lifecycle_status(self), '', values)
+            return
         self._changes.poll()        # a prepared change whose delivery trigger was lost
         with self._lock:
             parts = [self._run.status(), self._loader.status(), ([('WARN', (
@@ -490,12 +550,15 @@ class ResponseNode(Node):
         for more, more_values in parts:
             problems += more
             values.update(more_values, step_errors=self._step_errors)
-        level, message = summarise(problems, 'running')
+        level, message = summarise(problems, 'running' if self._is_active else 'inactive')
+        self._publish_status(level, message, self._station_name, values)
+
+    def _publish_status(self, level, message, hardware_id, values):
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [ros_convert.diagnostic_status(
-            f'{self.get_fully_qualified_name()}: response', level, message,
-            self._station_name, values)]
+            f'{self.get_fully_qualified_name()}: response', level, message, hardware_id or '',
+            values)]
         self._diag_pub.publish(msg)
 
 

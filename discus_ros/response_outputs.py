@@ -26,16 +26,22 @@ class ResponseOutputs:
         Node the publishers belong to.
     qos : int or QoSProfile
         QoS of every output topic.
+    create, destroy : callable, optional
+        ``create(msg_type, topic, qos)`` -> publisher and ``destroy(publisher)``
+        (default: the node's ``create_publisher``, ``destroy_publisher``; the
+        managed nodes pass their lifecycle publishers').
 
     """
 
-    def __init__(self, node, qos=10):
+    def __init__(self, node, qos=10, create=None, destroy=None):
         self._node = node
         self._qos = qos
+        self._create = create or node.create_publisher
+        self._destroy = destroy or node.destroy_publisher
         self._load_pubs = {}
         self._load_msgs = []
-        self._pose_pub = node.create_publisher(PoseArray, 'module_poses', qos)
-        self._state_pub = node.create_publisher(Float64MultiArray, 'modal_state', qos)
+        self._pose_pub = self._create(PoseArray, 'module_poses', qos)
+        self._state_pub = self._create(Float64MultiArray, 'modal_state', qos)
         self._pose_msg = None
         self._children = set()
 
@@ -43,7 +49,7 @@ class ResponseOutputs:
         """Create the load publishers ``model`` needs and that do not exist yet (no message)."""
         for child in model.interface_names:
             if child not in self._load_pubs:
-                self._load_pubs[child] = self._node.create_publisher(
+                self._load_pubs[child] = self._create(
                     WrenchStamped, f'interface_loads/{child}', self._qos)
 
     def install(self, model):
@@ -64,7 +70,15 @@ class ResponseOutputs:
         """Destroy the load publishers of interfaces neither installed nor in ``keep``."""
         wanted = self._children | set(keep)
         for child in set(self._load_pubs) - wanted:
-            self._node.destroy_publisher(self._load_pubs.pop(child))
+            self._destroy(self._load_pubs.pop(child))
+
+    def close(self):
+        """Destroy every publisher (the outputs are not used afterwards)."""
+        self._children = set()
+        self.release()
+        for pub in (self._pose_pub, self._state_pub):
+            self._destroy(pub)
+        self._load_msgs = []
 
     @property
     def children(self):

@@ -88,6 +88,7 @@ class RosHarness:
         rclpy.init(context=self.context)
         self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
         self.nodes = []
+        self._closing = False
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
@@ -97,6 +98,11 @@ class RosHarness:
             self.executor.spin()
         except (ExternalShutdownException, KeyboardInterrupt):
             pass
+        except Exception:  # noqa: B902
+            # rclpy: a task finishing while shutdown() destroys the executor's guard
+            # condition raises InvalidHandle in spin_once; only a failure before close counts.
+            if not self._closing:
+                raise
 
     def add(self, node):
         """Add ``node`` to the executor and return it."""
@@ -137,6 +143,7 @@ class RosHarness:
     def close(self):
         """Shut everything down and join the spin thread."""
         import rclpy
+        self._closing = True
         self.executor.shutdown(timeout_sec=5.0)
         for node in self.nodes:
             node.destroy_node()
