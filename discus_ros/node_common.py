@@ -760,7 +760,8 @@ def run_node(name, make_node, make_executor, args=None, blas_threads=None,
     name : str
         Executable name, in the error line.
     make_node, make_executor : callable
-        Build the node (after ``rclpy.init``) and its executor.
+        Build the node, or a list of nodes sharing the process (after ``rclpy.init``),
+        and their executor.
     args : list of str, optional
         Command line for ``rclpy.init``.
     blas_threads : int, optional
@@ -773,16 +774,18 @@ def run_node(name, make_node, make_executor, args=None, blas_threads=None,
     import rclpy
     from rclpy.executors import ExternalShutdownException
     rclpy.init(args=args)
-    node = None
+    nodes = []
     try:
-        node = make_node()
+        made = make_node()
+        nodes = list(made) if isinstance(made, (list, tuple)) else [made]
         if blas_threads is not None:
             from threadpoolctl import threadpool_limits
             threadpool_limits(limits=blas_threads, user_api='blas')
         if switch_interval_s is not None:
             sys.setswitchinterval(switch_interval_s)
         executor = make_executor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -794,7 +797,7 @@ def run_node(name, make_node, make_executor, args=None, blas_threads=None,
         if rclpy.ok():
             raise
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -10,6 +10,15 @@ running: each child gets SIGINT, then SIGKILL after a timeout; and on Linux
 each child is started with a parent-death signal (``prctl(PR_SET_PDEATHSIG,
 SIGTERM)``), so a launcher killed outright (SIGKILL, no chance to stop them)
 takes its nodes with it instead of leaving them orphaned.
+
+``--single-process`` runs both nodes in this process instead: one context, one
+multi-threaded executor, the same node names, parameters (the same parameter
+file and ``--ros-args``, which apply to both) and behaviour, with the process
+settings of ``response_node`` (one BLAS thread, a 0.2 ms GIL switch interval).
+Messages between the two nodes and a client in this process still go through
+the RMW (rclpy has no intra-process transport); what is saved is a process and
+its start-up, and the model loads share one interpreter with the integration
+thread (docs/ros.md, docs/performance.md: the wrench-to-load latency both ways).
 """
 
 import os
@@ -28,6 +37,8 @@ def add_arguments(parser):
     """Add the arguments of ``discus launch``."""
     parser.add_argument('--params-file', metavar='FILE',
                         help='ROS parameter file of both nodes (default: config/discus.yaml)')
+    parser.add_argument('--single-process', action='store_true',
+                        help='run both nodes in this process (one context, one executor)')
 
 
 def default_params_file():
@@ -36,13 +47,44 @@ def default_params_file():
     return str(config_file('discus.yaml'))
 
 
-def node_command(executable, params_file, ros_args=()):
-    """Return the command line running one node through ``discus run``."""
+def node_arguments(params_file, ros_args=()):
+    """Return the ROS arguments of a node: the parameter file, then the user's ``--ros-args``."""
     ros_args = list(ros_args)
     if ros_args and ros_args[0] == '--ros-args':
         ros_args = ros_args[1:]
-    return [sys.executable, '-m', 'discus_ros.cli', 'run', executable, '--ros-args',
-            '--params-file', params_file] + ros_args
+    return ['--ros-args', '--params-file', params_file] + ros_args
+
+
+def node_command(executable, params_file, ros_args=()):
+    """Return the command line running one node through ``discus run``."""
+    return [sys.executable, '-m', 'discus_ros.cli', 'run', executable] + node_arguments(
+        params_file, ros_args)
+
+
+def make_both():
+    """Build both nodes in this process (after ``rclpy.init``); none is left on a failure."""
+    from discus_ros.modal_server import ModalServer
+    from discus_ros.response_node import ResponseNode
+    nodes = []
+    try:
+        for make in (ModalServer, ResponseNode):
+            nodes.append(make())
+    except BaseException:
+        for node in nodes:
+            node.destroy_node()
+        raise
+    return nodes
+
+
+def run_single_process(params_file, ros_args=()):
+    """Run both nodes in this process until SIGINT/SIGTERM; return the exit status."""
+    from discus_ros.node_common import run_node
+    from rclpy.executors import MultiThreadedExecutor
+    # Three threads as modal_server has (get_modes answers while reload_model waits), one
+    # more for the response node's callbacks (its integration runs on a thread of its own).
+    return run_node('discus launch', make_both, lambda: MultiThreadedExecutor(num_threads=4),
+                    ['discus_launch'] + node_arguments(params_file, ros_args),
+                    blas_threads=1, switch_interval_s=0.0002)
 
 
 def stop(procs, timeout=STOP_TIMEOUT_S):
@@ -105,6 +147,8 @@ def run(args):
     params_file = args.params_file or default_params_file()
     if not os.path.isfile(params_file):
         raise InputError(f'{params_file}: parameter file not found')
+    if getattr(args, 'single_process', False):
+        return run_single_process(params_file, getattr(args, 'ros_args', None) or ())
     stopping = []
 
     def on_signal(signum, frame):

@@ -490,6 +490,35 @@ def test_discus_launch_starts_both(ros, processes):
     assert stop_process(proc) == 0, processes.output(proc)
 
 
+def test_discus_launch_single_process(ros, processes, tmp_path):
+    """Both nodes in one process: the same names, services and topics; SIGINT stops both."""
+    import os
+    from geometry_msgs.msg import WrenchStamped
+    from std_srvs.srv import Trigger
+    proc = processes.start('launch', '--single-process', '--ros-args', '-p',
+                           f'model_file:={EXAMPLE_MODEL}', '-r', '__ns:=/together')
+    probe = ros.node('probe')
+    got = []
+    probe.create_subscription(WrenchStamped, '/together/interface_loads/Lab', got.append, 10)
+    answer = ros.call(probe.create_client(Trigger, '/together/get_modes'), Trigger.Request(),
+                      timeout=30.0)
+    assert answer.success and '"model": "Example station"' in answer.message
+    assert wait_for(lambda: got, 20.0), processes.output(proc)
+    names = set(probe.get_node_names_and_namespaces())
+    assert {('modal_server', '/together'), ('modal_response', '/together')} <= names
+    tasks = f'/proc/{proc.pid}/task'
+    children = [open(f'{tasks}/{t}/children').read().split() for t in os.listdir(tasks)]
+    assert not any(children), children          # no node subprocess: one process
+    assert stop_process(proc) == 0, processes.output(proc)
+    # A bad model: one line, exit status 2, neither node left.
+    missing = tmp_path / 'missing.yaml'
+    bad = processes.start('launch', '--single-process', '--ros-args', '-p',
+                          f'model_file:={missing}')
+    bad.wait(timeout=60.0)
+    out = processes.output(bad)
+    assert bad.returncode == 2 and 'missing.yaml' in out and 'Traceback' not in out, out
+
+
 def test_launch_file_and_parameter_file_agree_with_nodes(ros):
     import filecmp
     import importlib.util
