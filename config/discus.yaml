@@ -4,6 +4,7 @@
 # Every parameter is described in docs/ros.md (and by `ros2 param describe`).
 /**/modal_server:
   ros__parameters:
+    autostart: true            # configure and activate at start (false: wait for a manager)
     max_modes: 0               # elastic modes computed (0: all)
     max_frequency_hz: 0.0      # cut-off in Hz (0: none)
     animate_mode: 0            # elastic mode animated on mode_markers (from 1; 0: off)
@@ -16,6 +17,7 @@
 
 /**/modal_response:
   ros__parameters:
+    autostart: true            # configure and activate at start (false: wait for a manager)
     rate_hz: 100.0             # integration rate on the node clock (Hz)
     publish_rate_hz: 0.0       # output rate (Hz; 0: rate_hz)
     damping_ratio: -1.0        # modal damping ratio (negative: the model file's, else 0.005)
@@ -30,3 +32,9 @@
     marker_surfaces: false     # deformation_markers with the meshes of panels (costly)
     articulation_step: 0.0175  # largest angle (rad) between re-syntheses of a driven appendage
     max_change_lead_s: 60.0    # a docking stamped further ahead than this is refused (s)
+    # QoS overrides, read at configure (docs/ros.md, "QoS"); the topic is the resolved name:
+    # qos_overrides:
+    #   /wrench:
+    #     subscription:
+    #       reliability: best_effort   # e.g. a GNC stack publishing with sensor-data QoS
+    #       depth: 100

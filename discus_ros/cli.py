@@ -25,6 +25,8 @@ COMMANDS = {
     'calibrate': ('discus_ros.commands.calibrate', 'fit model parameters to target frequencies'),
     'run': ('discus_ros.commands.run', 'run a node, as ros2 run discus_ros NODE would'),
     'launch': ('discus_ros.commands.launch', 'start both nodes with config/discus.yaml'),
+    'lifecycle': ('discus_ros.commands.lifecycle',
+                  'drive managed nodes (nodes, get, list, set), as ros2 lifecycle does'),
     'import': ('discus_ros.commands.import_fe',
                'an appendage entry from an FE model (matrices or NASTRAN OP4)'),
     'check': ('discus_ros.commands.check', 'model checks of an FE component or a model file'),

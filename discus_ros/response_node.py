@@ -153,6 +153,7 @@ class ResponseNode(ManagedNode):
         self._lock = threading.RLock()      # the response, held wrenches, schedule, params
         self._warnings = KeyedWarnings(self, period_s=1.0)   # per (reason, frame)
         self._last_tick_ns, self._step_errors, self._is_active = None, 0, False
+        self._ignored_inactive = 0          # wrenches received while not active
         self._run = self._station_name = self._scene = None
         self._swapped, self._change_failures, self._change_error = [], 0, ''
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -325,7 +326,8 @@ class ResponseNode(ManagedNode):
     def on_wrench(self, msg, info):
         """Hold a valid wrench for its frame; drop and count an invalid one."""
         if not self._is_active:
-            return          # inactive: nothing is integrated, a wrench is not held
+            self._ignored_inactive += 1     # inactive: nothing integrated, nothing held
+            return
         try:
             frame, values = ros_convert.wrench_from_message(msg)
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
@@ -535,7 +537,8 @@ class ResponseNode(ManagedNode):
     def on_diagnostics(self):
         """Publish the status and the counters on /diagnostics."""
         problems, values = self._watch.check(self._sim_time)
-        values['lifecycle_state'] = self.lifecycle_state
+        values.update(lifecycle_state=self.lifecycle_state,
+                      wrenches_ignored_inactive=self._ignored_inactive)
         if not self.configured:
             self._publish_status(*lifecycle_status(self), '', values)
             return

@@ -123,6 +123,12 @@ def test_response_node_every_transition(ros, tmp_path):
     wrench.publish(wrench_message([9000.0, 0, 0, 0, 0, 0], 'Core',
                                   manager.node.get_clock().now().to_msg()))
 
+    def ignored_on_diagnostics():
+        values = diagnostics.last() and diagnostic_values(diagnostics.last(), 'response')
+        return values and values.get('lifecycle_state') == 'inactive' and int(
+            values['wrenches_ignored_inactive']) >= 1
+    assert wait_for(ignored_on_diagnostics, 10.0)       # counted, not held
+
     # Activate again: the integration goes on from the kept state (no wrench held).
     count = loads.count()
     assert manager.do('activate')
