@@ -89,6 +89,7 @@ def main():
         model = load_component(spec)
         report = component_checks(model)
         elapsed = time.perf_counter() - t0
+        loads = model_file_loads(tmp, spec)
     print(f'Machine: {cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}')
     print(f'Component: {k.shape[0]} DOF, {k.nnz} stiffness non-zeros, {len(edge)} boundary '
           f'grids tied to the mount')
@@ -96,6 +97,35 @@ def main():
           f'(target < 10 s); checks {"ok" if report["passed"] else report["failures"]}')
     print(f'Modes 1-5 (Hz): {", ".join(f"{f:.4f}" for f in model.frequencies_hz[:5])}; '
           f'mode 50: {model.frequencies_hz[-1]:.4f} Hz; labels {", ".join(model.labels[:4])}')
+    print('Model file with this component as an fe: source, load_model (s), alternately with '
+          'an empty cache and with the entry of the previous load (discus_ros.fe.cache):')
+    for kind, times in loads.items():
+        print(f'  {kind}: best {min(times):.3f}, median {sorted(times)[len(times) // 2]:.3f} '
+              f'({len(times)} runs)')
+
+
+def model_file_loads(tmp, spec, rounds=3):
+    """Time ``load_model`` of a hub carrying the component, cold and warm, side by side."""
+    import shutil
+    import yaml
+    from discus_ros.core.model import load_model
+    path = os.path.join(tmp, 'station.yaml')
+    with open(path, 'w') as fh:
+        yaml.safe_dump({'name': 'grillage station', 'modules': [
+            {'name': 'hub', 'mass': 500.0, 'center_of_mass': [0, 0, 0],
+             'inertia': [90, 110, 130, 0, 0, 0]}], 'appendages': [
+            {'name': 'grillage', 'parent': 'hub', 'mount': {'position': [1.0, 0, 0]},
+             'fe': dict(spec, boundary=[int(b) for b in spec['boundary']])}]}, fh)
+    cache = os.path.join(tmp, 'cache')
+    os.environ['DISCUS_CACHE_DIR'] = cache
+    times = {'cold (reduced)': [], 'warm (cached)': []}
+    for _ in range(rounds):
+        shutil.rmtree(cache, ignore_errors=True)
+        for kind in times:
+            t0 = time.perf_counter()
+            load_model(path)
+            times[kind].append(time.perf_counter() - t0)
+    return times
 
 
 if __name__ == '__main__':

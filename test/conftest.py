@@ -22,6 +22,8 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)
 os.environ['ROS_LOG_DIR'] = tempfile.mkdtemp(prefix='discus-ros-log-')
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+# The FE component cache of the run (never the user's; subprocesses inherit it).
+os.environ['DISCUS_CACHE_DIR'] = tempfile.mkdtemp(prefix='discus-cache-')
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXAMPLE_MODEL = os.path.join(ROOT, 'config', 'example_station.yaml')

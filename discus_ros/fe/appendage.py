@@ -8,7 +8,8 @@ returns its :class:`~discus_ros.fe.reduction.CantileverModel`;
 contract (docs/model-format.md): ``name, group, parent, mount, mass,
 center_of_mass, inertia`` (about the mount), ``modes`` (``frequencies_hz,
 modal_masses, participation, labels``) and ``nodes``; :func:`expand_fe` is
-what the model parser calls for an appendage with an ``fe:`` field.
+what the model parser calls for an appendage with an ``fe:`` field (its result kept by
+:mod:`discus_ros.fe.cache`, so that a model file loads fast again).
 
 The ``fe:`` mapping (paths relative to the model file):
 
@@ -24,6 +25,7 @@ import os
 
 import numpy as np
 
+from . import cache as fe_cache
 from .checks import component_checks
 from ..core import schema
 from ..core.errors import DiscusError, ModelError
@@ -34,6 +36,8 @@ FE_KEYS = {'format', 'file', 'mass', 'stiffness', 'grids', 'boundary', 'boundary
            'max_frequency_hz', 'nodes', 'damping_ratio'}
 #: Appendage fields that an ``fe:`` source computes (they may not be given beside it).
 COMPUTED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes', 'beam')
+#: The fields of an ``fe:`` appendage that are computed, as kept by :mod:`discus_ros.fe.cache`.
+CACHED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes')
 _REQUIRED = {'matrices': ('mass', 'stiffness', 'grids', 'boundary'),
              'op4': ('file', 'boundary_grids')}
 
@@ -178,21 +182,23 @@ def expand_fe(data, where):
     damping = spec.get('damping_ratio')
     if damping is not None:
         damping = schema.number(damping, where, 'fe.damping_ratio', nonnegative=True)
-    try:
-        model = load_component(spec, base, where)
-    except ModelError as exc:
-        if exc.source == where.source and exc.component == where.component:
-            raise
-        raise where.error('fe', str(exc)) from None
-    report = component_checks(model)
-    if not report['passed']:
-        raise where.error('fe', 'component check failed: ' + '; '.join(report['failures']))
-    mount = data.get('mount') or {}
-    entry = appendage_entry(model, data.get('name'), data.get('parent'),
-                            damping_ratio=damping)
+    key = fe_cache.component_key(spec, base, damping)
+    fields = fe_cache.lookup(key)
+    if fields is None:
+        try:
+            model = load_component(spec, base, where)
+        except ModelError as exc:
+            if exc.source == where.source and exc.component == where.component:
+                raise
+            raise where.error('fe', str(exc)) from None
+        report = component_checks(model)
+        if not report['passed']:
+            raise where.error('fe', 'component check failed: ' + '; '.join(report['failures']))
+        entry = appendage_entry(model, data.get('name'), data.get('parent'),
+                                damping_ratio=damping)
+        fields = {k: entry[k] for k in CACHED_KEYS if k in entry}
+        fe_cache.store(key, fields)
     out = {k: v for k, v in data.items() if k != 'fe'}
-    for key in ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes'):
-        if key in entry:
-            out[key] = entry[key]
-    out.setdefault('mount', mount)
+    out.update(fields)
+    out.setdefault('mount', data.get('mount') or {})
     return out
