@@ -555,6 +555,46 @@ def test_launch_file_and_parameter_file_agree_with_nodes(ros):
             node.destroy_node()
 
 
+def test_launch_description_with_stub_launch_packages(monkeypatch):
+    """Run generate_launch_description against stand-ins of launch and launch_ros."""
+    import importlib.util
+    import os
+    import sys
+    import types
+    from conftest import ROOT
+
+    class Recorded:
+        def __init__(self, *args, **kwargs):
+            self.args, self.kwargs = args, kwargs
+
+    stubs = {'launch': {'LaunchDescription': Recorded},
+             'launch.actions': {'DeclareLaunchArgument': Recorded},
+             'launch.substitutions': {'LaunchConfiguration': Recorded},
+             'launch_ros': {}, 'launch_ros.actions': {'Node': Recorded},
+             'launch_ros.parameter_descriptions': {'ParameterValue': Recorded}}
+    for name, attrs in stubs.items():
+        module = types.ModuleType(name)
+        module.__dict__.update(attrs)
+        monkeypatch.setitem(sys.modules, name, module)
+    spec = importlib.util.spec_from_file_location(
+        'discus_launch', os.path.join(ROOT, 'launch', 'discus.launch.py'))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    (actions,) = module.generate_launch_description().args
+    declared = {a.args[0]: a.kwargs['default_value'] for a in actions[:3]}
+    assert declared['autostart'] == 'true' and declared['namespace'] == ''
+    assert os.path.isfile(declared['params_file'])
+    nodes = actions[3:]
+    assert [(n.kwargs['executable'], n.kwargs['name']) for n in nodes] == list(module.NODES)
+    for node in nodes:
+        params_file, overrides = node.kwargs['parameters']
+        assert params_file.args == ('params_file',)
+        value = overrides['autostart']
+        assert value.args[0].args == ('autostart',) and value.kwargs == {'value_type': bool}
+        assert node.kwargs['package'] == 'discus_ros'
+        assert node.kwargs['namespace'].args == ('namespace',)
+
+
 def test_discus_run_arguments():
     import subprocess
     from conftest import discus_command
