@@ -87,6 +87,10 @@ def publish_plan(node, publisher, plan, stop, end_offset=0, clock_ns=None):
     return count
 
 
+#: Seconds the replay waits at its end for its subscribers to acknowledge every message.
+ACK_TIMEOUT_S = 5.0
+
+
 def run(args):
     """Run ``discus replay``."""
     import signal
@@ -100,6 +104,7 @@ def run(args):
     plan = recording.replay_plan(messages, start_ns, end_ns, args.rate,
                                  int(round(args.hold * 1e9)))
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
     from geometry_msgs.msg import WrenchStamped
@@ -124,6 +129,11 @@ def run(args):
         t0 = time.monotonic()
         count = publish_plan(node, pub, plan, stop,
                              int(round((end_ns - start_ns) / args.rate)))
+        # Reliable delivery finishes after publish() returns: exiting at once lost the last
+        # messages on a loaded machine. Wait (bounded) until every subscriber acknowledged.
+        if not stop.is_set() and not pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+            print(f'discus replay: not every subscriber acknowledged every message within '
+                  f'{ACK_TIMEOUT_S:g} s', file=sys.stderr)
         frames = len({frame for _, frame, _ in messages})
         print(f'{args.bag}: {len(messages)} wrench messages at {frames} frames, {count} '
               f'published on {pub.topic_name} over {time.monotonic() - t0:.3f} s'
