@@ -153,14 +153,16 @@ class ManagedNode(LifecycleNode):
         """
         Return a lifecycle publisher owned until ``cleanup``, enabled now if the node is active.
 
-        ``overrides``: the topic takes the standard QoS override parameters.
+        ``overrides``: the topic takes the standard QoS override parameters. It is
+        destroyed at ``cleanup`` (or after a failed ``configure``) unless
+        :meth:`destroy_managed_publisher` destroyed it before.
         """
         pub = self._with_overrides(topic, overrides, lambda options: (
             self.create_lifecycle_publisher(msg_type, topic, fresh_qos(qos),
                                             qos_overriding_options=options)))
         if self.active:
             pub.on_activate(None)
-        return pub
+        return self.own(pub, self.destroy_lifecycle_publisher)
 
     def create_managed_subscription(self, msg_type, topic, callback, qos, overrides=False,
                                     **kwargs):
@@ -186,7 +188,8 @@ class ManagedNode(LifecycleNode):
                               f'{error_line(exc)}') from None
 
     def destroy_managed_publisher(self, pub):
-        """Destroy a publisher of :meth:`create_managed_publisher`."""
+        """Destroy a publisher of :meth:`create_managed_publisher` now."""
+        self._owned = [(e, d) for e, d in self._owned if e is not pub]
         self.destroy_lifecycle_publisher(pub)
 
     def _destroy_owned(self):

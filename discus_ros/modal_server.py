@@ -259,8 +259,6 @@ class ModalServer(ManagedNode):
             for msg_type, topic in ((Float64MultiArray, 'mode_frequencies'),
                                     (Float64MultiArray, 'mode_shapes'),
                                     (MarkerArray, 'station_markers')))
-        for pub in (self._freq_pub, self._shape_pub, self._station_pub):
-            self.own(pub, self.destroy_managed_publisher)
         self._animation = self.own(ModeAnimation(
             self, lambda: (self._snapshot.scene, self._snapshot.result.shapes)),
             ModeAnimation.close)

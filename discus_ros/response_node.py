@@ -154,7 +154,7 @@ class ResponseNode(ManagedNode):
         self._warnings = KeyedWarnings(self, period_s=1.0)   # per (reason, frame)
         self._last_tick_ns, self._step_errors, self._is_active = None, 0, False
         self._ignored_inactive = 0          # wrenches received while not active
-        self._run = self._station_name = self._scene = None
+        self._run = self._station_name = self._scene = self._outputs = self._markers = None
         self._swapped, self._change_failures, self._change_error = [], 0, ''
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._ticker = Ticker(self, self._tick, self._next_output_ns, self._in_slack)
@@ -257,18 +257,17 @@ class ResponseNode(ManagedNode):
         """Stop integrating and drawing; the response's state is kept."""
         self._is_active = False
         self._ticker.stop()
-        if self._run is not None:
+        if self._markers is not None:
             self._markers.configure(0.0, False)
 
     def _release(self):
-        """Drop the model and the outputs (cleanup)."""
-        if self._run is None:
-            return
-        self._outputs.close()
-        self._markers.close()
+        """Drop the model and the outputs (cleanup, or a configure that failed half-way)."""
         with self._lock:
             self._run = self._scene = self._station_name = None
             self._swapped = []
+        markers, self._markers, self._outputs = self._markers, None, None
+        if markers is not None:
+            markers.close()     # a plain publisher (the outputs' are owned, destroyed after)
 
     # ------------------------------------------------------------------ setup
 
@@ -317,7 +316,7 @@ class ResponseNode(ManagedNode):
             self._markers.configure(self._params['marker_rate_hz'], timer=self._sim_time)
 
     def _in_slack(self, deadline_ns):
-        markers = getattr(self, '_markers', None)
+        markers = self._markers
         if markers is not None and self._is_active:
             markers.in_slack(deadline_ns)
 

@@ -72,14 +72,6 @@ class ResponseOutputs:
         for child in set(self._load_pubs) - wanted:
             self._destroy(self._load_pubs.pop(child))
 
-    def close(self):
-        """Destroy every publisher (the outputs are not used afterwards)."""
-        self._children = set()
-        self.release()
-        for pub in (self._pose_pub, self._state_pub):
-            self._destroy(pub)
-        self._load_msgs = []
-
     @property
     def children(self):
         """Return the children whose load topics exist (sorted)."""

@@ -17,10 +17,11 @@ def reliability(node, topic, publishers=True):
     return sorted(i.qos_profile.reliability.name for i in infos)
 
 
-def response(ros, **overrides):
+def response(ros, autostart=True, **overrides):
     from rclpy.parameter import Parameter
     from discus_ros.response_node import ResponseNode
-    params = [Parameter('model_file', value=EXAMPLE_MODEL)]
+    params = [Parameter('model_file', value=EXAMPLE_MODEL),
+              Parameter('autostart', value=autostart)]
     params += [Parameter(f'qos_overrides.{k}', value=v) for k, v in overrides.items()]
     return ros.add(ResponseNode(context=ros.context, parameter_overrides=params))
 
@@ -62,9 +63,16 @@ def test_overrides_change_the_qos_in_use(ros):
     ('/modal_state.publisher.depth', 'ten', 'depth'),
 ])
 def test_bad_override_fails_configure_with_one_line(ros, name, value, words):
+    from rclpy.lifecycle import TransitionCallbackReturn
     from discus_ros.core.errors import DiscusError
     with pytest.raises(DiscusError) as info:
         response(ros, **{name: value})
     text = str(info.value)
     assert f'qos_overrides.{name.split(".")[0]}' in text and words in text
     assert '\n' not in text
+    # Under a manager: the transition fails, and nothing configure had made is left.
+    node = response(ros, autostart=False, **{name: value})
+    assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+    assert node.configure_error == text and node.lifecycle_state == 'unconfigured'
+    for topic in ('/module_poses', '/modal_state', '/interface_loads/Lab'):
+        assert wait_for(lambda: node.count_publishers(topic) == 0), topic
