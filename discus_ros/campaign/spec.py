@@ -25,9 +25,9 @@ validators of :mod:`discus_ros.core.schema`; docs/campaigns.md has the full desc
           - {time: 10.0, dock: Rescue_CSM, velocity: ['-${speed}', '${lateral}', 0, 0, 0, 0]}
     record: {frequencies: 10, interface_loads: true, pose_deflections: [OWS_SA_1/tip]}
 
-A parameter is any name :func:`~discus_ros.core.calibrate.resolve_parameters` accepts; its
+A parameter is any name :func:`~discus_ros.core.model_parameters.resolve_parameters` accepts; its
 sampled value is the scale factor applied by
-:func:`~discus_ros.core.calibrate.apply_parameters` (1: the model as given). A case's
+:func:`~discus_ros.core.model_parameters.apply_parameters` (1: the model as given). A case's
 ``grid`` expands it into one case per point of the product of its lists (in the order of the
 keys), named ``name/key=value/...``; ``${key}`` in any string of the case's events (inline or
 read from its scenario file) is replaced by the point's value: a string that is exactly
@@ -256,7 +256,7 @@ def load_campaign(path):
 
 def campaign_from_dict(data, source='<dict>'):
     """Build a :class:`Campaign` from parsed data (see :func:`load_campaign`)."""
-    from ..core.calibrate import resolve_parameters
+    from ..core.model_parameters import resolve_parameters
     from ..core.memory import check_memory
     from ..core.model import load_model
 
