@@ -36,6 +36,8 @@ set at start, e.g. in the parameter file); their defaults are documented in
 docs/ros.md. A bad override fails ``configure`` with its one-line reason.
 """
 
+import threading
+
 from discus_ros.core.errors import DiscusError
 from discus_ros.node_common import error_line, flag, Param, summarise
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
@@ -103,7 +105,9 @@ class ManagedNode(LifecycleNode):
         super().__init__(name, **kwargs)
         self._params = table.declare(self)
         self._owned = []
+        self._deferred = threading.local()
         self.configure_error = ''
+        self.add_post_set_parameters_callback(self._after_parameters_set)
 
     # ------------------------------------------------------------------ state
 
@@ -141,6 +145,31 @@ class ManagedNode(LifecycleNode):
             # The constructor raises: nobody else could destroy this node (or see it leave).
             self.destroy_node()
             raise DiscusError(failure)
+
+    # ------------------------------------------------------------------ parameters
+
+    def after_parameters_set(self, action):
+        """
+        Run ``action()`` once the parameters being set are stored (from a set-parameters callback).
+
+        A set-parameters callback runs before rclpy stores the new values. Work it
+        starts that can call back into the parameters (a model load whose failure
+        restores them) must start after, or the restore can land before the values
+        it restores from and be overwritten by them.
+        """
+        pending = getattr(self._deferred, 'actions', None)
+        if pending is None:
+            pending = self._deferred.actions = []
+        pending.append(action)
+
+    def _after_parameters_set(self, params):
+        actions = getattr(self._deferred, 'actions', None) or []
+        self._deferred.actions = []
+        for action in actions:
+            try:
+                action()
+            except Exception as exc:  # noqa: B902 - the parameters are set; say what failed
+                self.get_logger().error(f'after setting parameters: {error_line(exc)}')
 
     # ------------------------------------------------------------------ entities
 

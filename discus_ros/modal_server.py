@@ -340,6 +340,12 @@ class ModalServer(ManagedNode):
         return self._loader.request(key, functools.partial(checked_snapshot, key, mode,
                                                            self._cache, force), force)
 
+    def _load(self, params):
+        """Load the model of ``params`` in the background (once they are stored)."""
+        if self._loader is not None and self._request(params):
+            self.get_logger().info(f'loading {params["model_file"]} (the model in service '
+                                   'stays until then)')
+
     # ------------------------------------------------------------------ following the station
 
     def _follow(self, change, what):
@@ -408,8 +414,8 @@ class ModalServer(ManagedNode):
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         old, self._params = self._params, new
-        if changed and self._request(new):
-            self.get_logger().info(f'loading {key[0]} (the model in service stays until then)')
+        if changed:
+            self.after_parameters_set(lambda: self._load(new))
         if self.active and any(new[n] != old[n] for n in ANIMATION_PARAMETERS):
             self._animation.configure(*(new[n] for n in ANIMATION_PARAMETERS))
         return SetParametersResult(successful=True)

@@ -155,6 +155,7 @@ class ResponseNode(ManagedNode):
         self._last_tick_ns, self._step_errors, self._is_active = None, 0, False
         self._ignored_inactive = 0          # wrenches received while not active
         self._run = self._station_name = self._scene = self._outputs = self._markers = None
+        self._loader = self._changes = None
         self._swapped, self._change_failures, self._change_error = [], 0, ''
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._ticker = Ticker(self, self._tick, self._next_output_ns, self._in_slack)
@@ -266,6 +267,7 @@ class ResponseNode(ManagedNode):
             self._run = self._scene = self._station_name = None
             self._swapped = []
         markers, self._markers, self._outputs = self._markers, None, None
+        self._loader = self._changes = None     # closed with the owned entities
         if markers is not None:
             markers.close()     # a plain publisher (the outputs' are owned, destroyed after)
 
@@ -520,9 +522,8 @@ class ResponseNode(ManagedNode):
         if new['articulation_step'] != old['articulation_step']:
             with self._lock:
                 self._run.live.step = new['articulation_step']
-        if changed and self._loader.request(key, functools.partial(
-                build_model, *key, new['articulation_step'])):
-            self.get_logger().info(f'loading {key[0]} (the model in service stays until then)')
+        if changed:
+            self.after_parameters_set(functools.partial(self._load, key, new['articulation_step']))
         if not self._is_active:
             with self._lock:
                 self._run.retime(*self._periods_ns())
@@ -531,6 +532,12 @@ class ResponseNode(ManagedNode):
             self._start_integration()
         self._configure_markers(switch or new['marker_rate_hz'] != old['marker_rate_hz'])
         return SetParametersResult(successful=True)
+
+    def _load(self, key, articulation_step):
+        """Load the model of ``key`` in the background (once its parameters are stored)."""
+        if self._loader is not None and self._loader.request(key, functools.partial(
+                build_model, *key, articulation_step)):
+            self.get_logger().info(f'loading {key[0]} (the model in service stays until then)')
 
     @guarded(lambda self, exc: None)
     def on_diagnostics(self):

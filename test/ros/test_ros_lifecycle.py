@@ -236,3 +236,33 @@ def test_autostart_false_subprocess_waits_for_its_manager(ros, processes):
     assert manager.do('configure') and manager.do('activate'), processes.output(proc)
     assert wait_for(lambda: loads.count() >= 2, 20.0), processes.output(proc)
     assert stop_process(proc) == 0, processes.output(proc)
+
+
+def test_failed_load_restores_parameters_even_when_it_fails_at_once(ros, tmp_path, monkeypatch):
+    """
+    A load that fails before set_parameters has stored its values still restores them.
+
+    The failure is delivered on the executor thread and restores the parameters of the
+    model in service; it used to be able to run before rclpy stored the values it
+    restores from (the load started inside the set-parameters callback), which then
+    overwrote the restore (seen as an intermittent test failure).
+    """
+    from rclpy.parameter import Parameter
+    from discus_ros import modal_server, response_node
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('format_version: 1\nname: Bad\nmodules: []\n')
+
+    def fail(*args, **kwargs):
+        raise ValueError('refused at once')
+    nodes = [ros.add(make(context=ros.context, parameter_overrides=[
+        Parameter('model_file', value=EXAMPLE_MODEL)]))
+        for make in (response_node.ResponseNode, modal_server.ModalServer)]
+    monkeypatch.setattr(response_node, 'build_model', fail)         # the loads, not the start
+    monkeypatch.setattr(modal_server, 'checked_snapshot', fail)
+    for node in nodes:
+        for attempt in range(1, 11):
+            assert node.set_parameters([Parameter('model_file', value=str(bad))])[0].successful
+            assert wait_for(lambda: node.loader.failures == attempt, 10.0)
+            assert wait_for(lambda: node.get_parameter('model_file').value == EXAMPLE_MODEL,
+                            10.0), (type(node).__name__, attempt)
+            assert node.loader.in_service[0] == EXAMPLE_MODEL
