@@ -19,8 +19,9 @@ namespace:
   one message per sample (its size changes with the configuration's modes);
 * ``/wrench``: geometry_msgs/msg/WrenchStamped, ``frame_id`` the frame the wrench acts at,
   the wrenches applied (:func:`applied_wrenches`): one message per frame each time its value
-  changes -- at its start, at each sample of a history, and a zero wrench when it stops
-  (``until``, the end of a history, an undocking, or a later wrench at the frame).
+  changes -- at its start, at each sample of a held history and at every step of a linear
+  one, and a zero wrench when it stops (``until``, the end of a history, an undocking, or a
+  later wrench at the frame).
 
 Every message is stamped with the simulated time of its sample (``header.stamp``) and logged
 at the same time (log time = stamp, ns from 0), in time order. The offered QoS recorded for
@@ -102,7 +103,7 @@ def prepare_directory(path, overwrite=False):
     shutil.rmtree(path)
 
 
-def applied_wrenches(scenario, duration, station=None):
+def applied_wrenches(scenario, duration, station=None, dt=None):
     """
     Return the wrench messages of a scenario: (time (s), frame, value (6,)), in time order.
 
@@ -111,8 +112,12 @@ def applied_wrenches(scenario, duration, station=None):
     first sample when that is after the event time); a zero wrench when it stops (its
     ``until``, the end of its history, a later wrench event at the frame replacing it, or
     the undocking of the vehicle it acts on). Equal consecutive values at a frame give one
-    entry. A linear history acts between its samples as interpolated: replayed message by
-    message (each held to the next) it is the ``held`` approximation.
+    entry. A linear history acts between its samples as interpolated: with ``dt`` (the
+    run's step) it is written as a GNC publisher at that rate would publish it, one
+    message per step at the grid times ``k dt`` (and at its samples), each with the value
+    at the middle of its interval (what the offline run applies over a step: the impulse
+    of each interval exact); without ``dt`` at its samples only, which replayed message
+    by message (each held to the next) is the ``held`` approximation.
 
     Parameters
     ----------
@@ -122,6 +127,8 @@ def applied_wrenches(scenario, duration, station=None):
         Run length (s).
     station : Station, optional
         The model as read: its vehicles and their load points, for the undockings.
+    dt : float, optional
+        The run's step (s): linear histories are written at every step (see above).
 
     Returns
     -------
@@ -149,7 +156,7 @@ def applied_wrenches(scenario, duration, station=None):
             stopped = min((t for t, v in undocks if t >= e.time and frame in owned.get(v, ())),
                           default=math.inf)
             end = min(end, replaced, stopped)
-            out += _wrench_entries(e, end, duration)
+            out += _wrench_entries(e, end, duration, dt)
             if end <= duration and end != replaced:
                 out.append((end, frame, np.zeros(6)))
     out.sort(key=lambda entry: entry[0])
@@ -170,7 +177,7 @@ def _natural_end(event):
     return end
 
 
-def _wrench_entries(event, end, duration):
+def _wrench_entries(event, end, duration, dt=None):
     """Return the (time, frame, value) of a wrench event acting from its time to ``end``."""
     if event.history is None:
         return [(event.time, event.target, np.asarray(event.value, dtype=float))]
@@ -178,12 +185,26 @@ def _wrench_entries(event, end, duration):
     out = []
     if times[0] > 0.0:
         out.append((event.time, event.target, np.zeros(6)))
+    if dt and getattr(event, 'interpolation', 'linear') == 'linear':
+        return out + _stepped_history(event, min(end, duration), dt)
     for s, value in zip(times, values):
         t = event.time + float(s)
         if t >= end or t > duration:
             break
         out.append((t, event.target, np.asarray(value, dtype=float)))
     return out
+
+
+def _stepped_history(event, end, dt):
+    """Return a linear history as messages at the grid times and its samples, mid-values."""
+    from discus_ros.core.scenario import history_value
+    times = event.history[0]
+    first, last = event.time + float(times[0]), min(end, event.time + float(times[-1]))
+    grid = np.arange(math.ceil(first / dt - 1e-9), math.floor(last / dt + 1e-9) + 1) * dt
+    points = np.unique(np.concatenate([grid, event.time + times, [first, last]]))
+    points = points[(points >= first - 1e-12) & (points <= last + 1e-12)]
+    return [(float(t0), event.target, history_value(event, 0.5 * (t0 + t1)))
+            for t0, t1 in zip(points[:-1], points[1:]) if t1 - t0 > 1e-12]
 
 
 class BagWriter:

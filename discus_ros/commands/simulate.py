@@ -190,8 +190,8 @@ def _run(args):
     csv_file = open(args.csv, 'w') if args.csv else None
     try:
         if args.bag:
-            bag = recording.BagWriter(args.bag, recording.applied_wrenches(scenario, duration,
-                                                                           station))
+            bag = recording.BagWriter(args.bag, recording.applied_wrenches(
+                scenario, duration, station, dt=dt))
         writer = None
         if csv_file:
             from discus_ros.core.scenario import vehicles_in_order

@@ -443,7 +443,7 @@ class _Runner:
         values = []
         for frame, e in self.wrenches.items():
             at = mid if e.interpolation == 'linear' else t0
-            value = e.value if e.history is None else _sample(e, at)
+            value = e.value if e.history is None else history_value(e, at)
             if value is not None:
                 values.append(self.model.wrench(frame, value))
         return self.model.input_vector(values)
@@ -494,7 +494,7 @@ class _StationNames:
                       + [f'{a.name}/{nd.name}' for a in st.appendages for nd in a.nodes])
 
 
-def _sample(event, t):
+def history_value(event, t):
     """Return a history's value at scenario time ``t`` (None after its last sample)."""
     times, values = event.history
     s = t - event.time

@@ -304,3 +304,25 @@ def test_recording_imports_neither_ros_nor_rosbags_until_used():
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60, env=dict(os.environ))
     assert proc.returncode == 0 and proc.stdout.strip() == '[]', proc.stderr
+
+
+def test_linear_history_is_written_at_every_step_with_exact_impulses():
+    """A ramp recorded as a publisher at the run's rate: mid-step values, the impulse exact."""
+    ramp = (np.array([0.0, 1.0]), np.array([[0.0] * 6, [10.0, 0, 0, 0, 0, -4.0]]))
+    events = [types.SimpleNamespace(index=0, time=0.25, action='wrench', target='A', value=None,
+                                    history=ramp, until=None, interpolation='linear')]
+    got = applied_wrenches(types.SimpleNamespace(events=events), 2.0, dt=0.1)
+    times = [t for t, _, _ in got]
+    # Grid times inside [0.25, 1.25] and the history's ends; a zero when it stops.
+    np.testing.assert_allclose(times, [0.25] + [0.3 + 0.1 * k for k in range(10)] + [1.25])
+    for (t0, _, value), (t1, _, _) in zip(got[:-1], got[1:]):
+        mid = 0.5 * (t0 + t1) - 0.25                 # the ramp's time at the interval middle
+        np.testing.assert_allclose(value, [10.0 * mid, 0, 0, 0, 0, -4.0 * mid], atol=1e-12)
+    assert got[-1][2].tolist() == [0.0] * 6
+    # Held piecewise, the messages carry the ramp's impulse exactly (10 N x 1 s / 2).
+    impulse = sum((t1 - t0) * v for (t0, _, v), (t1, _, _) in zip(got[:-1], got[1:]))
+    np.testing.assert_allclose(impulse, [5.0, 0, 0, 0, 0, -2.0], rtol=1e-12)
+    # Without the step: the samples only, and replayed message by message (the held
+    # approximation) this ramp of two samples would be no force at all.
+    coarse = applied_wrenches(types.SimpleNamespace(events=events), 2.0)
+    assert [(t, v.tolist()) for t, _, v in coarse] == [(0.25, [0.0] * 6)]
