@@ -589,3 +589,15 @@ def test_transfer_keeps_wrenches_and_stops_those_of_frames_gone():
     assert stopped == ['Rescue_CSM'] and new.grid_ns == 5000 and new.ticks == 5
     assert new.active() == {'OWS': (0.0, 2.0, 0.0, 0.0, 0.0, 0.0)}
     assert new.active(5000 + 10 ** 6 + 1) == {}         # the timeout counts from its stamp
+
+
+def test_split_modules_are_re_exported_from_realtime():
+    from discus_ros.core import admission, grid, live, realtime
+    for name in realtime.__all__:
+        assert getattr(realtime, name) is not None
+    assert realtime.GridIntegrator is grid.GridIntegrator
+    assert realtime.WrenchAdmission is admission.WrenchAdmission
+    assert realtime.LiveConfiguration is live.LiveConfiguration
+    for module in (admission, grid, live, realtime):
+        with open(module.__file__) as f:
+            assert len(f.readlines()) < 600, module.__name__
