@@ -16,6 +16,14 @@ Array layouts (std_msgs/Float64MultiArray, row-major, ``data_offset`` 0):
 * ``modal_state``: one dimension ``state`` of size 2 n0 + 2 k with
   ``[q (n0), q_dot (n0), eta (k), eta_dot (k)]``: rigid-body modal
   coordinates and rates, then elastic modal coordinates and rates (SI).
+* ``interface_loads_array`` (:func:`load_array_message`): every interface
+  load of one output in one message. ``data_offset`` 2: ``data[0]`` and
+  ``data[1]`` are the output's stamp (``sec`` and ``nanosec``, exact as
+  float64; the padding a layout reader skips), then two dimensions: ``child``
+  (size C, stride 6 C; label ``child:<name>,<name>,...``, the children in
+  ``ResponseModel.interface_names`` order) and ``wrench`` (size 6, stride 6;
+  label ``wrench:fx,fy,fz,tx,ty,tz``): ``data[2 + 6 i + j]`` is component j
+  of child i's load, the values of ``interface_loads/<child>``.
 
 Wrenches are ``[Fx, Fy, Fz, Mx, My, Mz]`` (N, N m) in the frame named by
 ``header.frame_id``; quaternions are ``[x, y, z, w]``.
@@ -270,6 +278,72 @@ def fill_wrench_message(msg, wrench, stamp):
     t = msg.wrench.torque
     f.x, f.y, f.z, t.x, t.y, t.z = wrench
     return msg
+
+
+#: Label of the second dimension of ``interface_loads_array`` (:func:`load_array_message`).
+WRENCH_LABEL = 'wrench:fx,fy,fz,tx,ty,tz'
+
+
+def load_array_message(children, stamp):
+    """
+    Return the ``interface_loads_array`` message of ``children`` (loads zero).
+
+    Parameters
+    ----------
+    children : sequence of str
+        The interface children, in ``ResponseModel.interface_names`` order.
+    stamp : builtin_interfaces.msg.Time
+        The stamp (``data[0]``, ``data[1]``).
+
+    Returns
+    -------
+    std_msgs.msg.Float64MultiArray
+        The layout of the module docstring; refill with :func:`fill_load_array_message`.
+
+    """
+    count = len(children)
+    msg = Float64MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label='child:' + ','.join(children), size=count, stride=6 * count),
+        MultiArrayDimension(label=WRENCH_LABEL, size=6, stride=6)]
+    msg.layout.data_offset = 2
+    return fill_load_array_message(msg, np.zeros((count, 6)), stamp)
+
+
+def fill_load_array_message(msg, loads, stamp):
+    """
+    Set the stamp and the loads of an ``interface_loads_array`` message in place; return it.
+
+    ``loads`` is an array (C, 6) in the children's order of the layout
+    (``ResponseSimulator.interface_load_array()``).
+    """
+    values = [float(stamp.sec), float(stamp.nanosec)]
+    values += np.asarray(loads, dtype=np.float64).ravel().tolist()
+    msg.data = values
+    return msg
+
+
+def load_array_from_message(msg):
+    """
+    Return (children, loads (C, 6), stamp ns) of an ``interface_loads_array`` message.
+
+    Raises
+    ------
+    ValueError
+        A layout that is not the one of :func:`load_array_message`.
+
+    """
+    dims = msg.layout.dim
+    if (len(dims) != 2 or not dims[0].label.startswith('child:') or dims[1].label != WRENCH_LABEL
+            or msg.layout.data_offset != 2):
+        raise ValueError('not an interface_loads_array layout')
+    label = dims[0].label[len('child:'):]
+    children = label.split(',') if label else []
+    if len(children) != dims[0].size or len(msg.data) != 2 + 6 * len(children):
+        raise ValueError('interface_loads_array: sizes do not match the layout')
+    data = np.asarray(msg.data, dtype=np.float64)
+    stamp = int(data[0]) * 1000000000 + int(data[1])
+    return children, data[2:].reshape(-1, 6), stamp
 
 
 def pose_message(position, quaternion):

@@ -39,3 +39,35 @@ def test_stamps_in_nanoseconds_are_exact():
         stamp = ros_convert.nanoseconds_stamp(ns)
         assert 0 <= stamp.nanosec < 1000000000
         assert ros_convert.stamp_nanoseconds(stamp) == ns
+
+
+def test_load_array_layout_values_and_stamp_round_trip():
+    children = ['Lab', 'WingA', 'Node/2']
+    stamp = ros_convert.nanoseconds_stamp(1797169460468932802)
+    msg = ros_convert.load_array_message(children, stamp)
+    dims = msg.layout.dim
+    assert [d.label for d in dims] == ['child:Lab,WingA,Node/2', 'wrench:fx,fy,fz,tx,ty,tz']
+    assert [(d.size, d.stride) for d in dims] == [(3, 18), (6, 6)]
+    assert msg.layout.data_offset == 2 and len(msg.data) == 20
+    loads = np.arange(18.0).reshape(3, 6) * np.array([1.0, -1.0, 1e-300, 1e12, 0.5, 3.0])
+    same = ros_convert.fill_load_array_message(msg, loads, stamp)
+    assert same is msg
+    names, got, ns = ros_convert.load_array_from_message(msg)
+    assert names == children and ns == 1797169460468932802
+    np.testing.assert_array_equal(got, loads)
+    # A layout reader that honours data_offset sees the (3, 6) array of loads.
+    np.testing.assert_array_equal(ros_convert.multiarray_to_array(msg)[0], loads[0])
+    np.testing.assert_array_equal(np.asarray(msg.data[2:]).reshape(3, 6), loads)
+
+
+def test_load_array_from_message_refuses_another_layout():
+    import pytest
+    with pytest.raises(ValueError, match='layout'):
+        ros_convert.load_array_from_message(ros_convert.state_message(np.zeros(8)))
+    msg = ros_convert.load_array_message(['A', 'B'], ros_convert.nanoseconds_stamp(0))
+    msg.data = [0.0] * 8
+    with pytest.raises(ValueError, match='sizes'):
+        ros_convert.load_array_from_message(msg)
+    empty = ros_convert.load_array_message([], ros_convert.nanoseconds_stamp(7))
+    names, loads, ns = ros_convert.load_array_from_message(empty)
+    assert names == [] and loads.shape == (0, 6) and ns == 7
