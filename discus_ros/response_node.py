@@ -34,7 +34,7 @@ from discus_ros.node_common import (at_start, BackgroundLoader, choice, default_
                                     nanoseconds, Param, ParameterTable, rate_hz, real, refused,
                                     run_node, summarise, text, Ticker)
 from discus_ros.node_watch import GraphWatch
-from discus_ros.response_outputs import ResponseOutputs
+from discus_ros.response_outputs import OUTPUT_PARAMETERS, ResponseOutputs
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -94,6 +94,7 @@ PARAMETERS = ParameterTable([
     Param('max_change_lead_s', 60.0,
           'A docking stamped further than this (s) ahead of the node clock is refused',
           duration_s()),
+    *OUTPUT_PARAMETERS,
 ], constraints=[lambda v: ('publish_rate_hz', 'publish_rate_hz must not exceed rate_hz')
                 if v['publish_rate_hz'] > v['rate_hz'] else None])
 #: Parameters that define the response model (a change loads it on a worker thread).
@@ -155,6 +156,7 @@ class ResponseNode(Node):
         self._last_tick_ns, self._step_errors = None, 0
         self._run = RealtimeResponse(*self._periods_ns(), *self._limits(self._params))
         self._outputs = ResponseOutputs(self)
+        self._outputs.configure(self._params)
         self._swapped, self._change_failures, self._change_error = [], 0, ''
         self._install(at_start(build_model, *model_key(self._params),
                                self._params['articulation_step']))
@@ -458,6 +460,7 @@ class ResponseNode(Node):
         with self._lock:
             self._params = new
             self._run.set_limits(*self._limits(new))
+            self._outputs.configure(new)
             if switch:
                 # A new timeline: a new grid, without the held wrenches.
                 self._sim_time = sim_time
