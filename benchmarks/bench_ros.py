@@ -68,9 +68,13 @@ finally:
 
 
 SLEEP_LOOP = r"""
-import sys, time
+import signal, sys, time
 period = int(1e9 / float(sys.argv[1]))
 end = time.monotonic_ns() + int(float(sys.argv[2]) * 1e9)
+def finish(signum, frame):
+    global end
+    end = 0
+signal.signal(signal.SIGTERM, finish)
 ticks = missed = worst = 0
 next_ns = time.monotonic_ns()
 while True:
@@ -194,8 +198,15 @@ def start_sleep_floor(rate_hz, seconds):
                             stdout=subprocess.PIPE, text=True)
 
 
-def sleep_floor_result(proc, seconds):
-    """Return (wake-ups, periods without one, worst lateness ms) of a started sleep loop."""
+def sleep_floor_result(proc, seconds=None):
+    """
+    Return (wake-ups, periods without one, worst lateness ms) of a started sleep loop.
+
+    ``seconds`` None: stop it now (SIGTERM) instead of waiting for its end.
+    """
+    if seconds is None:
+        proc.terminate()
+        seconds = 0.0
     out = proc.communicate(timeout=seconds + 60)[0].split()
     return int(out[0]), int(out[1]), int(out[2]) * 1e-6
 
@@ -207,13 +218,17 @@ def bench_sleep_floor(client, rate_hz, seconds):
     return sleep_floor_result(proc, seconds)
 
 
-def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0, marker_rate_hz=0.0):
+def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0, marker_rate_hz=0.0,
+                   params=()):
+    """Start a response node; ``params``: more ``name:=value`` parameters."""
+    extra = [a for p in params for a in ('-p', p)]
     return subprocess.Popen(discus('run', 'response_node', '--ros-args',
                                    '-p', f'model_file:={model}', '-p', f'rate_hz:={rate_hz}',
                                    '-p', f'publish_rate_hz:={publish_rate_hz}',
                                    '-p', f'max_modes:={max_modes}',
                                    '-p', f'marker_rate_hz:={float(marker_rate_hz)}',
-                                   '-p', 'wrench_timeout_s:=1000.0', '-r', f'__ns:={ns}'),
+                                   '-p', 'wrench_timeout_s:=1000.0', *extra,
+                                   '-r', f'__ns:={ns}'),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
@@ -223,30 +238,55 @@ def first_child(model):
     return data['modules'][1]['name'], data['modules'][0]['name']
 
 
-def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted):
-    from geometry_msgs.msg import WrenchStamped
+def load_probe(ns, child, array):
+    """Return (message type, topic, value of ``child``'s force magnitude-ish) of a load topic."""
+    if not array:
+        from geometry_msgs.msg import WrenchStamped
+
+        def value(msg):
+            f = msg.wrench.force
+            return abs(f.x) + abs(f.y) + abs(f.z)
+        return WrenchStamped, f'{ns}/interface_loads/{child}', value
+    from std_msgs.msg import Float64MultiArray
+
+    def value(msg):
+        names = msg.layout.dim[0].label.partition(':')[2].split(',')
+        i = msg.layout.data_offset + 6 * names.index(child)
+        return abs(msg.data[i]) + abs(msg.data[i + 1]) + abs(msg.data[i + 2])
+    return Float64MultiArray, f'{ns}/interface_loads_array', value
+
+
+def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, params=(),
+                  array=False):
+    """
+    Return ((p50, p99, n) ms, sleep loop alongside) of wrench -> first load reflecting it.
+
+    ``array``: watch ``interface_loads_array`` instead of ``interface_loads/<child>``.
+    """
     from std_srvs.srv import Trigger
+    from geometry_msgs.msg import WrenchStamped
     from discus_ros.ros_convert import wrench_message
     child, primary = first_child(model)
-    ns = f'/lat{int(publish_rate_hz)}'
-    proc = start_response(model, rate_hz, publish_rate_hz, ns)
+    ns = f'/lat{int(publish_rate_hz)}{"a" if array else ""}{len(params)}'
+    proc = start_response(model, rate_hz, publish_rate_hz, ns, params=params)
     state = {'last': None, 't': None, 'arrival': None}
+    kind, topic, value_of = load_probe(ns, child, array)
 
     def on_load(msg):
-        f = msg.wrench.force
-        value = abs(f.x) + abs(f.y) + abs(f.z)
+        value = value_of(msg)
         state['last'] = value
         if state['t'] is not None and state['arrival'] is None and value > 0.0:
             state['arrival'] = time.perf_counter()
 
-    sub = client.node.create_subscription(WrenchStamped, f'{ns}/interface_loads/{child}',
-                                          on_load, 10)
+    sub = client.node.create_subscription(kind, topic, on_load, 10)
     pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
     reset = client.node.create_client(Trigger, f'{ns}/reset')
+    floor = None
     try:
         client.spin_until(lambda: state['last'] is not None and pub.get_subscription_count()
                           and reset.service_is_ready(), 60.0, 'the response node')
         samples = []
+        floor = start_sleep_floor(publish_rate_hz, 3600.0)     # alongside, stopped at the end
         for _ in range(samples_wanted + 5):
             future = reset.call_async(Trigger.Request())
             client.spin_until(future.done, 10.0, 'reset')
@@ -261,8 +301,12 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted):
             client.spin_until(lambda: state['arrival'] is not None, 10.0, 'loads')
             samples.append(state['arrival'] - state['t'])
             state['t'] = None
-        return percentiles(samples[5:])
+        result = sleep_floor_result(floor)
+        floor = None
+        return percentiles(samples[5:]), result
     finally:
+        if floor is not None:
+            floor.kill()
         stop(proc)
         client.node.destroy_subscription(sub)
         client.node.destroy_publisher(pub)
@@ -310,14 +354,21 @@ class Changes:
 
 
 def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=0,
-               marker_rate_hz=0.0, changes=False):
-    """Return a dict of the node's counter increments and the outputs' ages over ``seconds``."""
+               marker_rate_hz=0.0, changes=False, params=(), array=False):
+    """
+    Return a dict of the node's counter increments and the outputs' ages over ``seconds``.
+
+    The ages are those of ``interface_loads/<child>``, or with ``array`` of
+    ``interface_loads_array``; ``params``: more node parameters (``name:=value``).
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
     from discus_ros.ros_convert import stamp_nanoseconds, wrench_message
     child, primary = first_child(model)
     ns = f'/rate{tag}'
-    proc = start_response(model, rate_hz, publish_rate_hz, ns, max_modes, marker_rate_hz)
+    proc = start_response(model, rate_hz, publish_rate_hz, ns, max_modes, marker_rate_hz,
+                          params)
+    kind, topic, _ = load_probe(ns, child, array)
     diag, outputs, ages = [], [0], []
     keys = ('ticks', 'missed_ticks', 'outputs', 'missed_outputs', 'late_outputs')
 
@@ -332,11 +383,12 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
     def on_load(msg):
         outputs[0] += 1
         now = client.node.get_clock().now().nanoseconds
-        ages.append((now - stamp_nanoseconds(msg.header.stamp)) * 1e-9)
+        stamp = (int(msg.data[0]) * 1000000000 + int(msg.data[1]) if array else
+                 stamp_nanoseconds(msg.header.stamp))
+        ages.append((now - stamp) * 1e-9)
 
     subs = [client.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10),
-            client.node.create_subscription(WrenchStamped, f'{ns}/interface_loads/{child}',
-                                            on_load, 100)]
+            client.node.create_subscription(kind, topic, on_load, 100)]
     pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
     drive = Changes(client, ns, seconds) if changes else None
     try:
@@ -394,6 +446,48 @@ def report_changes(client, skylab, seconds):
               f'{r["floor"][2]:.2f} ms')
 
 
+#: Output profiles of the 1 kHz output run (issue 16, point 5): (label, parameters, array).
+OUTPUT_PROFILES = (
+    ('defaults (10 WrenchStamped, poses, state every output)', (), False),
+    ('load_array, WrenchStamped/poses/state every 10th output',
+     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10'), True),
+    ('load_array, the rest at defaults', ('load_array:=true',), True),
+)
+
+
+def load_text():
+    """Return the load averages (1, 5, 15 min) as text."""
+    return '/'.join(f'{v:.2f}' for v in os.getloadavg())
+
+
+def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES):
+    """Run and print issue 16 point 5: 1 kHz output on Skylab, per output profile."""
+    ticks, missed, worst = bench_sleep_floor(client, 1000.0, seconds)
+    print(f'floor: bare Python sleep loop at 1 kHz alone: {ticks} wake-ups, {missed} periods '
+          f'without one, worst lateness {worst:.2f} ms (load {load_text()})')
+    for k, (label, params, array) in enumerate(profiles):
+        topic = 'interface_loads_array' if array else 'interface_loads/<child>'
+        before = load_text()
+        (p50, p99, n), fl = bench_latency(client, skylab, 1000.0, 1000.0, samples, params,
+                                          array)
+        print(f'[{label}] wrench -> first {topic} reflecting it (1 kHz integration, 1 kHz '
+              f'output): p50 {p50:.3f} ms, p99 {p99:.3f} ms (n={n}); alongside, a bare sleep '
+              f'loop at 1 kHz: {fl[1]} of {fl[0]} periods missed, worst lateness '
+              f'{fl[2]:.2f} ms (load {before} -> {load_text()})')
+        before = load_text()
+        r = bench_rate(client, skylab, 1000.0, 1000.0, seconds, f'o{k}', params=params,
+                       array=array)
+        p50, p99, n, worst = r['age']
+        print(f'[{label}] sustained 1 kHz / 1 kHz, {r["elapsed"]:.1f} s: {r["ticks"]} periods '
+              f'integrated one by one (grid: {1000 * r["elapsed"]:.0f}), {r["missed_ticks"]} '
+              f'merged; outputs {r["outputs"]} published, {r["missed_outputs"]} skipped, '
+              f'{r["late_outputs"]} past their deadline, max lateness (node) '
+              f'{r["lateness_max_ms"]:.2f} ms; {topic}: received {r["received"]}, age at '
+              f'arrival p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {worst:.3f} ms; alongside, a '
+              f'bare sleep loop at 1 kHz: {r["floor"][1]} of {r["floor"][0]} periods missed, '
+              f'worst lateness {r["floor"][2]:.2f} ms (load {before} -> {load_text()})')
+
+
 def machine():
     cpu = platform.processor() or 'unknown CPU'
     try:
@@ -413,6 +507,11 @@ def main():
     parser.add_argument('--quick', action='store_true', help='fewer samples, shorter runs')
     parser.add_argument('--changes-only', action='store_true',
                         help='only the run with configuration changes (point 5)')
+    parser.add_argument('--output-only', action='store_true',
+                        help='only the 1 kHz output runs of issue 16, point 5, per output '
+                        'profile')
+    parser.add_argument('--profiles', default=None,
+                        help='with --output-only: the profiles run, e.g. 0,1 (default: all)')
     args = parser.parse_args()
     os.environ['ROS_DOMAIN_ID'] = str(random.randint(1, 100))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -433,6 +532,11 @@ def main():
         if args.changes_only:
             report_changes(client, skylab, seconds)
             return 0
+        if args.output_only:
+            chosen = OUTPUT_PROFILES if args.profiles is None else [
+                OUTPUT_PROFILES[int(i)] for i in args.profiles.split(',')]
+            report_output(client, skylab, seconds, n_lat, chosen)
+            return 0
         (p50, p99, n), size = bench_get_modes(client, skylab, 100 if args.quick else 500)
         print(f'get_modes round trip (Skylab, {size} B JSON): p50 {p50:.3f} ms, '
               f'p99 {p99:.3f} ms (n={n})')
@@ -440,7 +544,7 @@ def main():
         print(f'floor: bare rclpy WrenchStamped publish-to-callback at 1 kHz: p50 {p50:.3f} ms, '
               f'p99 {p99:.3f} ms (n={n}, {rate:.0f} msg/s received)')
         for pub_rate in (100.0, 1000.0):
-            p50, p99, n = bench_latency(client, skylab, 1000.0, pub_rate, n_lat)
+            (p50, p99, n), _ = bench_latency(client, skylab, 1000.0, pub_rate, n_lat)
             print(f'wrench -> first interface_loads reflecting it (Skylab, 1 kHz integration, '
                   f'{pub_rate:g} Hz output, output period {1e3 / pub_rate:g} ms): '
                   f'p50 {p50:.3f} ms, p99 {p99:.3f} ms (n={n})')
