@@ -254,32 +254,44 @@ class ConfigurationCache:
         retained modes, residual correction, pose reference, wrench bounds).
     size : int
         Configurations kept (least recently used dropped first).
+    builder : ModelWorker, optional
+        Builds the models not cached (:meth:`~discus_ros.core.worker.ModelWorker.build`:
+        in a worker process); None: in the calling thread.
 
     Attributes
     ----------
     build_seconds : dict
-        Configuration -> seconds its re-synthesis took (the last ``size``).
+        Configuration -> seconds its re-synthesis took (the last ``size``; with a
+        builder, the wall time of the request: the build and the transfer).
 
     """
 
-    def __init__(self, station, model_options=None, size=DEFAULT_CACHE_SIZE):
+    def __init__(self, station, model_options=None, size=DEFAULT_CACHE_SIZE, builder=None):
         self.station = station
         self.model_options = dict(model_options or {})
         self.size = int(size)
+        self.builder = builder
         self._models = OrderedDict()
         self.build_seconds = OrderedDict()
         self.initial = initial_configuration(station)
 
-    def model(self, configuration):
-        """Return the ResponseModel of ``configuration`` (built now if not cached)."""
+    def model(self, configuration, local=False):
+        """
+        Return the ResponseModel of ``configuration`` (built now if not cached).
+
+        Built by the ``builder`` unless ``local`` (then in the calling thread).
+        """
         from .response import ResponseModel
         model = self._models.get(configuration)
         if model is not None:
             self._models.move_to_end(configuration)
             return model
         start = time.perf_counter()
-        model = ResponseModel(configured_station(self.station, configuration),
-                              **self.model_options)
+        if self.builder is None or local:
+            model = ResponseModel(configured_station(self.station, configuration),
+                                  **self.model_options)
+        else:
+            model = self.builder.build(self.station, configuration, self.model_options)
         self.build_seconds[configuration] = time.perf_counter() - start
         self._models[configuration] = model
         while len(self._models) > self.size:

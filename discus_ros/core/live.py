@@ -130,6 +130,11 @@ class LiveConfiguration:
         Keyword arguments of :class:`~discus_ros.core.response.ResponseModel`.
     articulation_step : float
         Largest angle (rad) between two re-syntheses of a driven appendage (> 0).
+    builder : ModelWorker, optional
+        Builds the models of the changes (:class:`~discus_ros.core.worker.ModelWorker`:
+        in a worker process, started now when the station can change: it has vehicles
+        or articulated appendages); None: :meth:`prepare` builds them in its thread.
+        The model of the initial configuration is built here, in this thread.
 
     Attributes
     ----------
@@ -150,14 +155,15 @@ class LiveConfiguration:
 
     """
 
-    def __init__(self, station, model_options=None, articulation_step=DEFAULT_ARTICULATION_STEP):
+    def __init__(self, station, model_options=None, articulation_step=DEFAULT_ARTICULATION_STEP,
+                 builder=None):
         step = float(articulation_step)
         if not (math.isfinite(step) and step > 0.0):
             raise InputError(f'articulation step must be > 0 rad, got {articulation_step!r}')
         self.step = step
-        self.cache = ConfigurationCache(station, model_options)
+        self.cache = ConfigurationCache(station, model_options, builder=builder)
         self.configuration = self.cache.initial
-        self.model = self.cache.model(self.configuration)
+        self.model = self.cache.model(self.configuration, local=True)
         self.rates = {}
         self.pending = None
         self.changes = 0
@@ -165,6 +171,8 @@ class LiveConfiguration:
         self.vehicles = tuple(v.name for v in station.vehicles)
         self.articulated = tuple(a.name for a in station.appendages
                                  if a.articulation is not None)
+        if builder is not None and not builder.local and (self.vehicles or self.articulated):
+            builder.start()
         self.dropped = dict.fromkeys(CHANGE_DROP_REASONS, 0)
         self._reported = 0
 
@@ -306,7 +314,9 @@ class LiveConfiguration:
         """
         Build the models of ``change`` (the re-synthesis: worker thread); return it, ready.
 
-        Only this method and the constructor use the cache.
+        Only this method and the constructor use the cache. With a ``builder`` the
+        models not cached are built in its worker process, this thread waiting on the
+        pipe (the GIL released); a failure is its one-line DiscusError.
         """
         models, built = [], 0.0
         for stage in change.stages:

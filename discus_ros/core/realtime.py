@@ -317,7 +317,10 @@ class RealtimeResponse:
         ``problems`` is [(level, text)]: ``'ERROR'`` for states reset to rest,
         ``'WARN'`` for wrenches dropped or lost before reception; ``values`` the
         counters, the response time, the wrenches acting, the frames, the pose order
-        and the largest output lateness since the previous call.
+        and the largest output lateness since the previous call; with a live
+        configuration, the configuration values and where re-syntheses run
+        (``resynthesis_worker``: ``thread``, or ``process <pid>`` and the workers
+        restarted after one died).
         """
         sim, model = self.simulator, self.simulator.model
         values = {'elastic_modes': model.mode_count, 'sim_time_s': f'{sim.time:.6f}',
@@ -338,6 +341,13 @@ class RealtimeResponse:
                 last_change_time_s='' if self.last_swap_ns is None else
                 f'{self.last_swap_ns * 1e-9:.9f}',
                 last_resynthesis_s='' if last is None else f'{last.resynthesis_s:.6f}')
+            builder = live.cache.builder
+            if builder is None or builder.local:
+                values['resynthesis_worker'] = 'thread'
+            else:
+                pid = builder.pid
+                values.update(resynthesis_worker=f'process {pid}' if pid else 'process (none)',
+                              resynthesis_worker_restarts=builder.restarts)
             drops = live.take_new_drops()
             if drops:
                 problems.append(('WARN', f'{drops} joint states or docking requests dropped '

@@ -1,0 +1,164 @@
+"""
+ModelWorker: response models built in a worker process, and its failures.
+
+References: the same model built in this process (frequencies, modes, the
+Recovery output of random states, the input maps: equal to round-off), and a
+LiveConfiguration change prepared without a worker (the carried state equal
+to round-off). Failures: a bad configuration, an exception of another kind, a
+worker killed during a request and between requests, a timeout: each one line
+(a DiscusError), and the next request is served.
+"""
+
+import os
+import signal
+import threading
+import time
+
+from discus_ros.core.configuration import ConfigurationCache
+from discus_ros.core.errors import DiscusError
+from discus_ros.core.model import load_model
+from discus_ros.core.realtime import LiveConfiguration
+from discus_ros.core.worker import build_model, error_line, ModelWorker
+import numpy as np
+import pytest
+from repo_paths import SKYLAB
+
+
+@pytest.fixture(scope='module')
+def skylab():
+    return load_model(SKYLAB)
+
+
+@pytest.fixture(scope='module')
+def worker():
+    w = ModelWorker(start=True)
+    yield w
+    w.close()
+
+
+def raise_multiline():
+    raise ValueError('first line\n   second line')
+
+
+def assert_same_model(a, b):
+    np.testing.assert_allclose(a.frequencies_hz, b.frequencies_hz, rtol=1e-12)
+    assert a.interface_names == b.interface_names and a.frame_names == b.frame_names
+    assert a.pose_names == b.pose_names and a.mode_count == b.mode_count
+    # Mode signs may differ between two solves only if the solver is not deterministic:
+    # compare what does not depend on them, the outputs of the same physical state.
+    rng = np.random.default_rng(4)
+    q = rng.normal(size=a.system.dof)
+    qd = rng.normal(size=a.system.dof)
+    m = a.system.mass
+    xa, va = a.basis.T @ (m @ q), a.basis.T @ (m @ qd)
+    xb, vb = b.basis.T @ (m @ q), b.basis.T @ (m @ qd)
+    feed = np.zeros(a.input_maps.shape[1] - a.n_modal)
+    ya = a.recovery.apply(xa, va, feed)
+    yb = b.recovery.apply(xb, vb, feed)
+    np.testing.assert_allclose(ya, yb, rtol=1e-9, atol=1e-9 * np.abs(ya).max())
+    np.testing.assert_allclose(a.basis @ a.basis.T, b.basis @ b.basis.T, atol=1e-10)
+
+
+def test_model_built_in_the_worker_equals_the_one_built_here(skylab, worker):
+    cache = ConfigurationCache(skylab)
+    conf = cache.initial.with_vehicle('Rescue_CSM').with_angle('OWS_SA_1', 0.3)
+    here = build_model(skylab, conf, {'damping_ratio': 0.01})
+    there = worker.build(skylab, conf, {'damping_ratio': 0.01})
+    assert there is not here and there.basis.flags.writeable
+    assert_same_model(here, there)
+    assert worker.last_seconds > 0.0
+
+
+def test_bad_configuration_and_other_exceptions_are_one_line(skylab, worker):
+    cache = ConfigurationCache(skylab)
+    bad = cache.initial.with_vehicle('Nope')
+    with pytest.raises(DiscusError, match=r"^dock 'Nope': not a vehicle of the model"):
+        worker.build(skylab, bad, {})
+    with pytest.raises(DiscusError, match=r"^ModuleNotFoundError: No module named 'test_w"):
+        worker.call(raise_multiline)        # this test module is not importable there
+    assert error_line(ValueError('first line\n   second line')) == \
+        'ValueError: first line second line'
+    with pytest.raises(DiscusError, match=r'^ValueError: invalid literal for int'):
+        worker.call(int, 'x')
+    with pytest.raises(DiscusError, match='not sent'):
+        worker.call(len, threading.Lock())          # does not pickle
+    assert worker.call(sum, [1, 2, 3]) == 6         # and the worker still serves
+
+
+def test_killed_worker_is_an_error_line_and_the_next_request_works(skylab):
+    w = ModelWorker(start=True)
+    try:
+        assert w.call(os.getpid) == w.pid
+        outcome = []
+
+        def slow():
+            try:
+                outcome.append(w.call(time.sleep, 60.0))
+            except DiscusError as exc:
+                outcome.append(exc)
+        thread = threading.Thread(target=slow)
+        thread.start()
+        pid = w.pid
+        time.sleep(0.3)                 # the request is in the worker
+        os.kill(pid, signal.SIGKILL)
+        thread.join(20.0)
+        assert not thread.is_alive()
+        assert isinstance(outcome[0], DiscusError)
+        assert str(outcome[0]).startswith('re-synthesis worker died (killed by signal 9) '
+                                          'during the request')
+        assert '\n' not in str(outcome[0])
+        conf = ConfigurationCache(skylab).initial.with_vehicle('Rescue_CSM')
+        model = w.build(skylab, conf, {})           # a new worker, the station sent again
+        assert 'Rescue_CSM' in model.interface_names
+        assert w.pid != pid and w.restarts == 1 and w.failures == 1
+        # Killed between requests: replaced before the next one is sent.
+        pid = w.pid
+        os.kill(pid, signal.SIGKILL)
+        time.sleep(0.3)
+        assert w.call(os.getpid) == w.pid != pid
+        assert w.restarts == 2 and w.failures == 1
+    finally:
+        w.close()
+    assert w.pid is None
+
+
+def test_a_request_beyond_the_timeout_stops_the_worker():
+    w = ModelWorker(timeout_s=0.5, start=True)
+    try:
+        pid = w.pid
+        with pytest.raises(DiscusError, match='no answer within 0.5 s'):
+            w.call(time.sleep, 30.0)
+        assert w.pid is None
+        time.sleep(0.2)
+        with pytest.raises(OSError):
+            os.kill(pid, 0)                         # the worker is gone
+        assert w.call(sum, [2, 3]) == 5
+    finally:
+        w.close()
+
+
+def test_local_worker_builds_here_without_a_process(skylab):
+    w = ModelWorker(local=True, start=True)
+    assert w.pid is None
+    assert w.call(os.getpid) == os.getpid()
+    conf = ConfigurationCache(skylab).initial
+    assert w.build(skylab, conf, {}).mode_count > 0
+    assert w.pid is None
+
+
+def test_live_change_prepared_in_the_worker_carries_the_same_state(skylab, worker):
+    from discus_ros.core.response import ResponseSimulator
+    states = []
+    for builder in (None, worker):
+        live = LiveConfiguration(skylab, {}, builder=builder)
+        sim = ResponseSimulator(live.model)
+        sim.step(0.7, {'csm_docking_port': [500.0, -200.0, 300.0, 0.0, 40.0, 0.0]})
+        change = live.dock('Rescue_CSM', [-0.03, 0.0, 0.01, 0.0, 0.0, 0.0], 0)
+        live.prepare(change)
+        assert change.ready and change.resynthesis_s > 0.0
+        model, x, v = live.carry(change, *sim.modal_coordinates())
+        sim.reconfigure(model, x, v)
+        states.append((sim.coordinates(drift=True), model.basis @ v,
+                       sim.interface_load_array()))
+    for here, there in zip(*states):
+        np.testing.assert_allclose(there, here, rtol=1e-9, atol=1e-9 * np.abs(here).max())
