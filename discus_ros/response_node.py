@@ -27,6 +27,7 @@ from discus_ros.core.configuration import DEFAULT_ARTICULATION_STEP
 from discus_ros.core.errors import InputError
 from discus_ros.core.realtime import clipped, LiveConfiguration, RealtimeResponse
 from discus_ros.core.response import MAX_FORCE_N, MAX_TORQUE_NM
+from discus_ros.core.worker import ModelWorker
 from discus_ros.markers import DeformationMarkers
 from discus_ros.node_common import (at_start, BackgroundLoader, choice, default_model_file,
                                     duration_s, error_line, failed_response, flag, guarded,
@@ -95,6 +96,9 @@ PARAMETERS = ParameterTable([
           'A docking stamped further than this (s) ahead of the node clock is refused',
           duration_s()),
     *OUTPUT_PARAMETERS,
+    Param('resynthesis_process', True, 'Build the models of configuration changes in a worker '
+          'process (false: on a thread of the node, holding the GIL against the integration)',
+          flag()),
 ], constraints=[lambda v: ('publish_rate_hz', 'publish_rate_hz must not exceed rate_hz')
                 if v['publish_rate_hz'] > v['rate_hz'] else None])
 #: Parameters that define the response model (a change loads it on a worker thread).
@@ -115,7 +119,7 @@ def model_options(damping_ratio, max_modes, max_frequency_hz, residual_correctio
 
 
 def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual_correction,
-                pose_reference, articulation_step=DEFAULT_ARTICULATION_STEP):
+                pose_reference, articulation_step=DEFAULT_ARTICULATION_STEP, builder=None):
     """
     Load a station; return (its name, model, a simulator at rest, its Scene, its configurations).
 
@@ -127,7 +131,7 @@ def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual
     station = load_station(model_file)
     live = LiveConfiguration(station, model_options(
         damping_ratio, max_modes, max_frequency_hz, residual_correction, pose_reference),
-        articulation_step)
+        articulation_step, builder)
     model = live.model
     return station.name, model, ResponseSimulator(model), Scene(model.system), live
 
@@ -158,8 +162,9 @@ class ResponseNode(Node):
         self._outputs = ResponseOutputs(self)
         self._outputs.configure(self._params)
         self._swapped, self._change_failures, self._change_error = [], 0, ''
+        self._builder = ModelWorker(local=not self._params['resynthesis_process'])
         self._install(at_start(build_model, *model_key(self._params),
-                               self._params['articulation_step']))
+                               self._params['articulation_step'], self._builder))
         self._loader = BackgroundLoader(self, self._on_loaded, model_key(self._params))
         # Re-syntheses of configurations: a worker of their own (a model reload is another).
         self._changes = BackgroundLoader(self, self._on_prepared, None)
@@ -282,6 +287,7 @@ class ResponseNode(Node):
     def destroy_node(self):
         """Stop the integration thread, then destroy the node."""
         self._ticker.stop()
+        self._builder.close()
         return super().destroy_node()
 
     # ------------------------------------------------------------------ callbacks
@@ -461,6 +467,7 @@ class ResponseNode(Node):
             self._params = new
             self._run.set_limits(*self._limits(new))
             self._outputs.configure(new)
+            self._builder.local = not new['resynthesis_process']
             if switch:
                 # A new timeline: a new grid, without the held wrenches.
                 self._sim_time = sim_time
@@ -471,7 +478,7 @@ class ResponseNode(Node):
             with self._lock:
                 self._run.live.step = new['articulation_step']
         if changed and self._loader.request(key, functools.partial(
-                build_model, *key, new['articulation_step'])):
+                build_model, *key, new['articulation_step'], self._builder)):
             self.get_logger().info(f'loading {key[0]} (the model in service stays until then)')
         if switch or any(new[n] != old[n] for n in ('rate_hz', 'publish_rate_hz')):
             self._start_integration()
