@@ -8,6 +8,11 @@ response model of the new configuration (modes, damping, load and pose maps: wha
 costs), and the time to carry the state over (``carry_state`` + ``reconfigure``: every change).
 Best of 3, in one run.
 
+With the re-synthesis in a worker process (:class:`~discus_ros.core.worker.ModelWorker`, what
+the response node does by default), a second table: the wall time of a docking request
+(build in the worker + transfer), the model's size (its arrays out of band, the rest in the
+pickle stream) and the unpickling time, the only part that holds this process's GIL.
+
 Run: ``. .venv/bin/activate && python benchmarks/bench_configuration.py``.
 """
 
@@ -25,6 +30,7 @@ from bench_response import machine  # noqa: E402
 from discus_ros.core.configuration import carry_state, ConfigurationCache  # noqa: E402
 from discus_ros.core.model import load_model, model_from_dict  # noqa: E402
 from discus_ros.core.response import ResponseSimulator  # noqa: E402
+from discus_ros.core.worker import ModelWorker  # noqa: E402
 from synthetic import synthetic_station  # noqa: E402
 
 
@@ -84,8 +90,26 @@ def row(label, station, vehicle, appendage, options):
           f'{c_turn * 1e3:.2f} |')
 
 
+def worker_row(label, station, vehicle, options, worker):
+    """Print the worker row of one station: request wall time, sizes, unpickling."""
+    import pickle
+    cache = ConfigurationCache(station, options)
+    docked = cache.initial.with_vehicle(vehicle)
+    worker.build(station, cache.initial, options)         # the station sent, the worker warm
+    t_request = best(lambda: worker.build(station, docked, options))
+    model = cache.model(docked)
+    buffers = []
+    data = pickle.dumps(model, protocol=5, buffer_callback=buffers.append)
+    raws = [bytearray(b.raw()) for b in buffers]
+    t_loads = best(lambda: pickle.loads(data, buffers=raws), repeat=5)
+    t_inband = best(lambda: pickle.loads(pickle.dumps(model, protocol=5)), repeat=3)
+    print(f'| {label} | {t_request * 1e3:.0f} | {worker.last_seconds * 1e3:.0f} | '
+          f'{sum(len(r) for r in raws) / 2 ** 20:.1f} MB in {len(raws)} arrays + '
+          f'{len(data) / 1e3:.0f} kB | {t_loads * 1e3:.2f} | {t_inband * 1e3:.1f} |')
+
+
 def main():
-    """Print the table."""
+    """Print the tables."""
     print(machine())
     print('')
     print('| station | DOF docked | modes retained | dock: re-synthesis ms | dock: carry-over ms '
@@ -95,6 +119,17 @@ def main():
     row('Skylab', skylab, 'Rescue_CSM', 'OWS_SA_1', {})
     synth = synthetic_with_vehicle()
     row('synthetic', synth, 'Visitor', 'A0', {'solver': 'dense'})
+    print('')
+    print('| station | dock in the worker: request ms (wall) | of which the build ms | '
+          'model transferred | unpickling here ms (out-of-band arrays) | '
+          'unpickling ms, arrays in the stream (for comparison) |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: |')
+    worker = ModelWorker(start=True)
+    try:
+        worker_row('Skylab', skylab, 'Rescue_CSM', {}, worker)
+        worker_row('synthetic', synth, 'Visitor', {'solver': 'dense'}, worker)
+    finally:
+        worker.close()
 
 
 if __name__ == '__main__':

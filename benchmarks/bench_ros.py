@@ -24,9 +24,18 @@ domain (localhost discovery), this process being the client:
    wings driven at orbital rate (2 pi / 5,600 s) through ``joint_states``
    (10 Hz, positions and velocities) and the Rescue_CSM docking (``dock``, at
    0.03 m/s) half-way: the changes applied and the re-synthesis time from
-   /diagnostics, with the same counters.
+   /diagnostics, with the same counters; once with the re-synthesis in the worker
+   process (``resynthesis_process``, the default) and once on a thread of the node;
+6. issue 16 point 5 (``--output-only``): 1 kHz integration and output on Skylab per
+   output profile (:data:`OUTPUT_PROFILES`: the defaults; ``load_array`` with the other
+   topics every 10th output; ``load_array`` alone), the latency to the first load
+   reflecting a wrench (on ``interface_loads_array`` when it is published) and a
+   sustained run, each with a bare sleep loop at 1 kHz alongside.
 
-Usage: ``python benchmarks/bench_ros.py [--quick]``.
+Every figure is printed with the load average before and after it (the 2 cores are shared).
+
+Usage: ``python benchmarks/bench_ros.py [--quick] [--changes-only [--workers process,thread]]
+[--output-only [--profiles 0,1,2]]``.
 """
 
 import argparse
@@ -426,14 +435,19 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         client.node.destroy_publisher(pub)
 
 
-def report_changes(client, skylab, seconds):
-    """Run and print point 5: the node while the station changes."""
-    for rate, pub_rate in ((1000, 100),):
-        r = bench_rate(client, skylab, float(rate), float(pub_rate), 2 * seconds, 'c',
-                       changes=True)
+def report_changes(client, skylab, seconds, workers=('process', 'thread')):
+    """Run and print point 5: the node while the station changes (re-synthesis per worker)."""
+    rate, pub_rate = 1000, 100
+    for k, worker in enumerate(workers):
+        before = load_text()
+        r = bench_rate(client, skylab, float(rate), float(pub_rate), 2 * seconds, f'c{k}',
+                       changes=True, params=(
+                           f'resynthesis_process:={"true" if worker == "process" else "false"}',))
         v = r['values']
         print(f'changing (Skylab, OWS wings at orbital rate via joint_states, Rescue_CSM '
-              f'docking half-way): {rate} Hz integration, {pub_rate} Hz output, '
+              f'docking half-way; re-synthesis on a {worker}: '
+              f'{v.get("resynthesis_worker", "?")}, load {before} -> {load_text()}): '
+              f'{rate} Hz integration, {pub_rate} Hz output, '
               f'{r["elapsed"]:.1f} s: {v["configuration_changes"]} configuration changes '
               f'(last re-synthesis {float(v["last_resynthesis_s"]) * 1e3:.1f} ms, off the '
               f'integration thread), now {v["configuration"]!r}; {r["ticks"]} periods '
@@ -510,6 +524,9 @@ def main():
     parser.add_argument('--output-only', action='store_true',
                         help='only the 1 kHz output runs of issue 16, point 5, per output '
                         'profile')
+    parser.add_argument('--workers', default='process,thread',
+                        help='with --changes-only: where re-syntheses run, in order '
+                        '(process, thread)')
     parser.add_argument('--profiles', default=None,
                         help='with --output-only: the profiles run, e.g. 0,1 (default: all)')
     args = parser.parse_args()
@@ -530,7 +547,7 @@ def main():
     client = Client()
     try:
         if args.changes_only:
-            report_changes(client, skylab, seconds)
+            report_changes(client, skylab, seconds, args.workers.split(','))
             return 0
         if args.output_only:
             chosen = OUTPUT_PROFILES if args.profiles is None else [
