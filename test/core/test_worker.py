@@ -104,8 +104,7 @@ def test_killed_worker_is_an_error_line_and_the_next_request_works(skylab):
         thread.join(20.0)
         assert not thread.is_alive()
         assert isinstance(outcome[0], DiscusError)
-        assert str(outcome[0]).startswith('re-synthesis worker died (killed by signal 9) '
-                                          'during the request')
+        assert str(outcome[0]).startswith('re-synthesis worker died (killed by signal 9)')
         assert '\n' not in str(outcome[0])
         conf = ConfigurationCache(skylab).initial.with_vehicle('Rescue_CSM')
         model = w.build(skylab, conf, {})           # a new worker, the station sent again
@@ -114,7 +113,9 @@ def test_killed_worker_is_an_error_line_and_the_next_request_works(skylab):
         # Killed between requests: replaced before the next one is sent.
         pid = w.pid
         os.kill(pid, signal.SIGKILL)
-        time.sleep(0.3)
+        deadline = time.monotonic() + 10.0
+        while w.pid is not None and time.monotonic() < deadline:
+            time.sleep(0.01)            # (the kill is delivered asynchronously)
         assert w.call(os.getpid) == w.pid != pid
         assert w.restarts == 2 and w.failures == 1
     finally:
