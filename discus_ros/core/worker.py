@@ -49,6 +49,8 @@ from .errors import DiscusError
 KEPT_STATIONS = 4
 #: Niceness added to the worker process (it yields the cores to the integration).
 DEFAULT_NICE = 5
+#: Seconds a new worker may take to start (import the core) before it counts as dead.
+START_TIMEOUT_S = 120.0
 
 _STATIONS = OrderedDict()       # in the worker: token -> Station
 
@@ -84,6 +86,7 @@ def build_model(station, configuration, options):
 
 def serve(conn_in, conn_out):
     """Serve requests ``(function, args)`` until the input pipe closes (the worker's loop)."""
+    conn_out.send(('ready', os.getpid()))
     while True:
         try:
             request = conn_in.recv_bytes()
@@ -152,7 +155,8 @@ class ModelWorker:
     local : bool
         Run the calls in the calling thread instead (no process); may be changed.
     timeout_s : float, optional
-        A request not answered within this many seconds stops the worker (None: no limit).
+        A request not answered within this many seconds stops the worker (None: no limit;
+        a new worker's start, up to :data:`START_TIMEOUT_S`, does not count).
     nice : int
         Niceness added to the worker process.
     start : bool
@@ -176,6 +180,7 @@ class ModelWorker:
         self._conns = ()
         self._stations = OrderedDict()      # token -> station, as the worker keeps them
         self._next_token = 0
+        self._ready = False
         self._starts = 0
         self._finalizer = None
         self.requests = self.failures = self.restarts = 0
@@ -219,6 +224,7 @@ class ModelWorker:
         self._conns = (Connection(to_child, readable=False), Connection(from_child,
                                                                         writable=False))
         self._stations.clear()
+        self._ready = False
         self._starts += 1
         if self._starts > 1:
             self.restarts += 1
@@ -280,6 +286,17 @@ class ModelWorker:
     def _call(self, fn, args):
         self._ensure()
         send, recv = self._conns
+        if not self._ready:
+            # The start (imports) is not the request's time: wait for the worker first.
+            try:
+                if not recv.poll(START_TIMEOUT_S):
+                    self._discard()
+                    raise DiscusError(f're-synthesis worker did not start within '
+                                      f'{START_TIMEOUT_S:g} s')
+                recv.recv()
+            except (OSError, EOFError):
+                raise self._died('at its start') from None
+            self._ready = True
         try:
             send.send((fn, args))
         except (OSError, EOFError):

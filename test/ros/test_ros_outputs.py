@@ -105,16 +105,19 @@ def test_output_parameters_checked_and_applied_at_run_time(ros):
     from rclpy.parameter import Parameter
     st = Station(ros, rate_hz=200.0)
     node = st.node
-    assert node.count_publishers('interface_loads_array') == 0
+
+    def own(topic):         # the node's own publishers (the graph may still list old ones)
+        return sum(1 for p in node.publishers if p.topic_name.endswith('/' + topic))
+    assert own('interface_loads_array') == 0 and own('module_poses') == 1
     for name in ('loads_every', 'poses_every', 'state_every'):
         result = node.set_parameters([Parameter(name, value=-1)])[0]
         assert not result.successful and name in result.reason and '>= 0' in result.reason
     for name, bad in (('poses_every', 1.5), ('load_array', 1)):     # rclpy: the type
         assert not node.set_parameters([Parameter(name, value=bad)])[0].successful
     assert node.set_parameters([Parameter('load_array', value=True)])[0].successful
-    assert node.count_publishers('interface_loads_array') == 1
+    assert own('interface_loads_array') == 1
     assert node.set_parameters([Parameter('load_array', value=False)])[0].successful
-    assert node.count_publishers('interface_loads_array') == 0
+    assert own('interface_loads_array') == 0
 
 
 @pytest.mark.parametrize('every', [0, 1, 4])
