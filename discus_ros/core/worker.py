@@ -14,11 +14,12 @@ the core once and serves requests one at a time over a pair of pipes
 the pipe reads, with the GIL released.
 
 Transfer. A result is pickled with protocol 5 and its arrays out of band: the
-pickle stream holds the small objects, and each contiguous array's bytes travel
-as a message of their own, read into a writable buffer that the unpickled array
-uses in place. The receiving process then holds the GIL for unpickling the
-small objects only (about 0.5 ms for Skylab's model of 1 MB), not for copying
-the arrays (docs/performance.md).
+pickle stream holds the small objects, and the contiguous arrays' bytes travel
+together as one message (each aligned on 64 bytes), read into one writable
+buffer that the unpickled arrays use in place. The receiving thread then
+holds the GIL in short pieces between pipe reads (about 2 ms in all for
+Skylab's model of 1 MB, the longest piece the unpickling, under 1 ms), never
+for a build (docs/performance.md).
 
 Stations. :meth:`ModelWorker.build` sends a station once (the worker keeps the
 last :data:`KEPT_STATIONS`), then only the configuration and the model options.
@@ -84,6 +85,11 @@ def build_model(station, configuration, options):
     return ResponseModel(configured_station(station, configuration), **dict(options))
 
 
+def _padded(size):
+    """Return ``size`` rounded up to a multiple of 64 (each array aligned in the blob)."""
+    return -(-size // 64) * 64
+
+
 def serve(conn_in, conn_out):
     """Serve requests ``(function, args)`` until the input pipe closes (the worker's loop)."""
     conn_out.send(('ready', os.getpid()))
@@ -102,10 +108,15 @@ def serve(conn_in, conn_out):
         except Exception as exc:  # noqa: B902 - every failure is the request's answer
             conn_out.send(('error', error_line(exc)))
             continue
-        conn_out.send(('ok', time.perf_counter() - start, [r.nbytes for r in raws]))
+        sizes = [r.nbytes for r in raws]
+        blob = bytearray(sum(_padded(n) for n in sizes))
+        offset = 0
+        for raw, size in zip(raws, sizes):
+            blob[offset:offset + size] = raw
+            offset += _padded(size)
+        conn_out.send(('ok', time.perf_counter() - start, sizes))
         conn_out.send_bytes(data)
-        for raw in raws:
-            conn_out.send_bytes(raw)
+        conn_out.send_bytes(blob)
 
 
 def _main(argv):
@@ -313,19 +324,22 @@ class ModelWorker:
                 raise DiscusError(status[1])
             _, seconds, sizes = status
             data = recv.recv_bytes()
-            buffers = []
-            for size in sizes:
-                buf = bytearray(size)
-                if size:
-                    recv.recv_bytes_into(buf)
-                else:
-                    recv.recv_bytes()
-                buffers.append(buf)
+            blob = bytearray(sum(_padded(n) for n in sizes))
+            if recv.recv_bytes_into(blob) != len(blob):
+                raise EOFError('short transfer')
         except (OSError, EOFError):
             raise self._died('during the request') from None
+        try:
+            view, buffers, offset = memoryview(blob), [], 0
+            for size in sizes:
+                buffers.append(view[offset:offset + size])
+                offset += _padded(size)
+            result = pickle.loads(data, buffers=buffers)
+        except Exception as exc:  # noqa: B902 - a result that does not unpickle here
+            raise DiscusError(f're-synthesis result not read: {error_line(exc)}') from None
         self.requests += 1
         self.last_seconds = seconds
-        return pickle.loads(data, buffers=buffers)
+        return result
 
     def build(self, station, configuration, options):
         """
