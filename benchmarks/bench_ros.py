@@ -227,18 +227,22 @@ def bench_sleep_floor(client, rate_hz, seconds):
     return sleep_floor_result(proc, seconds)
 
 
+#: Command prefix of the response node (``--fifo N``: ``chrt -f N``, real-time scheduling).
+NODE_PREFIX = []
+
+
 def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0, marker_rate_hz=0.0,
                    params=()):
     """Start a response node; ``params``: more ``name:=value`` parameters."""
     extra = [a for p in params for a in ('-p', p)]
-    return subprocess.Popen(discus('run', 'response_node', '--ros-args',
-                                   '-p', f'model_file:={model}', '-p', f'rate_hz:={rate_hz}',
-                                   '-p', f'publish_rate_hz:={publish_rate_hz}',
-                                   '-p', f'max_modes:={max_modes}',
-                                   '-p', f'marker_rate_hz:={float(marker_rate_hz)}',
-                                   '-p', 'wrench_timeout_s:=1000.0', *extra,
-                                   '-r', f'__ns:={ns}'),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    command = discus('run', 'response_node', '--ros-args',
+                     '-p', f'model_file:={model}', '-p', f'rate_hz:={rate_hz}',
+                     '-p', f'publish_rate_hz:={publish_rate_hz}',
+                     '-p', f'max_modes:={max_modes}',
+                     '-p', f'marker_rate_hz:={float(marker_rate_hz)}',
+                     '-p', 'wrench_timeout_s:=1000.0', *extra, '-r', f'__ns:={ns}')
+    return subprocess.Popen(NODE_PREFIX + command, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
 
 
 def first_child(model):
@@ -527,9 +531,14 @@ def main():
     parser.add_argument('--workers', default='process,thread',
                         help='with --changes-only: where re-syntheses run, in order '
                         '(process, thread)')
+    parser.add_argument('--fifo', type=int, default=0,
+                        help='run the response nodes under chrt -f N (SCHED_FIFO priority N; '
+                        'the sleep loop alongside and the client stay at normal priority)')
     parser.add_argument('--profiles', default=None,
                         help='with --output-only: the profiles run, e.g. 0,1 (default: all)')
     args = parser.parse_args()
+    if args.fifo:
+        NODE_PREFIX[:] = ['chrt', '-f', str(args.fifo)]
     os.environ['ROS_DOMAIN_ID'] = str(random.randint(1, 100))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='bench-ros-log-'))
@@ -542,7 +551,8 @@ def main():
         yaml.safe_dump(synthetic_station(1100, seed=3), f)
     n_lat = 60 if args.quick else 300
     seconds = 3.0 if args.quick else 6.0
-    print(f'# bench_ros: {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}, {machine()}')
+    print(f'# bench_ros: {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}, {machine()}'
+          + (f'; response nodes under chrt -f {args.fifo}' if args.fifo else ''))
     print(f'models: {skylab}; synthetic 1,000-mode station ({big})')
     client = Client()
     try:
