@@ -192,6 +192,7 @@ class ModelWorker:
         self._stations = OrderedDict()      # token -> station, as the worker keeps them
         self._next_token = 0
         self._ready = False
+        self._closed = False
         self._starts = 0
         self._finalizer = None
         self.requests = self.failures = self.restarts = 0
@@ -211,6 +212,8 @@ class ModelWorker:
             self._ensure()
 
     def _ensure(self):
+        if self._closed:
+            raise DiscusError('re-synthesis worker closed')
         if self._proc is not None and self._proc.poll() is None:
             return
         if self._proc is not None:
@@ -253,13 +256,26 @@ class ModelWorker:
         self._stations.clear()
 
     def close(self):
-        """Stop the worker process (it exits when its input closes; SIGKILL after 2 s)."""
-        with self._lock:
+        """
+        Stop the worker process for good (later requests fail with a one-line error).
+
+        An idle worker exits when its input closes (SIGKILL after 2 s); one serving a
+        request from another thread is killed, and that request fails at once.
+        """
+        self._closed = True
+        if not self._lock.acquire(timeout=0.1):
+            proc = self._proc
+            if proc is not None and proc.poll() is None:
+                proc.kill()         # the thread in the request sees the pipe close
+            return
+        try:
             if self._finalizer is not None:
                 self._finalizer()
                 self._finalizer = None
             self._proc, self._conns = None, ()
             self._stations.clear()
+        finally:
+            self._lock.release()
 
     def _died(self, what):
         proc = self._proc

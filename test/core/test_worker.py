@@ -163,3 +163,28 @@ def test_live_change_prepared_in_the_worker_carries_the_same_state(skylab, worke
                        sim.interface_load_array()))
     for here, there in zip(*states):
         np.testing.assert_allclose(there, here, rtol=1e-9, atol=1e-9 * np.abs(here).max())
+
+
+def test_close_during_a_request_ends_it_and_refuses_later_ones():
+    w = ModelWorker(start=True)
+    assert w.call(sum, [1]) == 1
+    outcome = []
+
+    def slow():
+        try:
+            outcome.append(w.call(time.sleep, 60.0))
+        except DiscusError as exc:
+            outcome.append(exc)
+    thread = threading.Thread(target=slow)
+    thread.start()
+    time.sleep(0.3)
+    pid = w.pid
+    started = time.monotonic()
+    w.close()
+    thread.join(20.0)
+    assert not thread.is_alive() and time.monotonic() - started < 10.0
+    assert isinstance(outcome[0], DiscusError) and 'died' in str(outcome[0])
+    with pytest.raises(DiscusError, match='closed'):
+        w.call(sum, [1])
+    with pytest.raises(OSError):
+        os.kill(pid, 0)
