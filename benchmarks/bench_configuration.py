@@ -10,8 +10,9 @@ Best of 3, in one run.
 
 With the re-synthesis in a worker process (:class:`~discus_ros.core.worker.ModelWorker`, what
 the response node does by default), a second table: the wall time of a docking request
-(build in the worker + transfer), the model's size (its arrays out of band, the rest in the
-pickle stream) and the unpickling time, the only part that holds this process's GIL.
+(build in the worker + transfer), the CPU time of the calling thread (the pipe reads and the
+unpickling: an upper bound of the GIL it holds, in pieces), the model's size (its arrays out of
+band, the rest in the pickle stream) and the unpickling time.
 
 Run: ``. .venv/bin/activate && python benchmarks/bench_configuration.py``.
 """
@@ -97,6 +98,11 @@ def worker_row(label, station, vehicle, options, worker):
     docked = cache.initial.with_vehicle(vehicle)
     worker.build(station, cache.initial, options)         # the station sent, the worker warm
     t_request = best(lambda: worker.build(station, docked, options))
+    cpu = []
+    for _ in range(3):
+        c0 = time.thread_time()
+        worker.build(station, docked, options)
+        cpu.append(time.thread_time() - c0)
     model = cache.model(docked)
     buffers = []
     data = pickle.dumps(model, protocol=5, buffer_callback=buffers.append)
@@ -104,8 +110,9 @@ def worker_row(label, station, vehicle, options, worker):
     t_loads = best(lambda: pickle.loads(data, buffers=raws), repeat=5)
     t_inband = best(lambda: pickle.loads(pickle.dumps(model, protocol=5)), repeat=3)
     print(f'| {label} | {t_request * 1e3:.0f} | {worker.last_seconds * 1e3:.0f} | '
-          f'{sum(len(r) for r in raws) / 2 ** 20:.1f} MB in {len(raws)} arrays + '
-          f'{len(data) / 1e3:.0f} kB | {t_loads * 1e3:.2f} | {t_inband * 1e3:.1f} |')
+          f'{min(cpu) * 1e3:.1f} | {sum(len(r) for r in raws) / 2 ** 20:.1f} MB in '
+          f'{len(raws)} arrays + {len(data) / 1e3:.0f} kB | {t_loads * 1e3:.2f} | '
+          f'{t_inband * 1e3:.1f} |')
 
 
 def main():
@@ -121,9 +128,9 @@ def main():
     row('synthetic', synth, 'Visitor', 'A0', {'solver': 'dense'})
     print('')
     print('| station | dock in the worker: request ms (wall) | of which the build ms | '
-          'model transferred | unpickling here ms (out-of-band arrays) | '
-          'unpickling ms, arrays in the stream (for comparison) |')
-    print('| --- | ---: | ---: | ---: | ---: | ---: |')
+          'CPU of the calling thread ms | model transferred | unpickling here ms '
+          '(out-of-band arrays) | unpickling ms, arrays in the stream (for comparison) |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: |')
     worker = ModelWorker(start=True)
     try:
         worker_row('Skylab', skylab, 'Rescue_CSM', {}, worker)
