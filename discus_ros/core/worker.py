@@ -14,9 +14,10 @@ the core once and serves requests one at a time over a pair of pipes
 the pipe reads, with the GIL released.
 
 Transfer. A result is pickled with protocol 5 and its arrays out of band: the
-pickle stream holds the small objects, and the contiguous arrays' bytes travel
-together as one message (each aligned on 64 bytes), read into one writable
-buffer that the unpickled arrays use in place. The receiving thread then
+pickle stream holds the small objects, and the contiguous arrays' bytes follow
+together (each aligned on 64 bytes), read straight into one writable buffer in
+reads of up to :data:`CHUNK` bytes that release the GIL (no copy under the
+GIL), which the unpickled arrays use in place. The receiving thread then
 holds the GIL in short pieces between pipe reads (about 2 ms in all for
 Skylab's model of 1 MB, the longest piece the unpickling, under 1 ms), never
 for a build (docs/performance.md).
@@ -43,6 +44,8 @@ import sys
 import threading
 import time
 import weakref
+
+import numpy as np
 
 from .errors import DiscusError
 
@@ -85,6 +88,36 @@ def build_model(station, configuration, options):
     return ResponseModel(configured_station(station, configuration), **dict(options))
 
 
+#: Bytes of one pipe read or write of a result's arrays (and the pipe size asked for).
+CHUNK = 1 << 20
+
+
+def _grow_pipe(fd):
+    """Ask for a pipe buffer of :data:`CHUNK` bytes (Linux; fewer, larger reads)."""
+    try:
+        import fcntl
+        fcntl.fcntl(fd, getattr(fcntl, 'F_SETPIPE_SZ', 1031), CHUNK)
+    except (ImportError, OSError):
+        pass
+
+
+def _write_all(fd, data):
+    """Write ``data`` (bytes-like) to ``fd`` in chunks."""
+    view, done = memoryview(data), 0
+    while done < len(view):
+        done += os.write(fd, view[done:done + CHUNK])
+
+
+def _read_into(fd, buffer):
+    """Fill ``buffer`` from ``fd`` in chunks (each read releases the GIL); EOFError at the end."""
+    view, done = memoryview(buffer), 0
+    while done < len(view):
+        got = os.readv(fd, [view[done:done + CHUNK]])
+        if got == 0:
+            raise EOFError('the worker closed the pipe')
+        done += got
+
+
 def _padded(size):
     """Return ``size`` rounded up to a multiple of 64 (each array aligned in the blob)."""
     return -(-size // 64) * 64
@@ -116,7 +149,7 @@ def serve(conn_in, conn_out):
             offset += _padded(size)
         conn_out.send(('ok', time.perf_counter() - start, sizes))
         conn_out.send_bytes(data)
-        conn_out.send_bytes(blob)
+        _write_all(conn_out.fileno(), blob)
 
 
 def _main(argv):
@@ -234,6 +267,7 @@ class ModelWorker:
             env=env, close_fds=True)
         os.close(child_in)
         os.close(child_out)
+        _grow_pipe(from_child)
         self._proc = proc
         self._conns = (Connection(to_child, readable=False), Connection(from_child,
                                                                         writable=False))
@@ -340,13 +374,13 @@ class ModelWorker:
                 raise DiscusError(status[1])
             _, seconds, sizes = status
             data = recv.recv_bytes()
-            blob = bytearray(sum(_padded(n) for n in sizes))
-            if recv.recv_bytes_into(blob) != len(blob):
-                raise EOFError('short transfer')
+            # np.empty: no zero-filling under the GIL (the pages fault in during the reads).
+            blob = np.empty(sum(_padded(n) for n in sizes), dtype=np.uint8)
+            _read_into(recv.fileno(), blob)
         except (OSError, EOFError):
             raise self._died('during the request') from None
         try:
-            view, buffers, offset = memoryview(blob), [], 0
+            view, buffers, offset = memoryview(blob).cast('B'), [], 0
             for size in sizes:
                 buffers.append(view[offset:offset + size])
                 offset += _padded(size)
