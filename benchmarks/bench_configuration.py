@@ -37,6 +37,11 @@ from synthetic import synthetic_station  # noqa: E402
 
 def synthetic_with_vehicle():
     """Return a synthetic station of about 1,000 modes with a vehicle and a drive."""
+    return model_from_dict(synthetic_with_vehicle_data())
+
+
+def synthetic_with_vehicle_data():
+    """Return the model data of :func:`synthetic_with_vehicle` (vehicle Visitor, drive A0)."""
     data = synthetic_station(1060, modes_per_appendage=24, seed=3)
     data['appendages'][0]['articulation'] = {'axis': [1.0, 0.0, 0.0]}
     data['vehicles'] = [{'name': 'Visitor', 'parent': 'M1', 'mass': 9000.0,
@@ -44,7 +49,7 @@ def synthetic_with_vehicle():
                          'inertia': [8000.0, 90000.0, 90000.0, 0, 0, 0],
                          'interface': {'position': [6.0, 0.0, 0.0],
                                        'stiffness': [3e7, 3e7, 3e7, 4e7, 1e7, 1e7]}}]
-    return model_from_dict(data)
+    return data
 
 
 def best(fn, repeat=3):

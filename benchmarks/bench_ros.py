@@ -330,12 +330,14 @@ ORBITAL_RATE = 2.0 * np.pi / 5600.0      # rad/s
 
 
 class Changes:
-    """Drive the OWS wings through joint_states and dock the Rescue_CSM half-way."""
+    """Drive the OWS wings (``joints``) through joint_states and dock a vehicle half-way."""
 
-    def __init__(self, client, ns, seconds):
+    def __init__(self, client, ns, seconds, joints=('OWS_SA_1', 'OWS_SA_2'),
+                 vehicle='Rescue_CSM'):
         from geometry_msgs.msg import TwistStamped
         from sensor_msgs.msg import JointState
         self.client, self.seconds = client, seconds
+        self.names, self.vehicle = list(joints), vehicle
         self.joints = client.node.create_publisher(JointState, f'{ns}/joint_states', 10)
         self.dock = client.node.create_publisher(TwistStamped, f'{ns}/dock', 10)
 
@@ -353,10 +355,10 @@ class Changes:
             if t >= self.seconds:
                 break
             angle = ORBITAL_RATE * t
-            self.joints.publish(joint_state_message(['OWS_SA_1', 'OWS_SA_2'], [angle, angle],
-                                                    [ORBITAL_RATE, ORBITAL_RATE]))
+            self.joints.publish(joint_state_message(self.names, [angle] * len(self.names),
+                                                    [ORBITAL_RATE] * len(self.names)))
             if not docked and t >= 0.5 * self.seconds:
-                self.dock.publish(twist_message([-0.03, 0, 0, 0, 0, 0], 'Rescue_CSM',
+                self.dock.publish(twist_message([-0.03, 0, 0, 0, 0, 0], self.vehicle,
                                                 nanoseconds_stamp(0)))
                 docked = True
             self.client.spin_for(min(0.1, self.seconds - t))
@@ -403,7 +405,9 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
     subs = [client.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10),
             client.node.create_subscription(kind, topic, on_load, 100)]
     pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
-    drive = Changes(client, ns, seconds) if changes else None
+    drive = None
+    if changes:
+        drive = Changes(client, ns, seconds, *(changes if isinstance(changes, tuple) else ()))
     try:
         client.spin_until(lambda: pub.get_subscription_count() and outputs[0] > 0
                           and (drive is None or drive.ready()), 300.0, 'the response node')
@@ -439,17 +443,18 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         client.node.destroy_publisher(pub)
 
 
-def report_changes(client, skylab, seconds, workers=('process', 'thread')):
+def report_changes(client, model, seconds, workers=('process', 'thread'),
+                   label='Skylab, OWS wings at orbital rate via joint_states, Rescue_CSM '
+                   'docking half-way', changes=True, max_modes=0):
     """Run and print point 5: the node while the station changes (re-synthesis per worker)."""
     rate, pub_rate = 1000, 100
     for k, worker in enumerate(workers):
         before = load_text()
-        r = bench_rate(client, skylab, float(rate), float(pub_rate), 2 * seconds, f'c{k}',
-                       changes=True, params=(
+        r = bench_rate(client, model, float(rate), float(pub_rate), 2 * seconds, f'c{k}',
+                       max_modes=max_modes, changes=changes, params=(
                            f'resynthesis_process:={"true" if worker == "process" else "false"}',))
         v = r['values']
-        print(f'changing (Skylab, OWS wings at orbital rate via joint_states, Rescue_CSM '
-              f'docking half-way; re-synthesis on a {worker}: '
+        print(f'changing ({label}; re-synthesis on a {worker}: '
               f'{v.get("resynthesis_worker", "?")}, load {before} -> {load_text()}): '
               f'{rate} Hz integration, {pub_rate} Hz output, '
               f'{r["elapsed"]:.1f} s: {v["configuration_changes"]} configuration changes '
@@ -531,6 +536,9 @@ def main():
     parser.add_argument('--workers', default='process,thread',
                         help='with --changes-only: where re-syntheses run, in order '
                         '(process, thread)')
+    parser.add_argument('--changes-model', choices=('skylab', 'synthetic'), default='skylab',
+                        help='with --changes-only: Skylab, or the synthetic 1,000-mode station '
+                        'with a vehicle (Visitor at M1) and a driven appendage (A0)')
     parser.add_argument('--fifo', type=int, default=0,
                         help='run the response nodes under chrt -f N (SCHED_FIFO priority N; '
                         'the sleep loop alongside and the client stay at normal priority)')
@@ -556,6 +564,15 @@ def main():
     print(f'models: {skylab}; synthetic 1,000-mode station ({big})')
     client = Client()
     try:
+        if args.changes_only and args.changes_model == 'synthetic':
+            from bench_configuration import synthetic_with_vehicle_data
+            docking = os.path.join(tmp, 'synthetic_docking.yaml')
+            with open(docking, 'w') as f:
+                yaml.safe_dump(synthetic_with_vehicle_data(), f)
+            report_changes(client, docking, seconds, args.workers.split(','),
+                           'synthetic 1,000 modes, A0 driven at orbital rate, Visitor docking '
+                           'half-way', (('A0',), 'Visitor'), max_modes=1000)
+            return 0
         if args.changes_only:
             report_changes(client, skylab, seconds, args.workers.split(','))
             return 0
