@@ -429,6 +429,13 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         client.spin_until(lambda: len(diag) > n, 10.0, 'diagnostics')
         elapsed = time.monotonic() - t0
         out = {k: diag[-1][k] - start_diag[k] for k in keys}
+        if os.environ.get('BENCH_TIMELINE'):
+            for d in diag:
+                v = d['values']
+                print(f'  timeline: lateness max {d["lateness_max_ms"]:.1f} ms, missed '
+                      f'{d["missed_outputs"]}, changes {v.get("configuration_changes")}, '
+                      f'pending {v.get("configuration_pending", "")[:30]!r}, '
+                      f'resynthesis {v.get("last_resynthesis_s")}')
         out.update(received=outputs[0] - start_out, expected=publish_rate_hz * elapsed,
                    elapsed=elapsed, lateness_max_ms=max(d['lateness_max_ms'] for d in diag[1:]),
                    age=percentiles(ages) + (1e3 * max(ages),),
