@@ -8,8 +8,9 @@ of the process that integrates in real time its Python parts hold the GIL
 against the integration thread (docs/performance.md, issue 13 point 6). A
 :class:`ModelWorker` runs it in one persistent worker process instead: a fresh
 interpreter (``python -m discus_ros.core.worker``, the whole environment
-inherited; never a fork of a process that has ROS or DDS threads) that imports
-the core once and serves requests one at a time over a pair of pipes
+inherited but one BLAS thread; never a fork of a process that has ROS or DDS
+threads; reniced by :data:`DEFAULT_NICE`) that imports the core once and
+serves requests one at a time over a pair of pipes
 (:class:`multiprocessing.connection.Connection`). The caller's thread blocks in
 the pipe reads, with the GIL released.
 
@@ -163,14 +164,13 @@ def _main(argv):
         except OSError:
             pass
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # the node's Ctrl-C is the parent's
+    import discus_ros.core.worker as worker      # (this file runs as __main__)
+    from . import modes, response  # noqa: F401 - the core (numpy's and scipy's BLAS) loaded
     try:
         from threadpoolctl import threadpool_limits
-        import numpy  # noqa: F401 - loads BLAS, so that the limit applies to it
-        threadpool_limits(limits=1, user_api='blas')
+        threadpool_limits(limits=1, user_api='blas')    # every BLAS loaded by now
     except ImportError:
         pass
-    import discus_ros.core.worker as worker      # (this file runs as __main__)
-    from . import response  # noqa: F401 - the core imported once, before the first request
     worker.serve(conn_in, conn_out)
     return 0
 
@@ -261,6 +261,9 @@ class ModelWorker:
         root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
         env['PYTHONPATH'] = os.pathsep.join([root] + [p for p in env.get(
             'PYTHONPATH', '').split(os.pathsep) if p])
+        # One BLAS thread, as in the node: BLAS threads spinning on the 2 cores took them from
+        # the integration (and a build of Skylab from 13 ms to 130 ms).
+        env.update(OPENBLAS_NUM_THREADS='1', OMP_NUM_THREADS='1', MKL_NUM_THREADS='1')
         proc = subprocess.Popen(
             [sys.executable, '-m', 'discus_ros.core.worker', str(child_in), str(child_out),
              str(self.nice)], pass_fds=(child_in, child_out), stdin=subprocess.DEVNULL,

@@ -188,3 +188,10 @@ def test_close_during_a_request_ends_it_and_refuses_later_ones():
         w.call(sum, [1])
     with pytest.raises(OSError):
         os.kill(pid, 0)
+
+
+def test_the_worker_runs_one_blas_thread(worker):
+    from threadpoolctl import threadpool_info
+    pools = [p for p in worker.call(threadpool_info) if p.get('user_api') == 'blas']
+    assert pools and all(p['num_threads'] == 1 for p in pools), pools
+    assert worker.call(os.getpriority, os.PRIO_PROCESS, 0) >= os.getpriority(os.PRIO_PROCESS, 0)
