@@ -285,11 +285,19 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, param
     state = {'last': None, 't': None, 'arrival': None}
     kind, topic, value_of = load_probe(ns, child, array)
 
+    def stamp_of(msg):
+        if array:
+            return int(msg.data[0]) * 1000000000 + int(msg.data[1])
+        return msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+    inbound, outbound = [], []      # send -> the output's grid time, grid time -> arrival
+
     def on_load(msg):
         value = value_of(msg)
         state['last'] = value
         if state['t'] is not None and state['arrival'] is None and value > 0.0:
             state['arrival'] = time.perf_counter()
+            state['arrival_ns'] = client.node.get_clock().now().nanoseconds
+            state['stamp_ns'] = stamp_of(msg)
 
     sub = client.node.create_subscription(kind, topic, on_load, 10)
     pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
@@ -307,15 +315,23 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, param
             client.spin_until(lambda: state['last'] == 0.0, 10.0, 'loads at rest')
             client.spin_for(random.uniform(0.0, 2.0 / publish_rate_hz))
             state['arrival'] = None
+            sent_ns = client.node.get_clock().now().nanoseconds
             msg = wrench_message([1000.0, 0.0, 0.0, 0.0, 0.0, 0.0], primary,
                                  client.node.get_clock().now().to_msg())
             state['t'] = time.perf_counter()
             pub.publish(msg)
             client.spin_until(lambda: state['arrival'] is not None, 10.0, 'loads')
             samples.append(state['arrival'] - state['t'])
+            inbound.append((state['stamp_ns'] - sent_ns) * 1e-9)
+            outbound.append((state['arrival_ns'] - state['stamp_ns']) * 1e-9)
             state['t'] = None
         result = sleep_floor_result(floor)
         floor = None
+        if os.environ.get('BENCH_TIMELINE'):
+            print(f'  latency split: send -> grid time of the output p50/p99 '
+                  f'{"/".join(f"{v:.2f}" for v in percentiles(inbound[5:])[:2])} ms, grid '
+                  f'time -> arrival {"/".join(f"{v:.2f}" for v in percentiles(outbound[5:])[:2])}'
+                  ' ms')
         return percentiles(samples[5:]), result
     finally:
         if floor is not None:
