@@ -8,6 +8,12 @@ response model of the new configuration (modes, damping, load and pose maps: wha
 costs), and the time to carry the state over (``carry_state`` + ``reconfigure``: every change).
 Best of 3, in one run.
 
+With the re-synthesis in a worker process (:class:`~discus_ros.core.worker.ModelWorker`, what
+the response node does by default), a second table: the wall time of a docking request
+(build in the worker + transfer), the CPU time of the calling thread (the pipe reads and the
+unpickling: an upper bound of the GIL it holds, in pieces), the model's size (its arrays out of
+band, the rest in the pickle stream) and the unpickling time.
+
 Run: ``. .venv/bin/activate && python benchmarks/bench_configuration.py``.
 """
 
@@ -25,11 +31,17 @@ from bench_response import machine  # noqa: E402
 from discus_ros.core.configuration import carry_state, ConfigurationCache  # noqa: E402
 from discus_ros.core.model import load_model, model_from_dict  # noqa: E402
 from discus_ros.core.response import ResponseSimulator  # noqa: E402
+from discus_ros.core.worker import ModelWorker  # noqa: E402
 from synthetic import synthetic_station  # noqa: E402
 
 
 def synthetic_with_vehicle():
     """Return a synthetic station of about 1,000 modes with a vehicle and a drive."""
+    return model_from_dict(synthetic_with_vehicle_data())
+
+
+def synthetic_with_vehicle_data():
+    """Return the model data of :func:`synthetic_with_vehicle` (vehicle Visitor, drive A0)."""
     data = synthetic_station(1060, modes_per_appendage=24, seed=3)
     data['appendages'][0]['articulation'] = {'axis': [1.0, 0.0, 0.0]}
     data['vehicles'] = [{'name': 'Visitor', 'parent': 'M1', 'mass': 9000.0,
@@ -37,7 +49,7 @@ def synthetic_with_vehicle():
                          'inertia': [8000.0, 90000.0, 90000.0, 0, 0, 0],
                          'interface': {'position': [6.0, 0.0, 0.0],
                                        'stiffness': [3e7, 3e7, 3e7, 4e7, 1e7, 1e7]}}]
-    return model_from_dict(data)
+    return data
 
 
 def best(fn, repeat=3):
@@ -84,8 +96,32 @@ def row(label, station, vehicle, appendage, options):
           f'{c_turn * 1e3:.2f} |')
 
 
+def worker_row(label, station, vehicle, options, worker):
+    """Print the worker row of one station: request wall time, sizes, unpickling."""
+    import pickle
+    cache = ConfigurationCache(station, options)
+    docked = cache.initial.with_vehicle(vehicle)
+    worker.build(station, cache.initial, options)         # the station sent, the worker warm
+    t_request = best(lambda: worker.build(station, docked, options))
+    cpu = []
+    for _ in range(3):
+        c0 = time.thread_time()
+        worker.build(station, docked, options)
+        cpu.append(time.thread_time() - c0)
+    model = cache.model(docked)
+    buffers = []
+    data = pickle.dumps(model, protocol=5, buffer_callback=buffers.append)
+    raws = [bytearray(b.raw()) for b in buffers]
+    t_loads = best(lambda: pickle.loads(data, buffers=raws), repeat=5)
+    t_inband = best(lambda: pickle.loads(pickle.dumps(model, protocol=5)), repeat=3)
+    print(f'| {label} | {t_request * 1e3:.0f} | {worker.last_seconds * 1e3:.0f} | '
+          f'{min(cpu) * 1e3:.1f} | {sum(len(r) for r in raws) / 2 ** 20:.1f} MB in '
+          f'{len(raws)} arrays + {len(data) / 1e3:.0f} kB | {t_loads * 1e3:.2f} | '
+          f'{t_inband * 1e3:.1f} |')
+
+
 def main():
-    """Print the table."""
+    """Print the tables."""
     print(machine())
     print('')
     print('| station | DOF docked | modes retained | dock: re-synthesis ms | dock: carry-over ms '
@@ -95,6 +131,17 @@ def main():
     row('Skylab', skylab, 'Rescue_CSM', 'OWS_SA_1', {})
     synth = synthetic_with_vehicle()
     row('synthetic', synth, 'Visitor', 'A0', {'solver': 'dense'})
+    print('')
+    print('| station | dock in the worker: request ms (wall) | of which the build ms | '
+          'CPU of the calling thread ms | model transferred | unpickling here ms '
+          '(out-of-band arrays) | unpickling ms, arrays in the stream (for comparison) |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: |')
+    worker = ModelWorker(start=True)
+    try:
+        worker_row('Skylab', skylab, 'Rescue_CSM', {}, worker)
+        worker_row('synthetic', synth, 'Visitor', {'solver': 'dense'}, worker)
+    finally:
+        worker.close()
 
 
 if __name__ == '__main__':

@@ -10,7 +10,8 @@ publications :class:`~discus_ros.response_outputs.ResponseOutputs`, the markers
 :class:`~discus_ros.node_common.BackgroundLoader` (a worker thread), the graph
 checks :class:`~discus_ros.node_watch.GraphWatch`, configuration changes
 (``dock``, ``undock``, ``joint_states``) :class:`~discus_ros.core.realtime.LiveConfiguration`
-(prepared on a second loader's worker thread, swapped in at a grid time by
+(re-synthesised in a worker process, :class:`~discus_ros.core.worker.ModelWorker`,
+waited for on a second loader's thread, swapped in at a grid time by
 :class:`~discus_ros.core.realtime.RealtimeResponse`); this node moves messages in
 and out, ticked by :class:`~discus_ros.node_common.Ticker` (on the wall clock a
 thread waking at each output's grid time; with ``use_sim_time`` a ROS-clock
@@ -27,6 +28,7 @@ from discus_ros.core.configuration import DEFAULT_ARTICULATION_STEP
 from discus_ros.core.errors import InputError
 from discus_ros.core.realtime import clipped, LiveConfiguration, RealtimeResponse
 from discus_ros.core.response import MAX_FORCE_N, MAX_TORQUE_NM
+from discus_ros.core.worker import ModelWorker
 from discus_ros.managed_node import AUTOSTART, fresh_qos, lifecycle_status, ManagedNode
 from discus_ros.markers import DeformationMarkers
 from discus_ros.node_common import (at_start, BackgroundLoader, choice, default_model_file,
@@ -35,7 +37,7 @@ from discus_ros.node_common import (at_start, BackgroundLoader, choice, default_
                                     nanoseconds, Param, ParameterTable, rate_hz, real, refused,
                                     run_node, summarise, text, Ticker)
 from discus_ros.node_watch import GraphWatch
-from discus_ros.response_outputs import ResponseOutputs
+from discus_ros.response_outputs import OUTPUT_PARAMETERS, ResponseOutputs
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -95,6 +97,10 @@ PARAMETERS = ParameterTable([
     Param('max_change_lead_s', 60.0,
           'A docking stamped further than this (s) ahead of the node clock is refused',
           duration_s()),
+    *OUTPUT_PARAMETERS,
+    Param('resynthesis_process', True, 'Build the models of configuration changes in a worker '
+          'process (false: on a thread of the node, holding the GIL against the integration)',
+          flag()),
 ], constraints=[lambda v: ('publish_rate_hz', 'publish_rate_hz must not exceed rate_hz')
                 if v['publish_rate_hz'] > v['rate_hz'] else None])
 #: Parameters that define the response model (a change loads it on a worker thread).
@@ -115,7 +121,7 @@ def model_options(damping_ratio, max_modes, max_frequency_hz, residual_correctio
 
 
 def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual_correction,
-                pose_reference, articulation_step=DEFAULT_ARTICULATION_STEP):
+                pose_reference, articulation_step=DEFAULT_ARTICULATION_STEP, builder=None):
     """
     Load a station; return (its name, model, a simulator at rest, its Scene, its configurations).
 
@@ -127,7 +133,7 @@ def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual
     station = load_station(model_file)
     live = LiveConfiguration(station, model_options(
         damping_ratio, max_modes, max_frequency_hz, residual_correction, pose_reference),
-        articulation_step)
+        articulation_step, builder)
     model = live.model
     return station.name, model, ResponseSimulator(model), Scene(model.system), live
 
@@ -155,7 +161,7 @@ class ResponseNode(ManagedNode):
         self._last_tick_ns, self._step_errors, self._is_active = None, 0, False
         self._ignored_inactive = 0          # wrenches received while not active
         self._run = self._station_name = self._scene = self._outputs = self._markers = None
-        self._loader = self._changes = None
+        self._loader = self._changes = self._builder = None
         self._swapped, self._change_failures, self._change_error = [], 0, ''
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._ticker = Ticker(self, self._tick, self._next_output_ns, self._in_slack)
@@ -216,12 +222,18 @@ class ResponseNode(ManagedNode):
     def _configure(self):
         """Load the model; create the outputs, the inputs and the workers (configure)."""
         params = self._params
-        loaded = at_start(build_model, *model_key(params), params['articulation_step'])
+        # Re-syntheses of configurations in a worker process (no GIL shared with the
+        # integration), started when the model can change; closed at cleanup.
+        self._builder = self.own(ModelWorker(local=not params['resynthesis_process']),
+                                 ModelWorker.close)
+        loaded = at_start(build_model, *model_key(params), params['articulation_step'],
+                          self._builder)
         self._run = RealtimeResponse(*self._periods_ns(), *self._limits(params))
         self._run.on_swap = self._on_swap
         self._outputs = ResponseOutputs(
             self, create=functools.partial(self.create_managed_publisher, overrides=True),
             destroy=self.destroy_managed_publisher)
+        self._outputs.configure(params)
         self._install(loaded)
         self._loader = BackgroundLoader(self, self._on_loaded, model_key(params))
         # Re-syntheses of configurations: a worker of their own (a model reload is another).
@@ -267,7 +279,7 @@ class ResponseNode(ManagedNode):
             self._run = self._scene = self._station_name = None
             self._swapped = []
         markers, self._markers, self._outputs = self._markers, None, None
-        self._loader = self._changes = None     # closed with the owned entities
+        self._loader = self._changes = self._builder = None   # closed with the owned entities
         if markers is not None:
             markers.close()     # a plain publisher (the outputs' are owned, destroyed after)
 
@@ -510,9 +522,13 @@ class ResponseNode(ManagedNode):
         if problem:
             return SetParametersResult(successful=False, reason=problem)
         old, switch = self._params, sim_time != self._sim_time
+        if any(new[p.name] != old[p.name] for p in OUTPUT_PARAMETERS):
+            # A publisher made now declares its QoS-override parameters: not from this callback.
+            self.after_parameters_set(functools.partial(self._configure_outputs, new))
         with self._lock:
             self._params = new
             self._run.set_limits(*self._limits(new))
+            self._builder.local = not new['resynthesis_process']
             if switch:
                 # A new timeline: a new grid, without the held wrenches.
                 self._sim_time = sim_time
@@ -533,10 +549,16 @@ class ResponseNode(ManagedNode):
         self._configure_markers(switch or new['marker_rate_hz'] != old['marker_rate_hz'])
         return SetParametersResult(successful=True)
 
+    def _configure_outputs(self, values):
+        """Apply the output parameters (once they are stored)."""
+        with self._lock:
+            if self._outputs is not None:
+                self._outputs.configure(values)
+
     def _load(self, key, articulation_step):
         """Load the model of ``key`` in the background (once its parameters are stored)."""
         if self._loader is not None and self._loader.request(key, functools.partial(
-                build_model, *key, articulation_step)):
+                build_model, *key, articulation_step, self._builder)):
             self.get_logger().info(f'loading {key[0]} (the model in service stays until then)')
 
     @guarded(lambda self, exc: None)

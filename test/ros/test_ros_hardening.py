@@ -257,8 +257,15 @@ while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
     time.sleep(0.01)
 msg = WrenchStamped()
 msg.header.frame_id = 'Core'
-for i in range({n}):
+# A loss is a gap between two messages received: the first one sets the baseline (a
+# message sent before the node's reader had matched would be unseen), the last one comes
+# once the flood has drained.
+pub.publish(msg)
+time.sleep(1.0)
+for i in range({n} - 2):
     pub.publish(msg)
+time.sleep(0.5)
+pub.publish(msg)
 time.sleep(1.0)
 node.destroy_node()
 rclpy.try_shutdown()
@@ -270,7 +277,7 @@ rclpy.try_shutdown()
     def total():
         c = node.counters
         return c['accepted'] + c['lost'] + sum(v for k, v in c.items() if k.startswith('dropped'))
-    assert wait_for(lambda: total() == n, 20.0), node.counters
+    assert wait_for(lambda: total() == n, 20.0), (total(), node.counters)
     assert node.counters['lost'] > 0                # some were lost (and counted), none unseen
 
 
