@@ -687,6 +687,18 @@ class Ticker:
     slack; there is no wake-up per integration period, and a plain thread keeps the
     times far better than an rclpy timer (executor overhead and jitter per wake-up).
     Its sleeps are bounded (50 ms) so that stopping and re-timing are seen.
+
+    ``priority`` (1-99; 0: the normal scheduler) runs the thread under Linux's
+    real-time ``SCHED_FIFO`` policy at that priority, which keeps its wake-ups on
+    time when the cores are busy (docs/performance.md); it needs the right to
+    (root, ``CAP_SYS_NICE`` or an ``rtprio`` limit): without it the thread runs
+    normally and :attr:`priority_error` says why.
+
+    Attributes
+    ----------
+    priority_error : str
+        Why the real-time priority asked for could not be set ('' when it was, or none asked).
+
     """
 
     def __init__(self, node, tick, next_wake_ns, after_tick=None):
@@ -697,6 +709,8 @@ class Ticker:
         self._timer = None
         self._thread = None
         self._stop = threading.Event()
+        self.priority = 0
+        self.priority_error = ''
 
     @property
     def thread_running(self):
@@ -728,7 +742,23 @@ class Ticker:
             self._thread.join(timeout=timeout)
             self._thread = None
 
+    def _set_priority(self):
+        """Apply :attr:`priority` to the calling thread (the integration thread)."""
+        self.priority_error = ''
+        try:
+            if self.priority > 0:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+            else:
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except (OSError, AttributeError) as exc:
+            if self.priority > 0:
+                self.priority_error = (f'SCHED_FIFO priority {self.priority} refused '
+                                       f'({getattr(exc, "strerror", None) or exc}): the '
+                                       'integration thread runs at normal priority')
+                self._node.get_logger().warning(self.priority_error)
+
     def _run(self, stop):
+        self._set_priority()
         clock = self._node.get_clock()
         while not stop.is_set():
             if clock.ros_time_is_active:

@@ -98,6 +98,10 @@ PARAMETERS = ParameterTable([
           'A docking stamped further than this (s) ahead of the node clock is refused',
           duration_s()),
     *OUTPUT_PARAMETERS,
+    Param('integration_priority', 0, 'SCHED_FIFO priority (1-99) of the integration thread '
+          '(0: the normal scheduler; needs root, CAP_SYS_NICE or an rtprio limit)',
+          lambda name, value: None if isinstance(value, int) and 0 <= value <= 99 else
+          f'{name} must be an integer from 0 to 99'),
     Param('resynthesis_process', True, 'Build the models of configuration changes in a worker '
           'process (false: on a thread of the node, holding the GIL against the integration)',
           flag()),
@@ -320,6 +324,9 @@ class ResponseNode(ManagedNode):
         """Start or re-time the integration: a ROS timer on sim time, else a thread."""
         with self._lock:
             self._run.retime(*self._periods_ns())
+        if self._ticker.priority != self._params['integration_priority']:
+            self._ticker.stop()     # a new thread takes the new priority
+            self._ticker.priority = self._params['integration_priority']
         self._ticker.start(self._params['rate_hz'], self._sim_time)
 
     def _configure_markers(self, retime=True):
@@ -544,7 +551,8 @@ class ResponseNode(ManagedNode):
             with self._lock:
                 self._run.retime(*self._periods_ns())
             return SetParametersResult(successful=True)     # markers and clock: at activate
-        if switch or any(new[n] != old[n] for n in ('rate_hz', 'publish_rate_hz')):
+        timing = ('rate_hz', 'publish_rate_hz', 'integration_priority')
+        if switch or any(new[n] != old[n] for n in timing):
             self._start_integration()
         self._configure_markers(switch or new['marker_rate_hz'] != old['marker_rate_hz'])
         return SetParametersResult(successful=True)
@@ -576,7 +584,9 @@ class ResponseNode(ManagedNode):
                 f'{self._step_errors} ticks failed'))] if self._step_errors else [], {}),
                 ([('WARN', f'last configuration change failed: {self._change_error}')]
                  if self._change_error else [], {'failed_changes': self._change_failures,
-                                                 'last_change_error': self._change_error})]
+                                                 'last_change_error': self._change_error}),
+                ([('WARN', self._ticker.priority_error)] if self._ticker.priority_error else [],
+                 {'integration_priority': self._ticker.priority})]
         values['model_file'] = self._loader.in_service[0]
         for more, more_values in parts:
             problems += more

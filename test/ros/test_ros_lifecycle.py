@@ -266,3 +266,46 @@ def test_failed_load_restores_parameters_even_when_it_fails_at_once(ros, tmp_pat
             assert wait_for(lambda: node.get_parameter('model_file').value == EXAMPLE_MODEL,
                             10.0), (type(node).__name__, attempt)
             assert node.loader.in_service[0] == EXAMPLE_MODEL
+
+
+def test_integration_priority(ros, monkeypatch):
+    """integration_priority runs the integration thread under SCHED_FIFO, or says why not."""
+    import os
+    import threading
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.parameter import Parameter
+    from discus_ros.response_node import ResponseNode
+
+    def policy():
+        thread = next(t for t in threading.enumerate() if t.name == 'integration')
+        return os.sched_getscheduler(thread.native_id), thread.native_id
+    node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
+        Parameter('model_file', value=EXAMPLE_MODEL)]))
+    assert wait_for(lambda: node.wall_clock_thread_running)
+    assert policy()[0] == os.SCHED_OTHER
+    assert not node.set_parameters([Parameter('integration_priority', value=100)])[0].successful
+    try:        # may the test process use real-time priorities at all?
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        allowed = True
+    except PermissionError:
+        allowed = False
+    assert node.set_parameters([Parameter('integration_priority', value=10)])[0].successful
+    assert wait_for(lambda: node.wall_clock_thread_running)
+    if allowed:
+        assert wait_for(lambda: policy()[0] == os.SCHED_FIFO)
+        assert os.sched_getparam(policy()[1]).sched_priority == 10
+    # Refused (as for a user without the right): the thread runs normally and says why.
+
+    def refuse(*args):
+        raise PermissionError(1, 'Operation not permitted')
+    monkeypatch.setattr(os, 'sched_setscheduler', refuse)
+    assert node.set_parameters([Parameter('integration_priority', value=20)])[0].successful
+    diagnostics = Collector(ros.node('priority_probe'), DiagnosticArray, '/diagnostics')
+    assert wait_for(lambda: diagnostics.last() is not None and any(
+        'SCHED_FIFO priority 20 refused' in s.message for s in diagnostics.last().status))
+    monkeypatch.undo()
+    start = node.last_tick_ns
+    assert wait_for(lambda: node.last_tick_ns is not None and node.last_tick_ns != start)
+    assert node.set_parameters([Parameter('integration_priority', value=0)])[0].successful
+    assert wait_for(lambda: node.wall_clock_thread_running and policy()[0] == os.SCHED_OTHER)
