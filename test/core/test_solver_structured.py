@@ -14,7 +14,7 @@ single-shift Lanczos path (``method='lanczos'``, the sparse path before issue 16
 
 import copy
 
-from discus_ros.core import modes
+from discus_ros.core import modes_arrowhead
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import count_below, solve_modes
 import numpy as np
@@ -139,7 +139,7 @@ def test_frequency_cut_off(identical_appendages):
 
 def test_schur_count_equals_the_full_count(identical_appendages):
     system = solve_modes(identical_appendages, count=1, method='dense').system
-    arrow = modes._Arrowhead(system)
+    arrow = modes_arrowhead.Arrowhead(system)
     for lam in (0.5, 3.0, 40.0, 900.0):
         full = count_below(system, lam)
         split = arrow.count(lam) + int(np.searchsorted(arrow.deflated_lam, lam))
@@ -150,7 +150,7 @@ def test_a_wrong_count_gives_way_to_lanczos(identical_appendages, monkeypatch):
     def broken(self, lam):
         return 0
 
-    monkeypatch.setattr(modes._Arrowhead, 'count', broken)
+    monkeypatch.setattr(modes_arrowhead.Arrowhead, 'count', broken)
     res = solve_modes(identical_appendages, count=30, method='sparse')
     assert res.details['path'] == 'lanczos' and 'fallback' in res.details
     dense = solve_modes(identical_appendages, count=30, method='dense')

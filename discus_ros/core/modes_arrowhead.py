@@ -1,0 +1,258 @@
+r"""
+The structured form of a station's eigenproblem (:class:`Arrowhead`).
+
+Identical appendage modes deflated exactly, the appendage modal coordinates eliminated
+onto the module DOF by a Schur complement (shift-invert solves and Sturm counts at the cost
+of a factorisation on the module DOF), the standard form of the mass matrix. Used by the
+spectrum slicing of ``discus_ros.core.modes_sliced``.
+"""
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .errors import SolverError
+from .modes_dense import mass_orthonormalise
+
+
+class StructuredFailure(Exception):
+    """The structured path could not certify its result (the single-shift path takes over)."""
+
+
+class Arrowhead:
+    r"""
+    The absolute-coordinate eigenproblem with identical appendage modes deflated exactly.
+
+    In absolute coordinates an appendage mode couples only to its parent's 6 DOF, through
+    the mass matrix. Mass-normalised (:math:`\tilde a = \sqrt{\mu}\,a`), its mass is 1, its
+    stiffness :math:`\omega^2` and its coupling row :math:`c = L X / \sqrt{\mu}`. The modes
+    of one module sharing one frequency exactly (identical appendages, identical modes)
+    form a group whose mass and stiffness are :math:`I` and :math:`\omega^2 I`; an
+    orthogonal change of its coordinates :math:`\tilde a = U b` (:math:`B = U S V^T`, the
+    SVD of the group's coupling rows) keeps them so and leaves at most six coordinates
+    coupled to the module (:math:`S V^T`). The others are exact eigenvectors at
+    :math:`\omega^2` with no rigid motion (*deflated*); the rest is the *reduced* problem:
+    the rigid DOF plus the coupled coordinates, again an arrowhead.
+
+    Its :math:`K - \sigma M` eliminates every modal coordinate exactly (pivots
+    :math:`\omega^2 - \sigma`) onto the Schur complement on the rigid DOF,
+
+    .. math:: S(\sigma) = K_{rr} - \sigma M_{rr}
+              - \sigma^2 \sum_b c_b c_b^T / (\omega_b^2 - \sigma),
+
+    tree-sparse (the sum adds 6x6 blocks on the diagonal). So a solve costs two sparse
+    products and one small sparse solve, and by Sylvester's law the number of reduced
+    eigenvalues below :math:`\sigma` is the number of negative pivots of :math:`S` plus the
+    number of coupled coordinates with :math:`\omega_b^2 < \sigma`.
+    """
+
+    #: Singular values of a group below this fraction of its largest are taken as zero.
+    RANK_RTOL = 1.0e-12
+
+    def __init__(self, system):
+        st = system.station
+        self.system = system
+        nr = self.n_rigid = system.n_rigid
+        apps = st.appendages
+        if apps:
+            dof = np.concatenate([np.arange(system.components[system.n_modules + j].dofs.start,
+                                            system.components[system.n_modules + j].dofs.stop)
+                                  for j in range(len(apps))])
+            parent = np.concatenate([np.full(a.mode_count, system.appendage_parent[j])
+                                     for j, a in enumerate(apps)])
+            omega = np.concatenate([a.omega_rad_s for a in apps])
+            mu = np.concatenate([a.modal_masses for a in apps])
+            rows = np.concatenate([(a.participation @ system.mount_transform[j])
+                                   / np.sqrt(a.modal_masses)[:, None]
+                                   for j, a in enumerate(apps)])
+        else:
+            dof = parent = np.zeros(0, dtype=int)
+            omega = mu = np.zeros(0)
+            rows = np.zeros((0, 6))
+        # Groups: the modes of one module with exactly the same frequency.
+        order = np.lexsort((omega, parent))
+        key_change = np.flatnonzero((np.diff(parent[order]) != 0) | (np.diff(omega[order]) != 0))
+        starts = np.concatenate([[0], key_change + 1]) if len(order) else np.zeros(0, int)
+        stops = np.concatenate([starts[1:], [len(order)]]) if len(order) else starts
+        # Reduced coordinates: (full modal DOF rows, weights) per column of Q, coupling rows.
+        q_rows, q_cols, q_vals = [], [], []
+        d_rows, d_cols, d_vals, d_lam = [], [], [], []
+        red_c, red_w2, red_mod = [], [], []
+        single = order[starts[stops - starts == 1]]
+        nred = len(single)
+        q_rows.append(dof[single])
+        q_cols.append(np.arange(nred))
+        q_vals.append(1.0 / np.sqrt(mu[single]))
+        red_c.append(rows[single])
+        red_w2.append(omega[single] ** 2)
+        red_mod.append(parent[single])
+        nd = 0
+        for s0, s1 in zip(starts, stops):
+            if s1 - s0 == 1:
+                continue
+            idx = order[s0:s1]
+            u, sv, vt = np.linalg.svd(rows[idx], full_matrices=True)
+            r = int(np.count_nonzero(sv > self.RANK_RTOL * sv[0])) if sv[0] > 0 else 0
+            scale = 1.0 / np.sqrt(mu[idx])[:, None]
+            m = len(idx)
+            q_rows.append(np.repeat(dof[idx], r))
+            q_cols.append(np.tile(nred + np.arange(r), m))
+            q_vals.append((u[:, :r] * scale).ravel())
+            red_c.append(sv[:r, None] * vt[:r])
+            red_w2.append(np.full(r, omega[idx[0]] ** 2))
+            red_mod.append(np.full(r, parent[idx[0]]))
+            nred += r
+            if m > r:
+                d_rows.append(np.repeat(dof[idx], m - r))
+                d_cols.append(np.tile(nd + np.arange(m - r), m))
+                d_vals.append((u[:, r:] * scale).ravel())
+                d_lam.append(np.full(m - r, omega[idx[0]] ** 2))
+                nd += m - r
+        n = system.dof
+        cat = (lambda parts, dt=float: np.concatenate(parts).astype(dt) if parts else
+               np.zeros(0, dt))
+        #: Full absolute coordinates of the reduced modal coordinates (n x n_modal_reduced).
+        self.q = sp.csr_matrix((cat(q_vals), (cat(q_rows, int), cat(q_cols, int))),
+                               shape=(n, nred))
+        self.deflated_lam = cat(d_lam)
+        self.deflated = sp.csc_matrix((cat(d_vals), (cat(d_rows, int), cat(d_cols, int))),
+                                      shape=(n, nd))
+        order_d = np.argsort(self.deflated_lam, kind='stable')
+        self.deflated_lam = self.deflated_lam[order_d]
+        self.deflated = self.deflated[:, order_d]
+        self.w2 = cat(red_w2)
+        self.module = cat(red_mod, int)
+        coupling = np.vstack(red_c) if red_c else np.zeros((0, 6))
+        self.n_modal = nred
+        self.dof = nr + nred
+        # Coupling C (modal x rigid), 6 entries a row on the module's DOF.
+        cols = 6 * self.module[:, None] + np.arange(6)
+        self.c = sp.csr_matrix((coupling.ravel(), cols.ravel(),
+                                np.arange(0, 6 * nred + 1, 6)), shape=(nred, nr))
+        self.outer = (coupling[:, :, None] * coupling[:, None, :]).reshape(nred, 36)
+        self.aggregate = sp.csr_matrix((np.ones(nred), (self.module, np.arange(nred))),
+                                       shape=(system.n_modules, nred))
+        self.poles = np.unique(self.w2)
+        k_rr = system.stiffness_absolute[:nr, :nr].tocoo()
+        m_rr = system.mass_absolute[:nr, :nr].tocoo()
+        self.k = sp.bmat([[k_rr, None], [None, sp.diags(self.w2)]], format='csr')
+        self.m = sp.bmat([[m_rr, self.c.T], [self.c, sp.identity(nred)]], format='csr')
+        # The pattern of S: K_rr, M_rr and a full 6x6 block per module, sorted CSC.
+        nb = system.n_modules
+        br = (6 * np.arange(nb)[:, None, None] + np.arange(6)[:, None] + 0 * np.arange(6))
+        bc = (6 * np.arange(nb)[:, None, None] + 0 * np.arange(6)[:, None] + np.arange(6))
+        keys = np.unique(np.concatenate([k_rr.col * nr + k_rr.row, m_rr.col * nr + m_rr.row,
+                                         (bc * nr + br).ravel()]))
+        self._indices = (keys % nr).astype(np.int32)
+        self._indptr = np.searchsorted(keys // nr, np.arange(nr + 1)).astype(np.int32)
+        self._kval = np.zeros(len(keys))
+        np.add.at(self._kval, np.searchsorted(keys, k_rr.col * nr + k_rr.row), k_rr.data)
+        self._mval = np.zeros(len(keys))
+        np.add.at(self._mval, np.searchsorted(keys, m_rr.col * nr + m_rr.row), m_rr.data)
+        self._bpos = np.searchsorted(keys, (bc * nr + br).ravel())
+        # The zero-frequency modes (reduced coordinates: rigid part only), M-orthonormal.
+        null = system.to_absolute(system.zero_mode_basis())[:nr]
+        null = np.vstack([null, np.zeros((nred, null.shape[1]))])
+        self.null = mass_orthonormalise(null, self.m)
+        self.n0 = self.null.shape[1]
+        # M = R R^T with R = [[L, C^T], [0, I]], L L^T = M_rr - C^T C (the residual mass of
+        # each module, 6x6 blocks): Lanczos runs on the standard form y = R^T x.
+        residual = m_rr.tocsr() - (self.c.T @ self.c)
+        chol = np.zeros((nb, 6, 6))
+        for i in range(nb):
+            blk = residual[6 * i:6 * i + 6, 6 * i:6 * i + 6].toarray()
+            try:
+                chol[i] = np.linalg.cholesky(0.5 * (blk + blk.T))
+            except np.linalg.LinAlgError:
+                raise StructuredFailure('residual mass') from None
+        self._chol = chol
+        self._chol_t = np.ascontiguousarray(chol.transpose(0, 2, 1))
+        self._ct = self.c.T.tocsr()
+        self.null_y = self.to_standard(self.null)
+
+    def schur(self, sigma):
+        """Return the Schur complement S(sigma) on the rigid DOF (sparse CSC)."""
+        w = sigma * sigma / (self.w2 - sigma)
+        blocks = self.aggregate @ (self.outer * w[:, None])
+        data = self._kval - sigma * self._mval
+        data[self._bpos] -= blocks.ravel()
+        nr = self.n_rigid
+        return sp.csc_matrix((data, self._indices, self._indptr), shape=(nr, nr))
+
+    def count(self, lam):
+        """Return the number of reduced eigenvalues below ``lam`` (not at a pole)."""
+        below = int(np.count_nonzero(self.w2 < lam))
+        s = self.schur(lam)
+        try:
+            lu = spla.splu(s, permc_spec='MMD_AT_PLUS_A', diag_pivot_thresh=0.0,
+                           options={'SymmetricMode': True})
+            if np.array_equal(lu.perm_r, lu.perm_c):
+                return below + int(np.count_nonzero(lu.U.diagonal() < 0.0))
+        except RuntimeError:
+            pass
+        # Pivoted off the diagonal (or singular): the inertia of the dense matrix.
+        return below + int(np.count_nonzero(np.linalg.eigvalsh(s.toarray()) < 0.0))
+
+    def to_standard(self, x):
+        """Return y = R^T x (x: reduced coordinates, (dof,) or (dof, k))."""
+        nr, nb = self.n_rigid, self.system.n_modules
+        xr = x[:nr].reshape((nb, 6) + x.shape[1:])
+        yr = np.einsum('mji,mj...->mi...', self._chol, xr).reshape((nr,) + x.shape[1:])
+        return np.concatenate([yr, self.c @ x[:nr] + x[nr:]])
+
+    def from_standard(self, y):
+        """Return x = R^-T y (the inverse of :meth:`to_standard`)."""
+        nr, nb = self.n_rigid, self.system.n_modules
+        yr = y[:nr].reshape((nb, 6) + y.shape[1:])
+        xr = np.stack([sla.solve_triangular(self._chol[i], yr[i], trans='T', lower=True)
+                       for i in range(nb)]).reshape((nr,) + y.shape[1:])
+        return np.concatenate([xr, y[nr:] - self.c @ xr])
+
+    def operator(self, sigma):
+        r"""
+        Return the standard-form shift-invert operator :math:`P R^T (K - \sigma M)^{-1} R P`.
+
+        *P* projects out the zero-frequency modes; its eigenvalues are
+        :math:`1 / (\lambda - \sigma)` over the elastic modes.
+        """
+        nr, nb = self.n_rigid, self.system.n_modules
+        d = self.w2 - sigma
+        try:
+            lu = spla.splu(self.schur(sigma), permc_spec='MMD_AT_PLUS_A')
+        except RuntimeError as exc:
+            raise SolverError(f'sparse factorisation failed: {exc}') from None
+        c, ct, chol, chol_t = self.c, self._ct, self._chol, self._chol_t
+        null, null_t = self.null_y, np.ascontiguousarray(self.null_y.T)
+        gain = 1.0 + sigma / d
+
+        def apply(y):
+            # P commutes with the operator (the zero modes are its eigenvectors): once.
+            y = np.asarray(y, dtype=float)
+            shape = y.shape
+            y = y.reshape(self.dof, -1)
+            k = y.shape[1]
+            yr, ya = y[:nr], y[nr:]
+            # b = R y, then (K - sigma M) x = b by the Schur complement: with b_a = y_a,
+            # x_a = (y_a + sigma C x_r) / d and S x_r = b_r + sigma C^T y_a / d.
+            za = ya / d[:, None]
+            rhs = (np.einsum('mij,mjk->mik', chol, yr.reshape(nb, 6, k)).reshape(nr, k)
+                   + ct @ (ya + sigma * za))
+            xr = lu.solve(rhs)
+            cx = c @ xr
+            # R^T x = [L^T x_r, C x_r + x_a]
+            out = np.empty_like(y)
+            out[:nr] = np.einsum('mij,mjk->mik', chol_t, xr.reshape(nb, 6, k)).reshape(nr, k)
+            out[nr:] = cx * gain[:, None] + za
+            out -= null @ (null_t @ out)
+            return out.reshape(shape)
+
+        return spla.LinearOperator((self.dof, self.dof), matvec=apply, dtype=float)
+
+    def to_absolute(self, y):
+        """Map reduced coordinates (dof, k) to the system's absolute coordinates (n, k)."""
+        nr = self.n_rigid
+        y = np.ascontiguousarray(y)        # ARPACK's vectors are Fortran-ordered
+        out = np.asarray(self.q @ y[nr:])
+        out[:nr] += y[:nr]
+        return out

@@ -1,0 +1,245 @@
+r"""
+The structured sparse path: spectrum slicing with Sturm counts on the arrowhead form.
+
+The wanted range (0, lambda_top] is cut at Sturm points (counts from the Schur complement of
+:class:`~discus_ros.core.modes_arrowhead.Arrowhead`) into slices of at most
+:data:`SLICE_SIZE` eigenvalues, each solved by shift-invert Lanczos at its centre; the
+result is certified on the assembled matrices (Sturm count at the highest mode returned,
+residuals of all), and a failure hands the whole solution to the single-shift Lanczos of
+``discus_ros.core.modes_lanczos``.
+"""
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+
+from .errors import SolverError
+from .modes_arrowhead import Arrowhead, StructuredFailure
+from .modes_dense import DENSE_LIMIT, solve_dense
+from .modes_lanczos import count_below, solve_lanczos
+
+
+def solve_sparse(system, n0, k, max_frequency_hz):
+    """Solve by the structured path, or by single-shift Lanczos where it cannot certify."""
+    n = system.dof
+    if k == 0:
+        return np.zeros(0), np.zeros((n, 0)), {}
+    if n0 + k >= n - 1 and max_frequency_hz is None:
+        # ARPACK finds at most n - 1 eigenpairs: all of them is a dense problem anyway.
+        return solve_dense(system, n0, k, max_frequency_hz) + ({'path': 'dense'},)
+    try:
+        # Under a cut-off only the modes below it are wanted: the Sturm counts say how many.
+        return solve_structured(system, n0, k, max_frequency_hz)
+    except StructuredFailure as exc:
+        lam, shapes, details = solve_lanczos(system, n0, k, max_frequency_hz)
+        details['fallback'] = str(exc)
+        return lam, shapes, details
+
+
+#: Elastic eigenvalues per slice of the structured path (each slice is one shift-invert
+#: Lanczos run at its centre; ARPACK's cost grows as the square of its basis).
+SLICE_SIZE = 24
+#: Relative width below which a slice is not split further (a tight cluster stays whole).
+_MIN_SLICE_WIDTH = 1.0e-7
+#: Relative distance kept between a shift or a Sturm point and a pole omega_b^2.
+_POLE_CLEARANCE = 1.0e-7
+#: Largest relative residual ||K phi - lambda M phi|| / ||K phi|| the structured path returns.
+RESIDUAL_LIMIT = 1.0e-8
+
+
+def _clear_of(lam, poles):
+    """Return ``lam`` moved up, if needed, to lie clear of every pole (sorted array)."""
+    for _ in range(1000):
+        i = np.searchsorted(poles, lam)
+        near = poles[max(i - 1, 0):i + 1]
+        bad = near[np.abs(near - lam) <= _POLE_CLEARANCE * lam]
+        if not bad.size:
+            return lam
+        lam = bad[-1] + 2.0 * _POLE_CLEARANCE * lam
+    return lam
+
+
+def solve_structured(system, n0, k, max_frequency_hz):
+    """Lowest ``k`` elastic modes by deflation, Schur complements and spectrum slicing."""
+    n = system.dof
+    arrow = Arrowhead(system)
+    if arrow.n0 != n0:
+        raise StructuredFailure('zero-mode count')
+    counts = {0.0: n0}
+
+    def count_reduced(lam):
+        if lam not in counts:
+            counts[lam] = arrow.count(lam)
+        return counts[lam]
+
+    def count_all(lam):
+        return count_reduced(lam) + int(np.searchsorted(arrow.deflated_lam, lam))
+
+    # The top of the wanted range: at least k elastic eigenvalues below it (fewer only
+    # under a frequency cut-off), not many more.
+    cut = np.inf if max_frequency_hz is None else (2 * np.pi * max_frequency_hz) ** 2
+    kd = system.stiffness_absolute.diagonal()
+    md = system.mass_absolute.diagonal()
+    ratios = kd[kd > 0] / md[kd > 0]
+    lo, hi = 0.0, _clear_of(float(np.min(ratios)) if ratios.size else 1.0, arrow.poles)
+    while count_all(hi) - n0 < k and hi < cut:
+        lo, hi = hi, _clear_of(4.0 * hi, arrow.poles)
+    if hi >= cut:
+        hi = _clear_of(cut * (1.0 + 1e-9), arrow.poles)
+        if count_all(hi) - n0 < k:
+            lo = hi
+    if min(count_all(hi), n0 + k) >= n - 1:
+        raise StructuredFailure('every mode wanted')
+    while count_all(hi) - n0 > k + SLICE_SIZE // 2 and hi - lo > _MIN_SLICE_WIDTH * hi:
+        mid = _clear_of(0.5 * (lo + hi), arrow.poles)
+        if mid >= hi:
+            break
+        if count_all(mid) - n0 >= k:
+            hi = mid
+        else:
+            lo = mid
+    # Slices of the reduced spectrum (a0, hi], split at Sturm points until small; a0 just
+    # below the lowest elastic eigenvalue (a shift far below a slice converges slowly).
+    a0 = max(lam for lam, cnt in counts.items() if cnt == n0)
+    b0 = min([lam for lam, cnt in counts.items() if cnt > n0] + [hi])
+    while b0 - a0 > 0.05 * b0:
+        mid = _clear_of(0.5 * (a0 + b0), arrow.poles)
+        if not a0 < mid < b0:
+            break
+        if count_reduced(mid) == n0:
+            a0 = mid
+        else:
+            b0 = mid
+    points = [a0, hi]
+    i = 0
+    while i < len(points) - 1:
+        a, b = points[i], points[i + 1]
+        if count_reduced(b) - count_reduced(a) > SLICE_SIZE and b - a > _MIN_SLICE_WIDTH * b:
+            mid = _clear_of(a + 0.5 * (b - a), arrow.poles)
+            if a < mid < b:
+                points.insert(i + 1, mid)
+                continue
+        i += 1
+    rng = np.random.default_rng(12345)
+    lams, vecs = [], []
+    slices = 0
+    # One BLAS thread: ARPACK's products are level-2 on a few dozen vectors, where a second
+    # thread gains little idle and costs several times over when the other core is busy.
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(limits=1, user_api='blas'):
+        start = points[0]
+        for i in range(len(points) - 1):
+            # A slice starts where the last one ended (its end may have moved off an
+            # eigenvalue, see _slice_pairs).
+            a, b = max(points[i], start), points[i + 1]
+            if b <= a:
+                continue
+            c = count_reduced(b) - count_reduced(a)
+            if c == 0:
+                start = b
+                continue
+            lam, vec, start = _solve_slice(arrow, a, b, c, rng, count_reduced,
+                                           last=i == len(points) - 2)
+            slices += 1
+            lams.append(lam)
+            vecs.append(vec)
+    hi = max(points[-1], start)
+    lam_red = np.concatenate(lams) if lams else np.zeros(0)
+    vec_red = np.hstack(vecs) if vecs else np.zeros((arrow.dof, 0))
+    n_def = int(np.searchsorted(arrow.deflated_lam, hi))
+    lam_all = np.concatenate([lam_red, arrow.deflated_lam[:n_def]])
+    order = np.argsort(lam_all, kind='stable')
+    if max_frequency_hz is None or count_all(hi) - n0 >= k:
+        order = order[:k]
+    lam = lam_all[order]
+    from_red = order[order < len(lam_red)]
+    from_def = order[order >= len(lam_red)] - len(lam_red)
+    z = np.empty((n, len(order)))
+    z[:, order < len(lam_red)] = arrow.to_absolute(vec_red[:, from_red])
+    z[:, order >= len(lam_red)] = arrow.deflated[:, from_def].toarray()
+    del vec_red, vecs
+    # The guarantees, on the assembled matrices: nothing missed below the highest mode
+    # returned (Sturm count), and small residuals.
+    if len(lam):
+        top = lam[-1] * (1.0 - 1e-8)
+        below = count_below(system, top)
+        if below is None:
+            below = count_all(top)
+        if below != n0 + int(np.count_nonzero(lam < top)):
+            raise StructuredFailure('Sturm count')
+    worst = 0.0
+    for s0 in range(0, len(lam), 32):
+        # In blocks of columns: two products of the whole basis would double the memory.
+        zz = z[:, s0:s0 + 32]
+        kz = system.stiffness_absolute @ zz
+        res = np.linalg.norm(kz - (system.mass_absolute @ zz) * lam[s0:s0 + 32], axis=0)
+        res /= np.maximum(np.linalg.norm(kz, axis=0), np.finfo(float).tiny)
+        worst = max(worst, float(np.max(res)))
+    if worst > RESIDUAL_LIMIT:
+        raise StructuredFailure('residual')
+    details = {'path': 'sliced', 'slices': slices, 'reduced_dof': arrow.dof,
+               'deflated': int(arrow.deflated_lam.size), 'max_residual': worst}
+    return lam, system.from_absolute(z), details
+
+
+def _solve_slice(arrow, a, b, c, rng, count_reduced, last):
+    """Return (lam, vectors, b) of the ``c`` reduced eigenvalues in [a, b) (b may move)."""
+    n0 = arrow.n0
+    size = arrow.dof - n0
+    sigma = _clear_of(0.5 * (a + b), arrow.poles)
+    extra = max(4, c // 4)
+    op = None
+    for _attempt in range(5):
+        nev = c + extra
+        if nev >= size - 1 or arrow.dof <= 2 * DENSE_LIMIT // 4:
+            lam, vec = _dense_reduced(arrow)
+        else:
+            if op is None:
+                op = arrow.operator(sigma)
+            ncv = min(arrow.dof, max(2 * nev + 1, nev + 20))
+            try:
+                nu, vec = spla.eigsh(op, k=nev, which='LM', ncv=ncv,
+                                     v0=rng.standard_normal(arrow.dof), tol=0.0)
+            except spla.ArpackError:
+                raise StructuredFailure('ARPACK') from None
+            with np.errstate(divide='ignore'):
+                lam = sigma + 1.0 / nu
+            vec = arrow.from_standard(np.ascontiguousarray(vec))
+        lam, vec, b, ok = _slice_pairs(lam, vec, a, b, c, arrow, count_reduced, last)
+        if ok:
+            return lam, vec, b
+        found = len(lam)
+        c = count_reduced(b) - count_reduced(a)
+        if found > c:
+            raise StructuredFailure('slice count')
+        # Lanczos missed copies of a repeated eigenvalue: more vectors, another start.
+        extra += c - found + 8
+    raise StructuredFailure('slice incomplete')
+
+
+def _slice_pairs(lam, vec, a, b, c, arrow, count_reduced, last):
+    """Return (lam, vec, b, complete) of the pairs in [a, b); b moves off an eigenvalue."""
+    order = np.argsort(lam)
+    lam, vec = lam[order], vec[:, order]
+    near = np.abs(lam - b) <= 1e-9 * b
+    if near.any():
+        # An eigenvalue at the slice's end: move the end into the gap above it (or, at the
+        # top of what this run found, below it) and count again.
+        top = np.flatnonzero(near)[-1]
+        low = np.flatnonzero(near)[0]
+        if top + 1 < len(lam) and lam[top + 1] - lam[top] > 1e-8 * b:
+            b = _clear_of(0.5 * (lam[top] + lam[top + 1]), arrow.poles)
+        elif low > 0 and lam[low] - lam[low - 1] > 1e-8 * b and not last:
+            b = _clear_of(0.5 * (lam[low - 1] + lam[low]), arrow.poles)
+        c = count_reduced(b) - count_reduced(a)
+    keep = (lam >= a) & (lam < b)
+    return lam[keep], vec[:, keep], b, int(np.count_nonzero(keep)) == c
+
+
+def _dense_reduced(arrow):
+    """Return every elastic eigenpair of the reduced problem (dense LAPACK, small ones)."""
+    try:
+        lam, vec = sla.eigh(arrow.k.toarray(), arrow.m.toarray())
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(f'dense eigen-solution failed: {exc}') from None
+    return lam[arrow.n0:], vec[:, arrow.n0:]
