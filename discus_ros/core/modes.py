@@ -191,6 +191,26 @@ CONDITIONING_LIMIT = 1.0e10
 _DOF_NAMES = ('x', 'y', 'z', 'rx', 'ry', 'rz')
 
 
+def interface_masses(system):
+    r"""
+    Return the diagonal 6x6 blocks of M in the paper's coordinates, (n_modules, 6, 6).
+
+    Module *i*'s interface coordinates move its whole subtree: the block is the composite
+    mass :math:`A_i = M_i + \sum_c T_c^T A_c T_c` over its children *c* (:math:`M_i` the
+    absolute-coordinate block of the module with its appendages, :math:`T_c` the interface
+    transform, :math:`v_c = T_c v_i + q_c`), accumulated from the leaves.
+    """
+    nb = system.n_modules
+    idx = 6 * np.arange(nb)[:, None, None]
+    rows = (idx + np.arange(6)[:, None] + 0 * np.arange(6)).ravel()
+    cols = (idx + 0 * np.arange(6)[:, None] + np.arange(6)).ravel()
+    out = np.asarray(system.mass_absolute.tocsr()[rows, cols]).reshape(nb, 6, 6).copy()
+    for i in system.topological_order[:0:-1]:
+        t = system.interface_transform[i]
+        out[system.parent_index[i]] += t.T @ out[i] @ t
+    return out
+
+
 def stiffness_warnings(system, limit=CONDITIONING_LIMIT):
     r"""
     Return a warning per interface direction stiff enough to cost the sparse path accuracy.
@@ -203,19 +223,21 @@ def stiffness_warnings(system, limit=CONDITIONING_LIMIT):
     interface and dominant DOF.
     """
     station = system.station
-    m = system.mass
-    scales = []
-    for i, mod in enumerate(station.modules[1:], start=1):
-        w, v = np.linalg.eigh(mod.interface.stiffness)
-        block = m[6 * i:6 * i + 6, 6 * i:6 * i + 6].toarray()
-        for wk, vk in zip(w, v.T):
-            if wk > 0.0:
-                scales.append((wk / (vk @ block @ vk), mod.name, _DOF_NAMES[np.argmax(abs(vk))]))
-    for a in station.appendages:
-        scales += [(om ** 2, None, None) for om in a.omega_rad_s]
-    if not scales:
+    mods = station.modules[1:]
+    app = [a.omega_rad_s ** 2 for a in station.appendages]
+    if not mods:
         return []
-    soft = min(sc for sc, _, _ in scales)
+    w, v = np.linalg.eigh(np.stack([m.interface.stiffness for m in mods]))
+    quad = np.einsum('mik,mij,mjk->mk', v, interface_masses(system)[1:], v)
+    pos = w > 0.0
+    scale = np.where(pos, w / np.where(pos, quad, 1.0), np.inf)
+    if not pos.any():
+        return []
+    soft = min([float(np.min(scale[pos]))] + [float(np.min(o)) for o in app if o.size])
+    if not np.any(scale[pos] > limit * soft):
+        return []
+    scales = [(scale[i, k], mod.name, _DOF_NAMES[np.argmax(abs(v[i, :, k]))])
+              for i, mod in enumerate(mods) for k in range(6) if pos[i, k]]
     out = []
     for sc, name, dof in scales:
         if name is not None and sc > limit * soft:

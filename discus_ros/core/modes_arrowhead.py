@@ -8,7 +8,6 @@ spectrum slicing of ``discus_ros.core.modes_sliced``.
 """
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -53,7 +52,7 @@ class Arrowhead:
     def __init__(self, system):
         st = system.station
         self.system = system
-        nr = self.n_rigid = system.n_rigid
+        self.n_rigid = system.n_rigid
         apps = st.appendages
         if apps:
             dof = np.concatenate([np.arange(system.components[system.n_modules + j].dofs.start,
@@ -121,9 +120,16 @@ class Arrowhead:
         order_d = np.argsort(self.deflated_lam, kind='stable')
         self.deflated_lam = self.deflated_lam[order_d]
         self.deflated = self.deflated[:, order_d]
-        self.w2 = cat(red_w2)
-        self.module = cat(red_mod, int)
-        coupling = np.vstack(red_c) if red_c else np.zeros((0, 6))
+        self._build(system, cat(red_w2), cat(red_mod, int),
+                    np.vstack(red_c) if red_c else np.zeros((0, 6)))
+
+    def _build(self, system, w2, module, coupling):
+        """Set up the modal coordinates (w2, module, coupling rows) and what uses them."""
+        nr = self.n_rigid
+        nred = len(w2)
+        self.w2 = w2
+        self.module = module
+        self.coupling = coupling
         self.n_modal = nred
         self.dof = nr + nred
         # Coupling C (modal x rigid), 6 entries a row on the module's DOF.
@@ -158,14 +164,12 @@ class Arrowhead:
         self.n0 = self.null.shape[1]
         # M = R R^T with R = [[L, C^T], [0, I]], L L^T = M_rr - C^T C (the residual mass of
         # each module, 6x6 blocks): Lanczos runs on the standard form y = R^T x.
-        residual = m_rr.tocsr() - (self.c.T @ self.c)
-        chol = np.zeros((nb, 6, 6))
-        for i in range(nb):
-            blk = residual[6 * i:6 * i + 6, 6 * i:6 * i + 6].toarray()
-            try:
-                chol[i] = np.linalg.cholesky(0.5 * (blk + blk.T))
-            except np.linalg.LinAlgError:
-                raise StructuredFailure('residual mass') from None
+        residual = (np.asarray(m_rr.tocsr()[br.ravel(), bc.ravel()]).reshape(nb, 6, 6)
+                    - (self.aggregate @ self.outer).reshape(nb, 6, 6))
+        try:
+            chol = np.linalg.cholesky(0.5 * (residual + residual.transpose(0, 2, 1)))
+        except np.linalg.LinAlgError:
+            raise StructuredFailure('residual mass') from None
         self._chol = chol
         self._chol_t = np.ascontiguousarray(chol.transpose(0, 2, 1))
         self._ct = self.c.T.tocsr()
@@ -205,8 +209,8 @@ class Arrowhead:
         """Return x = R^-T y (the inverse of :meth:`to_standard`)."""
         nr, nb = self.n_rigid, self.system.n_modules
         yr = y[:nr].reshape((nb, 6) + y.shape[1:])
-        xr = np.stack([sla.solve_triangular(self._chol[i], yr[i], trans='T', lower=True)
-                       for i in range(nb)]).reshape((nr,) + y.shape[1:])
+        rhs = yr if yr.ndim == 3 else yr[..., None]
+        xr = np.linalg.solve(self._chol_t, rhs).reshape((nr,) + y.shape[1:])
         return np.concatenate([xr, y[nr:] - self.c @ xr])
 
     def operator(self, sigma):
@@ -256,3 +260,121 @@ class Arrowhead:
         out = np.asarray(self.q @ y[nr:])
         out[:nr] += y[:nr]
         return out
+
+    def shapes(self, y, lam):
+        """Return (absolute shapes, eigenvalues) of reduced eigenpairs (here: unchanged)."""
+        return self.to_absolute(y), lam
+
+
+#: Modal coordinates with omega^2 above this multiple of the top of the wanted range are
+#: *far*: :func:`compress` replaces those of each module by a few.
+FAR_FACTOR = 9.0
+#: Interpolation points of the far coordinates' response over the wanted range.
+FAR_NODES = 10
+#: Directions of a module's far response below this fraction of the largest are dropped.
+FAR_RTOL = 1.0e-12
+
+
+def compress(arrow, hi, factor=FAR_FACTOR, nodes=FAR_NODES):
+    r"""
+    Return a :class:`Compressed` arrowhead for eigenvalues up to ``hi``, or None (no gain).
+
+    In an eigenvector at :math:`\lambda` a modal coordinate answers its module's motion
+    exactly: :math:`x_b = \lambda\, c_b^T x_r / (\omega_b^2 - \lambda)`. For the *far*
+    coordinates of one module (:math:`\omega_b^2 > ` ``factor`` ``hi``) and every
+    :math:`\lambda \le` ``hi`` that response lies, to a relative
+    :math:`(4(\mathrm{factor} - 1))^{-\mathrm{nodes}}` or better, in the span of
+    :math:`C_f` and :math:`(W_f^2 - s_i)^{-1} C_f` at ``nodes`` Chebyshev points
+    :math:`s_i` of :math:`[0, \mathrm{hi}]` (six columns each; the error of the rational
+    interpolant is :math:`\prod_i |\lambda - s_i| / |\omega^2 - s_i|`). An orthonormal
+    basis *U* of that span (its numerical rank), rotated to diagonalise :math:`U^T W_f^2 U`,
+    replaces them: a Rayleigh-Ritz projection, so the result is again an arrowhead (mass
+    *I*, stiffness the Ritz values, all above ``factor`` ``hi``, coupling rows
+    :math:`(UE)^T C_f`), its eigenvalues upper bounds of the exact ones and, the subspace
+    holding the eigenvectors to the interpolation error, equal to them to its square.
+    """
+    far = arrow.w2 > factor * hi
+    if not far.any():
+        return None
+    order = np.argsort(arrow.module, kind='stable')
+    bounds = np.searchsorted(arrow.module[order], np.arange(arrow.system.n_modules + 1))
+    s = 0.5 * hi * (1.0 - np.cos((2 * np.arange(nodes) + 1) * np.pi / (2 * nodes)))
+    kept, blocks = [], []
+    cap = 6 * (nodes + 1)
+    for j in range(arrow.system.n_modules):
+        idx = order[bounds[j]:bounds[j + 1]]
+        f = idx[far[idx]]
+        if len(f) <= cap:
+            kept.append(idx)
+            continue
+        kept.append(idx[~far[idx]])
+        cf = arrow.coupling[f]
+        w = arrow.w2[f]
+        cand = np.hstack([cf] + [cf / (w - si)[:, None] for si in s])
+        cand /= np.maximum(np.linalg.norm(cand, axis=0), np.finfo(float).tiny)
+        u, sv, _ = np.linalg.svd(cand, full_matrices=False)
+        u = u[:, :int(np.count_nonzero(sv > FAR_RTOL * sv[0]))]
+        nu2, e = np.linalg.eigh(u.T @ (w[:, None] * u))
+        blocks.append((j, f, u @ e, nu2))
+    n_new = sum(len(i) for i in kept) + sum(len(b[3]) for b in blocks)
+    if n_new > 0.8 * arrow.n_modal:
+        return None
+    return Compressed(arrow, np.concatenate(kept), blocks)
+
+
+class Compressed(Arrowhead):
+    """
+    An :class:`Arrowhead` whose far modal coordinates are replaced (see :func:`compress`).
+
+    Its eigenpairs map back to the exact arrowhead by the exact response of the far
+    coordinates (:meth:`shapes`), with the eigenvalue as the Rayleigh quotient there.
+    """
+
+    def __init__(self, exact, kept, blocks):
+        self.exact = exact
+        self.system = exact.system
+        self.n_rigid = exact.n_rigid
+        self.deflated_lam = exact.deflated_lam
+        self.deflated = exact.deflated
+        self.kept = kept
+        self.far = (np.concatenate([b[1] for b in blocks]) if blocks
+                    else np.zeros(0, dtype=int))
+        nr = self.n_rigid
+        self._m_rr = exact.system.mass_absolute[:nr, :nr].tocsr()
+        self._k_rr = exact.system.stiffness_absolute[:nr, :nr].tocsr()
+        w2 = np.concatenate([exact.w2[kept]] + [b[3] for b in blocks])
+        module = np.concatenate([exact.module[kept]]
+                                + [np.full(len(b[3]), b[0]) for b in blocks])
+        coupling = np.vstack([exact.coupling[kept]]
+                             + [b[2].T @ exact.coupling[b[1]] for b in blocks])
+        self._build(self.system, w2, module, coupling)
+
+    def to_absolute(self, y):
+        """Not defined: the far coordinates need the eigenvalue (use :meth:`shapes`)."""
+        raise NotImplementedError('Compressed.shapes maps eigenpairs back')
+
+    def shapes(self, y, lam):
+        """
+        Return (absolute shapes, eigenvalues) of reduced eigenpairs ``y`` (dof, k), ``lam``.
+
+        The far coordinates are their exact response to the rigid part at ``lam``; each
+        shape is mass-normalised in the exact problem and its eigenvalue is its Rayleigh
+        quotient there.
+        """
+        ex, nr = self.exact, self.n_rigid
+        y = np.ascontiguousarray(y)
+        lam = np.asarray(lam, dtype=float)
+        full = np.empty((ex.dof, y.shape[1]))
+        xr = full[:nr] = y[:nr]
+        x = full[nr:]
+        cx = np.asarray(ex.c @ xr)                              # C x_r, every coordinate
+        x[self.kept] = y[nr:nr + len(self.kept)]
+        cf = cx[self.far]
+        x[self.far] = cf * (lam / (ex.w2[self.far][:, None] - lam))
+        # x^T M x = x_r^T M_rr x_r + 2 x_a^T C x_r + x_a^T x_a; x^T K x likewise.
+        mass = (np.einsum('ij,ij->j', xr, self._m_rr @ xr) + 2.0 * np.einsum('ij,ij->j', x, cx)
+                + np.einsum('ij,ij->j', x, x))
+        stiff = (np.einsum('ij,ij->j', xr, self._k_rr @ xr)
+                 + np.einsum('i,ij,ij->j', ex.w2, x, x))
+        full /= np.sqrt(mass)
+        return ex.to_absolute(full), stiff / mass

@@ -14,7 +14,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .errors import SolverError
-from .modes_arrowhead import Arrowhead, StructuredFailure
+from .modes_arrowhead import Arrowhead, compress, StructuredFailure
 from .modes_dense import DENSE_LIMIT, solve_dense
 from .modes_lanczos import count_below, solve_lanczos
 
@@ -27,13 +27,22 @@ def solve_sparse(system, n0, k, max_frequency_hz):
     if n0 + k >= n - 1 and max_frequency_hz is None:
         # ARPACK finds at most n - 1 eigenpairs: all of them is a dense problem anyway.
         return solve_dense(system, n0, k, max_frequency_hz) + ({'path': 'dense'},)
-    try:
-        # Under a cut-off only the modes below it are wanted: the Sturm counts say how many.
-        return solve_structured(system, n0, k, max_frequency_hz)
-    except StructuredFailure as exc:
-        lam, shapes, details = solve_lanczos(system, n0, k, max_frequency_hz)
-        details['fallback'] = str(exc)
-        return lam, shapes, details
+    failures = []
+    for far in (True, False):
+        try:
+            # Under a cut-off only the modes below it are wanted: the Sturm counts say how
+            # many.
+            lam, shapes, details = solve_structured(system, n0, k, max_frequency_hz, far)
+            if failures:
+                details['uncompressed'] = failures[0]
+            return lam, shapes, details
+        except StructuredFailure as exc:
+            failures.append(str(exc.args[0]))
+            if exc.args[-1] != 'compressed':
+                break
+    lam, shapes, details = solve_lanczos(system, n0, k, max_frequency_hz)
+    details['fallback'] = failures[-1]
+    return lam, shapes, details
 
 
 #: Elastic eigenvalues per slice of the structured path (each slice is one shift-invert
@@ -59,21 +68,25 @@ def _clear_of(lam, poles):
     return lam
 
 
-def solve_structured(system, n0, k, max_frequency_hz):
-    """Lowest ``k`` elastic modes by deflation, Schur complements and spectrum slicing."""
+def solve_structured(system, n0, k, max_frequency_hz, far=True):
+    """
+    Lowest ``k`` elastic modes by deflation, Schur complements and spectrum slicing.
+
+    With ``far``, the far modal coordinates are compressed where that pays
+    (:func:`~discus_ros.core.modes_arrowhead.compress`); a failure of the checks is then
+    raised as ``StructuredFailure(reason, 'compressed')`` (the caller tries without).
+    """
     n = system.dof
     arrow = Arrowhead(system)
     if arrow.n0 != n0:
         raise StructuredFailure('zero-mode count')
-    counts = {0.0: n0}
-
-    def count_reduced(lam):
-        if lam not in counts:
-            counts[lam] = arrow.count(lam)
-        return counts[lam]
+    exact_counts = {0.0: n0}
 
     def count_all(lam):
-        return count_reduced(lam) + int(np.searchsorted(arrow.deflated_lam, lam))
+        # Sturm count of the whole problem (the exact arrowhead and the deflated modes).
+        if lam not in exact_counts:
+            exact_counts[lam] = arrow.count(lam)
+        return exact_counts[lam] + int(np.searchsorted(arrow.deflated_lam, lam))
 
     # The top of the wanted range: at least k elastic eigenvalues below it (fewer only
     # under a frequency cut-off), not many more.
@@ -98,12 +111,28 @@ def solve_structured(system, n0, k, max_frequency_hz):
             hi = mid
         else:
             lo = mid
+    # The problem solved: the far modal coordinates of each module replaced by a few
+    # (exact to rounding below hi, see compress) where that makes it much smaller.
+    from threadpoolctl import threadpool_limits
+    solver = arrow
+    with threadpool_limits(limits=1, user_api='blas'):
+        small = compress(arrow, hi) if far else None
+    counts = exact_counts
+    tag = ()
+    if small is not None:
+        solver, counts, tag = small, {0.0: n0}, ('compressed',)
+
+    def count_reduced(lam):
+        if lam not in counts:
+            counts[lam] = solver.count(lam)
+        return counts[lam]
+
     # Slices of the reduced spectrum (a0, hi], split at Sturm points until small; a0 just
     # below the lowest elastic eigenvalue (a shift far below a slice converges slowly).
     a0 = max(lam for lam, cnt in counts.items() if cnt == n0)
     b0 = min([lam for lam, cnt in counts.items() if cnt > n0] + [hi])
     while b0 - a0 > 0.05 * b0:
-        mid = _clear_of(0.5 * (a0 + b0), arrow.poles)
+        mid = _clear_of(0.5 * (a0 + b0), solver.poles)
         if not a0 < mid < b0:
             break
         if count_reduced(mid) == n0:
@@ -115,7 +144,7 @@ def solve_structured(system, n0, k, max_frequency_hz):
     while i < len(points) - 1:
         a, b = points[i], points[i + 1]
         if count_reduced(b) - count_reduced(a) > SLICE_SIZE and b - a > _MIN_SLICE_WIDTH * b:
-            mid = _clear_of(a + 0.5 * (b - a), arrow.poles)
+            mid = _clear_of(a + 0.5 * (b - a), solver.poles)
             if a < mid < b:
                 points.insert(i + 1, mid)
                 continue
@@ -125,7 +154,6 @@ def solve_structured(system, n0, k, max_frequency_hz):
     slices = 0
     # One BLAS thread: ARPACK's products are level-2 on a few dozen vectors, where a second
     # thread gains little idle and costs several times over when the other core is busy.
-    from threadpoolctl import threadpool_limits
     with threadpool_limits(limits=1, user_api='blas'):
         start = points[0]
         for i in range(len(points) - 1):
@@ -138,14 +166,17 @@ def solve_structured(system, n0, k, max_frequency_hz):
             if c == 0:
                 start = b
                 continue
-            lam, vec, start = _solve_slice(arrow, a, b, c, rng, count_reduced,
-                                           last=i == len(points) - 2)
+            try:
+                lam, vec, start = _solve_slice(solver, a, b, c, rng, count_reduced,
+                                               last=i == len(points) - 2)
+            except StructuredFailure as exc:
+                raise StructuredFailure(str(exc.args[0]), *tag) from None
             slices += 1
             lams.append(lam)
             vecs.append(vec)
     hi = max(points[-1], start)
     lam_red = np.concatenate(lams) if lams else np.zeros(0)
-    vec_red = np.hstack(vecs) if vecs else np.zeros((arrow.dof, 0))
+    vec_red = np.hstack(vecs) if vecs else np.zeros((solver.dof, 0))
     n_def = int(np.searchsorted(arrow.deflated_lam, hi))
     lam_all = np.concatenate([lam_red, arrow.deflated_lam[:n_def]])
     order = np.argsort(lam_all, kind='stable')
@@ -155,7 +186,8 @@ def solve_structured(system, n0, k, max_frequency_hz):
     from_red = order[order < len(lam_red)]
     from_def = order[order >= len(lam_red)] - len(lam_red)
     z = np.empty((n, len(order)))
-    z[:, order < len(lam_red)] = arrow.to_absolute(vec_red[:, from_red])
+    red = order < len(lam_red)
+    z[:, red], lam[red] = solver.shapes(vec_red[:, from_red], lam_red[from_red])
     z[:, order >= len(lam_red)] = arrow.deflated[:, from_def].toarray()
     del vec_red, vecs
     # The guarantees, on the assembled matrices: nothing missed below the highest mode
@@ -166,7 +198,7 @@ def solve_structured(system, n0, k, max_frequency_hz):
         if below is None:
             below = count_all(top)
         if below != n0 + int(np.count_nonzero(lam < top)):
-            raise StructuredFailure('Sturm count')
+            raise StructuredFailure('Sturm count', *tag)
     worst = 0.0
     for s0 in range(0, len(lam), 32):
         # In blocks of columns: two products of the whole basis would double the memory.
@@ -176,8 +208,9 @@ def solve_structured(system, n0, k, max_frequency_hz):
         res /= np.maximum(np.linalg.norm(kz, axis=0), np.finfo(float).tiny)
         worst = max(worst, float(np.max(res)))
     if worst > RESIDUAL_LIMIT:
-        raise StructuredFailure('residual')
+        raise StructuredFailure('residual', *tag)
     details = {'path': 'sliced', 'slices': slices, 'reduced_dof': arrow.dof,
+               'solved_dof': solver.dof,
                'deflated': int(arrow.deflated_lam.size), 'max_residual': worst}
     return lam, system.from_absolute(z), details
 
