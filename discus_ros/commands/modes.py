@@ -102,15 +102,20 @@ def write_json(document, stream, chunk=1 << 16):
 def _encode(value, level):
     """Yield the ``indent=2`` JSON text of ``value`` (dict, list, str, int, float, bool, None)."""
     import json.encoder
+    import math
     key = json.encoder.encode_basestring_ascii
     inner = '\n' + '  ' * (level + 1)
     if isinstance(value, dict):
         if not value:
             yield '{}'
             return
-        if all(type(v) is float for v in value.values()):
-            yield '{' + inner + (',' + inner).join(
-                [key(k) + ': ' + _float(v) for k, v in value.items()]) + '\n' + '  ' * level + '}'
+        values = list(value.values())
+        if set(map(type, values)) == {float}:
+            if not all(map(math.isfinite, values)):
+                for v in values:
+                    _float(v)
+            yield ''.join(map(str.__add__, _float_keys(tuple(value), level),
+                              map(float.__repr__, values))) + '\n' + '  ' * level + '}'
             return
         yield '{'
         first = True
@@ -134,6 +139,26 @@ def _encode(value, level):
         yield _float(value)
     else:
         yield json.dumps(value)
+
+
+_KEY_CACHE = {}
+
+
+def _float_keys(keys, level):
+    """Return the text before each value of a mapping at ``level`` (cached: modes share it)."""
+    import json.encoder
+    found = _KEY_CACHE.get((keys, level))
+    if found is None:
+        if not all(isinstance(k, str) for k in keys):
+            raise TypeError('keys must be str')
+        key = json.encoder.encode_basestring_ascii
+        inner = '\n' + '  ' * (level + 1)
+        found = [',' + inner + key(k) + ': ' for k in keys]
+        found[0] = '{' + found[0][1:]
+        if len(_KEY_CACHE) > 64:
+            _KEY_CACHE.clear()
+        _KEY_CACHE[(keys, level)] = found
+    return found
 
 
 def _float(value):

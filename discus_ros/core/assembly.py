@@ -310,8 +310,9 @@ class System:
 
     def module_motion(self, x):
         """Absolute small motion of every module frame: array (n_modules, 6[, k])."""
-        z = self.to_absolute(x)
-        return z[:self.n_rigid].reshape((self.n_modules, 6) + np.shape(x)[1:])
+        # Only the rigid DOF (to_absolute leaves the modal coordinates as they are).
+        z = self.to_absolute(np.asarray(x, dtype=float)[:self.n_rigid])
+        return z.reshape((self.n_modules, 6) + np.shape(x)[1:])
 
     # ------------------------------------------------------------------ poses
 

@@ -271,9 +271,13 @@ def _depths(parents, ctx_for, primary):
     return depth
 
 
-def model_from_dict(data, source='<dict>'):
+def model_from_dict(data, source='<dict>', copy_raw=True):
     """
     Build a validated :class:`Station` from parsed model data.
+
+    ``Station.raw`` is a deep copy of ``data`` (later changes to it do not reach the
+    station); ``copy_raw=False`` keeps ``data`` itself, for a caller that hands over data
+    nobody else holds (:func:`load_model`).
 
     Raises
     ------
@@ -341,7 +345,7 @@ def model_from_dict(data, source='<dict>'):
     ordered = [primary] + [m for m in modules if m is not primary]
     return Station(name=name, modules=tuple(ordered), appendages=tuple(appendages),
                    load_points=tuple(p for p in load_points if p.parent in by_name),
-                   damping=damping, source=source, raw=copy.deepcopy(data),
+                   damping=damping, source=source, raw=copy.deepcopy(data) if copy_raw else data,
                    vehicles=tuple(vehicles),
                    vehicle_load_points=tuple(p for p in load_points
                                              if p.parent in vehicle_names))
@@ -361,4 +365,4 @@ def load_model(path):
 
     """
     source = os.fspath(path)
-    return model_from_dict(load_yaml(source, 'model'), source)
+    return model_from_dict(load_yaml(source, 'model'), source, copy_raw=False)

@@ -176,8 +176,15 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
         freqs, shapes = freqs[keep], shapes[:, keep]
     # Deterministic sign: the largest-magnitude coordinate of each shape is positive.
     if shapes.size:
-        big = np.argmax(np.abs(shapes), axis=0)
-        shapes *= np.sign(shapes[big, np.arange(shapes.shape[1])])
+        # (The largest and the most negative entry along the columns: reductions that run
+        # along the rows of the C-ordered shapes; argmax only where the two tie.)
+        top, bottom = shapes.max(axis=0), shapes.min(axis=0)
+        sign = np.where(top >= -bottom, 1.0, -1.0)
+        tie = np.flatnonzero(top == -bottom)
+        if tie.size:
+            big = np.argmax(np.abs(shapes[:, tie]), axis=0)
+            sign[tie] = np.sign(shapes[big, tie])
+        shapes *= sign
     rigid = system.from_absolute(mass_orthonormalise(system.to_absolute(null),
                                                      system.mass_absolute))
     warn = tuple(stiffness_warnings(system)) if method != 'dense' else ()

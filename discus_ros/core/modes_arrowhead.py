@@ -312,8 +312,10 @@ def compress(arrow, hi, factor=FAR_FACTOR, nodes=FAR_NODES):
         w = arrow.w2[f]
         cand = np.hstack([cf] + [cf / (w - si)[:, None] for si in s])
         cand /= np.maximum(np.linalg.norm(cand, axis=0), np.finfo(float).tiny)
-        u, sv, _ = np.linalg.svd(cand, full_matrices=False)
-        u = u[:, :int(np.count_nonzero(sv > FAR_RTOL * sv[0]))]
+        # (The SVD of R from a QR: the same basis, a fraction of the work of a tall SVD.)
+        qf, rf = np.linalg.qr(cand)
+        ur, sv, _ = np.linalg.svd(rf)
+        u = qf @ ur[:, :int(np.count_nonzero(sv > FAR_RTOL * sv[0]))]
         nu2, e = np.linalg.eigh(u.T @ (w[:, None] * u))
         blocks.append((j, f, u @ e, nu2))
     n_new = sum(len(i) for i in kept) + sum(len(b[3]) for b in blocks)
@@ -342,6 +344,10 @@ class Compressed(Arrowhead):
         nr = self.n_rigid
         self._m_rr = exact.system.mass_absolute[:nr, :nr].tocsr()
         self._k_rr = exact.system.stiffness_absolute[:nr, :nr].tocsr()
+        # The exact coordinates in the order (kept, far): contiguous blocks, no scatter.
+        self._c_kept, self._c_far = exact.c[kept], exact.c[self.far]
+        self._w2_kept, self._w2_far = exact.w2[kept], exact.w2[self.far]
+        self._q = exact.q[:, np.concatenate([kept, self.far])].tocsr()
         w2 = np.concatenate([exact.w2[kept]] + [b[3] for b in blocks])
         module = np.concatenate([exact.module[kept]]
                                 + [np.full(len(b[3]), b[0]) for b in blocks])
@@ -361,20 +367,29 @@ class Compressed(Arrowhead):
         shape is mass-normalised in the exact problem and its eigenvalue is its Rayleigh
         quotient there.
         """
-        ex, nr = self.exact, self.n_rigid
+        nr, nk = self.n_rigid, len(self.kept)
         y = np.ascontiguousarray(y)
         lam = np.asarray(lam, dtype=float)
-        full = np.empty((ex.dof, y.shape[1]))
-        xr = full[:nr] = y[:nr]
-        x = full[nr:]
-        cx = np.asarray(ex.c @ xr)                              # C x_r, every coordinate
-        x[self.kept] = y[nr:nr + len(self.kept)]
-        cf = cx[self.far]
-        x[self.far] = cf * (lam / (ex.w2[self.far][:, None] - lam))
+        xr, xk = y[:nr], y[nr:nr + nk]
+        modal = np.empty((nk + len(self.far), y.shape[1]))
+        modal[:nk] = xk
+        xf = modal[nk:]
+        cf = np.asarray(self._c_far @ xr)
+        np.subtract(self._w2_far[:, None], lam, out=xf)
+        np.divide(lam, xf, out=xf)
+        xf *= cf
+        cf *= 2.0
+        cf += xf
         # x^T M x = x_r^T M_rr x_r + 2 x_a^T C x_r + x_a^T x_a; x^T K x likewise.
-        mass = (np.einsum('ij,ij->j', xr, self._m_rr @ xr) + 2.0 * np.einsum('ij,ij->j', x, cx)
-                + np.einsum('ij,ij->j', x, x))
-        stiff = (np.einsum('ij,ij->j', xr, self._k_rr @ xr)
-                 + np.einsum('i,ij,ij->j', ex.w2, x, x))
-        full /= np.sqrt(mass)
-        return ex.to_absolute(full), stiff / mass
+        ck = np.asarray(self._c_kept @ xr)
+        mass = (np.einsum('ij,ij->j', xr, self._m_rr @ xr) + np.einsum('ij,ij->j', xf, cf)
+                + np.einsum('ij,ij->j', xk, 2.0 * ck + xk))
+        cf = np.multiply(self._w2_far[:, None], xf, out=cf)
+        stiff = (np.einsum('ij,ij->j', xr, self._k_rr @ xr) + np.einsum('ij,ij->j', xf, cf)
+                 + np.einsum('ij,ij->j', xk, self._w2_kept[:, None] * xk))
+        del cf
+        scale = 1.0 / np.sqrt(mass)
+        out = np.asarray(self._q @ modal)
+        out[:nr] += xr
+        out *= scale
+        return out, stiff / mass

@@ -10,6 +10,7 @@ both.
 """
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .errors import SolverError
@@ -39,11 +40,31 @@ def count_below(system, lam):
     Count the eigenvalues of (K, M) below ``lam`` (Sylvester's law of inertia).
 
     The number of negative pivots of a symmetric factorisation of
-    :math:`K - \lambda M` equals the number of eigenvalues below
-    :math:`\lambda`. Returns None if the factorisation pivoted off the
-    diagonal (then the pivots do not give the inertia).
+    :math:`A = K - \lambda M` (absolute coordinates, as assembled) equals the number of
+    eigenvalues below :math:`\lambda`. The appendage modal block :math:`A_{aa}` is
+    diagonal there (an appendage mode couples only to its parent's DOF), so by
+    Haynsworth's inertia additivity the count is the negative entries of :math:`A_{aa}`
+    plus the negative pivots of the Schur complement
+    :math:`A_{rr} - A_{ra} A_{aa}^{-1} A_{ar}` on the module DOF (a small sparse
+    factorisation); the whole matrix is factorised where that block is not diagonal or
+    has a zero. Returns None if the factorisation pivoted off the diagonal (then the pivots
+    do not give the inertia).
     """
-    lu = factorise(system.stiffness_absolute - lam * system.mass_absolute)
+    nr = system.n_rigid
+    k, m = system.stiffness_absolute.tocsr(), system.mass_absolute.tocsr()
+    k_aa, m_aa = k[nr:, nr:], m[nr:, nr:]
+    d = k_aa.diagonal() - lam * m_aa.diagonal()
+    diagonal = (np.count_nonzero(k_aa.data) == np.count_nonzero(k_aa.diagonal())
+                and np.count_nonzero(m_aa.data) == np.count_nonzero(m_aa.diagonal()))
+    if system.dof > nr and diagonal and np.all(d != 0.0):
+        a_ra = k[:nr, nr:] - lam * m[:nr, nr:]
+        schur = ((k[:nr, :nr] - lam * m[:nr, :nr])
+                 - a_ra @ sp.diags(1.0 / d) @ a_ra.T)
+        lu = factorise(schur)
+        if not np.array_equal(lu.perm_r, lu.perm_c):
+            return None
+        return int(np.count_nonzero(d < 0.0)) + int(np.count_nonzero(lu.U.diagonal() < 0.0))
+    lu = factorise(k - lam * m)
     if not np.array_equal(lu.perm_r, lu.perm_c):
         return None
     return int(np.count_nonzero(lu.U.diagonal() < 0.0))

@@ -54,11 +54,12 @@ def label_weights(system):
     """
     st = system.station
     rows, cols, vals, names, bounds = [], [], [], [], [0]
+    members = {group: [] for group in system.groups}
+    for info in system.components:
+        members[info.group].append(info)
     for group in system.groups:
         index = {}
-        for info in system.components:
-            if info.group != group:
-                continue
+        for info in members[group]:
             if info.kind == 'appendage':
                 a = st.appendages[info.index]
                 dofs = np.arange(info.dofs.start, info.dofs.stop)

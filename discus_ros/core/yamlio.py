@@ -165,6 +165,7 @@ def yaml_loader():
         # so a user's yaml.safe_dump(station.raw) keeps working.
         for dumper in (yaml.SafeDumper, yaml.Dumper):
             dumper.add_representer(Numbers, dumper.represent_list)
+            dumper.add_representer(NumberRows, dumper.represent_list)
         base = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
         scalar_node = yaml.ScalarNode
         float_match, int_match = _PLAIN_FLOAT.fullmatch, _PLAIN_INT.fullmatch
@@ -230,15 +231,39 @@ class Numbers(list):
         return Numbers(self)
 
 
+class NumberRows(list):
+    """
+    A list of :class:`Numbers` rows read from a block sequence of numeric flow rows.
+
+    A deep copy copies each row (one list copy per row, no call per number).
+    """
+
+    __slots__ = ()
+
+    def __deepcopy__(self, memo):
+        """Return a copy with copied rows."""
+        return NumberRows([Numbers(row) for row in self])
+
+
+def _numbers(body):
+    """Return the :class:`Numbers` of a matched flow sequence ``[a, b, ...]``."""
+    return Numbers([float(t) if '.' in t or 'e' in t or 'E' in t else int(t)
+                    for t in body[1:-1].split(',')])
+
+
 def _numeric_blocks(text):
     """
     Return ``(text, tag, values)``: flow sequences of numbers swapped for tagged scalars.
 
-    Each flow sequence of plain decimal numbers becomes ``<tag> <index>`` padded with
-    spaces and the same line breaks (so every later line and column is unchanged) and
+    Each flow sequence of plain decimal numbers becomes ``<tag> <index>`` and
     ``values[index]`` is its list, converted here by ``float``/``int`` (the numbers the
-    resolver and constructor would give). The tag is one the text does not contain.
-    None if there is nothing to swap or the text is not decodable.
+    resolver and constructor would give). A whole block sequence whose items are all such
+    rows (``- [..]`` lines at one indentation, nothing else in the sequence: a matrix)
+    becomes one scalar where its first ``[`` was, more indented than the dashes, and one
+    :class:`NumberRows`. The text shrinks (the parser scans a fraction of it); its line and
+    column numbers change, which no message shows: a text the fast parse cannot read is
+    parsed again as it is. The tag is one the text does not contain. None if there is
+    nothing to swap or the text is not decodable.
     """
     if isinstance(text, bytes):
         try:
@@ -251,32 +276,76 @@ def _numeric_blocks(text):
     while f'!n{number}x' in text:
         number += 1
     tag = f'!n{number}x'
-    values, parts, last = [], [], 0
     # From one '[' to the next (str.find), each tried by an anchored match: no regex call
     # scans a long stretch of text (the GIL stays free for a node's other threads).
+    found = []
     start = text.find('[')
     while start >= 0:
         match = _NUMERIC_FLOW.match(text, start)
         if match is None:
             start = text.find('[', start + 1)
             continue
+        found.append((match.start(), match.end()))
         start = text.find('[', match.end())
-        body = match.group()
-        lines = body.split('\n')
-        label = f'{tag} {len(values)}'
-        if len(lines[0]) < len(label):
-            continue
-        items = body[1:-1].split(',')
-        values.append(Numbers([float(t) if '.' in t or 'e' in t or 'E' in t else int(t)
-                               for t in items]))
-        parts.append(text[last:match.start()])
-        parts.append(label.ljust(len(lines[0])))
-        parts.extend('\n' + ' ' * len(line) for line in lines[1:])
-        last = match.end()
+    if not found:
+        return None
+    values, parts, last = [], [], 0
+
+    def swap(begin, end, value, lead=''):
+        """Replace text[begin:end] by ``lead`` and a label."""
+        nonlocal last
+        parts.append(text[last:begin])
+        parts.append(f'{lead}{tag} {len(values)}')
+        values.append(value)
+        last = end
+        return True
+
+    i = 0
+    while i < len(found):
+        s0, e0 = found[i]
+        # A matrix: the row starts a line as '<indent>- [' and the next rows follow at once,
+        # each on the next line with the same prefix; the sequence ends with them.
+        line = text.rfind('\n', 0, s0) + 1
+        prefix = text[line:s0]
+        if prefix.endswith('- ') and not prefix[:-2].strip(' '):
+            cue = '\n' + prefix
+            j = i + 1
+            while j < len(found) and found[j][0] == found[j - 1][1] + len(cue) and \
+                    text.startswith(cue, found[j - 1][1]):
+                j += 1
+            end = found[j - 1][1]
+            after = text.find('\n', end)
+            rest = text[end:after if after >= 0 else len(text)]
+            if (j - i >= 2 and not rest.strip(' ') and _block_ends(text, after, len(prefix) - 2)
+                    and swap(s0 - 2, end, NumberRows(_numbers(text[s:e]) for s, e in found[i:j]),
+                             lead='  ')):
+                # The label stands where the first '[' was, more indented than the dashes.
+                i = j
+                continue
+        swap(s0, e0, _numbers(text[s0:e0]))
+        i += 1
     if not values:
         return None
     parts.append(text[last:])
     return ''.join(parts), tag, values
+
+
+def _block_ends(text, pos, indent):
+    """
+    Tell whether the block sequence at ``indent`` has no item after ``pos``.
+
+    The next line that is not blank or a comment is indented less, or as much without a
+    dash (the next key of a mapping the sequence is a compact value of); or there is none.
+    """
+    while 0 <= pos < len(text):
+        end = text.find('\n', pos + 1)
+        line = text[pos + 1:end if end >= 0 else len(text)]
+        body = line.lstrip(' ')
+        if body and not body.startswith('#'):
+            depth = len(line) - len(body)
+            return depth < indent or (depth == indent and not body.startswith('-'))
+        pos = end
+    return True
 
 
 class _Chunks:
@@ -405,5 +474,6 @@ def dump(data):
     if _DUMPER is None:
         dumper = type('DiscusDumper', (yaml.SafeDumper,), {})
         dumper.add_representer(Numbers, yaml.SafeDumper.represent_list)
+        dumper.add_representer(NumberRows, yaml.SafeDumper.represent_list)
         _DUMPER = dumper
     return yaml.dump(data, Dumper=_DUMPER, sort_keys=False, default_flow_style=None, width=99)
