@@ -17,7 +17,7 @@ against references that do not use it:
 
 import copy
 
-from discus_ros.core import modes_arrowhead, modes_sliced
+from discus_ros.core import modes_arrowhead, modes_lanczos, modes_sliced
 from discus_ros.core.assembly import assemble
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import count_below, solve_modes
@@ -208,3 +208,15 @@ def test_a_coarse_compression_is_refused_by_the_residuals(station, dense, monkey
     assert res.details['uncompressed'] == 'residual'
     assert res.details['solved_dof'] == res.details['reduced_dof']
     np.testing.assert_allclose(res.frequencies_hz, dense.frequencies_hz, rtol=1e-9)
+
+
+def test_sturm_count_by_the_schur_complement_equals_the_full_factorisation(station, dense):
+    system = assemble(station)
+    lam = (2 * np.pi * dense.frequencies_hz) ** 2
+    for point in (0.5 * lam[0], 0.5 * (lam[9] + lam[10]), 0.5 * (lam[40] + lam[41]),
+                  3.0 * lam[-1]):
+        lu = modes_lanczos.factorise(system.stiffness_absolute - point * system.mass_absolute)
+        assert np.array_equal(lu.perm_r, lu.perm_c)
+        full = int(np.count_nonzero(lu.U.diagonal() < 0.0))
+        assert count_below(system, point) == full
+    assert count_below(system, 0.5 * (lam[9] + lam[10])) == 6 + 10

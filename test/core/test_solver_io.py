@@ -81,6 +81,49 @@ def test_the_fast_path_is_taken_and_rejected_where_it_must():
         yamlio.parse_yaml(text)
 
 
+MATRICES = {
+    'compact': 'a:\n  m:\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5,\n    8]\n  b: 1\n',
+    'deeper': 'a:\n  m:\n    - [1.0, 2, 3, 4]\n    - [5, 6, 7.5, 8]\n  b: 1\n',
+    'top': '- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n',
+    'two': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\nn:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n',
+    'anchor': 'm: &x\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\nn: *x\n',
+    'mixed': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n- foo\n',
+    'comment': 'm:\n- [1.0, 2, 3, 4]\n# c\n- [5, 6, 7.5, 8]\nb: 2\n',
+    'trailing': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8] # x\nb: 2\n',
+    'nested': 'm:\n- - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\n  - [9, 6, 7.5, 8]\nb: 2\n',
+    'block scalar': 's: |\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\nb: 2\n',
+    'quoted': 's: "x\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]"\nb: 2\n',
+    'plain': 's: text\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\nb: 2\n',
+    'tagged': 'm: !!seq\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n',
+    'crlf': 'm:\r\n- [1.0, 2, 3, 4]\r\n- [5, 6, 7.5, 8]\r\nb: 1\r\n',
+}
+#: The ones read as one matrix each (the others row by row, or by the general parse).
+WHOLE = ('compact', 'deeper', 'top', 'two', 'anchor')
+
+
+@pytest.mark.parametrize('name', list(MATRICES))
+def test_matrices_read_as_before(name):
+    text = MATRICES[name]
+    fast = yamlio.parse_yaml(text)
+    assert repr(fast) == repr(general(text)) == repr(reference(text))
+    taken = yamlio._fast_load(text)
+
+    def matrices(value):
+        if isinstance(value, yamlio.NumberRows):
+            return 1
+        if isinstance(value, dict):
+            return sum(matrices(v) for v in value.values())
+        return sum(matrices(v) for v in value) if isinstance(value, list) else 0
+
+    assert bool(taken is not None and matrices(taken)) == (name in WHOLE)
+    if name in WHOLE:
+        # A deep copy copies the rows: changing it leaves the document as it was.
+        copied = copy.deepcopy(fast)
+        rows = copied if isinstance(copied, list) else copied.get('m') or copied['a']['m']
+        rows[0][0] = 99.0
+        assert repr(fast) == repr(general(text))
+
+
 @pytest.mark.parametrize('text', [
     'a: [1.0, 2.0, 3.0, 4.0, 5.0]\nb: [1.0, 2.0, 3.0, 4.0, 5.0]\n  c: 1\n',
     'a: !!seq [1.0, 2.0, 3.0, 4.0, 5.0]\nb: [1, 2\n',
