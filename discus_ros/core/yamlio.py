@@ -245,10 +245,16 @@ class NumberRows(list):
         return NumberRows([Numbers(row) for row in self])
 
 
+#: An integer item of a matched numeric flow sequence (no point, no exponent).
+_INT_ITEM = re.compile(r'[\[,][ \t\r\n]*[-+]?[0-9]+[ \t\r\n]*[,\]]')
+
+
 def _numbers(body):
     """Return the :class:`Numbers` of a matched flow sequence ``[a, b, ...]``."""
-    return Numbers([float(t) if '.' in t or 'e' in t or 'E' in t else int(t)
-                    for t in body[1:-1].split(',')])
+    items = body[1:-1].split(',')
+    if _INT_ITEM.search(body) is None:
+        return Numbers(map(float, items))
+    return Numbers([float(t) if '.' in t or 'e' in t or 'E' in t else int(t) for t in items])
 
 
 def _numeric_blocks(text):
