@@ -298,10 +298,18 @@ class System:
             v[i] += np.tensordot(self.interface_transform[i], v[self.parent_index[i]], 1)
         return z
 
-    def from_absolute(self, z):
-        """Map absolute coordinates back to paper coordinates (inverse of to_absolute)."""
+    def from_absolute(self, z, in_place=False):
+        """
+        Map absolute coordinates back to paper coordinates (inverse of to_absolute).
+
+        ``in_place``: overwrite ``z`` (a float array) instead of returning a copy.
+        """
         z = np.asarray(z, dtype=float)
-        x = z.copy()
+        if in_place:
+            x = z
+            z = z[:self.n_rigid].copy()
+        else:
+            x = z.copy()
         v = z[:self.n_rigid].reshape((self.n_modules, 6) + z.shape[1:])
         q = x[:self.n_rigid].reshape(v.shape)
         for i in range(1, self.n_modules):

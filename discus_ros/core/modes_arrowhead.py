@@ -344,9 +344,10 @@ class Compressed(Arrowhead):
         nr = self.n_rigid
         self._m_rr = exact.system.mass_absolute[:nr, :nr].tocsr()
         self._k_rr = exact.system.stiffness_absolute[:nr, :nr].tocsr()
-        # The exact coordinates in the order (kept, far): contiguous blocks, no scatter.
-        self._c_kept, self._c_far = exact.c[kept], exact.c[self.far]
-        self._w2_kept, self._w2_far = exact.w2[kept], exact.w2[self.far]
+        # The exact coordinates in the order (kept, far): contiguous blocks, no scatter; the
+        # far ones module by module (coupling rows, omega^2, the module's DOF).
+        self._c_kept, self._w2_kept = exact.c[kept], exact.w2[kept]
+        self._far_blocks = [(exact.coupling[b[1]], exact.w2[b[1]], 6 * b[0]) for b in blocks]
         self._q = exact.q[:, np.concatenate([kept, self.far])].tocsr()
         w2 = np.concatenate([exact.w2[kept]] + [b[3] for b in blocks])
         module = np.concatenate([exact.module[kept]]
@@ -373,21 +374,22 @@ class Compressed(Arrowhead):
         xr, xk = y[:nr], y[nr:nr + nk]
         modal = np.empty((nk + len(self.far), y.shape[1]))
         modal[:nk] = xk
-        xf = modal[nk:]
-        cf = np.asarray(self._c_far @ xr)
-        np.subtract(self._w2_far[:, None], lam, out=xf)
-        np.divide(lam, xf, out=xf)
-        xf *= cf
-        cf *= 2.0
-        cf += xf
-        # x^T M x = x_r^T M_rr x_r + 2 x_a^T C x_r + x_a^T x_a; x^T K x likewise.
+        # x^T M x = x_r^T M_rr x_r + 2 x_a^T C x_r + x_a^T x_a, x^T K x likewise; the far
+        # part module by module (blocks that stay in cache).
         ck = np.asarray(self._c_kept @ xr)
-        mass = (np.einsum('ij,ij->j', xr, self._m_rr @ xr) + np.einsum('ij,ij->j', xf, cf)
+        mass = (np.einsum('ij,ij->j', xr, self._m_rr @ xr)
                 + np.einsum('ij,ij->j', xk, 2.0 * ck + xk))
-        cf = np.multiply(self._w2_far[:, None], xf, out=cf)
-        stiff = (np.einsum('ij,ij->j', xr, self._k_rr @ xr) + np.einsum('ij,ij->j', xf, cf)
+        stiff = (np.einsum('ij,ij->j', xr, self._k_rr @ xr)
                  + np.einsum('ij,ij->j', xk, self._w2_kept[:, None] * xk))
-        del cf
+        row = nk
+        for coupling, w2, dof in self._far_blocks:
+            cf = coupling @ xr[dof:dof + 6]
+            xf = modal[row:row + len(w2)]
+            np.divide(lam, w2[:, None] - lam, out=xf)
+            xf *= cf
+            mass += np.einsum('ij,ij->j', xf, 2.0 * cf + xf)
+            stiff += np.einsum('ij,ij->j', xf, w2[:, None] * xf)
+            row += len(w2)
         scale = 1.0 / np.sqrt(mass)
         out = np.asarray(self._q @ modal)
         out[:nr] += xr

@@ -27,12 +27,16 @@ def solve_sparse(system, n0, k, max_frequency_hz):
     if n0 + k >= n - 1 and max_frequency_hz is None:
         # ARPACK finds at most n - 1 eigenpairs: all of them is a dense problem anyway.
         return solve_dense(system, n0, k, max_frequency_hz) + ({'path': 'dense'},)
+    from threadpoolctl import threadpool_limits
     failures = []
     for far in (True, False):
         try:
             # Under a cut-off only the modes below it are wanted: the Sturm counts say how
-            # many.
-            lam, shapes, details = solve_structured(system, n0, k, max_frequency_hz, far)
+            # many. One BLAS thread: ARPACK's products are level-2 on a few dozen vectors,
+            # the others small or memory-bound, where a second thread gains little idle and
+            # costs several times over when the other core is busy.
+            with threadpool_limits(limits=1, user_api='blas'):
+                lam, shapes, details = solve_structured(system, n0, k, max_frequency_hz, far)
             if failures:
                 details['uncompressed'] = failures[0]
             return lam, shapes, details
@@ -113,10 +117,8 @@ def solve_structured(system, n0, k, max_frequency_hz, far=True):
             lo = mid
     # The problem solved: the far modal coordinates of each module replaced by a few
     # (exact to rounding below hi, see compress) where that makes it much smaller.
-    from threadpoolctl import threadpool_limits
     solver = arrow
-    with threadpool_limits(limits=1, user_api='blas'):
-        small = compress(arrow, hi) if far else None
+    small = compress(arrow, hi) if far else None
     counts = exact_counts
     tag = ()
     if small is not None:
@@ -152,28 +154,25 @@ def solve_structured(system, n0, k, max_frequency_hz, far=True):
     rng = np.random.default_rng(12345)
     lams, vecs = [], []
     slices = 0
-    # One BLAS thread: ARPACK's products are level-2 on a few dozen vectors, where a second
-    # thread gains little idle and costs several times over when the other core is busy.
-    with threadpool_limits(limits=1, user_api='blas'):
-        start = points[0]
-        for i in range(len(points) - 1):
-            # A slice starts where the last one ended (its end may have moved off an
-            # eigenvalue, see _slice_pairs).
-            a, b = max(points[i], start), points[i + 1]
-            if b <= a:
-                continue
-            c = count_reduced(b) - count_reduced(a)
-            if c == 0:
-                start = b
-                continue
-            try:
-                lam, vec, start = _solve_slice(solver, a, b, c, rng, count_reduced,
-                                               last=i == len(points) - 2)
-            except StructuredFailure as exc:
-                raise StructuredFailure(str(exc.args[0]), *tag) from None
-            slices += 1
-            lams.append(lam)
-            vecs.append(vec)
+    start = points[0]
+    for i in range(len(points) - 1):
+        # A slice starts where the last one ended (its end may have moved off an
+        # eigenvalue, see _slice_pairs).
+        a, b = max(points[i], start), points[i + 1]
+        if b <= a:
+            continue
+        c = count_reduced(b) - count_reduced(a)
+        if c == 0:
+            start = b
+            continue
+        try:
+            lam, vec, start = _solve_slice(solver, a, b, c, rng, count_reduced,
+                                           last=i == len(points) - 2)
+        except StructuredFailure as exc:
+            raise StructuredFailure(str(exc.args[0]), *tag) from None
+        slices += 1
+        lams.append(lam)
+        vecs.append(vec)
     hi = max(points[-1], start)
     lam_red = np.concatenate(lams) if lams else np.zeros(0)
     vec_red = np.hstack(vecs) if vecs else np.zeros((solver.dof, 0))
@@ -185,10 +184,14 @@ def solve_structured(system, n0, k, max_frequency_hz, far=True):
     lam = lam_all[order]
     from_red = order[order < len(lam_red)]
     from_def = order[order >= len(lam_red)] - len(lam_red)
-    z = np.empty((n, len(order)))
     red = order < len(lam_red)
-    z[:, red], lam[red] = solver.shapes(vec_red[:, from_red], lam_red[from_red])
-    z[:, order >= len(lam_red)] = arrow.deflated[:, from_def].toarray()
+    if red.all():
+        # (No deflated mode among them: the shapes as they come, no copy.)
+        z, lam = solver.shapes(vec_red[:, from_red], lam_red[from_red])
+    else:
+        z = np.empty((n, len(order)))
+        z[:, red], lam[red] = solver.shapes(vec_red[:, from_red], lam_red[from_red])
+        z[:, ~red] = arrow.deflated[:, from_def].toarray()
     del vec_red, vecs
     # The guarantees, on the assembled matrices: nothing missed below the highest mode
     # returned (Sturm count), and small residuals.
@@ -212,7 +215,7 @@ def solve_structured(system, n0, k, max_frequency_hz, far=True):
     details = {'path': 'sliced', 'slices': slices, 'reduced_dof': arrow.dof,
                'solved_dof': solver.dof,
                'deflated': int(arrow.deflated_lam.size), 'max_residual': worst}
-    return lam, system.from_absolute(z), details
+    return lam, system.from_absolute(z, in_place=True), details
 
 
 def _solve_slice(arrow, a, b, c, rng, count_reduced, last):
