@@ -14,7 +14,7 @@ Stations (``benchmarks/synthetic.py``, written with the package's YAML writer, n
 For each, ``discus modes FILE --count N --json`` runs in a fresh process, alternately with
 the package as it is and with the package of a baseline commit (default: the commit before
 issue 16, extracted with ``git archive``), best and median of ``--repeat`` runs, with the
-peak RSS of each process (its own ``getrusage`` at exit) and the load average before each
+peak RSS of each process (its own VmHWM at exit) and the load average before each
 run. A second table
 times the phases in-process (load, assemble, solve, names, JSON) for both trees.
 
@@ -45,7 +45,7 @@ BASELINE = '7b7a52b'
 
 #: In-process phases, run with the tree on PYTHONPATH (old or new): prints one JSON line.
 PHASES = r"""
-import io, json, os, resource, sys, time
+import io, json, os, sys, time
 t0 = time.perf_counter()
 from discus_ros.core.assembly import assemble
 from discus_ros.core.model import load_model
@@ -70,7 +70,8 @@ print(json.dumps({'import': t1 - t0, 'load': t2 - t1, 'assemble': t3 - t2, 'solv
                   'names': t5 - t4, 'json': t6 - t5, 'json_mb': len(out.getvalue()) / 1e6,
                   'details': getattr(result, 'details', None) or {},
                   'top_hz': float(result.frequencies_hz[-1]),
-                  'rss_mib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  'rss_mib': [int(line.split()[1]) for line in open('/proc/self/status')
+                              if line.startswith('VmHWM:')][0] / 1024}))
 """
 
 
@@ -105,12 +106,17 @@ def baseline_tree(commit, where):
     return target
 
 
-#: ``python -m discus_ros.cli ...`` that reports its own peak RSS at exit (a child's
-#: rusage from wait4 counts the pages of this big process it was forked from).
+#: ``python -m discus_ros.cli ...`` that reports its own peak RSS at exit: VmHWM of
+#: /proc/self/status (a child's rusage from wait4 counts the pages of this big process it
+#: was forked from, and so does its own ru_maxrss after exec: Linux carries the high-water
+#: mark over exec).
 COMMAND = (
-    'import atexit, resource, runpy, sys\n'
-    'atexit.register(lambda: sys.stderr.write("\\nMAXRSS_KIB %d\\n" % '
-    'resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))\n'
+    'import atexit, runpy, sys\n'
+    'def peak():\n'
+    '    for line in open("/proc/self/status"):\n'
+    '        if line.startswith("VmHWM:"):\n'
+    '            return int(line.split()[1])\n'
+    'atexit.register(lambda: sys.stderr.write("\\nMAXRSS_KIB %d\\n" % peak()))\n'
     'sys.argv = ["discus"] + sys.argv[1:]\n'
     'runpy.run_module("discus_ros.cli", run_name="__main__")\n')
 

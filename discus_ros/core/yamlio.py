@@ -170,12 +170,23 @@ def yaml_loader():
         scalar_node = yaml.ScalarNode
         float_match, int_match = _PLAIN_FLOAT.fullmatch, _PLAIN_INT.fullmatch
 
+        known = {}
+
         def resolve(self, kind, value, implicit):
             if kind is scalar_node and implicit[0]:
-                if float_match(value):
-                    return _FLOAT_TAG
-                if int_match(value):
-                    return _INT_TAG
+                # A plain scalar's tag depends on its text alone: names and keys repeat.
+                tag = known.get(value)
+                if tag is None:
+                    if float_match(value):
+                        tag = _FLOAT_TAG
+                    elif int_match(value):
+                        tag = _INT_TAG
+                    else:
+                        tag = base.resolve(self, kind, value, implicit)
+                    if len(known) > 100000:
+                        known.clear()
+                    known[value] = tag
+                return tag
             return base.resolve(self, kind, value, implicit)
 
         def construct_sequence(self, node, deep=False):
@@ -231,6 +242,17 @@ class Numbers(list):
         return Numbers(self)
 
 
+#: A flow sequence of plain words (mode labels: letters, digits, '_', '-', single inner
+#: spaces; no indicator, no quote), items separated by commas and white space.
+_WORD = r'[A-Za-z][A-Za-z0-9_-]*(?: [A-Za-z0-9_-]+)*'
+_WORD_FLOW = re.compile(r'\[[ \t\r\n]*' + _WORD + r'(?:[ \t\r\n]*,[ \t\r\n]*' + _WORD
+                        + r')*[ \t\r\n]*\]')
+#: Plain words that YAML 1.1 resolves to something else than a string (booleans, null).
+_RESERVED_WORDS = frozenset(
+    'y Y yes Yes YES n N no No NO true True TRUE false False FALSE on On ON off Off OFF '
+    'null Null NULL'.split())
+
+
 class NumberRows(list):
     """
     A list of :class:`Numbers` rows read from a block sequence of numeric flow rows.
@@ -284,14 +306,21 @@ def _numeric_blocks(text):
     tag = f'!n{number}x'
     # From one '[' to the next (str.find), each tried by an anchored match: no regex call
     # scans a long stretch of text (the GIL stays free for a node's other threads).
-    found = []
+    found = []              # (start, end, None for numbers or the words)
     start = text.find('[')
     while start >= 0:
         match = _NUMERIC_FLOW.match(text, start)
+        items = None
         if match is None:
-            start = text.find('[', start + 1)
-            continue
-        found.append((match.start(), match.end()))
+            match = _WORD_FLOW.match(text, start)
+            if match is not None:
+                items = [w.strip() for w in match.group()[1:-1].split(',')]
+                if _RESERVED_WORDS.intersection(items):
+                    match = None
+            if match is None:
+                start = text.find('[', start + 1)
+                continue
+        found.append((match.start(), match.end(), items))
         start = text.find('[', match.end())
     if not found:
         return None
@@ -304,11 +333,14 @@ def _numeric_blocks(text):
         parts.append(f'{lead}{tag} {len(values)}')
         values.append(value)
         last = end
-        return True
 
     i = 0
     while i < len(found):
-        s0, e0 = found[i]
+        s0, e0, items = found[i]
+        if items is not None:
+            swap(s0, e0, items)
+            i += 1
+            continue
         # A matrix: the row starts a line as '<indent>- [' and the next rows follow at once,
         # each on the next line with the same prefix; the sequence ends with them.
         line = text.rfind('\n', 0, s0) + 1
@@ -316,22 +348,21 @@ def _numeric_blocks(text):
         if prefix.endswith('- ') and not prefix[:-2].strip(' '):
             cue = '\n' + prefix
             j = i + 1
-            while j < len(found) and found[j][0] == found[j - 1][1] + len(cue) and \
-                    text.startswith(cue, found[j - 1][1]):
+            while (j < len(found) and found[j][2] is None
+                   and found[j][0] == found[j - 1][1] + len(cue)
+                   and text.startswith(cue, found[j - 1][1])):
                 j += 1
             end = found[j - 1][1]
             after = text.find('\n', end)
             rest = text[end:after if after >= 0 else len(text)]
-            if (j - i >= 2 and not rest.strip(' ') and _block_ends(text, after, len(prefix) - 2)
-                    and swap(s0 - 2, end, NumberRows(_numbers(text[s:e]) for s, e in found[i:j]),
-                             lead='  ')):
+            if j - i >= 2 and not rest.strip(' ') and _block_ends(text, after, len(prefix) - 2):
                 # The label stands where the first '[' was, more indented than the dashes.
+                swap(s0 - 2, end, NumberRows(_numbers(text[s:e]) for s, e, _ in found[i:j]),
+                     lead='  ')
                 i = j
                 continue
         swap(s0, e0, _numbers(text[s0:e0]))
         i += 1
-    if not values:
-        return None
     parts.append(text[last:])
     return ''.join(parts), tag, values
 

@@ -124,6 +124,34 @@ def test_matrices_read_as_before(name):
         assert repr(fast) == repr(general(text))
 
 
+WORDS = [
+    'a: [Bending, In-Plane Bending, x1]\nb: [1.0, 2, 3, 4]\n',
+    'a: [yes, no, on, Off, y, N, null, Null, true]\nb: [1.0, 2, 3, 4]\n',
+    'a: [Bending,\n  Twist ing]\nb: [1.0, 2, 3, 4]\n',
+    'a: [In-Plane\n  Bending, x]\nb: [1.0, 2, 3, 4]\n',
+    'a: [a  b, c]\nb: [1.0, 2, 3, 4]\n',
+    'a: [a, b]  # [c, d]\nb: [1.0, 2, 3, 4]\n',
+    "a: 'x [a, b] y'\nb: [1.0, 2.0, 3.0, 4.0]\n",
+    'a: [x: 1, b]\nb: [1.0, 2.0, 3.0, 4.0]\n',
+    'a: [e5, inf, nan, Inf]\nb: [1.0, 2.0, 3.0, 4.0]\n',
+    '# [c, d]\na: [c, d]\nb: [1.0, 2.0, 3.0, 4.0]\n',
+]
+
+
+@pytest.mark.parametrize('text', WORDS)
+def test_word_lists_read_as_before(text):
+    # Mode labels are swapped like numbers; YAML 1.1 booleans and nulls are left to YAML.
+    assert repr(yamlio.parse_yaml(text)) == repr(general(text)) == repr(reference(text))
+
+
+def test_word_lists_take_the_fast_path():
+    text = 'a: [Bending, In-Plane Bending]\nb: [1.0, 2, 3, 4]\n'
+    swapped = yamlio._numeric_blocks(text)
+    assert ['Bending', 'In-Plane Bending'] in swapped[2]
+    assert yamlio._fast_load(text) == {'a': ['Bending', 'In-Plane Bending'],
+                                       'b': [1.0, 2, 3, 4]}
+
+
 @pytest.mark.parametrize('text', [
     'a: [1.0, 2.0, 3.0, 4.0, 5.0]\nb: [1.0, 2.0, 3.0, 4.0, 5.0]\n  c: 1\n',
     'a: !!seq [1.0, 2.0, 3.0, 4.0, 5.0]\nb: [1, 2\n',
