@@ -1,12 +1,15 @@
 r"""
 The structured sparse path: spectrum slicing with Sturm counts on the arrowhead form.
 
-The wanted range (0, lambda_top] is cut at Sturm points (counts from the Schur complement of
-:class:`~discus_ros.core.modes_arrowhead.Arrowhead`) into slices of at most
-:data:`SLICE_SIZE` eigenvalues, each solved by shift-invert Lanczos at its centre; the
-result is certified on the assembled matrices (Sturm count at the highest mode returned,
-residuals of all), and a failure hands the whole solution to the single-shift Lanczos of
-``discus_ros.core.modes_lanczos``.
+The top of the wanted range lambda_top is found by Sturm counts (from the Schur complement
+of :class:`~discus_ros.core.modes_arrowhead.Arrowhead`); each module's far modal
+coordinates are then compressed (:func:`~discus_ros.core.modes_arrowhead.compress`) where
+that makes the problem much smaller. (0, lambda_top] is cut at Sturm points into slices of
+at most :data:`SLICE_SIZE` eigenvalues, each solved by shift-invert Lanczos at its centre.
+The result is certified on the assembled matrices (Sturm count at the highest mode
+returned, residuals of all); a compressed solution that fails is solved again without the
+compression, and a failure of that hands the whole solution to the single-shift Lanczos
+of ``discus_ros.core.modes_lanczos``.
 """
 
 import numpy as np
