@@ -81,6 +81,77 @@ def test_the_fast_path_is_taken_and_rejected_where_it_must():
         yamlio.parse_yaml(text)
 
 
+MATRICES = {
+    'compact': 'a:\n  m:\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5,\n    8]\n  b: 1\n',
+    'deeper': 'a:\n  m:\n    - [1.0, 2, 3, 4]\n    - [5, 6, 7.5, 8]\n  b: 1\n',
+    'top': '- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n',
+    'two': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\nn:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n',
+    'anchor': 'm: &x\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\nn: *x\n',
+    'mixed': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n- foo\n',
+    'comment': 'm:\n- [1.0, 2, 3, 4]\n# c\n- [5, 6, 7.5, 8]\nb: 2\n',
+    'trailing': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8] # x\nb: 2\n',
+    'nested': 'm:\n- - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\n  - [9, 6, 7.5, 8]\nb: 2\n',
+    'block scalar': 's: |\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\nb: 2\n',
+    'quoted': 's: "x\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]"\nb: 2\n',
+    'plain': 's: text\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\nb: 2\n',
+    'tagged': 'm: !!seq\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n',
+    'crlf': 'm:\r\n- [1.0, 2, 3, 4]\r\n- [5, 6, 7.5, 8]\r\nb: 1\r\n',
+}
+#: The ones read as one matrix each (the others row by row, or by the general parse).
+WHOLE = ('compact', 'deeper', 'top', 'two', 'anchor')
+
+
+@pytest.mark.parametrize('name', list(MATRICES))
+def test_matrices_read_as_before(name):
+    text = MATRICES[name]
+    fast = yamlio.parse_yaml(text)
+    assert repr(fast) == repr(general(text)) == repr(reference(text))
+    taken = yamlio._fast_load(text)
+
+    def matrices(value):
+        if isinstance(value, yamlio.NumberRows):
+            return 1
+        if isinstance(value, dict):
+            return sum(matrices(v) for v in value.values())
+        return sum(matrices(v) for v in value) if isinstance(value, list) else 0
+
+    assert bool(taken is not None and matrices(taken)) == (name in WHOLE)
+    if name in WHOLE:
+        # A deep copy copies the rows: changing it leaves the document as it was.
+        copied = copy.deepcopy(fast)
+        rows = copied if isinstance(copied, list) else copied.get('m') or copied['a']['m']
+        rows[0][0] = 99.0
+        assert repr(fast) == repr(general(text))
+
+
+WORDS = [
+    'a: [Bending, In-Plane Bending, x1]\nb: [1.0, 2, 3, 4]\n',
+    'a: [yes, no, on, Off, y, N, null, Null, true]\nb: [1.0, 2, 3, 4]\n',
+    'a: [Bending,\n  Twist ing]\nb: [1.0, 2, 3, 4]\n',
+    'a: [In-Plane\n  Bending, x]\nb: [1.0, 2, 3, 4]\n',
+    'a: [a  b, c]\nb: [1.0, 2, 3, 4]\n',
+    'a: [a, b]  # [c, d]\nb: [1.0, 2, 3, 4]\n',
+    "a: 'x [a, b] y'\nb: [1.0, 2.0, 3.0, 4.0]\n",
+    'a: [x: 1, b]\nb: [1.0, 2.0, 3.0, 4.0]\n',
+    'a: [e5, inf, nan, Inf]\nb: [1.0, 2.0, 3.0, 4.0]\n',
+    '# [c, d]\na: [c, d]\nb: [1.0, 2.0, 3.0, 4.0]\n',
+]
+
+
+@pytest.mark.parametrize('text', WORDS)
+def test_word_lists_read_as_before(text):
+    # Mode labels are swapped like numbers; YAML 1.1 booleans and nulls are left to YAML.
+    assert repr(yamlio.parse_yaml(text)) == repr(general(text)) == repr(reference(text))
+
+
+def test_word_lists_take_the_fast_path():
+    text = 'a: [Bending, In-Plane Bending]\nb: [1.0, 2, 3, 4]\n'
+    swapped = yamlio._numeric_blocks(text)
+    assert ['Bending', 'In-Plane Bending'] in swapped[2]
+    assert yamlio._fast_load(text) == {'a': ['Bending', 'In-Plane Bending'],
+                                       'b': [1.0, 2, 3, 4]}
+
+
 @pytest.mark.parametrize('text', [
     'a: [1.0, 2.0, 3.0, 4.0, 5.0]\nb: [1.0, 2.0, 3.0, 4.0, 5.0]\n  c: 1\n',
     'a: !!seq [1.0, 2.0, 3.0, 4.0, 5.0]\nb: [1, 2\n',
