@@ -498,6 +498,9 @@ OUTPUT_PROFILES = (
     ('load_array, WrenchStamped/poses/state every 10th output',
      ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10'), True),
     ('load_array, the rest at defaults', ('load_array:=true',), True),
+    ('load_array, the rest every 10th, integration_priority 50 (SCHED_FIFO thread)',
+     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
+      'integration_priority:=50'), True),
 )
 
 
