@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import math
 
 from .errors import InputError
-from .grid import _positive_int
+from .grid import positive_int
 
 #: Characters of a peer's text (a frame id) quoted in a message or used as a key.
 QUOTE_CHARS = 80
@@ -85,8 +85,8 @@ class WrenchAdmission:
     """
 
     def __init__(self, timeout_ns, max_lead_ns):
-        self.timeout_ns = _positive_int('timeout_ns', timeout_ns)
-        self.max_lead_ns = _positive_int('max_lead_ns', max_lead_ns)
+        self.timeout_ns = positive_int('timeout_ns', timeout_ns)
+        self.max_lead_ns = positive_int('max_lead_ns', max_lead_ns)
         self.accepted = 0
         self.dropped = dict.fromkeys(DROP_REASONS, 0)
         self._reported = 0
@@ -195,7 +195,7 @@ class SequenceGaps:
 
     def __init__(self, runs=8):
         self._runs = OrderedDict()          # run id -> last number, least recently used first
-        self._max_runs = _positive_int('runs', runs)
+        self._max_runs = positive_int('runs', runs)
         self._next_id = 0
         self.lost = 0
         self._reported = 0

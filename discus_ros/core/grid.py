@@ -77,9 +77,9 @@ class GridIntegrator:
 
     def __init__(self, simulator, period_ns, timeout_ns=None, max_catch_up=DEFAULT_MAX_CATCH_UP):
         self.simulator = simulator
-        self.period_ns = _positive_int('period_ns', period_ns)
-        self.timeout_ns = None if timeout_ns is None else _positive_int('timeout_ns', timeout_ns)
-        self.max_catch_up = _positive_int('max_catch_up', max_catch_up)
+        self.period_ns = positive_int('period_ns', period_ns)
+        self.timeout_ns = None if timeout_ns is None else positive_int('timeout_ns', timeout_ns)
+        self.max_catch_up = positive_int('max_catch_up', max_catch_up)
         self._frames = frozenset(simulator.model.frame_names)
         self._events = {}       # frame -> [(arrival_ns, stamp_ns, wrench tuple)], by arrival
         self._expired = []
@@ -128,7 +128,7 @@ class GridIntegrator:
 
     def retime(self, period_ns):
         """Change the period; the new grid starts at the current grid time."""
-        period_ns = _positive_int('period_ns', period_ns)
+        period_ns = positive_int('period_ns', period_ns)
         if self.origin_ns is not None:
             self.origin_ns = self.grid_ns
             self.index = 0
@@ -367,7 +367,7 @@ class OutputSchedule:
 
     def __init__(self, integrator, period_ns):
         self.integrator = integrator
-        self.period_ns = _positive_int('period_ns', period_ns)
+        self.period_ns = positive_int('period_ns', period_ns)
         self.next_ns = None     # ideal time of the next output (None: at the first advance)
         self.outputs = 0
         self.missed = 0
@@ -386,7 +386,7 @@ class OutputSchedule:
 
     def retime(self, period_ns):
         """Change the output period; the next output is one period after the grid time."""
-        self.period_ns = _positive_int('period_ns', period_ns)
+        self.period_ns = positive_int('period_ns', period_ns)
         if self.integrator.started:
             self.next_ns = self.integrator.grid_ns + self.period_ns
 
@@ -442,7 +442,8 @@ class OutputSchedule:
         return value
 
 
-def _positive_int(name, value):
+def positive_int(name, value):
+    """Return ``value`` as a positive int; an InputError naming ``name`` otherwise."""
     try:
         v = int(value)
     except (TypeError, ValueError):

@@ -1,60 +1,13 @@
 r"""
 Stepping a forced response on a fixed time grid from wrenches that arrive at any time.
 
-A :class:`GridIntegrator` drives a :class:`~discus_ros.core.response.ResponseSimulator`
-for a caller that lives on a clock (the ROS node, a test, a co-simulation): wrenches
-arrive at arbitrary times and the caller asks, whenever it wakes up, for the
-response at the present time. Times are integer nanoseconds of one clock, the
+The pieces, each with its rules in its own docstring: the time grid (per-period
+stepping of a :class:`~discus_ros.core.response.ResponseSimulator` from wrenches that
+arrive at any time, catch-up, clock jumps, the output schedule) in
+:mod:`~discus_ros.core.grid`; the admission of wrench messages and the count of those
+lost on the way in :mod:`~discus_ros.core.admission`; configuration changes on a clock
+in :mod:`~discus_ros.core.live`. Times are integer nanoseconds of one clock, the
 caller's (ROS time in the node: wall or simulated).
-
-Grid. The integration runs on :math:`t_k = t_0 + k\,h`, *h* the ``period_ns``,
-:math:`t_0` the time of the first :meth:`GridIntegrator.advance`. Every period is
-integrated on its own with the one cached exact discretisation of the step *h*
-(:meth:`ResponseSimulator.step`), however late or early the caller wakes up:
-``advance(now)`` integrates every period that has ended by *now*, so the result
-is a function of the wrench arrival times only, not of when the caller ran.
-
-Input sampling (zero-order hold). Over the period :math:`[t_k, t_{k+1}]` each frame
-carries the latest wrench that arrived at or before :math:`t_k`, unless that
-wrench's stamp is older than ``timeout_ns`` at :math:`t_k` (it then stops acting).
-After advancing to :math:`t_n` the simulator holds the wrenches sampled at
-:math:`t_n` (:meth:`ResponseSimulator.hold_input`), so an output at :math:`t_n`
-is :math:`y = C x(t_n) + D u(t_n)`: a wrench that arrived by :math:`t_n` shows at
-once in the feed-through (the static residual part of the loads) and in the
-dynamics from :math:`t_n` on. A wrench whose arrival time is at or before the last
-integrated grid time (the caller was busy when it came) counts as arriving at
-that grid time. Arrival times of one frame never go backwards (a later call with
-an earlier time is taken at the time of the previous one).
-
-Catch-up. A caller that wakes late gets every missed period integrated, each
-with its own input sample, up to ``max_catch_up`` periods; beyond that the
-older periods are merged into exact steps that each span a run of periods with
-the same input sample (so a wrench still stops at its timeout), counted in
-:attr:`GridIntegrator.merged`: a stall (a debugger, a suspended process, a jump
-of the clock) costs bounded time, and the result differs from period-by-period
-stepping by rounding only.
-
-Clock jumps back. When *now* is before the last integrated grid time (a
-simulation restarted its /clock), the grid restarts at *now*, the state is
-kept and the held wrenches are forgotten (their times belong to the old
-timeline).
-
-Outputs (:class:`OutputSchedule`). Outputs are due at the ideal times
-:math:`s_0 + m\,T` (*T* the output period, :math:`s_0` the grid origin), each
-published at the first grid time at or after it, so a period that does not
-divide the grid's keeps its mean. A caller waking when several are due gets
-the latest one (the earlier ones are skipped and counted); the lateness of an
-output is the time from the oldest output due to its publication, and it is
-late when that exceeds *T* (the deadline of an output is the next one's time).
-
-Admission (:class:`WrenchAdmission`). One message is checked in this order:
-its frame (one of the model's), its values (six finite numbers within the
-model's force and torque bounds, :meth:`ResponseModel.wrench`), its stamp (a
-valid time: ``sec >= 0`` and ``nanosec < 1e9``), then its time: a wrench
-stamped more than ``max_lead_ns`` ahead of the clock, or older than
-``timeout_ns``, is refused; a zero stamp means "now" (the arrival time). A
-refusal is a :class:`Drop`, counted by reason; its message quotes at most
-:data:`QUOTE_CHARS` characters of what the peer sent (:func:`clipped`).
 
 The whole of it (:class:`RealtimeResponse`): a simulator on a clock, for the
 node, in one object: wrenches received (admission, held on the grid), ticks
@@ -66,11 +19,6 @@ beyond the state limit) is reset to rest with the held wrenches forgotten
 before anything is published, counted, and its reason kept: a poisoned state
 never reaches an output and never outlives the tick that found it.
 
-Lost messages (:class:`SequenceGaps`). The middleware gives each message the
-sequence number its publisher wrote it with but not the publisher; gaps in
-the runs of increasing numbers estimate the messages lost on the way (a flood
-beyond what the subscriber takes, a full history).
-
 Modules. The concepts live in modules of their own, re-exported here (import them from
 ``discus_ros.core.realtime``): :mod:`~discus_ros.core.grid` (:class:`GridIntegrator`,
 :class:`Output`, :class:`OutputSchedule`), :mod:`~discus_ros.core.admission`
@@ -81,7 +29,7 @@ Modules. The concepts live in modules of their own, re-exported here (import the
 
 from .admission import (clipped, Drop, DROP_REASONS, QUOTE_CHARS, SequenceGaps,
                         WrenchAdmission)
-from .grid import _positive_int, DEFAULT_MAX_CATCH_UP, GridIntegrator, Output, OutputSchedule
+from .grid import DEFAULT_MAX_CATCH_UP, GridIntegrator, Output, OutputSchedule, positive_int
 from .live import Change, CHANGE_DROP_REASONS, LiveConfiguration, Stage
 
 __all__ = ['Change', 'CHANGE_DROP_REASONS', 'clipped', 'DEFAULT_MAX_CATCH_UP', 'Drop',
@@ -122,7 +70,7 @@ class RealtimeResponse:
         self.admission = WrenchAdmission(timeout_ns, max_lead_ns)
         self.gaps = SequenceGaps()
         self.schedule = OutputSchedule(None, publish_period_ns)
-        self.period_ns = _positive_int('period_ns', period_ns)
+        self.period_ns = positive_int('period_ns', period_ns)
         self.simulator = self.integrator = self.live = None
         self._ready = None
         self.resets, self.unhealthy = 0, ''
@@ -209,7 +157,7 @@ class RealtimeResponse:
 
     def retime(self, period_ns, publish_period_ns):
         """Change the integration and output periods (the grid goes on from its time)."""
-        self.period_ns = _positive_int('period_ns', period_ns)
+        self.period_ns = positive_int('period_ns', period_ns)
         self.integrator.retime(period_ns)
         self.schedule.retime(publish_period_ns)
 
@@ -220,8 +168,8 @@ class RealtimeResponse:
         The bounds (N, N m; None: unchanged) apply to the model in service at once and
         to every model installed later (``ResponseModel.max_force_n``, ``max_torque_nm``).
         """
-        self.admission.timeout_ns = _positive_int('timeout_ns', timeout_ns)
-        self.admission.max_lead_ns = _positive_int('max_lead_ns', max_lead_ns)
+        self.admission.timeout_ns = positive_int('timeout_ns', timeout_ns)
+        self.admission.max_lead_ns = positive_int('max_lead_ns', max_lead_ns)
         if max_force_n is not None:
             self._bounds = (float(max_force_n), float(max_torque_nm))
         if self.integrator is not None:
