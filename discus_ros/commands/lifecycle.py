@@ -16,6 +16,8 @@ when every transition succeeded, 1 when one failed (the node's log and
 import os
 import time
 
+#: Seconds ``discus lifecycle nodes`` reads the graph at least (discovery of every peer).
+DISCOVERY_S = 3.0
 #: Transitions by label (a node's own labels: 'shutdown' maps to the state's shutdown).
 TRANSITIONS = ('configure', 'activate', 'deactivate', 'cleanup', 'shutdown')
 
@@ -98,19 +100,22 @@ def managed_nodes(ros_node, executor, timeout):
     """
     Return the names of the nodes serving a lifecycle ``get_state``.
 
-    Discovery takes up to seconds: the graph is read until its list has been the
-    same, and not empty, for one second, or until ``timeout``.
+    Discovery takes up to seconds (bimodal: most peers at once, some after 0.2-2.8 s):
+    the graph is read for at least :data:`DISCOVERY_S`, then until its list has been
+    the same, and not empty, for one second, or until ``timeout``.
     """
-    deadline = time.monotonic() + timeout
-    names, since = [], time.monotonic()
+    start = time.monotonic()
+    deadline = start + timeout
+    names, since = [], start
     while time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.1)
         found = sorted(name[:-len('/get_state')] for name, types
                        in ros_node.get_service_names_and_types()
                        if name.endswith('/get_state') and 'lifecycle_msgs/srv/GetState' in types)
+        now = time.monotonic()
         if found != names:
-            names, since = found, time.monotonic()
-        elif names and time.monotonic() - since >= 1.0:
+            names, since = found, now
+        elif names and now - since >= 1.0 and now - start >= min(DISCOVERY_S, timeout):
             break
     return names
 

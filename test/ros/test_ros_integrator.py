@@ -40,8 +40,13 @@ def test_integrator_session(ros, processes):
     # Both nodes are up, unconfigured, and listed as managed nodes.
     assert wait_for(lambda: lifecycle('get', response) == (0, 'unconfigured\n'), 60.0,
                     interval=0.5), processes.output(launch)
-    code, out = lifecycle('nodes')
-    assert code == 0 and {server, response} <= set(out.split()), out
+    assert wait_for(lambda: lifecycle('get', server) == (0, 'unconfigured\n'), 60.0,
+                    interval=0.5), processes.output(launch)
+    # The graph of a new process fills within seconds: asked again if a node was not seen yet.
+    listed = []
+    assert wait_for(lambda: listed.append(lifecycle('nodes')) or (
+        listed[-1][0] == 0 and {server, response} <= set(listed[-1][1].split())), 60.0,
+        interval=0.5), listed
     code, out = lifecycle('list', response)
     assert code == 0 and out.split('\n')[:2] == ['configure -> configuring',
                                                  'shutdown -> shuttingdown'], out
