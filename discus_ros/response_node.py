@@ -240,7 +240,7 @@ class ResponseNode(ManagedNode):
         self._outputs.configure(params)
         self._install(loaded)
         self._loader = BackgroundLoader(self, self._on_loaded, model_key(params))
-        # Re-syntheses of configurations: a worker of their own (a model reload is another).
+        # A thread of its own waits for the re-syntheses (a model reload has the other).
         self._changes = BackgroundLoader(self, self._on_prepared, None)
         for loader in (self._loader, self._changes):
             self.own(loader, BackgroundLoader.close)
