@@ -28,7 +28,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.dirname(HERE))
 
-from bench_ros import Client, discus, first_child, machine, percentiles, stop  # noqa: E402
+from ros_client import Client, discus, first_child, machine, percentiles, stop  # noqa: E402
 
 SKYLAB = os.path.join(os.path.dirname(HERE), 'config', 'skylab.yaml')
 WAYS = (('two processes (discus launch)', ()),

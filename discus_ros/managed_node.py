@@ -39,7 +39,8 @@ docs/ros.md. A bad override fails ``configure`` with its one-line reason.
 import threading
 
 from discus_ros.core.errors import DiscusError
-from discus_ros.node_common import error_line, flag, Param, summarise
+from discus_ros.node_common import error_line, summarise
+from discus_ros.node_params import flag, Param
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions

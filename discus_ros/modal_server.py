@@ -60,10 +60,11 @@ from discus_ros.core.errors import DiscusError
 from discus_ros.managed_node import AUTOSTART, lifecycle_status, ManagedNode
 from discus_ros.markers import ANIMATION_QOS, ModeAnimation
 from discus_ros.node_common import (at_start, BackgroundLoader, default_model_file,
-                                    duration_s, error_line, failed_response, flag, guarded,
-                                    integer, KeyedWarnings, LATCHED_QOS,
-                                    load_station, model_file_problem, Param, ParameterTable,
-                                    rate_hz, real, refused, run_node, summarise, text)
+                                    error_line, failed_response, guarded, KeyedWarnings,
+                                    LATCHED_QOS, load_station, model_file_problem, refused,
+                                    run_node, summarise)
+from discus_ros.node_params import (duration_s, flag, integer, Param, ParameterTable, rate_hz,
+                                    real, text)
 from discus_ros.node_watch import GraphWatch
 from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import SetParametersResult

@@ -31,11 +31,12 @@ from discus_ros.core.response import MAX_FORCE_N, MAX_TORQUE_NM
 from discus_ros.core.worker import ModelWorker
 from discus_ros.managed_node import AUTOSTART, fresh_qos, lifecycle_status, ManagedNode
 from discus_ros.markers import DeformationMarkers
-from discus_ros.node_common import (at_start, BackgroundLoader, choice, default_model_file,
-                                    duration_s, error_line, failed_response, flag, guarded,
-                                    integer, KeyedWarnings, load_station, model_file_problem,
-                                    nanoseconds, Param, ParameterTable, rate_hz, real, refused,
-                                    run_node, summarise, text, Ticker)
+from discus_ros.node_common import (at_start, BackgroundLoader, default_model_file,
+                                    error_line, failed_response, guarded, KeyedWarnings,
+                                    load_station, model_file_problem, refused, run_node,
+                                    summarise, Ticker)
+from discus_ros.node_params import (choice, duration_s, flag, integer, nanoseconds, Param,
+                                    ParameterTable, rate_hz, real, text)
 from discus_ros.node_watch import GraphWatch
 from discus_ros.response_outputs import OUTPUT_PARAMETERS, ResponseOutputs
 from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -100,8 +101,7 @@ PARAMETERS = ParameterTable([
     *OUTPUT_PARAMETERS,
     Param('integration_priority', 0, 'SCHED_FIFO priority (1-99) of the integration thread '
           '(0: the normal scheduler; needs root, CAP_SYS_NICE or an rtprio limit)',
-          lambda name, value: None if isinstance(value, int) and 0 <= value <= 99 else
-          f'{name} must be an integer from 0 to 99'),
+          integer(0, '0: the normal scheduler', high=99)),
     Param('resynthesis_process', True, 'Build the models of configuration changes in a worker '
           'process (false: on a thread of the node, holding the GIL against the integration)',
           flag()),

@@ -24,7 +24,7 @@ everything at every output, as before these parameters.
 """
 
 from discus_ros import ros_convert
-from discus_ros.node_common import flag, integer, Param
+from discus_ros.node_params import flag, integer, Param
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from std_msgs.msg import Float64MultiArray
 

@@ -206,8 +206,8 @@ def _run(args):
             bag.finish(sim)
         if writer is not None and (writer.last_time is None or
                                    writer.last_time < sim.time - 1e-9 * max(dt, 1.0)):
-            from discus_ros.core.scenario import _sink_state_of
-            writer(sim.model, _sink_state_of(sim, sim.time))
+            from discus_ros.core.scenario import sink_state_of
+            writer(sim.model, sink_state_of(sim, sim.time))
     finally:
         if csv_file:
             csv_file.close()

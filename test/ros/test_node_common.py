@@ -1,5 +1,5 @@
 """
-Node plumbing (discus_ros.node_common): parameter checks, start-up and run-time refusals, main().
+Node plumbing (node_common, node_params): parameter checks, start-up and run-time refusals, main().
 
 A parameter is checked by the same function at start (one error line, exit
 status 2) and in the set-parameters callback (``successful=False`` with the
@@ -35,9 +35,9 @@ import pytest
     (('choice', ('a', 'b')), 'c', "'a', 'b'"),
 ], ids=lambda v: repr(v) if not isinstance(v, tuple) else v[0])
 def test_checks_refuse_with_a_reason(check, value, match):
-    from discus_ros import node_common
+    from discus_ros import node_params
     factory, args = check
-    fn = getattr(node_common, factory)
+    fn = getattr(node_params, factory)
     made = fn(*args) if isinstance(args, tuple) else fn(**args)
     reason = made('x', value)
     assert reason and reason.startswith('x') and '\n' not in reason
@@ -51,9 +51,9 @@ def test_checks_refuse_with_a_reason(check, value, match):
     (('choice', ('a', 'b')), 'b'),
 ])
 def test_checks_accept_representable_values(check, value):
-    from discus_ros import node_common
+    from discus_ros import node_params
     factory, args = check
-    fn = getattr(node_common, factory)
+    fn = getattr(node_params, factory)
     made = fn(*args) if isinstance(args, tuple) else fn(**args)
     assert made('x', value) is None
 
