@@ -85,19 +85,25 @@ def test_bad_configuration_and_other_exceptions_are_one_line(skylab, worker):
     assert worker.call(sum, [1, 2, 3]) == 6         # and the worker still serves
 
 
+def sleep_in_worker(worker):
+    """Start a 60 s request in the worker from a thread; return (thread, list of its outcome)."""
+    outcome = []
+
+    def slow():
+        try:
+            outcome.append(worker.call(time.sleep, 60.0))
+        except DiscusError as exc:
+            outcome.append(exc)
+    thread = threading.Thread(target=slow)
+    thread.start()
+    return thread, outcome
+
+
 def test_killed_worker_is_an_error_line_and_the_next_request_works(skylab):
     w = ModelWorker(start=True)
     try:
         assert w.call(os.getpid) == w.pid
-        outcome = []
-
-        def slow():
-            try:
-                outcome.append(w.call(time.sleep, 60.0))
-            except DiscusError as exc:
-                outcome.append(exc)
-        thread = threading.Thread(target=slow)
-        thread.start()
+        thread, outcome = sleep_in_worker(w)
         pid = w.pid
         time.sleep(0.3)                 # the request is in the worker
         os.kill(pid, signal.SIGKILL)
@@ -168,15 +174,7 @@ def test_live_change_prepared_in_the_worker_carries_the_same_state(skylab, worke
 def test_close_during_a_request_ends_it_and_refuses_later_ones():
     w = ModelWorker(start=True)
     assert w.call(sum, [1]) == 1
-    outcome = []
-
-    def slow():
-        try:
-            outcome.append(w.call(time.sleep, 60.0))
-        except DiscusError as exc:
-            outcome.append(exc)
-    thread = threading.Thread(target=slow)
-    thread.start()
+    thread, outcome = sleep_in_worker(w)
     time.sleep(0.3)
     pid = w.pid
     started = time.monotonic()

@@ -475,35 +475,31 @@ def test_bad_model_at_start_exits_with_one_line(processes, tmp_path):
     assert 'missing.yaml' in out and 'Traceback' not in out
 
 
-def test_discus_launch_starts_both(ros, processes):
+def launched(ros, processes, ns, *options):
+    """Start `discus launch OPTIONS` in `ns`, check get_modes and loads; return (it, a probe)."""
     from geometry_msgs.msg import WrenchStamped
     from std_srvs.srv import Trigger
-    proc = processes.start('launch', '--ros-args', '-p', f'model_file:={EXAMPLE_MODEL}',
-                           '-r', '__ns:=/launched')
+    proc = processes.start('launch', *options, '--ros-args', '-p', f'model_file:={EXAMPLE_MODEL}',
+                           '-r', f'__ns:={ns}')
     probe = ros.node('probe')
     got = []
-    probe.create_subscription(WrenchStamped, '/launched/interface_loads/Lab', got.append, 10)
-    answer = ros.call(probe.create_client(Trigger, '/launched/get_modes'), Trigger.Request(),
+    probe.create_subscription(WrenchStamped, f'{ns}/interface_loads/Lab', got.append, 10)
+    answer = ros.call(probe.create_client(Trigger, f'{ns}/get_modes'), Trigger.Request(),
                       timeout=30.0)
     assert answer.success and '"model": "Example station"' in answer.message
     assert wait_for(lambda: got, 20.0), processes.output(proc)
+    return proc, probe
+
+
+def test_discus_launch_starts_both(ros, processes):
+    proc, _ = launched(ros, processes, '/launched')
     assert stop_process(proc) == 0, processes.output(proc)
 
 
 def test_discus_launch_single_process(ros, processes, tmp_path):
     """Both nodes in one process: the same names, services and topics; SIGINT stops both."""
     import os
-    from geometry_msgs.msg import WrenchStamped
-    from std_srvs.srv import Trigger
-    proc = processes.start('launch', '--single-process', '--ros-args', '-p',
-                           f'model_file:={EXAMPLE_MODEL}', '-r', '__ns:=/together')
-    probe = ros.node('probe')
-    got = []
-    probe.create_subscription(WrenchStamped, '/together/interface_loads/Lab', got.append, 10)
-    answer = ros.call(probe.create_client(Trigger, '/together/get_modes'), Trigger.Request(),
-                      timeout=30.0)
-    assert answer.success and '"model": "Example station"' in answer.message
-    assert wait_for(lambda: got, 20.0), processes.output(proc)
+    proc, probe = launched(ros, processes, '/together', '--single-process')
     names = set(probe.get_node_names_and_namespaces())
     assert {('modal_server', '/together'), ('modal_response', '/together')} <= names
     tasks = f'/proc/{proc.pid}/task'
