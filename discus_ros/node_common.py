@@ -435,7 +435,10 @@ class Ticker:
     (``time.monotonic_ns`` scale) of the following wake-up, for work that fits in the
     slack; there is no wake-up per integration period, and a plain thread keeps the
     times far better than an rclpy timer (executor overhead and jitter per wake-up).
-    Its sleeps are bounded (50 ms) so that stopping and re-timing are seen.
+    Its sleeps are bounded (:attr:`max_sleep_ns`, 10 ms) so that stopping and re-timing
+    are seen; ``idle(now_ns)``, when given, is called at each wake-up that ends such a
+    bounded sleep before the next tick is due (the response node takes the wrenches
+    waiting then, so that no more than 10 ms of them wait in the subscription's history).
 
     ``priority`` (1-99; 0: the normal scheduler) runs the thread under Linux's
     real-time ``SCHED_FIFO`` policy at that priority, which keeps its wake-ups on
@@ -450,11 +453,15 @@ class Ticker:
 
     """
 
-    def __init__(self, node, tick, next_wake_ns, after_tick=None):
+    #: Longest sleep of the thread (ns).
+    max_sleep_ns = 10000000
+
+    def __init__(self, node, tick, next_wake_ns, after_tick=None, idle=None):
         self._node = node
         self._tick = tick
         self._next = next_wake_ns
         self._after = after_tick
+        self._idle = idle
         self._timer = None
         self._thread = None
         self._stop = threading.Event()
@@ -509,21 +516,32 @@ class Ticker:
     def _run(self, stop):
         self._set_priority()
         clock = self._node.get_clock()
+        # Without /clock the node clock is the system clock (rcl reads CLOCK_REALTIME), which
+        # time.time_ns() reads without building an rclpy Time: a few microseconds less per
+        # output, and one query of the next wake-up per output instead of two.
+        now_ns = time.time_ns
         while not stop.is_set():
             if clock.ros_time_is_active:
                 time.sleep(0.001)     # use_sim_time is being set: this thread is about to stop
                 continue
             wake = self._next()
-            now = clock.now().nanoseconds
+            now = now_ns()
             if wake is not None and now < wake:
-                time.sleep(min(wake - now, 50000000) * 1e-9)
-                continue
+                time.sleep(min(wake - now, self.max_sleep_ns) * 1e-9)
+                now = now_ns()
+                if stop.is_set() or clock.ros_time_is_active:
+                    continue    # a stop or a clock switch meanwhile
+                if now < wake:
+                    if self._idle is not None:
+                        self._idle(now)
+                    continue    # a bounded sleep
             if not self._node.context.ok():
                 break
             self._tick(now)
-            wake = self._next()
-            if wake is not None and self._after is not None:
-                self._after(time.monotonic_ns() + wake - clock.now().nanoseconds)
+            if self._after is not None:
+                wake = self._next()
+                if wake is not None:
+                    self._after(time.monotonic_ns() + wake - now_ns())
 
 
 def run_node(name, make_node, make_executor, args=None, blas_threads=None,

@@ -21,6 +21,7 @@ timer at ``rate_hz``).
 import functools
 import sys
 import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros import ros_convert
@@ -35,6 +36,7 @@ from discus_ros.node_common import (at_start, BackgroundLoader, default_model_fi
                                     error_line, failed_response, guarded, KeyedWarnings,
                                     load_station, model_file_problem, refused, run_node,
                                     summarise, Ticker)
+from discus_ros.node_input import TakenInput
 from discus_ros.node_params import (choice, duration_s, flag, integer, nanoseconds, Param,
                                     ParameterTable, rate_hz, real, text)
 from discus_ros.node_watch import GraphWatch
@@ -102,6 +104,11 @@ PARAMETERS = ParameterTable([
     Param('integration_priority', 0, 'SCHED_FIFO priority (1-99) of the integration thread '
           '(0: the normal scheduler; needs root, CAP_SYS_NICE or an rtprio limit)',
           integer(0, '0: the normal scheduler', high=99)),
+    Param('wrench_input', 'integration_thread', 'Who takes the wrench messages: '
+          "'integration_thread' (on the wall clock, the integration thread, before each "
+          'output and at least every 10 ms, each at its reception time: no executor wake-up '
+          "per wrench) or 'executor' (a callback per message; always so on /clock)",
+          choice('integration_thread', 'executor')),
     Param('resynthesis_process', True, 'Build the models of configuration changes in a worker '
           'process (false: on a thread of the node, holding the GIL against the integration)',
           flag()),
@@ -166,9 +173,11 @@ class ResponseNode(ManagedNode):
         self._ignored_inactive = 0          # wrenches received while not active
         self._run = self._station_name = self._scene = self._outputs = self._markers = None
         self._loader = self._changes = self._builder = None
+        self._wrench_input = TakenInput()   # attached to the subscription at configure
         self._swapped, self._change_failures, self._change_error = [], 0, ''
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self._ticker = Ticker(self, self._tick, self._next_output_ns, self._in_slack)
+        self._ticker = Ticker(self, self._tick, self._next_output_ns, self._in_slack,
+                              self._take_wrenches)
         self._watch = GraphWatch(self)
         self.create_timer(1.0, self.on_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -248,9 +257,14 @@ class ResponseNode(ManagedNode):
                                     self.destroy_guard_condition)
         self._markers = DeformationMarkers(self, self._deformation)
         qos = fresh_qos(WRENCH_QOS)     # the watch keeps this profile: overridden in place
-        self.create_managed_subscription(
+        # The integration thread may take the wrenches itself (wrench_input, node_input).
+        wake = self.own(self.create_guard_condition(lambda: None), self.destroy_guard_condition)
+        self._wrench_input = TakenInput(wake.trigger)
+        self._wrench_input.attach(self.create_managed_subscription(
             WrenchStamped, 'wrench', self.on_wrench, qos, overrides=True,
-            event_callbacks=self._watch.subscription_events('wrench', qos))
+            event_callbacks=self._watch.subscription_events('wrench', qos),
+            callback_group=self._wrench_input))
+        self._wrench_depth = max(1, qos.depth)
         for msg_type, topic, callback in ((JointState, 'joint_states', self.on_joint_states),
                                           (TwistStamped, 'dock', self.on_dock),
                                           (String, 'undock', self.on_undock)):
@@ -274,6 +288,7 @@ class ResponseNode(ManagedNode):
         """Stop integrating and drawing; the response's state is kept."""
         self._is_active = False
         self._ticker.stop()
+        self._wrench_input.taken = False     # counted as ignored by the executor again
         if self._markers is not None:
             self._markers.configure(0.0, False)
 
@@ -328,6 +343,8 @@ class ResponseNode(ManagedNode):
             self._ticker.stop()     # a new thread takes the new priority
             self._ticker.priority = self._params['integration_priority']
         self._ticker.start(self._params['rate_hz'], self._sim_time)
+        self._wrench_input.taken = (not self._sim_time
+                                    and self._params['wrench_input'] == 'integration_thread')
 
     def _configure_markers(self, retime=True):
         """Draw the markers in the integration thread's slack (wall clock), else on a timer."""
@@ -344,16 +361,22 @@ class ResponseNode(ManagedNode):
     # ------------------------------------------------------------------ callbacks
 
     def on_wrench(self, msg, info):
-        """Hold a valid wrench for its frame; drop and count an invalid one."""
+        """Hold a valid wrench for its frame; drop and count an invalid one (executor)."""
         if not self._is_active:
             self._ignored_inactive += 1     # inactive: nothing integrated, nothing held
             return
+        self._receive_wrench(msg, info, self.get_clock().now().nanoseconds)
+
+    def _receive_wrench(self, msg, info, arrival_ns):
+        """Hold a wrench arrived at ``arrival_ns`` (node clock); drop and count an invalid one."""
         try:
             frame, values = ros_convert.wrench_from_message(msg)
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+            # The middleware's reception time (system clock), for the latency on /diagnostics.
+            received = None if self._sim_time else info.get('received_timestamp') or None
             with self._lock:
-                drop = self._run.receive(frame, values, stamp, self.get_clock().now().nanoseconds,
-                                         info.get('publication_sequence_number'))
+                drop = self._run.receive(frame, values, stamp, arrival_ns,
+                                         info.get('publication_sequence_number'), received)
             if drop is not None:
                 self._warnings.warn((drop.reason, drop.frame),
                                     f'wrench dropped ({drop.count} so far): {drop.message}')
@@ -480,8 +503,10 @@ class ResponseNode(ManagedNode):
                 self._last_tick_ns = now_ns
                 if now_ns == 0:
                     return      # use_sim_time before the first /clock message
-                for reason in self._run.tick(now_ns, self._publish, None if self._sim_time else
-                                             lambda: self.get_clock().now().nanoseconds):
+                self._take_wrenches(now_ns)
+                # On the wall clock the node clock is the system clock: time.time_ns.
+                for reason in self._run.tick(now_ns, self._publish,
+                                             None if self._sim_time else time.time_ns):
                     self.get_logger().error(f'state reset to rest: {reason} (held wrenches '
                                             'forgotten)', throttle_duration_sec=1.0)
             except Exception as exc:  # noqa: B902 - nothing may escape into spin
@@ -491,6 +516,12 @@ class ResponseNode(ManagedNode):
                 self._warnings.warn('tick', f'tick failed: {error_line(exc)}')
             for frame in self._run.integrator.pop_expired():
                 self.get_logger().info(f'wrench at {frame!r} timed out')
+
+    def _take_wrenches(self, now_ns):
+        """Take the wrenches waiting, at their reception times (integration thread, node_input)."""
+        with self._lock:
+            if self._run is not None and self._wrench_input.taken and not self._sim_time:
+                self._wrench_input.take(self._receive_wrench, self._wrench_depth, now_ns)
 
     def _publish(self, output):
         self._outputs.publish(self._run.simulator, ros_convert.nanoseconds_stamp(output.time_ns))
@@ -551,7 +582,7 @@ class ResponseNode(ManagedNode):
             with self._lock:
                 self._run.retime(*self._periods_ns())
             return SetParametersResult(successful=True)     # markers and clock: at activate
-        timing = ('rate_hz', 'publish_rate_hz', 'integration_priority')
+        timing = ('rate_hz', 'publish_rate_hz', 'integration_priority', 'wrench_input')
         if switch or any(new[n] != old[n] for n in timing):
             self._start_integration()
         self._configure_markers(switch or new['marker_rate_hz'] != old['marker_rate_hz'])
@@ -572,6 +603,7 @@ class ResponseNode(ManagedNode):
     @guarded(lambda self, exc: None)
     def on_diagnostics(self):
         """Publish the status and the counters on /diagnostics."""
+        self._wrench_input.poll_events()    # while the integration thread takes the wrenches
         problems, values = self._watch.check(self._sim_time)
         values.update(lifecycle_state=self.lifecycle_state,
                       wrenches_ignored_inactive=self._ignored_inactive)

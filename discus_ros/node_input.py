@@ -1,0 +1,120 @@
+"""
+A subscription whose messages another thread takes itself: the wrench input at 1 kHz.
+
+rclpy's executor wakes up for every message, rebuilds its wait set and runs the callback
+on its own thread, which shares the interpreter lock with ``response_node``'s
+integration thread. At 1 kHz output that way in costs about 1.5 ms per wrench against
+0.4 ms for bare rclpy, and each wake-up takes the interpreter from the integration thread
+(docs/performance.md, "1 kHz output"). :class:`TakenInput` lets the integration
+thread take the subscription's messages itself, at the start of each tick, with the
+subscription's own ``take_message`` (what the executor calls): while it does, the
+subscription is out of the executor's wait set, so no executor wake-up is spent on it.
+The subscription, its topic, QoS, overrides and QoS event callbacks are unchanged
+(the events still go through the executor).
+
+Messages wait in the subscription's history between two takes: at most its depth of them
+(``KEEP_LAST``) are kept, so a thread taking at each output sees every wrench only
+while ``depth`` exceeds the wrenches published per output period. Each message is
+given to the callback with its ``received_timestamp`` (the time the middleware
+received it, system clock) rather than the time it was taken, so the input is the one
+the executor would have seen, without the executor's delay.
+"""
+
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.exceptions import InvalidHandle
+
+
+class TakenInput(MutuallyExclusiveCallbackGroup):
+    """
+    The callback group of one subscription that a thread may take from instead of the executor.
+
+    Create the subscription with ``callback_group=`` this group, then :meth:`attach` it.
+    While :attr:`taken` is true the executor leaves the subscription out of its wait set
+    (its other entities -- the QoS event handlers -- run as in a mutually exclusive
+    group) and the taking thread calls :meth:`take`; while false the executor runs the
+    subscription's callback as usual.
+
+    Parameters
+    ----------
+    wake : callable, optional
+        Called when :attr:`taken` becomes false, to wake the executor so that it puts the
+        subscription back in its wait set at once (a guard condition's ``trigger``).
+
+    """
+
+    def __init__(self, wake=None):
+        super().__init__()
+        self._subscription = None
+        self._taken = False
+        self._wake = wake
+        self.taken_count = 0
+
+    def attach(self, subscription):
+        """Set the subscription this group hands to the taking thread."""
+        self._subscription = subscription
+
+    @property
+    def taken(self):
+        """Whether a thread takes the subscription's messages (not the executor)."""
+        return self._taken
+
+    @taken.setter
+    def taken(self, value):
+        was, self._taken = self._taken, bool(value)
+        if was and not self._taken and self._wake is not None:
+            self._wake()
+
+    def can_execute(self, entity):
+        """Refuse the subscription and its events to the executor while a thread takes it."""
+        return not self._taken and super().can_execute(entity)
+
+    def beginning_execution(self, entity):
+        """Refuse the subscription and its events to the executor while a thread takes it."""
+        return not self._taken and super().beginning_execution(entity)
+
+    def poll_events(self):
+        """
+        Deliver the subscription's QoS events (incompatible QoS, ...) while a thread takes it.
+
+        Out of the wait set its event handlers are not run by the executor (in it,
+        Fast DDS wakes the wait set for the data they do not take: the executor would
+        spin while a message waits for the thread), so a caller polls them (the node,
+        once a second): each event with a new count goes to its callback, as the
+        executor would give it. rclpy's ``EventHandler.take_data`` takes an event only
+        once the wait set found it ready; polling marks it so (Jazzy's attribute).
+        """
+        if not self._taken or self._subscription is None:
+            return
+        for handler in getattr(self._subscription, 'event_handlers', ()):
+            try:
+                handler._ready_to_take_data = True
+                data = handler.take_data()
+            except Exception:  # noqa: B902 - destroyed, or not an event this rmw supports
+                continue
+            if data is not None and getattr(data, 'total_count_change', 1) > 0:
+                handler.callback(data)
+
+    def take(self, callback, limit, now_ns):
+        """
+        Take the waiting messages (at most ``limit``) and call ``callback(msg, info, arrival)``.
+
+        ``arrival`` (ns) is the message's ``received_timestamp`` when the middleware gives
+        one no later than ``now_ns``, else ``now_ns``. Return the number taken; 0 when
+        the subscription is gone (destroyed under the thread's feet).
+        """
+        sub = self._subscription
+        count = 0
+        try:
+            while count < limit:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                msg, info = taken
+                count += 1
+                received = info.get('received_timestamp') or 0
+                callback(msg, info, received if 0 < received <= now_ns else now_ns)
+        except (InvalidHandle, AttributeError):
+            pass            # destroyed (cleanup) or not attached: nothing to take
+        self.taken_count += count
+        return count
