@@ -27,14 +27,61 @@ Modules. The concepts live in modules of their own, re-exported here (import the
 :class:`RealtimeResponse`, combining them, is here.
 """
 
+from collections import deque
+
+import numpy as np
+
 from .admission import (clipped, Drop, DROP_REASONS, QUOTE_CHARS, SequenceGaps,
                         WrenchAdmission)
 from .grid import DEFAULT_MAX_CATCH_UP, GridIntegrator, Output, OutputSchedule, positive_int
 from .live import Change, CHANGE_DROP_REASONS, LiveConfiguration, Stage
 
 __all__ = ['Change', 'CHANGE_DROP_REASONS', 'clipped', 'DEFAULT_MAX_CATCH_UP', 'Drop',
-           'DROP_REASONS', 'GridIntegrator', 'LiveConfiguration', 'Output', 'OutputSchedule',
-           'QUOTE_CHARS', 'RealtimeResponse', 'SequenceGaps', 'Stage', 'WrenchAdmission']
+           'DROP_REASONS', 'GridIntegrator', 'InputLatency', 'LiveConfiguration', 'Output',
+           'OutputSchedule', 'QUOTE_CHARS', 'RealtimeResponse', 'SequenceGaps', 'Stage',
+           'WrenchAdmission']
+
+
+class InputLatency:
+    """
+    The node's share of a wrench's latency: its reception to the first output reflecting it.
+
+    A wrench accepted with its arrival (the time it counts from on the grid) and its
+    reception (the time the middleware received it, no later than the arrival) is
+    reflected in the first output whose grid time is at or after the arrival; the
+    latency is the clock just after that output was published minus the reception.
+    It leaves out the transport on either side and the receiver, which the node does
+    not see. Wall clock only: on simulated time nothing is recorded.
+    """
+
+    def __init__(self, pending=10000, window=100000):
+        self._pending = deque(maxlen=pending)     # (arrival_ns, received_ns), arrival order
+        self._done = deque(maxlen=window)
+
+    def accepted(self, arrival_ns, received_ns):
+        """Record a wrench held from ``arrival_ns`` and received at ``received_ns``."""
+        self._pending.append((int(arrival_ns), int(min(received_ns, arrival_ns))))
+
+    def published(self, grid_ns, clock_ns):
+        """Record the wrenches an output at ``grid_ns`` reflects, published by ``clock_ns``."""
+        pending, done = self._pending, self._done
+        while pending and pending[0][0] <= grid_ns:
+            done.append(clock_ns - pending.popleft()[1])
+
+    def clear(self):
+        """Forget the wrenches waiting for an output (a reset, a new model)."""
+        self._pending.clear()
+
+    def take(self):
+        """Return {p50, p99, max (ms), count} since the previous call (empty strings: none)."""
+        done, self._done = self._done, deque(maxlen=self._done.maxlen)
+        if not done:
+            return {'wrench_to_output_p50_ms': '', 'wrench_to_output_p99_ms': '',
+                    'wrench_to_output_max_ms': '', 'wrench_to_output_count': 0}
+        ms = np.asarray(done, dtype=float) * 1e-6
+        p50, p99 = np.percentile(ms, [50, 99])
+        return {'wrench_to_output_p50_ms': f'{p50:.3f}', 'wrench_to_output_p99_ms': f'{p99:.3f}',
+                'wrench_to_output_max_ms': f'{ms.max():.3f}', 'wrench_to_output_count': len(ms)}
 
 
 class RealtimeResponse:
@@ -58,6 +105,8 @@ class RealtimeResponse:
     simulator : ResponseSimulator
         The state (None before :meth:`install`).
     integrator : GridIntegrator
+    latency : InputLatency
+        Reception to the first output reflecting it, per wrench (wall clock).
     resets : int
         States found not physical and reset to rest.
     unhealthy : str
@@ -69,6 +118,7 @@ class RealtimeResponse:
                  max_torque_nm=None):
         self.admission = WrenchAdmission(timeout_ns, max_lead_ns)
         self.gaps = SequenceGaps()
+        self.latency = InputLatency()
         self.schedule = OutputSchedule(None, publish_period_ns)
         self.period_ns = positive_int('period_ns', period_ns)
         self.simulator = self.integrator = self.live = None
@@ -94,6 +144,7 @@ class RealtimeResponse:
         self._ready = None
         self.integrator = GridIntegrator(simulator, self.period_ns, self.admission.timeout_ns)
         self.schedule.follow(self.integrator)
+        self.latency.clear()
         self._apply_bounds()
 
     def change_ready(self, change, now_ns):
@@ -184,13 +235,16 @@ class RealtimeResponse:
         """Put the station at rest and forget the held wrenches."""
         self.simulator.reset()
         self.integrator.clear()
+        self.latency.clear()
 
-    def receive(self, frame, values, stamp, now_ns, sequence=None):
+    def receive(self, frame, values, stamp, now_ns, sequence=None, received_ns=None):
         """
         Take one wrench message arriving at ``now_ns``; return None (held) or its :class:`Drop`.
 
         ``stamp`` is ``(sec, nanosec)``, ``sequence`` the publisher's sequence number
         (:class:`SequenceGaps`; None: unknown). See :meth:`WrenchAdmission.admit`.
+        ``received_ns``: when the middleware received it (default ``now_ns``), for
+        :attr:`latency`.
         """
         self.gaps.record(sequence)
         result = self.admission.admit(self.simulator.model, frame, values, stamp, now_ns)
@@ -198,6 +252,7 @@ class RealtimeResponse:
             return result
         self.integrator.hold(result[0], now_ns, result[1])
         self.admission.accept()
+        self.latency.accepted(now_ns, now_ns if received_ns is None else received_ns)
         return None
 
     def tick(self, now_ns, publish, clock_ns=None):
@@ -235,7 +290,12 @@ class RealtimeResponse:
 
     def _publish(self, output, publish, clock_ns):
         publish(output)
-        self.schedule.published(output, None if clock_ns is None else clock_ns())
+        if clock_ns is None:
+            self.schedule.published(output, None)
+            return
+        now = clock_ns()
+        self.schedule.published(output, now)
+        self.latency.published(output.time_ns, now)
 
     def _check_health(self, reasons):
         reason = self.simulator.health()
@@ -276,7 +336,8 @@ class RealtimeResponse:
                   'frames': ', '.join(model.frame_names),
                   'pose_order': ', '.join(model.pose_names),
                   **self.counters(), 'output_lateness_max_ms':
-                      f'{self.schedule.take_max_lateness_ns() * 1e-6:.3f}'}
+                      f'{self.schedule.take_max_lateness_ns() * 1e-6:.3f}',
+                  **self.latency.take()}
         problems = self._take_problems()
         live = self.live
         if live is not None:

@@ -454,6 +454,40 @@ def test_realtime_response_resets_a_poisoned_state_before_publishing(setup):
     model.max_force_n, model.max_torque_nm = 1e8, 1e9      # the shared fixture's defaults
 
 
+def test_input_latency_is_reception_to_the_first_output_reflecting_it(setup):
+    from discus_ros.core.realtime import RealtimeResponse
+    _, model, _ = setup
+    run = RealtimeResponse(MS, 2 * MS, 1000 * MS, 1000 * MS)
+    run.install(ResponseSimulator(model))
+    out = []
+    w = np.asarray([40.0, 0, 0, 0, 0, 0])
+    run.tick(ORIGIN, out.append, clock_ns=lambda: ORIGIN + 100000)   # grid origin: output 0
+    # Received 0.3 ms after the origin, taken (arrival) 0.5 ms later: reflected at 2 ms.
+    assert run.receive('Core', w, (5, 0), ORIGIN + 800000, received_ns=ORIGIN + 300000) is None
+    # Arrival exactly at the next output's grid time: reflected there (the feed-through).
+    assert run.receive('Core', w, (5, 0), ORIGIN + 2 * MS, received_ns=ORIGIN + 2 * MS) is None
+    # Arrival after it: waits for the output at 4 ms; no reception time: the arrival.
+    assert run.receive('Core', w, (5, 0), ORIGIN + 2 * MS + 1) is None
+    run.tick(ORIGIN + 2 * MS + 50000, out.append, clock_ns=lambda: ORIGIN + 2 * MS + 70000)
+    run.tick(ORIGIN + 4 * MS + 10000, out.append, clock_ns=lambda: ORIGIN + 4 * MS + 90000)
+    assert [o.time_ns - ORIGIN for o in out] == [0, 2 * MS, 4 * MS]
+    got = run.status()[1]
+    # (2.07 - 0.3, 2.07 - 2.0, 4.09 - 2.000001) ms
+    lat = sorted([2070000 - 300000, 70000, 4090000 - 2000001])
+    assert got['wrench_to_output_count'] == 3
+    assert got['wrench_to_output_max_ms'] == f'{lat[-1] * 1e-6:.3f}'
+    assert got['wrench_to_output_p50_ms'] == f'{np.percentile(lat, 50) * 1e-6:.3f}'
+    assert got['wrench_to_output_p99_ms'] == f'{np.percentile(lat, 99) * 1e-6:.3f}'
+    assert run.status()[1]['wrench_to_output_count'] == 0          # since the previous report
+    # A reset forgets the wrenches waiting; simulated time (no clock_ns) records nothing.
+    run.receive('Core', w, (5, 0), ORIGIN + 5 * MS)
+    run.reset()
+    run.tick(ORIGIN + 6 * MS, out.append, clock_ns=lambda: ORIGIN + 6 * MS)
+    run.receive('Core', w, (5, 0), ORIGIN + 7 * MS)
+    run.tick(ORIGIN + 8 * MS, out.append)
+    assert run.status()[1]['wrench_to_output_p99_ms'] == ''
+
+
 # ---------------------------------------------------------------------------- configurations
 
 def _skylab_live(**kwargs):
