@@ -131,14 +131,15 @@ class ResponseSimulator:
         caller that finds it unhealthy resets the simulator (the node does,
         with an ERROR on /diagnostics): a non-finite state never recovers.
         """
+        # One pass each, no floating-point state changes: this runs at every output
+        # (1 kHz), where Python-level overhead is most of its cost. abs().max() of a
+        # vector with a NaN is NaN, without a warning.
         for name, vec in (('modal state', self._x), ('modal velocity', self._v),
                           ('outputs', self._outputs())):
-            with np.errstate(invalid='ignore'):
-                big = np.max(np.abs(vec)) if vec.size else 0.0
-            if not np.isfinite(big):
-                return f'{name} not finite'
-            if big > STATE_LIMIT:
-                return f'{name} beyond {STATE_LIMIT:g}'
+            big = abs(vec).max() if vec.size else 0.0
+            if not big <= STATE_LIMIT:      # NaN too
+                return f'{name} beyond {STATE_LIMIT:g}' if big < np.inf else \
+                    f'{name} not finite'
         return None
 
     def modal_coordinates(self):

@@ -62,6 +62,21 @@ def test_health_reports_a_poisoned_state(model):
     assert sim.health() is None
 
 
+@pytest.mark.filterwarnings('ignore::RuntimeWarning')     # the maps' products of inf
+@pytest.mark.parametrize('value, reason', [(np.nan, 'not finite'), (np.inf, 'not finite'),
+                                           (-np.inf, 'not finite'), (-2e100, 'beyond 1e+100')])
+def test_health_names_the_vector_and_the_reason(model, value, reason):
+    # A state the set-up refuses (set_modal_state checks), forced in as an overflow would.
+    for name, attr in (('modal state', '_x'), ('modal velocity', '_v')):
+        sim = ResponseSimulator(model)
+        getattr(sim, attr)[-1] = value
+        sim.hold_input(sim._feed)       # the outputs follow the state
+        assert sim.health() == f'{name} {reason}'
+    sim = ResponseSimulator(model)
+    sim.hold_input(np.where(np.arange(sim._feed.size) == sim._feed.size - 1, value, 0.0))
+    assert sim.health() == f'outputs {reason}'
+
+
 def test_simulate_refuses_an_absurd_wrench_in_one_line(capsys):
     rc = cli_main(['simulate', EXAMPLE, '--wrench', 'docking_port=1e308,0,0,0,0,0',
                    '--duration', '1', '--json'])
