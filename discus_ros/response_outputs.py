@@ -19,7 +19,10 @@ costs. ``load_array`` publishes every interface load of an output in one
 std_msgs/Float64MultiArray (:func:`~discus_ros.ros_convert.load_array_message`,
 about 10 us, published first); ``loads_every``, ``poses_every`` and
 ``state_every`` publish the per-child WrenchStamped topics, the poses and the
-modal state at every N-th output only (0: never). The defaults publish
+modal state at every N-th output only (0: never), staggered so that their costs
+fall on different outputs: with N = 10, the loads at outputs 0, 10, 20, ...
+(counted from the node's first output), the poses at 3, 13, ...
+and the state at 6, 16, ... (offsets N // 3 and 2N // 3). The defaults publish
 everything at every output, as before these parameters.
 """
 
@@ -145,11 +148,11 @@ class ResponseOutputs:
         if loads_every and count % loads_every == 0:
             for (pub, msg), wrench in zip(self._load_msgs, loads.tolist()):
                 pub.publish(ros_convert.fill_wrench_message(msg, wrench, stamp))
-        if poses_every and count % poses_every == 0:
+        if poses_every and count % poses_every == poses_every // 3:
             positions, quaternions = sim.pose_arrays()
             self._pose_pub.publish(ros_convert.fill_pose_array_message(
                 self._pose_msg, positions, quaternions, stamp))
-        if state_every and count % state_every == 0:
+        if state_every and count % state_every == 2 * state_every // 3:
             state = sim.modal_state
             if self._state_msg is None or len(self._state_msg.data) != state.size:
                 self._state_msg = ros_convert.state_message(state)

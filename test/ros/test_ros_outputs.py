@@ -95,8 +95,8 @@ def test_load_array_equals_the_wrench_topics_and_the_core_and_decimation(ros):
             assert got[0] == child
             np.testing.assert_array_equal(
                 got[1], load_array_from_message(arrays.by_stamp[stamp])[1][i])
-    # poses_every 0: none; state_every 3: outputs 0, 3, 6, 9, 12 (5 messages).
-    assert wait_for(lambda: len(states) == 5, 5.0), len(states)
+    # poses_every 0: none; state_every 3, offset 2 * 3 // 3 (staggered): outputs 2, 5, 8, 11.
+    assert wait_for(lambda: len(states) == 4, 5.0), len(states)
     assert poses == []
     assert st.node.counters['outputs'] == steps + 1
 
@@ -129,5 +129,5 @@ def test_decimation_counts(ros, every):
     for k in range(9):
         st.advance_to(2.0 + k * H)
     assert wait_for(lambda: st.node.counters['outputs'] == 9, 10.0)
-    want = 0 if every == 0 else len(range(0, 9, every))
+    want = 0 if every == 0 else len(range(every // 3, 9, every))     # staggered by N // 3
     assert wait_for(lambda: len(got) == want, 5.0), (len(got), want)
