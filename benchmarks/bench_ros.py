@@ -52,8 +52,9 @@ import yaml
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from ros_client import (Client, discus, first_child, load_text, machine,  # noqa: E402, I100
-                        percentiles, sleep_floor_result, start_sleep_floor, stop)
+from ros_client import (busy_floor, Client, discus, first_child,  # noqa: E402, I100
+                        load_text, machine, percentiles, sleep_floor_result, start_sleep_floor,
+                        start_wrench_stream, stop)
 
 FLOOR_PUBLISHER = r"""
 import sys, rclpy
@@ -283,12 +284,15 @@ class Changes:
 
 
 def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=0,
-               marker_rate_hz=0.0, changes=False, params=(), array=False):
+               marker_rate_hz=0.0, changes=False, params=(), array=False, stream_hz=0.0):
     """
     Return a dict of the node's counter increments and the outputs' ages over ``seconds``.
 
     The ages are those of ``interface_loads/<child>``, or with ``array`` of
-    ``interface_loads_array``; ``params``: more node parameters (``name:=value``).
+    ``interface_loads_array``; ``params``: more node parameters (``name:=value``);
+    ``stream_hz``: wrenches at the primary from a process of their own at that rate
+    (0: one wrench, held), and the node's own wrench-to-output latency from
+    /diagnostics (``'node_latency'``: per report p50, p99, max ms, count).
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
@@ -308,6 +312,10 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
                 diag.append({k: int(values[k]) for k in keys})
                 diag[-1]['lateness_max_ms'] = float(values['output_lateness_max_ms'])
                 diag[-1]['values'] = values
+                if values.get('wrench_to_output_p99_ms'):
+                    diag[-1]['node_latency'] = tuple(float(values[f'wrench_to_output_{k}'])
+                                                     for k in ('p50_ms', 'p99_ms', 'max_ms',
+                                                               'count'))
 
     def on_load(msg):
         outputs[0] += 1
@@ -319,7 +327,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
     subs = [client.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10),
             client.node.create_subscription(kind, topic, on_load, 100)]
     pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
-    drive = None
+    drive = stream = None
     if changes:
         drive = Changes(client, ns, seconds, *(changes if isinstance(changes, tuple) else ()))
     try:
@@ -327,6 +335,8 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
                           and (drive is None or drive.ready()), 300.0, 'the response node')
         pub.publish(wrench_message([1000.0, 0.0, 0.0, 0.0, 0.0, 0.0], primary,
                                    client.node.get_clock().now().to_msg()))
+        if stream_hz:
+            stream = start_wrench_stream(f'{ns}/wrench', primary, stream_hz)
         client.spin_for(1.0)
         diag.clear()
         client.spin_until(lambda: diag, 10.0, 'diagnostics')
@@ -353,11 +363,14 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         out.update(received=outputs[0] - start_out, expected=publish_rate_hz * elapsed,
                    elapsed=elapsed, lateness_max_ms=max(d['lateness_max_ms'] for d in diag[1:]),
                    age=percentiles(ages) + (1e3 * max(ages),),
-                   floor=sleep_floor_result(floor, seconds), values=diag[-1]['values'])
+                   floor=sleep_floor_result(floor, seconds), values=diag[-1]['values'],
+                   node_latency=[d['node_latency'] for d in diag[1:] if 'node_latency' in d])
         return out
     finally:
         if drive is not None:
             drive.close()
+        if stream is not None:
+            stop(stream)
         stop(proc)
         for sub in subs:
             client.node.destroy_subscription(sub)
@@ -399,14 +412,21 @@ OUTPUT_PROFILES = (
     ('load_array, the rest every 10th, integration_priority 50 (SCHED_FIFO thread)',
      ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
       'integration_priority:=50'), True),
+    ('load_array, the rest every 10th, wrench_input integration_thread',
+     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
+      'wrench_input:=integration_thread'), True),
+    ('defaults, wrench_input integration_thread', ('wrench_input:=integration_thread',), False),
 )
 
 
-def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES):
+def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES, stream_hz=1000.0):
     """Run and print issue 16 point 5: 1 kHz output on Skylab, per output profile."""
     ticks, missed, worst = bench_sleep_floor(client, 1000.0, seconds)
     print(f'floor: bare Python sleep loop at 1 kHz alone: {ticks} wake-ups, {missed} periods '
           f'without one, worst lateness {worst:.2f} ms (load {load_text()})')
+    gaps, worst = busy_floor(seconds)
+    print(f'floor: a busy loop alone (never sleeps), {seconds:g} s: {gaps} gaps longer than 1 ms '
+          f'without the CPU, worst {worst:.2f} ms (load {load_text()})')
     for k, (label, params, array) in enumerate(profiles):
         topic = 'interface_loads_array' if array else 'interface_loads/<child>'
         before = load_text()
@@ -418,13 +438,18 @@ def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES):
               f'{fl[2]:.2f} ms (load {before} -> {load_text()})')
         before = load_text()
         r = bench_rate(client, skylab, 1000.0, 1000.0, seconds, f'o{k}', params=params,
-                       array=array)
+                       array=array, stream_hz=stream_hz)
         p50, p99, n, worst = r['age']
-        print(f'[{label}] sustained 1 kHz / 1 kHz, {r["elapsed"]:.1f} s: {r["ticks"]} periods '
+        lat = np.array(r['node_latency']) if r['node_latency'] else np.zeros((1, 4))
+        print(f'[{label}] sustained 1 kHz / 1 kHz, wrenches streamed at {stream_hz:g} Hz, '
+              f'{r["elapsed"]:.1f} s: {r["ticks"]} periods '
               f'integrated one by one (grid: {1000 * r["elapsed"]:.0f}), {r["missed_ticks"]} '
               f'merged; outputs {r["outputs"]} published, {r["missed_outputs"]} skipped, '
               f'{r["late_outputs"]} past their deadline, max lateness (node) '
-              f'{r["lateness_max_ms"]:.2f} ms; {topic}: received {r["received"]}, age at '
+              f'{r["lateness_max_ms"]:.2f} ms; node: reception to the output published, per '
+              f'1 s report, p50 {np.median(lat[:, 0]):.3f} ms, p99 {lat[:, 1].min():.3f}-'
+              f'{lat[:, 1].max():.3f} ms, max {lat[:, 2].max():.3f} ms '
+              f'({int(lat[:, 3].sum())} wrenches); {topic}: received {r["received"]}, age at '
               f'arrival p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {worst:.3f} ms; alongside, a '
               f'bare sleep loop at 1 kHz: {r["floor"][1]} of {r["floor"][0]} periods missed, '
               f'worst lateness {r["floor"][2]:.2f} ms (load {before} -> {load_text()})')
@@ -447,6 +472,9 @@ def main():
     parser.add_argument('--fifo', type=int, default=0,
                         help='run the response nodes under chrt -f N (SCHED_FIFO priority N; '
                         'the sleep loop alongside and the client stay at normal priority)')
+    parser.add_argument('--stream-hz', type=float, default=1000.0,
+                        help='with --output-only: rate of the wrench stream of the sustained '
+                        'runs (0: one wrench, held)')
     parser.add_argument('--profiles', default=None,
                         help='with --output-only: the profiles run, e.g. 0,1 (default: all)')
     args = parser.parse_args()
@@ -484,7 +512,7 @@ def main():
         if args.output_only:
             chosen = OUTPUT_PROFILES if args.profiles is None else [
                 OUTPUT_PROFILES[int(i)] for i in args.profiles.split(',')]
-            report_output(client, skylab, seconds, n_lat, chosen)
+            report_output(client, skylab, seconds, n_lat, chosen, args.stream_hz)
             return 0
         (p50, p99, n), size = bench_get_modes(client, skylab, 100 if args.quick else 500)
         print(f'get_modes round trip (Skylab, {size} B JSON): p50 {p50:.3f} ms, '

@@ -42,6 +42,73 @@ print(ticks, missed, worst)
 """
 
 
+#: A busy loop (never sleeps): the gaps in which the process had no CPU at all. No program,
+#: in any language, runs on time through such a gap; it bounds what a 1 kHz loop can keep.
+BUSY_LOOP = r"""
+import sys, time
+end = time.monotonic_ns() + int(float(sys.argv[1]) * 1e9)
+limit = int(float(sys.argv[2]) * 1e6)
+prev = time.monotonic_ns()
+gaps = worst = 0
+while prev < end:
+    now = time.monotonic_ns()
+    gap = now - prev
+    if gap > limit:
+        gaps += 1
+    if gap > worst:
+        worst = gap
+    prev = now
+print(gaps, worst)
+"""
+
+#: Wrenches at a fixed rate from a process of their own (a controller's command stream).
+WRENCH_STREAM = r"""
+import sys, time, rclpy
+from rclpy.executors import ExternalShutdownException
+from geometry_msgs.msg import WrenchStamped
+topic, frame, rate = sys.argv[1], sys.argv[2], float(sys.argv[3])
+rclpy.init()
+node = rclpy.create_node('wrench_stream')
+pub = node.create_publisher(WrenchStamped, topic, 10)
+msg = WrenchStamped()
+msg.header.frame_id = frame
+msg.wrench.force.x = 1000.0
+period = int(1e9 / rate)
+try:
+    while pub.get_subscription_count() == 0:
+        time.sleep(0.01)
+    next_ns = time.monotonic_ns()
+    while rclpy.ok():
+        now = time.monotonic_ns()
+        if now < next_ns:
+            time.sleep((next_ns - now) * 1e-9)
+            continue
+        msg.header.stamp = node.get_clock().now().to_msg()
+        pub.publish(msg)
+        next_ns += period
+        if now > next_ns + 10 * period:
+            next_ns = now
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+finally:
+    node.destroy_node()
+    rclpy.try_shutdown()
+"""
+
+
+def busy_floor(seconds, gap_ms=1.0):
+    """Return (gaps longer than ``gap_ms``, worst gap ms) of a busy loop alone."""
+    out = subprocess.run([sys.executable, '-c', BUSY_LOOP, str(seconds), str(gap_ms)],
+                         capture_output=True, text=True, timeout=seconds + 60).stdout.split()
+    return int(out[0]), int(out[1]) * 1e-6
+
+
+def start_wrench_stream(topic, frame, rate_hz):
+    """Start a process publishing a constant wrench at ``frame`` on ``topic`` at ``rate_hz``."""
+    return subprocess.Popen([sys.executable, '-c', WRENCH_STREAM, topic, frame, str(rate_hz)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
 def percentiles(samples_s):
     """Return (p50, p99, n) in milliseconds."""
     arr = 1e3 * np.asarray(samples_s)
