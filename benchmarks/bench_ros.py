@@ -28,9 +28,12 @@ domain (localhost discovery), this process being the client:
    process (``resynthesis_process``, the default) and once on a thread of the node;
 6. issue 16 point 5 (``--output-only``): 1 kHz integration and output on Skylab per
    output profile (:data:`OUTPUT_PROFILES`: the defaults; ``load_array`` with the other
-   topics every 10th output; ``load_array`` alone), the latency to the first load
-   reflecting a wrench (on ``interface_loads_array`` when it is published) and a
-   sustained run, each with a bare sleep loop at 1 kHz alongside.
+   topics every 10th output; ``load_array`` alone; with the integration thread at
+   SCHED_FIFO; with the wrenches taken by the executor, the way in before), the latency
+   to the first load reflecting a wrench (on ``interface_loads_array`` when it is
+   published) and a sustained run with a wrench stream at 1 kHz from a process of its
+   own (``--stream-hz``), each with a bare sleep loop at 1 kHz alongside; the floors
+   before: the sleep loop alone and a busy loop alone (its gaps without the CPU).
 
 Every figure is printed with the load average before and after it (the 2 cores are shared).
 
@@ -412,10 +415,10 @@ OUTPUT_PROFILES = (
     ('load_array, the rest every 10th, integration_priority 50 (SCHED_FIFO thread)',
      ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
       'integration_priority:=50'), True),
-    ('load_array, the rest every 10th, wrench_input integration_thread',
+    ('load_array, the rest every 10th, wrench_input executor (the way in before)',
      ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
-      'wrench_input:=integration_thread'), True),
-    ('defaults, wrench_input integration_thread', ('wrench_input:=integration_thread',), False),
+      'wrench_input:=executor'), True),
+    ('defaults, wrench_input executor (the way in before)', ('wrench_input:=executor',), False),
 )
 
 

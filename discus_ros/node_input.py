@@ -39,14 +39,18 @@ class TakenInput(MutuallyExclusiveCallbackGroup):
     wake : callable, optional
         Called when :attr:`taken` becomes false, to wake the executor so that it puts the
         subscription back in its wait set at once (a guard condition's ``trigger``).
+    raw : bool, optional
+        :meth:`take` gives the serialized message (bytes, as the middleware carries it)
+        instead of a message object: no Python message is built per take.
 
     """
 
-    def __init__(self, wake=None):
+    def __init__(self, wake=None, raw=False):
         super().__init__()
         self._subscription = None
         self._taken = False
         self._wake = wake
+        self._raw = raw
         self.taken_count = 0
 
     def attach(self, subscription):
@@ -98,6 +102,8 @@ class TakenInput(MutuallyExclusiveCallbackGroup):
         """
         Take the waiting messages (at most ``limit``) and call ``callback(msg, info, arrival)``.
 
+        ``msg`` is the message, or with ``raw`` its serialized bytes.
+
         ``arrival`` (ns) is the message's ``received_timestamp`` when the middleware gives
         one no later than ``now_ns``, else ``now_ns``. Return the number taken; 0 when
         the subscription is gone (destroyed under the thread's feet).
@@ -107,7 +113,7 @@ class TakenInput(MutuallyExclusiveCallbackGroup):
         try:
             while count < limit:
                 with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                    taken = sub.handle.take_message(sub.msg_type, self._raw)
                 if taken is None:
                     break
                 msg, info = taken

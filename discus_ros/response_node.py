@@ -259,7 +259,7 @@ class ResponseNode(ManagedNode):
         qos = fresh_qos(WRENCH_QOS)     # the watch keeps this profile: overridden in place
         # The integration thread may take the wrenches itself (wrench_input, node_input).
         wake = self.own(self.create_guard_condition(lambda: None), self.destroy_guard_condition)
-        self._wrench_input = TakenInput(wake.trigger)
+        self._wrench_input = TakenInput(wake.trigger, raw=True)
         self._wrench_input.attach(self.create_managed_subscription(
             WrenchStamped, 'wrench', self.on_wrench, qos, overrides=True,
             event_callbacks=self._watch.subscription_events('wrench', qos),
@@ -368,10 +368,17 @@ class ResponseNode(ManagedNode):
         self._receive_wrench(msg, info, self.get_clock().now().nanoseconds)
 
     def _receive_wrench(self, msg, info, arrival_ns):
-        """Hold a wrench arrived at ``arrival_ns`` (node clock); drop and count an invalid one."""
+        """
+        Hold a wrench arrived at ``arrival_ns`` (node clock); drop and count an invalid one.
+
+        ``msg``: a WrenchStamped, or its serialized bytes (the integration thread's raw take).
+        """
         try:
-            frame, values = ros_convert.wrench_from_message(msg)
-            stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+            if isinstance(msg, bytes):
+                frame, values, stamp = ros_convert.wrench_from_cdr(msg)
+            else:
+                frame, values = ros_convert.wrench_from_message(msg)
+                stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
             # The middleware's reception time (system clock), for the latency on /diagnostics.
             received = None if self._sim_time else info.get('received_timestamp') or None
             with self._lock:

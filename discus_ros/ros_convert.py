@@ -36,6 +36,7 @@ not frame-locked), optionally led by a ``DELETEALL`` marker
 """
 
 import math
+import struct
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -125,6 +126,45 @@ def shapes_message(shapes):
 def state_message(state):
     """Return the ``modal_state`` message of a 1-D state vector."""
     return array_to_multiarray(np.asarray(state, dtype=np.float64), ['state'])
+
+
+#: CDR encapsulation of a little-endian plain CDR stream (what Fast DDS writes here).
+_CDR_LE = b'\x00\x01'
+
+
+def wrench_from_cdr(data):
+    """
+    Return ``(frame, (Fx, Fy, Fz, Mx, My, Mz), (sec, nanosec))`` of a serialized WrenchStamped.
+
+    ``data`` is the message as the middleware carries it (a raw take: the 4-byte CDR
+    encapsulation, then the fields), read without building a message object: a
+    seventh of the cost of a deserialized take, which matters at 1 kHz. Little-endian
+    CDR is read here (header.stamp, header.frame_id with its length and NUL, then the
+    six float64 aligned to 8 bytes from the start of the stream after the
+    encapsulation); any other encapsulation goes through rclpy's deserializer.
+
+    Raises
+    ------
+    ValueError
+        Not a WrenchStamped stream (too short, a bad string length).
+
+    """
+    data = bytes(data)
+    if data[:2] != _CDR_LE:
+        from rclpy.serialization import deserialize_message
+        msg = deserialize_message(data, WrenchStamped)
+        frame, values = wrench_from_message(msg)
+        return frame, tuple(values.tolist()), (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    try:
+        sec, nanosec, length = struct.unpack_from('<iII', data, 4)
+        end = 16 + length
+        if end > len(data) or (length and data[end - 1] != 0):
+            raise ValueError('bad frame_id length')
+        frame = data[16:end - 1].decode('utf-8') if length else ''
+        values = struct.unpack_from('<6d', data, end + (-(end - 4)) % 8)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise ValueError(f'not a WrenchStamped: {exc}') from None
+    return frame, values, (sec, nanosec)
 
 
 def wrench_from_message(msg):

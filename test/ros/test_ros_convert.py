@@ -18,6 +18,38 @@ def test_wrench_message_round_trip_and_refill_in_place():
                                   [0.5, 0.0, -1e-300, 7.0, 8.0, 9.0])
 
 
+def test_wrench_from_cdr_reads_what_rclpy_serializes():
+    # The reference: rclpy's own serializer (Fast DDS type support), for frame ids of every
+    # length modulo 8 (the padding before the float64s) and awkward values.
+    import math
+    from rclpy.serialization import serialize_message
+    import pytest
+    values = [1.5, -0.0, 1e-300, -2.5e300, math.inf, 7.0]
+    for frame in ['', 'a', 'ab', 'Core', 'docking', 'OWS_SA_1', 'ATM_SA_1/tip', 'M\u00fcnchen',
+                  'x' * 100]:
+        for stamp_ns in (0, 1797169460468932802, 2 ** 31 * 10 ** 9 - 1):
+            stamp = ros_convert.nanoseconds_stamp(stamp_ns)
+            msg = ros_convert.wrench_message(values, frame, stamp)
+            data = serialize_message(msg)
+            got = ros_convert.wrench_from_cdr(data)
+            assert got[0] == frame and got[1] == tuple(values)
+            assert got[2] == (msg.header.stamp.sec, msg.header.stamp.nanosec)
+            assert math.copysign(1.0, got[1][1]) == -1.0          # -0.0 kept, bit for bit
+    nan = serialize_message(ros_convert.wrench_message([math.nan] * 6, 'Core',
+                                                       ros_convert.nanoseconds_stamp(5)))
+    assert all(math.isnan(v) for v in ros_convert.wrench_from_cdr(nan)[1])
+    # Another encapsulation (big-endian CDR here, written by hand) goes through rclpy.
+    import struct
+    big = (b'\x00\x00\x00\x00' + struct.pack('>iII', 7, 9, 5) + b'Core\x00' + b'\x00' * 7
+           + struct.pack('>6d', 1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
+    assert ros_convert.wrench_from_cdr(big) == ('Core', (1.0, 2.0, 3.0, 4.0, 5.0, 6.0), (7, 9))
+    good = serialize_message(ros_convert.wrench_message(values, 'Core',
+                                                        ros_convert.nanoseconds_stamp(5)))
+    for bad in (good[:20], good[:-1], good[:12] + b'\xff\x00\x00\x00' + good[16:]):
+        with pytest.raises(ValueError, match='not a WrenchStamped|bad frame_id'):
+            ros_convert.wrench_from_cdr(bad)
+
+
 def test_pose_array_fill_resizes_and_writes_every_pose():
     rng = np.random.default_rng(1)
     stamp = ros_convert.nanoseconds_stamp(5)

@@ -139,6 +139,16 @@ def test_the_executor_does_not_spin_while_a_wrench_waits_for_the_thread():
         info, arrival = got[0]
         assert arrival == info['received_timestamp'] <= time.time_ns()
         assert group.take(lambda *a: got.append(a), 10, time.time_ns()) == 0
+        # A raw take gives the serialized message, read by ros_convert.wrench_from_cdr.
+        from discus_ros.ros_convert import wrench_from_cdr, wrench_message
+        pub.publish(wrench_message(WRENCH, 'Core', node.get_clock().now().to_msg()))
+        group._raw = True
+        raw = []
+        assert wait_for(lambda: group.take(lambda m, i, a: raw.append(m), 10,
+                                           time.time_ns()) or raw, 10.0)
+        assert isinstance(raw[0], bytes)
+        assert wrench_from_cdr(raw[0])[:2] == ('Core', tuple(WRENCH))
+        group._raw = False
         # Given back to the executor, it runs the subscription again.
         group.taken = False
         pub.publish(WrenchStamped())
