@@ -22,6 +22,8 @@ models): block style for mappings, flow style for lists of numbers, key order
 kept, lines of at most 99 characters.
 """
 
+import contextlib
+import gc
 import os
 import re
 import stat
@@ -267,16 +269,52 @@ class NumberRows(list):
         return NumberRows([Numbers(row) for row in self])
 
 
-#: An integer item of a matched numeric flow sequence (no point, no exponent).
-_INT_ITEM = re.compile(r'[\[,][ \t\r\n]*[-+]?[0-9]+[ \t\r\n]*[,\]]')
-
-
 def _numbers(body):
     """Return the :class:`Numbers` of a matched flow sequence ``[a, b, ...]``."""
     items = body[1:-1].split(',')
-    if _INT_ITEM.search(body) is None:
+    # Each item has at most one point: as many points as items, every item is a float.
+    if body.count('.') == len(items):
         return Numbers(map(float, items))
     return Numbers([float(t) if '.' in t or 'e' in t or 'E' in t else int(t) for t in items])
+
+
+#: The rows that follow a numeric flow sequence, each on the next line after ``cue`` (the
+#: line break and the first row's ``<indent>- ``), by cue (compiled once per indentation).
+_ROW_RUNS = {}
+
+
+def _row_run(cue):
+    """Return the pattern of one or more rows, each ``cue`` then a numeric flow sequence."""
+    pattern = _ROW_RUNS.get(cue)
+    if pattern is None:
+        if len(_ROW_RUNS) > 64:
+            _ROW_RUNS.clear()
+        pattern = _ROW_RUNS[cue] = re.compile('(?:' + re.escape(cue) + _NUMERIC_FLOW.pattern
+                                              + ')+')
+    return pattern
+
+
+def _rows(region, cue):
+    """
+    Return the :class:`NumberRows` of ``region``: numeric flow rows joined by ``cue``.
+
+    One split and one conversion for all the numbers; the rows cut by their lengths.
+    """
+    rows = region.split(cue)
+    flat = region[1:-1].replace(']' + cue + '[', ',').split(',')
+    if region.count('.') == len(flat):
+        flat = list(map(float, flat))
+    else:
+        flat = [float(t) if '.' in t or 'e' in t or 'E' in t else int(t) for t in flat]
+    sizes = [row.count(',') + 1 for row in rows]
+    size = sizes[0]
+    if sizes.count(size) == len(sizes):
+        return NumberRows([Numbers(flat[i:i + size]) for i in range(0, len(flat), size)])
+    out, i = NumberRows(), 0
+    for size in sizes:
+        out.append(Numbers(flat[i:i + size]))
+        i += size
+    return out
 
 
 def _numeric_blocks(text):
@@ -304,26 +342,6 @@ def _numeric_blocks(text):
     while f'!n{number}x' in text:
         number += 1
     tag = f'!n{number}x'
-    # From one '[' to the next (str.find), each tried by an anchored match: no regex call
-    # scans a long stretch of text (the GIL stays free for a node's other threads).
-    found = []              # (start, end, None for numbers or the words)
-    start = text.find('[')
-    while start >= 0:
-        match = _NUMERIC_FLOW.match(text, start)
-        items = None
-        if match is None:
-            match = _WORD_FLOW.match(text, start)
-            if match is not None:
-                items = [w.strip() for w in match.group()[1:-1].split(',')]
-                if _RESERVED_WORDS.intersection(items):
-                    match = None
-            if match is None:
-                start = text.find('[', start + 1)
-                continue
-        found.append((match.start(), match.end(), items))
-        start = text.find('[', match.end())
-    if not found:
-        return None
     values, parts, last = [], [], 0
 
     def swap(begin, end, value, lead=''):
@@ -334,35 +352,49 @@ def _numeric_blocks(text):
         values.append(value)
         last = end
 
-    i = 0
-    while i < len(found):
-        s0, e0, items = found[i]
-        if items is not None:
-            swap(s0, e0, items)
-            i += 1
-            continue
-        # A matrix: the row starts a line as '<indent>- [' and the next rows follow at once,
-        # each on the next line with the same prefix; the sequence ends with them.
-        line = text.rfind('\n', 0, s0) + 1
-        prefix = text[line:s0]
-        if prefix.endswith('- ') and not prefix[:-2].strip(' '):
-            cue = '\n' + prefix
-            j = i + 1
-            while (j < len(found) and found[j][2] is None
-                   and found[j][0] == found[j - 1][1] + len(cue)
-                   and text.startswith(cue, found[j - 1][1])):
-                j += 1
-            end = found[j - 1][1]
-            after = text.find('\n', end)
-            rest = text[end:after if after >= 0 else len(text)]
-            if j - i >= 2 and not rest.strip(' ') and _block_ends(text, after, len(prefix) - 2):
-                # The label stands where the first '[' was, more indented than the dashes.
-                swap(s0 - 2, end, NumberRows(_numbers(text[s:e]) for s, e, _ in found[i:j]),
-                     lead='  ')
-                i = j
+    # From one '[' to the next (str.find), each tried by an anchored match: no regex call
+    # scans a long stretch of text (the GIL stays free for a node's other threads).
+    single_until = -1       # rows of a run that is not a matrix: one by one
+    start = text.find('[')
+    while start >= 0:
+        match = _NUMERIC_FLOW.match(text, start)
+        if match is None:
+            match = _WORD_FLOW.match(text, start)
+            items = None
+            if match is not None:
+                items = [w.strip() for w in match.group()[1:-1].split(',')]
+                if _RESERVED_WORDS.intersection(items):
+                    match = None
+            if match is None:
+                start = text.find('[', start + 1)
                 continue
-        swap(s0, e0, _numbers(text[s0:e0]))
-        i += 1
+            swap(start, match.end(), items)
+            start = text.find('[', match.end())
+            continue
+        end = match.end()
+        if start > single_until and start >= 2 and text.startswith('- ', start - 2):
+            # A matrix: the row starts a line as '<indent>- [' and the next rows follow at
+            # once, each on the next line with the same prefix; the sequence ends with them.
+            line = text.rfind('\n', 0, start) + 1
+            prefix = text[line:start]
+            if not prefix[:-2].strip(' '):
+                cue = '\n' + prefix
+                run = _row_run(cue).match(text, end)
+                if run is not None:
+                    stop = run.end()
+                    after = text.find('\n', stop)
+                    rest = text[stop:after if after >= 0 else len(text)]
+                    if not rest.strip(' ') and _block_ends(text, after, len(prefix) - 2):
+                        # The label stands where the first '[' was, more indented than the
+                        # dashes.
+                        swap(start - 2, stop, _rows(text[start:stop], cue), lead='  ')
+                        start = text.find('[', stop)
+                        continue
+                    single_until = stop
+        swap(start, end, _numbers(text[start:end]))
+        start = text.find('[', end)
+    if not values:
+        return None
     parts.append(text[last:])
     return ''.join(parts), tag, values
 
@@ -440,6 +472,25 @@ def _fast_load(text):
     return data
 
 
+@contextlib.contextmanager
+def collection_paused():
+    """
+    Pause Python's cyclic garbage collector in the block; enable it after if it was on.
+
+    A parsed document or a model built from it is a tree of new containers: the collector,
+    triggered again and again as they are made, would walk the whole growing tree each
+    time it reaches the oldest generation (a third of the time of parsing a big model) and
+    find nothing to free. Whatever the block leaves cyclic is collected later, as usual.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def parse_yaml(text, source='<text>'):
     """
     Parse YAML text (str or bytes) with the package's rules; return the document.
@@ -454,11 +505,13 @@ def parse_yaml(text, source='<text>'):
 
     """
     import yaml
-    fast = _fast_load(text)
-    if fast is not None:
-        return fast
+    with collection_paused():
+        fast = _fast_load(text)
+        if fast is not None:
+            return fast
     try:
-        return yaml.load(_Chunks(text), Loader=yaml_loader())
+        with collection_paused():
+            return yaml.load(_Chunks(text), Loader=yaml_loader())
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''

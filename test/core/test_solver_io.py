@@ -96,9 +96,16 @@ MATRICES = {
     'plain': 's: text\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\nb: 2\n',
     'tagged': 'm: !!seq\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n',
     'crlf': 'm:\r\n- [1.0, 2, 3, 4]\r\n- [5, 6, 7.5, 8]\r\nb: 1\r\n',
+    'ragged': 'm:\n- [1.0, 2.0, 3.0, 4.0]\n- [5.0, 6.0, 7.5, 8.0, 9.5]\n- [1.0, 2.0, 3.0, 4.0]\n',
+    'floats': 'm:\n  - [1.0, 2.0, 3.0, 4.0]\n  - [5.0, -6e3, 7.5, .8]\n  - [1.5, 2., 3.0, 4.0]\n',
+    'exponents': 'm:\n- [1e3, 2.0, 3.0, 4.0]\n- [5.0, 6.0, 7.5, 8.0]\n',
+    'after': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n- [5, 6, 7.5, 8]  \n  # c\nb: 1\n',
+    'trailing rows': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n- [5, 6, 7.5, 8] # x\n'
+                     '- [5, 6, 7.5, 8]\n- [5, 6, 7.5, 8]\nb: 2\n',
+    'not at a line start': 's: a - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\n',
 }
 #: The ones read as one matrix each (the others row by row, or by the general parse).
-WHOLE = ('compact', 'deeper', 'top', 'two', 'anchor')
+WHOLE = ('compact', 'deeper', 'top', 'two', 'anchor', 'ragged', 'floats', 'exponents', 'after')
 
 
 @pytest.mark.parametrize('name', list(MATRICES))
@@ -116,12 +123,54 @@ def test_matrices_read_as_before(name):
         return sum(matrices(v) for v in value) if isinstance(value, list) else 0
 
     assert bool(taken is not None and matrices(taken)) == (name in WHOLE)
+    if taken is not None:
+        # The same numbers, int and float as YAML reads them.
+        assert repr(taken) == repr(fast)
+        assert _types(taken) == _types(general(text))
     if name in WHOLE:
         # A deep copy copies the rows: changing it leaves the document as it was.
         copied = copy.deepcopy(fast)
         rows = copied if isinstance(copied, list) else copied.get('m') or copied['a']['m']
         rows[0][0] = 99.0
         assert repr(fast) == repr(general(text))
+
+
+def _types(value):
+    """Return the type names of the leaves of ``value`` (nested lists and mappings)."""
+    if isinstance(value, dict):
+        return {k: _types(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_types(v) for v in value]
+    return type(value).__name__
+
+
+def test_the_parse_pauses_the_collector_and_restores_it():
+    import gc
+    seen = []
+    loader = yamlio.yaml_loader()
+    original = loader.construct_document
+
+    def construct(self, node):
+        seen.append(gc.isenabled())
+        return original(self, node)
+
+    loader.construct_document = construct
+    try:
+        assert gc.isenabled()
+        yamlio.parse_yaml('a: [1.0, 2.0, 3.0, 4.0]\nb: x\n')
+        assert gc.isenabled()
+        gc.disable()
+        try:
+            yamlio.parse_yaml('b: x\n')
+            assert not gc.isenabled()
+        finally:
+            gc.enable()
+        with pytest.raises(ModelError, match='malformed YAML'):
+            yamlio.parse_yaml('a: [1\n')
+        assert gc.isenabled()
+    finally:
+        del loader.construct_document
+    assert seen == [False, False]
 
 
 WORDS = [
