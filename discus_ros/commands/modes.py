@@ -109,13 +109,13 @@ def _encode(value, level):
         if not value:
             yield '{}'
             return
-        values = list(value.values())
+        values = tuple(value.values())
         if set(map(type, values)) == {float}:
             if not all(map(math.isfinite, values)):
                 for v in values:
                     _float(v)
-            yield ''.join(map(str.__add__, _float_keys(tuple(value), level),
-                              map(float.__repr__, values))) + '\n' + '  ' * level + '}'
+            # One %-format: float.__repr__ of each value (by %r), no call per item here.
+            yield _float_template(tuple(value), level) % values
             return
         yield '{'
         first = True
@@ -141,23 +141,28 @@ def _encode(value, level):
         yield json.dumps(value)
 
 
-_KEY_CACHE = {}
+_TEMPLATES = {}
 
 
-def _float_keys(keys, level):
-    """Return the text before each value of a mapping at ``level`` (cached: modes share it)."""
+def _float_template(keys, level):
+    """
+    Return the %-format of a mapping of floats at ``level`` (cached: modes share it).
+
+    ``%r`` for each value (``float.__repr__``, as the json module writes a float), the
+    keys' JSON text around them, ``%`` in a key doubled.
+    """
     import json.encoder
-    found = _KEY_CACHE.get((keys, level))
+    found = _TEMPLATES.get((keys, level))
     if found is None:
         if not all(isinstance(k, str) for k in keys):
             raise TypeError('keys must be str')
         key = json.encoder.encode_basestring_ascii
         inner = '\n' + '  ' * (level + 1)
-        found = [',' + inner + key(k) + ': ' for k in keys]
-        found[0] = '{' + found[0][1:]
-        if len(_KEY_CACHE) > 64:
-            _KEY_CACHE.clear()
-        _KEY_CACHE[(keys, level)] = found
+        found = ('{' + ','.join(inner + key(k).replace('%', '%%') + ': %r' for k in keys)
+                 + '\n' + '  ' * level + '}')
+        if len(_TEMPLATES) > 64:
+            _TEMPLATES.clear()
+        _TEMPLATES[(keys, level)] = found
     return found
 
 

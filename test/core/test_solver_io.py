@@ -288,7 +288,9 @@ def test_streamed_json_is_the_same_text(skylab_document):
 
 def test_streamed_json_of_odd_values():
     odd = {'a': [], 'b': {}, 'c': [1, 2.5, True, None, 'é"\n'], 'd': {'x': 1.0, 'y': -0.0},
-           'e': [[1.0], {'k': [{}]}], 'f': (1, 2)}
+           'e': [[1.0], {'k': [{}]}], 'f': (1, 2),
+           'g': {'%r': 1e-300, '100%': 5e+300, '%%s': 0.1, 'é"%': 1.0, 'x': 2.0 ** 70},
+           'h': [{'%': 1.5}, {'%': 2.5}]}
     out = io.StringIO()
     write_json(odd, out)
     assert out.getvalue() == json.dumps(odd, indent=2, allow_nan=False)
