@@ -24,13 +24,14 @@ import os
 import numpy as np
 
 from . import schema
+from .errors import ModelError
 from .frames import inertia_about_com, inertia_tensor, rigid_mass_matrix, rpy_to_matrix
 from .geometry_schema import parse_geometry
 from .memory import available_memory_bytes, check_memory, estimate_memory_bytes
 from .schema import FREE_KEYS, Location, NAME_PATTERN
 from .station import (Appendage, Articulation, DampingSpec, Interface, LoadPoint, Node,
                       RigidModule, Station)
-from .yamlio import load_yaml
+from .yamlio import collection_paused, load_yaml
 
 FORMAT_VERSION = 1
 
@@ -63,14 +64,28 @@ def _check_keys(data, allowed, required, ctx, prefix=''):
     schema.check_keys(data, allowed, required, ctx, prefix, FREE_KEYS)
 
 
-def _mass_properties(data, ctx):
-    """Parse and check mass, centre of mass and inertia about the frame origin."""
+def _mass_properties(data, ctx, checks=None):
+    """
+    Parse and check mass, centre of mass and inertia about the frame origin.
+
+    With ``checks`` (:class:`_Checks`) the inertia check waits there, to be run with the
+    others in one batch; else it runs here.
+    """
     mass = schema.number(data['mass'], ctx, 'mass', positive=True)
     com = schema.vector(data['center_of_mass'], 3, ctx, 'center_of_mass')
     inertia = inertia_tensor(schema.vector(data['inertia'], 6, ctx, 'inertia'))
+    i_c = inertia_about_com(mass, com, inertia)
+    if checks is None:
+        _check_inertia(i_c, inertia, ctx)
+    else:
+        checks.inertia.append((len(checks.inertia) + len(checks.residual), i_c, inertia, ctx))
+    return mass, com, inertia
+
+
+def _check_inertia(i_c, inertia, ctx):
+    """Raise unless ``i_c`` (about the centre of mass) is the inertia of a real body."""
     # The inertia about the centre of mass must be that of a real body: positive definite
     # principal moments obeying the triangle inequality.
-    i_c = inertia_about_com(mass, com, inertia)
     moments = np.linalg.eigvalsh(i_c)
     scale = max(abs(moments[-1]), np.max(np.abs(inertia)), 1e-300)
     if moments[0] <= 1e-12 * scale:
@@ -80,7 +95,83 @@ def _mass_properties(data, ctx):
     if a + b < c * (1.0 - _TRIANGLE_RTOL):
         raise ctx.error('inertia', f'principal moments {a:.6g}, {b:.6g}, {c:.6g} kg m^2 violate '
                                    'the triangle inequality')
-    return mass, com, inertia
+
+
+def _check_residual(m6, part, mu, ctx):
+    """Raise unless the residual mass ``m6 - L^T diag(1/mu) L`` is positive semi-definite."""
+    # The modes' effective mass cannot exceed the rigid mass: the residual mass
+    # M6 - L^T diag(1/mu) L must be positive semi-definite.
+    residual = m6 - part.T @ (part / mu[:, None])
+    d = np.sqrt(np.diag(m6))
+    scaled = np.linalg.eigvalsh(residual / np.outer(d, d))
+    if scaled[0] < -1e-9:
+        r_eig = np.linalg.eigvalsh(0.5 * (residual + residual.T))
+        eff = np.diag(part.T @ (part / mu[:, None]))
+        worst = int(np.argmax(eff / np.diag(m6)))
+        what = ['x mass', 'y mass', 'z mass', 'ixx', 'iyy', 'izz'][worst]
+        raise ctx.error('modes.participation',
+                        f'modal effective mass exceeds the rigid mass properties (residual mass '
+                        f'not positive semi-definite, eigenvalue {r_eig[0]:.6g}; effective {what} '
+                        f'{eff[worst]:.6g} vs rigid {np.diag(m6)[worst]:.6g})')
+
+
+class _Checks:
+    """
+    The eigenvalue checks of many components, run in two batched eigenvalue calls.
+
+    The checks of :func:`_check_inertia` and :func:`_check_residual` wait in the order the
+    components reach them. :meth:`run` computes every eigenvalue at once (LAPACK on each
+    matrix, as one by one) and runs the check of each component the batch marks as failing,
+    or nearly, with its own eigenvalues, in the order they were reached: the first failure
+    raises its error, as the checks run one by one would have. Called also when a later
+    check of the components fails (:meth:`first`), so that an earlier failure is the one
+    reported.
+    """
+
+    #: Margin of the batch's marks (relative): a check near its limit runs on its own.
+    MARGIN = 1.0e-6
+
+    def __init__(self):
+        self.inertia = []       # (order, i_c, inertia, ctx)
+        self.residual = []      # (order, m6, part, mu, ctx)
+
+    def run(self):
+        """Raise the error of the first failing check; forget them all."""
+        first = self.first()
+        if first is not None:
+            raise first
+
+    def first(self):
+        """Return the error of the first failing check, or None; forget them all."""
+        marked = []
+        if self.inertia:
+            moments = np.linalg.eigvalsh(np.stack([e[1] for e in self.inertia]))
+            scale = np.maximum(np.maximum(np.abs(moments[:, -1]), np.array(
+                [np.max(np.abs(e[2])) for e in self.inertia])), 1e-300)
+            a, b, c = moments.T
+            bad = ((moments[:, 0] <= (1e-12 + self.MARGIN) * scale)
+                   | (a + b < c * (1.0 - _TRIANGLE_RTOL) + self.MARGIN * scale))
+            marked += [(self.inertia[i][0], 'inertia', i) for i in np.flatnonzero(bad)]
+        if self.residual:
+            m6 = np.stack([e[1] for e in self.residual])
+            eff = np.stack([e[2].T @ (e[2] / e[3][:, None]) for e in self.residual])
+            d = np.sqrt(np.diagonal(m6, axis1=1, axis2=2))
+            scaled = np.linalg.eigvalsh((m6 - eff) / (d[:, :, None] * d[:, None, :]))
+            marked += [(self.residual[i][0], 'residual', i)
+                       for i in np.flatnonzero(scaled[:, 0] < -1e-9 + self.MARGIN)]
+        inertia, residual = self.inertia, self.residual
+        self.inertia, self.residual = [], []
+        for _order, what, i in sorted(marked):
+            try:
+                if what == 'inertia':
+                    _order, i_c, tensor, ctx = inertia[i]
+                    _check_inertia(i_c, tensor, ctx)
+                else:
+                    _order, m6, part, mu, ctx = residual[i]
+                    _check_residual(m6, part, mu, ctx)
+            except ModelError as exc:
+                return exc
+        return None
 
 
 def _pose(data, ctx, prefix):
@@ -91,7 +182,20 @@ def _pose(data, ctx, prefix):
 
 # --------------------------------------------------------------------------- components
 
-def _parse_module(data, ctx, kind='module'):
+_DEFAULT_LABELS = {}
+
+
+def _default_labels(n):
+    """Return the labels of ``n`` modes without labels: ``('Mode 1', ..., 'Mode n')``."""
+    labels = _DEFAULT_LABELS.get(n)
+    if labels is None:
+        if len(_DEFAULT_LABELS) > 256:
+            _DEFAULT_LABELS.clear()
+        labels = _DEFAULT_LABELS[n] = tuple(f'Mode {i + 1}' for i in range(n))
+    return labels
+
+
+def _parse_module(data, ctx, kind='module', checks=None):
     if not isinstance(data, dict):
         raise ctx.error(None, f'expected a mapping, got {schema.kind(data)}')
     name = schema.name(data.get('name'), ctx)
@@ -100,7 +204,7 @@ def _parse_module(data, ctx, kind='module'):
     if kind == 'vehicle' and data.get('parent') is None:
         raise ctx.error('parent', 'missing (a vehicle docks at a port of a module)')
     group = schema.text(data['group'], ctx, 'group') if 'group' in data else name
-    mass, com, inertia = _mass_properties(data, ctx)
+    mass, com, inertia = _mass_properties(data, ctx, checks)
     parent = interface = None
     if data.get('parent') is not None:
         parent = schema.name(data['parent'], ctx, 'parent')
@@ -123,7 +227,7 @@ def _parse_module(data, ctx, kind='module'):
                        geometry=parse_geometry(data.get('geometry'), ctx))
 
 
-def _parse_appendage(data, ctx):
+def _parse_appendage(data, ctx, checks=None):
     if not isinstance(data, dict):
         raise ctx.error(None, f'expected a mapping, got {schema.kind(data)}')
     name = schema.name(data.get('name'), ctx)
@@ -142,7 +246,7 @@ def _parse_appendage(data, ctx):
     parent = schema.name(data['parent'], ctx, 'parent')
     _check_keys(data['mount'], _MOUNT_KEYS, ('position',), ctx, 'mount.')
     pos, rpy, rot = _pose(data['mount'], ctx, 'mount.')
-    mass, com, inertia = _mass_properties(data, ctx)
+    mass, com, inertia = _mass_properties(data, ctx, checks)
 
     modes = data['modes']
     _check_keys(modes, _MODES_KEYS, ('frequencies_hz', 'participation'), ctx, 'modes.')
@@ -162,27 +266,17 @@ def _parse_appendage(data, ctx):
             raise ctx.error('modes.labels', f'expected a list of {n} strings')
         labels = tuple(schema.text(v, ctx, f'modes.labels[{i}]') for i, v in enumerate(labels))
     else:
-        labels = tuple(f'Mode {i + 1}' for i in range(n))
+        labels = _default_labels(n)
     zeta = None
     if 'damping_ratios' in modes:
         zeta = schema.vector(modes['damping_ratios'], n, ctx, 'modes.damping_ratios',
                              nonnegative=True)
 
-    # The modes' effective mass cannot exceed the rigid mass: the residual mass
-    # M6 - L^T diag(1/mu) L must be positive semi-definite.
     m6 = rigid_mass_matrix(mass, com, inertia)
-    residual = m6 - part.T @ (part / mu[:, None])
-    r_eig = np.linalg.eigvalsh(0.5 * (residual + residual.T))
-    d = np.sqrt(np.diag(m6))
-    scaled = np.linalg.eigvalsh(residual / np.outer(d, d))
-    if scaled[0] < -1e-9:
-        eff = np.diag(part.T @ (part / mu[:, None]))
-        worst = int(np.argmax(eff / np.diag(m6)))
-        what = ['x mass', 'y mass', 'z mass', 'ixx', 'iyy', 'izz'][worst]
-        raise ctx.error('modes.participation',
-                        f'modal effective mass exceeds the rigid mass properties (residual mass '
-                        f'not positive semi-definite, eigenvalue {r_eig[0]:.6g}; effective {what} '
-                        f'{eff[worst]:.6g} vs rigid {np.diag(m6)[worst]:.6g})')
+    if checks is None:
+        _check_residual(m6, part, mu, ctx)
+    else:
+        checks.residual.append((len(checks.inertia) + len(checks.residual), m6, part, mu, ctx))
 
     nodes = []
     seen = set()
@@ -286,6 +380,12 @@ def model_from_dict(data, source='<dict>', copy_raw=True):
         component and the field.
 
     """
+    with collection_paused():
+        return _model_from_dict(data, source, copy_raw)
+
+
+def _model_from_dict(data, source, copy_raw):
+    """Build the station of :func:`model_from_dict` (the collector paused)."""
     ctx = Location(source)
     if not isinstance(data, dict):
         raise ctx.error(None, f'expected a mapping at the top level, got {schema.kind(data)}')
@@ -301,14 +401,25 @@ def model_from_dict(data, source='<dict>', copy_raw=True):
             raise ctx.error(key, f'expected a list, got {schema.kind(value)}')
         return value
 
-    modules = [_parse_module(m, ctx.sub(f'modules[{i}]')) for i, m in enumerate(items('modules'))]
-    appendages = [_parse_appendage(a, ctx.sub(f'appendages[{i}]'))
-                  for i, a in enumerate(items('appendages'))]
-    load_points = [_parse_load_point(p, ctx.sub(f'load_points[{i}]'))
-                   for i, p in enumerate(items('load_points'))]
-    damping = _parse_damping(data.get('damping'), ctx)
-    vehicles = [_parse_module(v, ctx.sub(f'vehicles[{i}]'), 'vehicle')
-                for i, v in enumerate(items('vehicles'))]
+    # The eigenvalue checks of the components wait in ``checks`` and run in one batch: before
+    # any later error is raised (so the first error of the file is still the one raised).
+    checks = _Checks()
+    try:
+        modules = [_parse_module(m, ctx.sub(f'modules[{i}]'), checks=checks)
+                   for i, m in enumerate(items('modules'))]
+        appendages = [_parse_appendage(a, ctx.sub(f'appendages[{i}]'), checks)
+                      for i, a in enumerate(items('appendages'))]
+        load_points = [_parse_load_point(p, ctx.sub(f'load_points[{i}]'))
+                       for i, p in enumerate(items('load_points'))]
+        damping = _parse_damping(data.get('damping'), ctx)
+        vehicles = [_parse_module(v, ctx.sub(f'vehicles[{i}]'), 'vehicle', checks)
+                    for i, v in enumerate(items('vehicles'))]
+    except Exception:
+        first = checks.first()
+        if first is not None:
+            raise first from None
+        raise
+    checks.run()
 
     names = {}
     for kind, comps in (('module', modules), ('appendage', appendages),

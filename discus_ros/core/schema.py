@@ -211,12 +211,18 @@ def vector(value, n, where, field, **checks):
         raise where.error(field, f'expected a list of {n} numbers, got {kind(value)}')
     if n is not None and len(value) != n:
         raise where.error(field, f'expected {n} numbers, got {len(value)}')
-    if len(value) > 8 and set(map(type, value)) <= _NUMBER_TYPES:
-        # Fast path for long lists; any bad element is named by the element-wise path.
-        arr = np.array(value, dtype=float)
-        if np.all(np.isfinite(arr)) and not (checks.get('positive') and np.any(arr <= 0.0)) \
-                and not (checks.get('nonnegative') and np.any(arr < 0.0)):
-            return arr
+    if set(map(type, value)) <= _NUMBER_TYPES:
+        # Fast path of int and float items (checked by C loops); any bad element is named by
+        # the element-wise path (so is an int too large for a float).
+        try:
+            good = all(map(math.isfinite, value))
+        except OverflowError:
+            good = False
+        if good and value and ((checks.get('positive') and min(value) <= 0.0)
+                               or (checks.get('nonnegative') and min(value) < 0.0)):
+            good = False
+        if good:
+            return np.array(value, dtype=float)
     return np.array([number(v, where, f'{field}[{i}]', **checks) for i, v in enumerate(value)])
 
 

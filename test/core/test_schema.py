@@ -84,6 +84,30 @@ def test_vector():
                                                          positive=True)
 
 
+@pytest.mark.parametrize('value, checks, text', [
+    ([1.0, math.nan, 2.0], {}, "field 'v[1]': must be finite, got nan"),
+    ([1.0, 2.0, -math.inf], {}, "field 'v[2]': must be finite, got -inf"),
+    ([1, True, 2.0], {}, "field 'v[1]': expected a number, got bool True"),
+    ([1.0, '2', 3.0], {}, "field 'v[1]': expected a number, got str '2'"),
+    ([1.0, 0.5, -0.0], {'positive': True}, "field 'v[2]': must be > 0, got -0"),
+    ([2.0, -1, 3.0], {'nonnegative': True}, "field 'v[1]': must be >= 0, got -1"),
+    ([1.0] * 9 + [0.0], {'positive': True}, "field 'v[9]': must be > 0, got 0"),
+])
+def test_vector_names_the_bad_element(value, checks, text):
+    # Short and long lists alike: the fast path hands any bad list to the element-wise one.
+    assert message(schema.vector, value, None, WHERE, 'v', **checks).endswith(text)
+
+
+def test_vector_fast_path_gives_the_same_numbers():
+    for value in ([1, 2.5, 0], (3, -4.0, 2 ** 60 + 1), [0.1] * 12, [], [1e308, -1e-308, 7]):
+        fast = schema.vector(value, None, WHERE, 'v', nonnegative=False)
+        slow = np.array([float(v) for v in value])
+        assert fast.dtype == float and fast.shape == slow.shape
+        np.testing.assert_array_equal(fast, slow)
+    with pytest.raises(OverflowError):
+        schema.vector([1.0, 10 ** 400], 2, WHERE, 'v')
+
+
 def test_matrix():
     arr = schema.matrix([[1, 2], [3, 4.5]], 2, 2, WHERE, 'k')
     assert arr.dtype == float and arr.shape == (2, 2)
