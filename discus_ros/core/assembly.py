@@ -140,14 +140,22 @@ class System:
         self.component_names = [c.name for c in self.components]
         self.groups = list(dict.fromkeys(c.group for c in self.components))
 
-        self.dof_labels = [(m.name, d) for m in mods for d in RIGID_DOF_NAMES]
-        for a in station.appendages:
-            self.dof_labels += [(a.name, f'mode {n + 1}') for n in range(a.mode_count)]
+        self._dof_labels = None
 
         self._build_absolute()
         self._mass = None
         self._stiffness = None
         self._damping = None
+
+    @property
+    def dof_labels(self):
+        """Return ``(component, DOF)`` of each generalised coordinate, e.g. ``('A', 'mode 2')``."""
+        if self._dof_labels is None:
+            labels = [(m.name, d) for m in self.station.modules for d in RIGID_DOF_NAMES]
+            for a in self.station.appendages:
+                labels += [(a.name, f'mode {n + 1}') for n in range(a.mode_count)]
+            self._dof_labels = labels
+        return self._dof_labels
 
     # ------------------------------------------------------------------ absolute coordinates
 
@@ -160,9 +168,9 @@ class System:
         crows, ccols, cvals = [], [], []
 
         def add(r, c, v, block):
-            rr, cc = np.meshgrid(r, c, indexing='ij')
-            block[0].append(rr.ravel())
-            block[1].append(cc.ravel())
+            # The entries of the block r x c row by row (meshgrid's 'ij' order, raveled).
+            block[0].append(np.repeat(r, len(c)))
+            block[1].append(np.tile(c, len(r)))
             block[2].append(np.asarray(v).ravel())
 
         mb, kb, cb = (rows, cols, vals), (krows, kcols, kvals), (crows, ccols, cvals)
