@@ -37,14 +37,22 @@ COMMANDS = {
 }
 
 
-def build_parser():
-    """Return the argument parser of ``discus`` with every available sub-command."""
+def build_parser(only=None):
+    """
+    Return the argument parser of ``discus`` with every available sub-command.
+
+    With ``only`` (a name of :data:`COMMANDS`), the parser of that sub-command alone: the
+    modules of the others are not imported (their imports cost a fresh process tens of
+    milliseconds). None if its module is not present.
+    """
     parser = argparse.ArgumentParser(
         prog='discus', description='Modal synthesis of space stations (the DISCUS method).')
     parser.add_argument('--version', action='version', version=f'discus_ros {__version__}')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
     sub.required = True
     for name, (module_name, help_text) in COMMANDS.items():
+        if only is not None and name != only:
+            continue
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as exc:
@@ -54,13 +62,18 @@ def build_parser():
         cmd = sub.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(cmd)
         cmd.set_defaults(_run=module.run)
-    return parser
+        if only is not None:
+            return parser
+    return None if only is not None else parser
 
 
 def main(argv=None):
     """Entry point of the ``discus`` console script; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser()
+    # A sub-command named first: only its module is imported (the others cannot be chosen).
+    parser = build_parser(argv[0]) if argv and argv[0] in COMMANDS else None
+    if parser is None:
+        parser = build_parser()
     if argv and argv[0] in ('run', 'launch'):
         # Everything after the node name belongs to ROS (--ros-args ...): keep it unparsed.
         args, rest = parser.parse_known_args(argv)

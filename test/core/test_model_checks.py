@@ -35,7 +35,8 @@ def station(n_modules=5, n_appendages=12, modes=8, seed=3):
         appendages.append({'name': f'A{j}', 'parent': f'M{j % n_modules}',
                            'mount': {'position': [float(x) for x in rng.uniform(-2, 2, 3)]},
                            'mass': mass, 'center_of_mass': com, 'inertia': inertia,
-                           'modes': {'frequencies_hz': np.sort(rng.uniform(0.2, 9, modes)).tolist(),
+                           'modes': {'frequencies_hz':
+                                     np.sort(rng.uniform(0.2, 9, modes)).tolist(),
                                      'participation': participation(rng, mass, com, inertia,
                                                                     modes, 0.9)}})
     return {'name': 'Checks', 'modules': modules, 'appendages': appendages,

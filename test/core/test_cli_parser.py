@@ -1,0 +1,61 @@
+"""
+The parser of one sub-command: the same arguments and messages as the whole parser.
+
+``discus COMMAND ...`` builds the parser of that sub-command alone, without importing the
+other sub-commands' modules.
+"""
+
+import subprocess
+import sys
+
+from discus_ros import cli
+import pytest
+
+ARGV = [
+    ['modes', 'm.yaml', '--count', '3', '--json'],
+    ['modes', '--count', '0'],
+    ['modes', '--bad'],
+    ['modes', 'a', 'b'],
+    ['modes', '--method', 'x'],
+    ['modes', '--help'],
+    ['simulate', '--help'],
+]
+
+
+def parse(parser, argv, capsys):
+    """Return (namespace or exit status, stdout, stderr) of parsing ``argv``."""
+    try:
+        args = vars(parser.parse_args(argv))
+        args.pop('_run')
+        out = args
+    except SystemExit as exc:
+        out = exc.code
+    captured = capsys.readouterr()
+    return out, captured.out, captured.err
+
+
+@pytest.mark.parametrize('argv', ARGV, ids=' '.join)
+def test_the_parser_of_one_command_reads_as_the_whole(argv, capsys):
+    assert parse(cli.build_parser(argv[0]), argv, capsys) == \
+        parse(cli.build_parser(), argv, capsys)
+
+
+def test_an_unknown_or_absent_command_gets_the_whole_parser(monkeypatch):
+    assert cli.build_parser('nothing') is None
+    monkeypatch.setitem(cli.COMMANDS, 'absent', ('discus_ros.commands.absent', 'not there'))
+    assert cli.build_parser('absent') is None
+    assert 'absent' not in cli.build_parser().format_help()
+
+
+def test_only_the_named_command_is_imported():
+    code = ('import sys\n'
+            'from discus_ros.cli import main\n'
+            'try:\n'
+            '    main(["modes", "--help"])\n'
+            'except SystemExit:\n'
+            '    pass\n'
+            'print(sorted(m for m in sys.modules if m.startswith("discus_ros.commands.")))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip().splitlines()[-1] == \
+        "['discus_ros.commands.common', 'discus_ros.commands.modes']"
