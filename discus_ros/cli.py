@@ -9,6 +9,7 @@ stderr with exit status 2, never as a traceback.
 """
 
 import argparse
+import gc
 import importlib
 import sys
 
@@ -69,6 +70,7 @@ def build_parser(only=None):
 
 def main(argv=None):
     """Entry point of the ``discus`` console script; returns the exit status."""
+    own = argv is None          # the command line of this process, which ends after it
     argv = sys.argv[1:] if argv is None else list(argv)
     # A sub-command named first: only its module is imported (the others cannot be chosen).
     parser = build_parser(argv[0]) if argv and argv[0] in COMMANDS else None
@@ -89,6 +91,11 @@ def main(argv=None):
         return 0
     except KeyboardInterrupt:
         return 130
+    finally:
+        if own:
+            # The process ends next: the collector need not walk every object of the
+            # imported modules (SciPy's are many) again on the way out (0.05-0.1 s).
+            gc.freeze()
 
 
 if __name__ == '__main__':

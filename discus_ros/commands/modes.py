@@ -47,8 +47,11 @@ def run(args):
     """Run ``discus modes``."""
     import sys
 
-    from discus_ros.core.modes import solve_modes
-    station = configured(load(args), args.dock, args.angle)
+    from discus_ros.core.yamlio import collection_paused
+    with collection_paused():
+        # (Imports and the model: new objects, no garbage; the collector would walk them.)
+        from discus_ros.core.modes import solve_modes
+        station = configured(load(args), args.dock, args.angle)
     result = solve_modes(station, count=args.count, max_frequency_hz=args.max_frequency,
                          method=args.method)
     for warning in result.warnings:

@@ -5,10 +5,12 @@ The parser of one sub-command: the same arguments and messages as the whole pars
 other sub-commands' modules.
 """
 
+import gc
 import subprocess
 import sys
 
 from discus_ros import cli
+from discus_ros.core.resources import config_file
 import pytest
 
 ARGV = [
@@ -59,3 +61,18 @@ def test_only_the_named_command_is_imported():
                          check=True).stdout
     assert out.strip().splitlines()[-1] == \
         "['discus_ros.commands.common', 'discus_ros.commands.modes']"
+
+
+def test_the_command_line_of_the_process_freezes_the_collector_at_the_end(capsys):
+    # Called with arguments (as tests and other programs do), nothing is frozen.
+    before = gc.get_freeze_count()
+    assert cli.main(['modes', str(config_file('skylab.yaml')), '--count', '2']) == 0
+    assert gc.get_freeze_count() == before
+    code = ('import gc, sys\n'
+            'from discus_ros.cli import main\n'
+            f'sys.argv = ["discus", "modes", {str(config_file("skylab.yaml"))!r}, "-n", "2"]\n'
+            'status = main()\n'
+            'print(status, gc.get_freeze_count() > 0)\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip().splitlines()[-1] == '0 True'
