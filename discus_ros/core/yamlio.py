@@ -146,6 +146,7 @@ _PLAIN_FLOAT = re.compile(r'[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
 _PLAIN_INT = re.compile(r'[-+]?(?:0|[1-9][0-9]*)')
 _FLOAT_TAG = 'tag:yaml.org,2002:float'
 _INT_TAG = 'tag:yaml.org,2002:int'
+_STR_TAG = 'tag:yaml.org,2002:str'
 
 
 def yaml_loader():
@@ -154,11 +155,13 @@ def yaml_loader():
 
     It is libyaml's ``CSafeLoader`` where available (else ``SafeLoader``)
     with one more implicit resolver, :data:`FLOAT_WITH_EXPONENT`, for
-    ``tag:yaml.org,2002:float``. Two fast paths give the same document
-    sooner: plain decimal numbers are resolved by one pattern each before the
-    general resolver, and a sequence's float and decimal int items are built
-    directly (``float``, ``int``) instead of through the constructor's
-    dispatch; anything else takes the general path.
+    ``tag:yaml.org,2002:float``. Fast paths give the same document sooner:
+    plain decimal numbers are resolved by one pattern each before the general
+    resolver; a sequence's float and decimal int items, and the keys and the
+    string, float and decimal int values of a mapping whose keys are all plain
+    strings, are built directly (``str``, ``float``, ``int``) instead of
+    through the constructor's dispatch; anything else (merge keys included)
+    takes the general path.
     """
     global _LOADER
     if _LOADER is None:
@@ -212,8 +215,35 @@ def yaml_loader():
                 append(self.construct_object(child, deep=deep))
             return out
 
+        def construct_mapping(self, node, deep=False):
+            # Keys that are plain strings (all of a model's): each str key and each str, float
+            # or decimal int value built here, not through the constructor's dispatch; merge
+            # keys ('<<'), other keys and other values the usual way.
+            if not isinstance(node, yaml.MappingNode) or not all(
+                    k.tag == _STR_TAG and type(k) is scalar_node for k, _ in node.value):
+                return base.construct_mapping(self, node, deep)
+            out = {}
+            for key_node, child in node.value:
+                tag = child.tag
+                if type(child) is scalar_node:
+                    if tag == _STR_TAG:
+                        out[key_node.value] = child.value
+                        continue
+                    if tag == _FLOAT_TAG:
+                        try:
+                            out[key_node.value] = float(child.value)
+                            continue
+                        except ValueError:
+                            pass
+                    elif tag == _INT_TAG and int_match(child.value):
+                        out[key_node.value] = int(child.value)
+                        continue
+                out[key_node.value] = self.construct_object(child, deep=deep)
+            return out
+
         loader = type('DiscusLoader', (base,), {'resolve': resolve,
-                                                'construct_sequence': construct_sequence})
+                                                'construct_sequence': construct_sequence,
+                                                'construct_mapping': construct_mapping})
         loader.add_implicit_resolver('tag:yaml.org,2002:float', FLOAT_WITH_EXPONENT,
                                      list('-+0123456789.'))
         _LOADER = loader

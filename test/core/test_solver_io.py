@@ -173,6 +173,36 @@ def test_the_parse_pauses_the_collector_and_restores_it():
     assert seen == [False, False]
 
 
+MAPPING_TEXTS = [
+    'a: 1\nb: 2.5\nc: x\nd: "1.0"\ne: !!str 2\nf: !!float 3\ng: 017\nh: 0x1F\ni: 1_000\n',
+    'a: yes\nb: null\nc: ~\nd: 2001-12-14\ne: .inf\nf: -.NaN\ng: 1:30\nh: 1e-10\ni: +5\n',
+    'base: &b {x: 1, y: 2.0}\nchild:\n  <<: *b\n  y: 3.0\n',
+    'a: &s text\nb: *s\nc: &m {k: v}\nd: *m\n',
+    '1: one\n2.5: two\nnull: four\ntrue: five\n',
+    'a: 1\na: 2\nb: {c: {d: [1.0, 2.0], e: 1.5e3}}\n',
+    '=: value key\nb: 1\n',
+    'a: !!binary aGVsbG8=\nb: !!set {x, y}\nc: !!omap [{k: 1}, {j: 2}]\n',
+    "'quoted key': 1.0\n\"double\": 2\nplain key: [a, b]\n",
+]
+
+
+@pytest.mark.parametrize('text', MAPPING_TEXTS)
+def test_mappings_read_as_before(text):
+    # Plain string keys take the mapping fast path; merge keys, other keys the general one.
+    fast = yamlio.parse_yaml(text)
+    assert repr(fast) == repr(reference(text)) and _types(fast) == _types(reference(text))
+
+
+def test_an_unhashable_key_is_refused_as_before():
+    with pytest.raises(ModelError, match='found unhashable key'):
+        yamlio.parse_yaml('a: 1\n? [1, 2]\n: x\n')
+
+
+def test_mapping_aliases_stay_shared():
+    doc = yamlio.parse_yaml('a: &m {k: [1.0, 2.0, 3.0, 4.0]}\nb: *m\n')
+    assert doc['a'] is doc['b']
+
+
 WORDS = [
     'a: [Bending, In-Plane Bending, x1]\nb: [1.0, 2, 3, 4]\n',
     'a: [yes, no, on, Off, y, N, null, Null, true]\nb: [1.0, 2, 3, 4]\n',
