@@ -174,9 +174,12 @@ class System:
             block[2].append(np.asarray(v).ravel())
 
         mb, kb, cb = (rows, cols, vals), (krows, kcols, kvals), (crows, ccols, cvals)
+        # The 6x6 mass matrices and the modal stiffnesses, kept for component_energies.
+        self._mass_matrices = [c.mass_matrix for c in st.modules + st.appendages]
+        self._modal_stiffness = [a.modal_masses * a.omega_rad_s ** 2 for a in st.appendages]
         for i, m in enumerate(st.modules):
             idx = np.arange(6 * i, 6 * i + 6)
-            add(idx, idx, m.mass_matrix, mb)
+            add(idx, idx, self._mass_matrices[i], mb)
             if i == 0:
                 continue
             # q_i = v_i - T_i v_p: K contribution B^T K_i B with B = [I, -T_i].
@@ -191,7 +194,7 @@ class System:
             p = self.appendage_parent[j]
             pidx = np.arange(6 * p, 6 * p + 6)
             x = self.mount_transform[j]
-            add(pidx, pidx, x.T @ a.mass_matrix @ x, mb)
+            add(pidx, pidx, x.T @ self._mass_matrices[self.n_modules + j] @ x, mb)
             sl = self.components[self.n_modules + j].dofs
             aidx = np.arange(sl.start, sl.stop)
             coupling = a.participation @ x          # modes x 6 on the parent's DOF
@@ -202,7 +205,7 @@ class System:
             vals.append(a.modal_masses)
             krows.append(aidx)
             kcols.append(aidx)
-            kvals.append(a.modal_masses * a.omega_rad_s ** 2)
+            kvals.append(self._modal_stiffness[j])
             if a.damping_ratios is not None:
                 crows.append(aidx)
                 ccols.append(aidx)
@@ -403,7 +406,7 @@ class System:
         kin = np.zeros((len(self.components), x.shape[1]))
         strain = np.zeros_like(kin)
         for i, m in enumerate(st.modules):
-            kin[i] = np.einsum('ik,ij,jk->k', v[i], m.mass_matrix, v[i])
+            kin[i] = np.einsum('ik,ij,jk->k', v[i], self._mass_matrices[i], v[i])
             if i:
                 q = x[6 * i:6 * i + 6]
                 strain[i] = np.einsum('ik,ij,jk->k', q, m.interface.stiffness, q)
@@ -411,10 +414,10 @@ class System:
             c = self.n_modules + j
             vm = self.mount_transform[j] @ v[self.appendage_parent[j]]
             amp = x[self.components[c].dofs]
-            kin[c] = (np.einsum('ik,ij,jk->k', vm, a.mass_matrix, vm)
+            kin[c] = (np.einsum('ik,ij,jk->k', vm, self._mass_matrices[c], vm)
                       + 2.0 * np.einsum('nk,nj,jk->k', amp, a.participation, vm)
                       + np.einsum('n,nk->k', a.modal_masses, amp ** 2))
-            strain[c] = np.einsum('n,nk->k', a.modal_masses * a.omega_rad_s ** 2, amp ** 2)
+            strain[c] = np.einsum('n,nk->k', self._modal_stiffness[j], amp ** 2)
         if single:
             return kin[:, 0], strain[:, 0]
         return kin, strain
