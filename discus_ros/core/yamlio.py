@@ -251,12 +251,14 @@ def yaml_loader():
 
 
 #: A plain decimal number of a flow sequence: float (point or exponent) or int without
-#: leading zeros (``017`` is octal in YAML 1.1: left to the parser).
-_NUMBER = (r'[-+]?(?:(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|[0-9]+[eE][-+]?[0-9]+'
-           r'|0|[1-9][0-9]*)')
+#: leading zeros (``017`` is octal in YAML 1.1: left to the parser). Possessive repeats
+#: (``++``, ``*+``): what follows a number or a separator cannot begin with what they took,
+#: so giving it back never makes a match; they only spare the matcher its backtracking.
+_NUMBER = (r'[-+]?+(?:(?:[0-9]++\.[0-9]*+|\.[0-9]++)(?:[eE][-+]?+[0-9]++)?+'
+           r'|[0-9]++[eE][-+]?+[0-9]++|0|[1-9][0-9]*+)')
 #: A flow sequence of at least four plain decimal numbers (no comment, no trailing comma).
-_NUMERIC_FLOW = re.compile(r'\[[ \t\r\n]*' + _NUMBER + r'(?:[ \t\r\n]*,[ \t\r\n]*'
-                           + _NUMBER + r'){3,}[ \t\r\n]*\]')
+_NUMERIC_FLOW = re.compile(r'\[[ \t\r\n]*+' + _NUMBER + r'(?:[ \t\r\n]*+,[ \t\r\n]*+'
+                           + _NUMBER + r'){3,}+[ \t\r\n]*+\]')
 
 
 class Numbers(list):
