@@ -414,10 +414,11 @@ class System:
             c = self.n_modules + j
             vm = self.mount_transform[j] @ v[self.appendage_parent[j]]
             amp = x[self.components[c].dofs]
+            amp2 = amp ** 2
             kin[c] = (np.einsum('ik,ij,jk->k', vm, self._mass_matrices[c], vm)
                       + 2.0 * np.einsum('nk,nj,jk->k', amp, a.participation, vm)
-                      + np.einsum('n,nk->k', a.modal_masses, amp ** 2))
-            strain[c] = np.einsum('n,nk->k', self._modal_stiffness[j], amp ** 2)
+                      + np.einsum('n,nk->k', a.modal_masses, amp2))
+            strain[c] = np.einsum('n,nk->k', self._modal_stiffness[j], amp2)
         if single:
             return kin[:, 0], strain[:, 0]
         return kin, strain

@@ -114,11 +114,16 @@ def rigid_mass_matrix(mass, com, inertia):
 
     .. math:: M_6 = \begin{bmatrix} m I & -m [c]_\times \\ m [c]_\times & I_o \end{bmatrix}.
     """
-    m6 = np.zeros((6, 6))
-    m6[:3, :3] = mass * np.eye(3)
-    sc = mass * skew(com)
-    m6[:3, 3:] = -sc
-    m6[3:, :3] = sc
+    # Entry by entry, the products of mass * eye(3) and +-mass * skew(com) (to the sign of
+    # a zero): the same numbers, without building the small matrices.
+    x, y, z = com
+    zero = mass * 0.0
+    mx, my, mz = mass * x, mass * y, mass * z
+    m6 = np.empty((6, 6))
+    m6[:3] = [[mass, zero, zero, -zero, mz, -my],
+              [zero, mass, zero, -mz, -zero, mx],
+              [zero, zero, mass, my, -mx, -zero]]
+    m6[3:, :3] = [[zero, -mz, my], [mz, zero, -mx], [-my, mx, zero]]
     m6[3:, 3:] = inertia
     return m6
 

@@ -64,7 +64,7 @@ def label_weights(system):
                 a = st.appendages[info.index]
                 dofs = np.arange(info.dofs.start, info.dofs.stop)
                 labels = a.labels
-                weight = a.modal_masses * a.omega_rad_s ** 2
+                weight = system._modal_stiffness[info.index]     # modal_masses * omega^2
             elif info.index > 0:
                 m = st.modules[info.index]
                 dofs = np.arange(6 * info.index, 6 * info.index + 6)
@@ -107,7 +107,8 @@ def describe_modes(system, frequencies_hz, shapes):
     kfrac = kin / ksum
     sfrac = strain / ssum
     names = system.component_names
-    group_of = np.array([system.groups.index(c.group) for c in system.components])
+    group_index = {group: g for g, group in enumerate(system.groups)}
+    group_of = np.array([group_index[c.group] for c in system.components])
     n_groups = len(system.groups)
     motion = system.module_motion(shapes)
     # Strain energy of every (group, label) pair in every mode, in one product.

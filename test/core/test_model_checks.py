@@ -168,3 +168,18 @@ def test_the_first_error_names_the_file_component_and_field():
         model_from_dict(data, 'm.yaml')
     assert str(info.value).startswith("m.yaml: appendage 'A5', field 'modes.participation': "
                                       'modal effective mass exceeds the rigid mass properties')
+
+
+def test_rigid_mass_matrix_is_the_block_formula_to_the_bit():
+    # [[m I, -m [c]x], [m [c]x, I_o]] built entry by entry: the same bits as the products of
+    # the matrices, zeros' signs included (a negative or zero mass, tiny and huge offsets).
+    rng = np.random.default_rng(5)
+    for trial in range(300):
+        mass = [float(rng.uniform(1.0, 1e4)), -2.5, 0.0, -0.0][trial % 4]
+        com = rng.standard_normal(3) * [0.0, 1.0, 1e-300, 1e300][trial % 4 - 1]
+        inertia = rng.standard_normal((3, 3))
+        x, y, z = com
+        skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+        expected = np.block([[mass * np.eye(3), -(mass * skew)], [mass * skew, inertia]])
+        for given in (com, list(com)):
+            assert rigid_mass_matrix(mass, given, inertia).tobytes() == expected.tobytes()
