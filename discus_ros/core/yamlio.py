@@ -256,9 +256,10 @@ def yaml_loader():
 #: so giving it back never makes a match; they only spare the matcher its backtracking.
 _NUMBER = (r'[-+]?+(?:(?:[0-9]++\.[0-9]*+|\.[0-9]++)(?:[eE][-+]?+[0-9]++)?+'
            r'|[0-9]++[eE][-+]?+[0-9]++|0|[1-9][0-9]*+)')
-#: A flow sequence of at least four plain decimal numbers (no comment, no trailing comma).
+#: A flow sequence of plain decimal numbers (no comment, no trailing comma), short ones
+#: included (even for a 3-vector the placeholder is cheaper to parse than the numbers).
 _NUMERIC_FLOW = re.compile(r'\[[ \t\r\n]*+' + _NUMBER + r'(?:[ \t\r\n]*+,[ \t\r\n]*+'
-                           + _NUMBER + r'){3,}+[ \t\r\n]*+\]')
+                           + _NUMBER + r')*+[ \t\r\n]*+\]')
 
 
 class Numbers(list):

@@ -73,6 +73,11 @@ def test_tricky_numbers_read_as_before():
 
 def test_the_fast_path_is_taken_and_rejected_where_it_must():
     assert yamlio._fast_load('a: [1.0, 2.0, 3.0, 4.0]\n') == {'a': [1.0, 2.0, 3.0, 4.0]}
+    # Short sequences too (3-vectors, a single number), ints kept ints.
+    text = 'a: [1.0, 2, -3e2]\nb: [5]\nc: [[0.5, 1], [2, 3.5]]\nd: {e: [1, 2]}\n'
+    assert len(yamlio._numeric_blocks(text)[2]) == 5
+    fast = yamlio._fast_load(text)
+    assert repr(fast) == repr(reference(text)) and _types(fast) == _types(reference(text))
     # Inside a block scalar, a swapped sequence is never built: the general parse runs.
     assert yamlio._fast_load('a: |\n  [1.0, 2.0, 3.0, 4.0]\n') is None
     # A document that already uses the placeholder's tag gets another one.
