@@ -186,7 +186,8 @@ def main():
                                              for a in data['appendages'])
         files.append((label, path, count, dof))
     print('\nWhole command `discus modes FILE --count N --json` (best / median of '
-          f'{args.repeat}, alternated; peak RSS of the process):\n')
+          f'{args.repeat}, {args.repeat_big} for a 100k station, alternated; peak RSS of the '
+          'process):\n')
     print('| model | DOF | N | MB | before s | now s | before MiB | now MiB | load |')
     print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
     for label, path, count, dof in files:
