@@ -9,6 +9,7 @@ stderr with exit status 2, never as a traceback.
 """
 
 import argparse
+import gc
 import importlib
 import sys
 
@@ -37,14 +38,22 @@ COMMANDS = {
 }
 
 
-def build_parser():
-    """Return the argument parser of ``discus`` with every available sub-command."""
+def build_parser(only=None):
+    """
+    Return the argument parser of ``discus`` with every available sub-command.
+
+    With ``only`` (a name of :data:`COMMANDS`), the parser of that sub-command alone: the
+    modules of the others are not imported (their imports cost a fresh process tens of
+    milliseconds). None if its module is not present.
+    """
     parser = argparse.ArgumentParser(
         prog='discus', description='Modal synthesis of space stations (the DISCUS method).')
     parser.add_argument('--version', action='version', version=f'discus_ros {__version__}')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
     sub.required = True
     for name, (module_name, help_text) in COMMANDS.items():
+        if only is not None and name != only:
+            continue
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as exc:
@@ -54,13 +63,19 @@ def build_parser():
         cmd = sub.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(cmd)
         cmd.set_defaults(_run=module.run)
-    return parser
+        if only is not None:
+            return parser
+    return None if only is not None else parser
 
 
 def main(argv=None):
     """Entry point of the ``discus`` console script; returns the exit status."""
+    own = argv is None          # the command line of this process, which ends after it
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser()
+    # A sub-command named first: only its module is imported (the others cannot be chosen).
+    parser = build_parser(argv[0]) if argv and argv[0] in COMMANDS else None
+    if parser is None:
+        parser = build_parser()
     if argv and argv[0] in ('run', 'launch'):
         # Everything after the node name belongs to ROS (--ros-args ...): keep it unparsed.
         args, rest = parser.parse_known_args(argv)
@@ -76,6 +91,11 @@ def main(argv=None):
         return 0
     except KeyboardInterrupt:
         return 130
+    finally:
+        if own:
+            # The process ends next: the collector need not walk every object of the
+            # imported modules (SciPy's are many) again on the way out (0.05-0.1 s).
+            gc.freeze()
 
 
 if __name__ == '__main__':

@@ -73,6 +73,11 @@ def test_tricky_numbers_read_as_before():
 
 def test_the_fast_path_is_taken_and_rejected_where_it_must():
     assert yamlio._fast_load('a: [1.0, 2.0, 3.0, 4.0]\n') == {'a': [1.0, 2.0, 3.0, 4.0]}
+    # Short sequences too (3-vectors, a single number), ints kept ints.
+    text = 'a: [1.0, 2, -3e2]\nb: [5]\nc: [[0.5, 1], [2, 3.5]]\nd: {e: [1, 2]}\n'
+    assert len(yamlio._numeric_blocks(text)[2]) == 5
+    fast = yamlio._fast_load(text)
+    assert repr(fast) == repr(reference(text)) and _types(fast) == _types(reference(text))
     # Inside a block scalar, a swapped sequence is never built: the general parse runs.
     assert yamlio._fast_load('a: |\n  [1.0, 2.0, 3.0, 4.0]\n') is None
     # A document that already uses the placeholder's tag gets another one.
@@ -96,9 +101,16 @@ MATRICES = {
     'plain': 's: text\n  - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\nb: 2\n',
     'tagged': 'm: !!seq\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n',
     'crlf': 'm:\r\n- [1.0, 2, 3, 4]\r\n- [5, 6, 7.5, 8]\r\nb: 1\r\n',
+    'ragged': 'm:\n- [1.0, 2.0, 3.0, 4.0]\n- [5.0, 6.0, 7.5, 8.0, 9.5]\n- [1.0, 2.0, 3.0, 4.0]\n',
+    'floats': 'm:\n  - [1.0, 2.0, 3.0, 4.0]\n  - [5.0, -6e3, 7.5, .8]\n  - [1.5, 2., 3.0, 4.0]\n',
+    'exponents': 'm:\n- [1e3, 2.0, 3.0, 4.0]\n- [5.0, 6.0, 7.5, 8.0]\n',
+    'after': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n- [5, 6, 7.5, 8]  \n  # c\nb: 1\n',
+    'trailing rows': 'm:\n- [1.0, 2, 3, 4]\n- [5, 6, 7.5, 8]\n- [5, 6, 7.5, 8] # x\n'
+                     '- [5, 6, 7.5, 8]\n- [5, 6, 7.5, 8]\nb: 2\n',
+    'not at a line start': 's: a - [1.0, 2, 3, 4]\n  - [5, 6, 7.5, 8]\n',
 }
 #: The ones read as one matrix each (the others row by row, or by the general parse).
-WHOLE = ('compact', 'deeper', 'top', 'two', 'anchor')
+WHOLE = ('compact', 'deeper', 'top', 'two', 'anchor', 'ragged', 'floats', 'exponents', 'after')
 
 
 @pytest.mark.parametrize('name', list(MATRICES))
@@ -116,12 +128,84 @@ def test_matrices_read_as_before(name):
         return sum(matrices(v) for v in value) if isinstance(value, list) else 0
 
     assert bool(taken is not None and matrices(taken)) == (name in WHOLE)
+    if taken is not None:
+        # The same numbers, int and float as YAML reads them.
+        assert repr(taken) == repr(fast)
+        assert _types(taken) == _types(general(text))
     if name in WHOLE:
         # A deep copy copies the rows: changing it leaves the document as it was.
         copied = copy.deepcopy(fast)
         rows = copied if isinstance(copied, list) else copied.get('m') or copied['a']['m']
         rows[0][0] = 99.0
         assert repr(fast) == repr(general(text))
+
+
+def _types(value):
+    """Return the type names of the leaves of ``value`` (nested lists and mappings)."""
+    if isinstance(value, dict):
+        return {k: _types(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_types(v) for v in value]
+    return type(value).__name__
+
+
+def test_the_parse_pauses_the_collector_and_restores_it():
+    import gc
+    seen = []
+    loader = yamlio.yaml_loader()
+    original = loader.construct_document
+
+    def construct(self, node):
+        seen.append(gc.isenabled())
+        return original(self, node)
+
+    loader.construct_document = construct
+    try:
+        assert gc.isenabled()
+        yamlio.parse_yaml('a: [1.0, 2.0, 3.0, 4.0]\nb: x\n')
+        assert gc.isenabled()
+        gc.disable()
+        try:
+            yamlio.parse_yaml('b: x\n')
+            assert not gc.isenabled()
+        finally:
+            gc.enable()
+        with pytest.raises(ModelError, match='malformed YAML'):
+            yamlio.parse_yaml('a: [1\n')
+        assert gc.isenabled()
+    finally:
+        del loader.construct_document
+    assert seen == [False, False]
+
+
+MAPPING_TEXTS = [
+    'a: 1\nb: 2.5\nc: x\nd: "1.0"\ne: !!str 2\nf: !!float 3\ng: 017\nh: 0x1F\ni: 1_000\n',
+    'a: yes\nb: null\nc: ~\nd: 2001-12-14\ne: .inf\nf: -.NaN\ng: 1:30\nh: 1e-10\ni: +5\n',
+    'base: &b {x: 1, y: 2.0}\nchild:\n  <<: *b\n  y: 3.0\n',
+    'a: &s text\nb: *s\nc: &m {k: v}\nd: *m\n',
+    '1: one\n2.5: two\nnull: four\ntrue: five\n',
+    'a: 1\na: 2\nb: {c: {d: [1.0, 2.0], e: 1.5e3}}\n',
+    '=: value key\nb: 1\n',
+    'a: !!binary aGVsbG8=\nb: !!set {x, y}\nc: !!omap [{k: 1}, {j: 2}]\n',
+    "'quoted key': 1.0\n\"double\": 2\nplain key: [a, b]\n",
+]
+
+
+@pytest.mark.parametrize('text', MAPPING_TEXTS)
+def test_mappings_read_as_before(text):
+    # Plain string keys take the mapping fast path; merge keys, other keys the general one.
+    fast = yamlio.parse_yaml(text)
+    assert repr(fast) == repr(reference(text)) and _types(fast) == _types(reference(text))
+
+
+def test_an_unhashable_key_is_refused_as_before():
+    with pytest.raises(ModelError, match='found unhashable key'):
+        yamlio.parse_yaml('a: 1\n? [1, 2]\n: x\n')
+
+
+def test_mapping_aliases_stay_shared():
+    doc = yamlio.parse_yaml('a: &m {k: [1.0, 2.0, 3.0, 4.0]}\nb: *m\n')
+    assert doc['a'] is doc['b']
 
 
 WORDS = [
@@ -239,7 +323,9 @@ def test_streamed_json_is_the_same_text(skylab_document):
 
 def test_streamed_json_of_odd_values():
     odd = {'a': [], 'b': {}, 'c': [1, 2.5, True, None, 'é"\n'], 'd': {'x': 1.0, 'y': -0.0},
-           'e': [[1.0], {'k': [{}]}], 'f': (1, 2)}
+           'e': [[1.0], {'k': [{}]}], 'f': (1, 2),
+           'g': {'%r': 1e-300, '100%': 5e+300, '%%s': 0.1, 'é"%': 1.0, 'x': 2.0 ** 70},
+           'h': [{'%': 1.5}, {'%': 2.5}]}
     out = io.StringIO()
     write_json(odd, out)
     assert out.getvalue() == json.dumps(odd, indent=2, allow_nan=False)
