@@ -137,6 +137,8 @@ def bench_sleep_floor(client, rate_hz, seconds):
 
 #: Command prefix of the response node (``--fifo N``: ``chrt -f N``, real-time scheduling).
 NODE_PREFIX = []
+#: Environment of the response nodes (``--baseline``: PYTHONPATH to another tree); None: ours.
+NODE_ENV = {}
 
 
 def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0, marker_rate_hz=0.0,
@@ -150,7 +152,9 @@ def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0, marker_rate
                      '-p', f'marker_rate_hz:={float(marker_rate_hz)}',
                      '-p', 'wrench_timeout_s:=1000.0', *extra, '-r', f'__ns:={ns}')
     return subprocess.Popen(NODE_PREFIX + command, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.DEVNULL,
+                            env=dict(os.environ, **NODE_ENV) if NODE_ENV else None,
+                            cwd=NODE_ENV.get('PYTHONPATH'))     # python -m: the cwd first
 
 
 def load_probe(ns, child, array):
@@ -242,6 +246,17 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, param
         client.node.destroy_subscription(sub)
         client.node.destroy_publisher(pub)
         client.node.destroy_client(reset)
+
+
+def baseline_tree(commit, where):
+    """Extract the package of ``commit`` into ``where``; return the directory."""
+    target = os.path.join(where, f'baseline-{commit}')
+    os.makedirs(target)
+    root = os.path.dirname(HERE)
+    archive = subprocess.run(['git', '-C', root, 'archive', commit, 'discus_ros', 'config'],
+                             check=True, capture_output=True).stdout
+    subprocess.run(['tar', '-x', '-C', target], input=archive, check=True)
+    return target
 
 
 ORBITAL_RATE = 2.0 * np.pi / 5600.0      # rad/s
@@ -419,18 +434,35 @@ OUTPUT_PROFILES = (
      ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
       'wrench_input:=executor'), True),
     ('defaults, wrench_input executor (the way in before)', ('wrench_input:=executor',), False),
+    ('load_array, the rest every 10th, integration_spin_us 200',
+     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
+      'integration_spin_us:=200'), True),
+    ('load_array, the rest every 10th, integration_spin_us 400',
+     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
+      'integration_spin_us:=400'), True),
 )
 
 
-def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES, stream_hz=1000.0):
-    """Run and print issue 16 point 5: 1 kHz output on Skylab, per output profile."""
+def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES, stream_hz=1000.0,
+                  trees=(('now', None),)):
+    """
+    Run and print issue 16 point 5: 1 kHz output on Skylab, per output profile.
+
+    ``trees``: (label, package directory or None for this one) of the response nodes, run
+    one after the other for each profile (a baseline side by side).
+    """
     ticks, missed, worst = bench_sleep_floor(client, 1000.0, seconds)
     print(f'floor: bare Python sleep loop at 1 kHz alone: {ticks} wake-ups, {missed} periods '
           f'without one, worst lateness {worst:.2f} ms (load {load_text()})')
     gaps, worst = busy_floor(seconds)
     print(f'floor: a busy loop alone (never sleeps), {seconds:g} s: {gaps} gaps longer than 1 ms '
           f'without the CPU, worst {worst:.2f} ms (load {load_text()})')
-    for k, (label, params, array) in enumerate(profiles):
+    runs = [(f'{name}: {label}' if len(trees) > 1 else label, params, array, tree)
+            for label, params, array in profiles for name, tree in trees]
+    for k, (label, params, array, tree) in enumerate(runs):
+        NODE_ENV.clear()
+        if tree is not None:
+            NODE_ENV['PYTHONPATH'] = str(tree)
         topic = 'interface_loads_array' if array else 'interface_loads/<child>'
         before = load_text()
         (p50, p99, n), fl = bench_latency(client, skylab, 1000.0, 1000.0, samples, params,
@@ -478,6 +510,9 @@ def main():
     parser.add_argument('--stream-hz', type=float, default=1000.0,
                         help='with --output-only: rate of the wrench stream of the sustained '
                         'runs (0: one wrench, held)')
+    parser.add_argument('--baseline', default=None,
+                        help='with --output-only: also run each profile with the response node '
+                        'of this commit (extracted with git archive), side by side')
     parser.add_argument('--profiles', default=None,
                         help='with --output-only: the profiles run, e.g. 0,1 (default: all)')
     args = parser.parse_args()
@@ -515,7 +550,10 @@ def main():
         if args.output_only:
             chosen = OUTPUT_PROFILES if args.profiles is None else [
                 OUTPUT_PROFILES[int(i)] for i in args.profiles.split(',')]
-            report_output(client, skylab, seconds, n_lat, chosen, args.stream_hz)
+            trees = [('now', None)]
+            if args.baseline:
+                trees.insert(0, (args.baseline, baseline_tree(args.baseline, tmp)))
+            report_output(client, skylab, seconds, n_lat, chosen, args.stream_hz, trees)
             return 0
         (p50, p99, n), size = bench_get_modes(client, skylab, 100 if args.quick else 500)
         print(f'get_modes round trip (Skylab, {size} B JSON): p50 {p50:.3f} ms, '

@@ -455,6 +455,8 @@ class Ticker:
 
     #: Longest sleep of the thread (ns).
     max_sleep_ns = 10000000
+    #: The last stretch before a tick (ns) waited for by spinning instead of sleeping (0: none).
+    spin_ns = 0
 
     def __init__(self, node, tick, next_wake_ns, after_tick=None, idle=None):
         self._node = node
@@ -527,8 +529,13 @@ class Ticker:
             wake = self._next()
             now = now_ns()
             if wake is not None and now < wake:
-                time.sleep(min(wake - now, self.max_sleep_ns) * 1e-9)
-                now = now_ns()
+                spin = self.spin_ns
+                if wake - now > spin:
+                    time.sleep(min(wake - now - spin, self.max_sleep_ns) * 1e-9)
+                    now = now_ns()
+                if spin and wake - spin <= now < wake:
+                    while now < wake:       # the last stretch on the CPU: no wake-up latency
+                        now = now_ns()
                 if stop.is_set() or clock.ros_time_is_active:
                     continue    # a stop or a clock switch meanwhile
                 if now < wake:

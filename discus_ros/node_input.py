@@ -20,6 +20,8 @@ received it, system clock) rather than the time it was taken, so the input is th
 the executor would have seen, without the executor's delay.
 """
 
+import weakref
+
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import InvalidHandle
 
@@ -47,15 +49,15 @@ class TakenInput(MutuallyExclusiveCallbackGroup):
 
     def __init__(self, wake=None, raw=False):
         super().__init__()
-        self._subscription = None
+        self._subscription = lambda: None   # a weak reference: no cycle through the group
         self._taken = False
         self._wake = wake
         self._raw = raw
         self.taken_count = 0
 
     def attach(self, subscription):
-        """Set the subscription this group hands to the taking thread."""
-        self._subscription = subscription
+        """Set the subscription this group hands to the taking thread (held weakly)."""
+        self._subscription = weakref.ref(subscription)
 
     @property
     def taken(self):
@@ -67,6 +69,15 @@ class TakenInput(MutuallyExclusiveCallbackGroup):
         was, self._taken = self._taken, bool(value)
         if was and not self._taken and self._wake is not None:
             self._wake()
+
+    def hand_back(self):
+        """
+        Give the subscription back to the executor without waking it (:attr:`taken` false).
+
+        For a node about to stop (deactivate, destroy): the executor puts the subscription
+        back at its next wake-up; a wake-up now could meet the guard condition destroyed.
+        """
+        self._taken = False
 
     def can_execute(self, entity):
         """Refuse the subscription and its events to the executor while a thread takes it."""
@@ -87,9 +98,10 @@ class TakenInput(MutuallyExclusiveCallbackGroup):
         executor would give it. rclpy's ``EventHandler.take_data`` takes an event only
         once the wait set found it ready; polling marks it so (Jazzy's attribute).
         """
-        if not self._taken or self._subscription is None:
+        sub = self._subscription()
+        if not self._taken or sub is None:
             return
-        for handler in getattr(self._subscription, 'event_handlers', ()):
+        for handler in getattr(sub, 'event_handlers', ()):
             try:
                 handler._ready_to_take_data = True
                 data = handler.take_data()
@@ -108,7 +120,7 @@ class TakenInput(MutuallyExclusiveCallbackGroup):
         one no later than ``now_ns``, else ``now_ns``. Return the number taken; 0 when
         the subscription is gone (destroyed under the thread's feet).
         """
-        sub = self._subscription
+        sub = self._subscription()
         count = 0
         try:
             while count < limit:

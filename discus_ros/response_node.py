@@ -104,6 +104,9 @@ PARAMETERS = ParameterTable([
     Param('integration_priority', 0, 'SCHED_FIFO priority (1-99) of the integration thread '
           '(0: the normal scheduler; needs root, CAP_SYS_NICE or an rtprio limit)',
           integer(0, '0: the normal scheduler', high=99)),
+    Param('integration_spin_us', 0, 'Wait the last microseconds before each output by spinning '
+          'instead of sleeping (0: sleep only): no wake-up latency, at the cost of that much '
+          'CPU per output', integer(0, '0: sleep only', high=1000)),
     Param('wrench_input', 'integration_thread', 'Who takes the wrench messages: '
           "'integration_thread' (on the wall clock, the integration thread, before each "
           'output and at least every 10 ms, each at its reception time: no executor wake-up '
@@ -288,7 +291,7 @@ class ResponseNode(ManagedNode):
         """Stop integrating and drawing; the response's state is kept."""
         self._is_active = False
         self._ticker.stop()
-        self._wrench_input.taken = False     # counted as ignored by the executor again
+        self._wrench_input.hand_back()      # counted as ignored by the executor again
         if self._markers is not None:
             self._markers.configure(0.0, False)
 
@@ -339,6 +342,7 @@ class ResponseNode(ManagedNode):
         """Start or re-time the integration: a ROS timer on sim time, else a thread."""
         with self._lock:
             self._run.retime(*self._periods_ns())
+        self._ticker.spin_ns = 1000 * self._params['integration_spin_us']
         if self._ticker.priority != self._params['integration_priority']:
             self._ticker.stop()     # a new thread takes the new priority
             self._ticker.priority = self._params['integration_priority']
@@ -589,7 +593,8 @@ class ResponseNode(ManagedNode):
             with self._lock:
                 self._run.retime(*self._periods_ns())
             return SetParametersResult(successful=True)     # markers and clock: at activate
-        timing = ('rate_hz', 'publish_rate_hz', 'integration_priority', 'wrench_input')
+        timing = ('rate_hz', 'publish_rate_hz', 'integration_priority', 'integration_spin_us',
+                  'wrench_input')
         if switch or any(new[n] != old[n] for n in timing):
             self._start_integration()
         self._configure_markers(switch or new['marker_rate_hz'] != old['marker_rate_hz'])

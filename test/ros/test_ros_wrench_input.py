@@ -158,3 +158,21 @@ def test_the_executor_does_not_spin_while_a_wrench_waits_for_the_thread():
         node.destroy_node()
         pub_node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_integration_spin_is_applied_and_the_grid_kept(ros):
+    # integration_spin_us: the last stretch before each output waited on the CPU. The outputs
+    # stay on their grid (stamps a whole number of output periods apart) and keep coming.
+    from rclpy.parameter import Parameter
+    node = wall_clock_node(ros, rate_hz=1000.0, publish_rate_hz=200.0, integration_spin_us=300)
+    assert node._ticker.spin_ns == 300000
+    from test_ros_response import record_stamps
+    stamps = record_stamps(ros.node('probe'), 'interface_loads/Lab')
+    assert wait_for(lambda: len(stamps) > 40, 20.0)
+    steps = [b - a for a, b in zip(stamps, stamps[1:])]
+    assert all(s > 0 and s % 5000000 == 0 for s in steps), steps
+    assert node.counters['missed_ticks'] == 0
+    assert node.set_parameters([Parameter('integration_spin_us', value=0)])[0].successful
+    assert node._ticker.spin_ns == 0
+    bad = node.set_parameters([Parameter('integration_spin_us', value=2000)])[0]
+    assert not bad.successful and 'from 0 to 1000' in bad.reason
