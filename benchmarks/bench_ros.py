@@ -422,24 +422,21 @@ def report_changes(client, model, seconds, workers=('process', 'thread'),
 
 
 #: Output profiles of the 1 kHz output run (issue 16, point 5): (label, parameters, array).
+#: The 1 kHz profile: one aggregated load message, the other topics every 10th output.
+LEAN = ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10')
 OUTPUT_PROFILES = (
     ('defaults (10 WrenchStamped, poses, state every output)', (), False),
-    ('load_array, WrenchStamped/poses/state every 10th output',
-     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10'), True),
+    ('load_array, WrenchStamped/poses/state every 10th output', LEAN, True),
     ('load_array, the rest at defaults', ('load_array:=true',), True),
     ('load_array, the rest every 10th, integration_priority 50 (SCHED_FIFO thread)',
-     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
-      'integration_priority:=50'), True),
+     LEAN + ('integration_priority:=50',), True),
     ('load_array, the rest every 10th, wrench_input executor (the way in before)',
-     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
-      'wrench_input:=executor'), True),
+     LEAN + ('wrench_input:=executor',), True),
     ('defaults, wrench_input executor (the way in before)', ('wrench_input:=executor',), False),
     ('load_array, the rest every 10th, integration_spin_us 200',
-     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
-      'integration_spin_us:=200'), True),
+     LEAN + ('integration_spin_us:=200',), True),
     ('load_array, the rest every 10th, integration_spin_us 400',
-     ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10',
-      'integration_spin_us:=400'), True),
+     LEAN + ('integration_spin_us:=400',), True),
 )
 
 

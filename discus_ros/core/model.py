@@ -19,6 +19,7 @@ a model is valid does not depend on the host: the memory guard
 """
 
 import copy
+import functools
 import os
 
 import numpy as np
@@ -182,17 +183,10 @@ def _pose(data, ctx, prefix):
 
 # --------------------------------------------------------------------------- components
 
-_DEFAULT_LABELS = {}
-
-
+@functools.lru_cache(maxsize=256)
 def _default_labels(n):
     """Return the labels of ``n`` modes without labels: ``('Mode 1', ..., 'Mode n')``."""
-    labels = _DEFAULT_LABELS.get(n)
-    if labels is None:
-        if len(_DEFAULT_LABELS) > 256:
-            _DEFAULT_LABELS.clear()
-        labels = _DEFAULT_LABELS[n] = tuple(f'Mode {i + 1}' for i in range(n))
-    return labels
+    return tuple(f'Mode {i + 1}' for i in range(n))
 
 
 def _parse_module(data, ctx, kind='module', checks=None):

@@ -23,6 +23,7 @@ kept, lines of at most 99 characters.
 """
 
 import contextlib
+import functools
 import gc
 import os
 import re
@@ -311,20 +312,15 @@ def _numbers(body):
     return Numbers([float(t) if '.' in t or 'e' in t or 'E' in t else int(t) for t in items])
 
 
-#: The rows that follow a numeric flow sequence, each on the next line after ``cue`` (the
-#: line break and the first row's ``<indent>- ``), by cue (compiled once per indentation).
-_ROW_RUNS = {}
-
-
+@functools.lru_cache(maxsize=64)
 def _row_run(cue):
-    """Return the pattern of one or more rows, each ``cue`` then a numeric flow sequence."""
-    pattern = _ROW_RUNS.get(cue)
-    if pattern is None:
-        if len(_ROW_RUNS) > 64:
-            _ROW_RUNS.clear()
-        pattern = _ROW_RUNS[cue] = re.compile('(?:' + re.escape(cue) + _NUMERIC_FLOW.pattern
-                                              + ')+')
-    return pattern
+    """
+    Return the pattern of one or more rows, each ``cue`` then a numeric flow sequence.
+
+    The rows follow a numeric flow sequence, each on the next line after ``cue`` (the
+    line break and the first row's ``<indent>- ``); compiled once per indentation.
+    """
+    return re.compile('(?:' + re.escape(cue) + _NUMERIC_FLOW.pattern + ')+')
 
 
 def _rows(region, cue):
