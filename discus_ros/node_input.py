@@ -4,17 +4,21 @@ A subscription whose messages another thread takes itself: the wrench input at 1
 rclpy's executor wakes up for every message, rebuilds its wait set and runs the callback
 on its own thread, which shares the interpreter lock with ``response_node``'s
 integration thread. At 1 kHz output that way in costs about 1.5 ms per wrench against
-0.4 ms for bare rclpy, and each wake-up takes the interpreter from the integration thread
-(docs/performance.md, "1 kHz output"). :class:`TakenInput` lets the integration
+0.4 ms for bare rclpy, each wake-up takes the interpreter from the integration thread,
+and a 1 kHz command stream leaves it 100 ms behind, its history full (docs/performance.md,
+"1 kHz output"). :class:`TakenInput` lets the integration
 thread take the subscription's messages itself, at the start of each tick, with the
 subscription's own ``take_message`` (what the executor calls): while it does, the
 subscription is out of the executor's wait set, so no executor wake-up is spent on it.
-The subscription, its topic, QoS, overrides and QoS event callbacks are unchanged
-(the events still go through the executor).
+The subscription, its topic, QoS, overrides and QoS event callbacks are unchanged;
+while the thread takes it, its QoS events are polled (:meth:`TakenInput.poll_events`)
+instead of waited for: in a wait set without the subscription they would wake the executor
+for every message that waits.
 
 Messages wait in the subscription's history between two takes: at most its depth of them
-(``KEEP_LAST``) are kept, so a thread taking at each output sees every wrench only
-while ``depth`` exceeds the wrenches published per output period. Each message is
+(``KEEP_LAST``) are kept, so a thread sees every wrench only while ``depth`` exceeds the
+wrenches published between two of its takes (the response node takes at each output and
+at least every 10 ms: depth 100 holds a 10 kHz stream). Each message is
 given to the callback with its ``received_timestamp`` (the time the middleware
 received it, system clock) rather than the time it was taken, so the input is the one
 the executor would have seen, without the executor's delay.
@@ -31,10 +35,10 @@ class TakenInput(MutuallyExclusiveCallbackGroup):
     The callback group of one subscription that a thread may take from instead of the executor.
 
     Create the subscription with ``callback_group=`` this group, then :meth:`attach` it.
-    While :attr:`taken` is true the executor leaves the subscription out of its wait set
-    (its other entities -- the QoS event handlers -- run as in a mutually exclusive
-    group) and the taking thread calls :meth:`take`; while false the executor runs the
-    subscription's callback as usual.
+    While :attr:`taken` is true the executor leaves the subscription and its QoS event
+    handlers out of its wait set, the taking thread calls :meth:`take` and someone calls
+    :meth:`poll_events` now and then; while false the group is a mutually exclusive one
+    and the executor runs the subscription's callback and its events as usual.
 
     Parameters
     ----------
