@@ -42,6 +42,11 @@ __all__ = ['Change', 'CHANGE_DROP_REASONS', 'clipped', 'DEFAULT_MAX_CATCH_UP', '
            'WrenchAdmission']
 
 
+#: A wrench-to-output latency (p99) this much beyond two output periods is a WARN: the node
+#: falls behind its input (a full subscription history, a thread starved of the CPU).
+BEHIND_NS = 50000000
+
+
 class InputLatency:
     """
     The node's share of a wrench's latency: its reception to the first output reflecting it.
@@ -323,7 +328,9 @@ class RealtimeResponse:
         Return (problems, values) since the previous call, for a status report.
 
         ``problems`` is [(level, text)]: ``'ERROR'`` for states reset to rest,
-        ``'WARN'`` for wrenches dropped or lost before reception; ``values`` the
+        ``'WARN'`` for wrenches dropped or lost before reception, or held so long before
+        the first output reflecting them (p99 beyond two output periods and
+        :data:`BEHIND_NS`) that the node falls behind its input; ``values`` the
         counters, the response time, the wrenches acting, the frames, the pose order
         and the largest output lateness since the previous call; with a live
         configuration, the configuration values and where re-syntheses run
@@ -339,6 +346,10 @@ class RealtimeResponse:
                       f'{self.schedule.take_max_lateness_ns() * 1e-6:.3f}',
                   **self.latency.take()}
         problems = self._take_problems()
+        p99 = values['wrench_to_output_p99_ms']
+        if p99 and float(p99) * 1e6 > 2 * self.schedule.period_ns + BEHIND_NS:
+            problems.append(('WARN', f'wrenches wait {p99} ms (p99) for the first output '
+                             'reflecting them: the node falls behind its input'))
         live = self.live
         if live is not None:
             last = live.last_change

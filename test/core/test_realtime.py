@@ -479,6 +479,17 @@ def test_input_latency_is_reception_to_the_first_output_reflecting_it(setup):
     assert got['wrench_to_output_p50_ms'] == f'{np.percentile(lat, 50) * 1e-6:.3f}'
     assert got['wrench_to_output_p99_ms'] == f'{np.percentile(lat, 99) * 1e-6:.3f}'
     assert run.status()[1]['wrench_to_output_count'] == 0          # since the previous report
+    assert not [p for p in run.status()[0] if 'falls behind' in p[1]]
+    # Held 60 ms before the output reflecting it (a full history): more than two output
+    # periods (4 ms) and 50 ms, a WARN; 53 ms, not yet.
+    for late_ms, warned in ((60, True), (53, False)):
+        t = out[-1].time_ns
+        run.receive('Core', w, (5, 0), t + MS, received_ns=t + MS - late_ms * MS)
+        run.tick(t + 2 * MS, out.append, clock_ns=lambda: t + 2 * MS)
+        problems, values = run.status()
+        assert values['wrench_to_output_max_ms'] == f'{late_ms + 1:.3f}'
+        assert bool([p for p in problems if p[0] == 'WARN' and 'falls behind its input' in
+                     p[1]]) == warned, (late_ms, problems)
     # A reset forgets the wrenches waiting; simulated time (no clock_ns) records nothing.
     run.receive('Core', w, (5, 0), ORIGIN + 5 * MS)
     run.reset()
