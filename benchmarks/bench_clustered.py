@@ -96,11 +96,11 @@ def load():
     return os.getloadavg()[0]
 
 
-def baseline_tree(commit, where):
-    """Extract the package of ``commit`` into ``where``; return the directory."""
+def baseline_tree(commit, where, paths=('discus_ros',)):
+    """Extract ``paths`` (the package) of ``commit`` into ``where``; return the directory."""
     target = Path(where) / f'baseline-{commit}'
     target.mkdir()
-    archive = subprocess.run(['git', '-C', str(ROOT), 'archive', commit, 'discus_ros'],
+    archive = subprocess.run(['git', '-C', str(ROOT), 'archive', commit, *paths],
                              check=True, capture_output=True).stdout
     subprocess.run(['tar', '-x', '-C', str(target)], input=archive, check=True)
     return target

@@ -248,17 +248,6 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, param
         client.node.destroy_client(reset)
 
 
-def baseline_tree(commit, where):
-    """Extract the package of ``commit`` into ``where``; return the directory."""
-    target = os.path.join(where, f'baseline-{commit}')
-    os.makedirs(target)
-    root = os.path.dirname(HERE)
-    archive = subprocess.run(['git', '-C', root, 'archive', commit, 'discus_ros', 'config'],
-                             check=True, capture_output=True).stdout
-    subprocess.run(['tar', '-x', '-C', target], input=archive, check=True)
-    return target
-
-
 ORBITAL_RATE = 2.0 * np.pi / 5600.0      # rad/s
 
 
@@ -549,7 +538,9 @@ def main():
                 OUTPUT_PROFILES[int(i)] for i in args.profiles.split(',')]
             trees = [('now', None)]
             if args.baseline:
-                trees.insert(0, (args.baseline, baseline_tree(args.baseline, tmp)))
+                from bench_clustered import baseline_tree
+                trees.insert(0, (args.baseline, baseline_tree(args.baseline, tmp,
+                                                              ('discus_ros', 'config'))))
             report_output(client, skylab, seconds, n_lat, chosen, args.stream_hz, trees)
             return 0
         (p50, p99, n), size = bench_get_modes(client, skylab, 100 if args.quick else 500)

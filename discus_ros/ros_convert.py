@@ -136,18 +136,10 @@ def wrench_from_cdr(data):
     """
     Return ``(frame, (Fx, Fy, Fz, Mx, My, Mz), (sec, nanosec))`` of a serialized WrenchStamped.
 
-    ``data`` is the message as the middleware carries it (a raw take: the 4-byte CDR
-    encapsulation, then the fields), read without building a message object: a
-    seventh of the cost of a deserialized take, which matters at 1 kHz. Little-endian
-    CDR is read here (header.stamp, header.frame_id with its length and NUL, then the
-    six float64 aligned to 8 bytes from the start of the stream after the
-    encapsulation); any other encapsulation goes through rclpy's deserializer.
-
-    Raises
-    ------
-    ValueError
-        Not a WrenchStamped stream (too short, a bad string length).
-
+    ``data``: a raw take (4-byte CDR encapsulation, then the fields), read without a
+    message object (a seventh of a deserialized take). Little-endian CDR is read here
+    (stamp, frame_id with its length and NUL, six float64 aligned to 8 after the
+    encapsulation); any other goes through rclpy. ValueError: not a WrenchStamped.
     """
     data = bytes(data)
     if data[:2] != _CDR_LE:

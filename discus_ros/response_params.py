@@ -1,0 +1,89 @@
+"""
+The parameters of ``response_node`` (node ``modal_response``): the table, its limits, its QoS.
+
+docs/ros.md lists them; :mod:`discus_ros.node_params` has the checks. Split from
+:mod:`discus_ros.response_node`, which re-exports these names.
+"""
+
+from discus_ros.core.configuration import DEFAULT_ARTICULATION_STEP
+from discus_ros.core.response import MAX_FORCE_N, MAX_TORQUE_NM
+from discus_ros.managed_node import AUTOSTART
+from discus_ros.node_common import default_model_file
+from discus_ros.node_params import (choice, duration_s, flag, integer, Param, ParameterTable,
+                                    rate_hz, real, text)
+from discus_ros.response_outputs import OUTPUT_PARAMETERS
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+#: Largest integration rate (Hz): a period of 1 us; 20 kHz is sustained for Skylab
+#: (docs/performance.md).
+MAX_RATE_HZ = 1e6
+#: Largest output rate (Hz): about what one subscriber takes of one topic (docs/performance.md).
+MAX_PUBLISH_RATE_HZ = 1e4
+
+#: Every parameter of the node: (name, default, description, check).
+PARAMETERS = ParameterTable([
+    Param('model_file', default_model_file(),
+          'Station model file (YAML); default: the packaged Skylab model', text()),
+    AUTOSTART,
+    Param('rate_hz', 100.0, 'Integration rate (Hz, node clock, at most 1 MHz)',
+          rate_hz(high=MAX_RATE_HZ)),
+    Param('publish_rate_hz', 0.0, 'Output rate (Hz, at most rate_hz and 10 kHz; 0: rate_hz)',
+          rate_hz(high=MAX_PUBLISH_RATE_HZ, zero='0: same as rate_hz')),
+    Param('damping_ratio', -1.0,
+          "Modal damping ratio of every elastic mode (negative: the model file's damping)",
+          real(high=10.0, note='negative: from the model file')),
+    Param('max_modes', 0, 'Number of retained elastic modes (0: all)', integer(note='0: all')),
+    Param('max_frequency_hz', 0.0, 'Retain modes up to this frequency in Hz (0: no limit)',
+          real(0.0, note='0: no limit')),
+    Param('residual_correction', True,
+          'Add the static (residual) contribution of the truncated modes to the loads', flag()),
+    Param('pose_reference', 'primary', "Frame of module_poses: 'primary' (the primary "
+          "module's body frame) or 'mean_axes' (the station's mean axes)",
+          choice('primary', 'mean_axes')),
+    Param('wrench_timeout_s', 1.0, 'A wrench older than this (s) stops acting', duration_s()),
+    Param('max_stamp_lead_s', 1.0,
+          'A wrench stamped further than this (s) ahead of the node clock is dropped',
+          duration_s()),
+    Param('max_force_n', MAX_FORCE_N, 'A wrench whose force is larger than this (N) is dropped',
+          real(0.0, 1e12, low_open=True)),
+    Param('max_torque_nm', MAX_TORQUE_NM,
+          'A wrench whose torque is larger than this (N m) is dropped',
+          real(0.0, 1e13, low_open=True)),
+    Param('marker_rate_hz', 0.0, 'Rate of deformation_markers (Hz, steady clock; 0: off)',
+          rate_hz(high=100.0, zero='0: off')),
+    Param('deformation_scale', 100.0,
+          'Magnification of the elastic deformation drawn on deformation_markers',
+          real(-1e9, 1e9)),
+    Param('marker_surfaces', False,
+          'Draw the triangle meshes of panels and flexible bodies on deformation_markers '
+          '(costly for meshed models; false: outlines, primitives and frames only)', flag()),
+    Param('articulation_step', DEFAULT_ARTICULATION_STEP,
+          'Largest angle (rad) between two re-syntheses of a driven appendage (joint_states)',
+          real(0.0, 3.2, low_open=True)),
+    Param('max_change_lead_s', 60.0,
+          'A docking stamped further than this (s) ahead of the node clock is refused',
+          duration_s()),
+    *OUTPUT_PARAMETERS,
+    Param('integration_priority', 0, 'SCHED_FIFO priority (1-99) of the integration thread '
+          '(0: the normal scheduler; needs root, CAP_SYS_NICE or an rtprio limit)',
+          integer(0, '0: the normal scheduler', high=99)),
+    Param('integration_spin_us', 0, 'Wait the last microseconds before each output by spinning '
+          'instead of sleeping (0: sleep only): no wake-up latency, at the cost of that much '
+          'CPU per output', integer(0, '0: sleep only', high=1000)),
+    Param('wrench_input', 'integration_thread', 'Who takes the wrench messages: '
+          "'integration_thread' (on the wall clock, the integration thread, before each "
+          'output and at least every 10 ms, each at its reception time: no executor wake-up '
+          "per wrench) or 'executor' (a callback per message; always so on /clock)",
+          choice('integration_thread', 'executor')),
+    Param('resynthesis_process', True, 'Build the models of configuration changes in a worker '
+          'process (false: on a thread of the node, holding the GIL against the integration)',
+          flag()),
+], constraints=[lambda v: ('publish_rate_hz', 'publish_rate_hz must not exceed rate_hz')
+                if v['publish_rate_hz'] > v['rate_hz'] else None])
+#: Parameters that define the response model (a change loads it on a worker thread).
+MODEL_PARAMETERS = ('model_file', 'damping_ratio', 'max_modes', 'max_frequency_hz',
+                    'residual_correction', 'pose_reference')
+#: QoS of the wrench subscription: reliable (a lost "off" would keep a thruster firing).
+WRENCH_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: QoS of the dock, undock and joint_states subscriptions.
+CHANGE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
