@@ -268,6 +268,7 @@ class ResponseNode(ManagedNode):
         """Start or re-time the integration: a ROS timer on sim time, else a thread."""
         with self._lock:
             self._run.retime(*self._periods_ns())
+            self._run.schedule.catch_up = self._params['output_catch_up']
         self._ticker.spin_ns = 1000 * self._params['integration_spin_us']
         if self._ticker.priority != self._params['integration_priority']:
             self._ticker.stop()     # a new thread takes the new priority
@@ -520,7 +521,7 @@ class ResponseNode(ManagedNode):
                 self._run.retime(*self._periods_ns())
             return SetParametersResult(successful=True)     # markers and clock: at activate
         timing = ('rate_hz', 'publish_rate_hz', 'integration_priority', 'integration_spin_us',
-                  'wrench_input')
+                  'wrench_input', 'output_catch_up')
         if switch or any(new[n] != old[n] for n in timing):
             self._start_integration()
         self._configure_markers(switch or new['marker_rate_hz'] != old['marker_rate_hz'])

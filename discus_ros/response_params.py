@@ -20,6 +20,9 @@ MAX_RATE_HZ = 1e6
 #: Largest output rate (Hz): about what one subscriber takes of one topic (docs/performance.md).
 MAX_PUBLISH_RATE_HZ = 1e4
 
+#: Largest output_catch_up: a second of outputs at 1 kHz in one burst at most.
+MAX_CATCH_UP = 1000
+
 #: Every parameter of the node: (name, default, description, check).
 PARAMETERS = ParameterTable([
     Param('model_file', default_model_file(),
@@ -70,6 +73,10 @@ PARAMETERS = ParameterTable([
     Param('integration_spin_us', 0, 'Wait the last microseconds before each output by spinning '
           'instead of sleeping (0: sleep only): no wake-up latency, at the cost of that much '
           'CPU per output', integer(0, '0: sleep only', high=1000)),
+    Param('output_catch_up', 1, 'Most outputs published at one wake-up when several are due, '
+          'oldest first, each the state at its own grid time (1: the latest only; the older '
+          'ones are skipped and counted in missed_outputs)',
+          integer(1, high=MAX_CATCH_UP)),
     Param('wrench_input', 'integration_thread', 'Who takes the wrench messages: '
           "'integration_thread' (on the wall clock, the integration thread, before each "
           'output and at least every 10 ms, each at its reception time: no executor wake-up '

@@ -43,9 +43,16 @@ Outputs (:class:`OutputSchedule`). Outputs are due at the ideal times
 :math:`s_0 + m\,T` (*T* the output period, :math:`s_0` the grid origin), each
 published at the first grid time at or after it, so a period that does not
 divide the grid's keeps its mean. A caller waking when several are due gets
-the latest one (the earlier ones are skipped and counted); the lateness of an
-output is the time from the oldest output due to its publication, and it is
-late when that exceeds *T* (the deadline of an output is the next one's time).
+them oldest first, each the state at its own grid time, up to
+:attr:`OutputSchedule.catch_up` of them (1, the default: the latest only); the
+earlier ones are skipped and counted. With a catch-up of a few outputs a wake-up
+a few periods late costs no output: the late ones go out at once, in order, and
+a stream of outputs (a recorded time series, a filter downstream) has no hole
+where the loads peaked; beyond it (a stall, or outputs that cost more than
+their period) the older ones are skipped, so the node never falls further
+behind than the catch-up. The lateness of an output is the time from the
+oldest output due to its publication, and it is late when that exceeds *T*
+(the deadline of an output is the next one's time).
 """
 
 from dataclasses import dataclass
@@ -356,6 +363,9 @@ class OutputSchedule:
         The integration the outputs sample (advanced by :meth:`advance`).
     period_ns : int
         Output period (ns), > 0; see the module docstring.
+    catch_up : int
+        Most outputs one wake-up gets when several are due (>= 1; see the module
+        docstring).
 
     Attributes
     ----------
@@ -365,14 +375,24 @@ class OutputSchedule:
 
     """
 
-    def __init__(self, integrator, period_ns):
+    def __init__(self, integrator, period_ns, catch_up=1):
         self.integrator = integrator
         self.period_ns = positive_int('period_ns', period_ns)
+        self._catch_up = positive_int('catch_up', catch_up)
         self.next_ns = None     # ideal time of the next output (None: at the first advance)
         self.outputs = 0
         self.missed = 0
         self.late = 0
         self._max_lateness_ns = 0
+
+    @property
+    def catch_up(self):
+        """Most outputs one wake-up gets when several are due (>= 1; module docstring)."""
+        return self._catch_up
+
+    @catch_up.setter
+    def catch_up(self, value):
+        self._catch_up = positive_int('catch_up', value)
 
     def restart(self):
         """Forget the grid (:meth:`GridIntegrator.restart`): the next advance starts anew."""
@@ -399,11 +419,14 @@ class OutputSchedule:
 
     def advance(self, now_ns):
         """
-        Integrate to the latest output due by ``now_ns``; return it (:class:`Output`) or None.
+        Integrate to the next output due by ``now_ns``; return it (:class:`Output`), or None.
 
-        The first call, or one with ``now_ns`` before the grid time (the clock jumped
-        back), starts a new grid at ``now_ns`` whose origin is the first output. Periods
-        after the output returned are not integrated (see :meth:`GridIntegrator.advance`).
+        That is the oldest output due, or when more than :attr:`catch_up` are due the
+        oldest of the last :attr:`catch_up` (the earlier ones skipped); call again with
+        the same ``now_ns`` for the next one, until None. The first call, or one with
+        ``now_ns`` before the grid time (the clock jumped back), starts a new grid at
+        ``now_ns`` whose origin is the first output. Periods after the output returned
+        are not integrated (see :meth:`GridIntegrator.advance`).
         """
         integ, now = self.integrator, int(now_ns)
         if not integ.started or self.next_ns is None or now < integ.grid_ns:
@@ -414,7 +437,9 @@ class OutputSchedule:
         if first > k_now:
             return None
         period = self.period_ns
-        skipped = (integ.time_of(k_now) - self.next_ns) // period
+        # Output times due: next_ns, next_ns + T, ..., the last at or before grid point k_now.
+        due_count = (integ.time_of(k_now) - self.next_ns) // period + 1
+        skipped = max(0, due_count - self.catch_up)
         due = self.next_ns + skipped * period
         integ.advance_index(integ.index_at_or_after(due))
         self.next_ns = due + period

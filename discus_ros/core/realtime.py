@@ -180,11 +180,8 @@ class RealtimeResponse:
             return
         upcoming = self.schedule.next_output_ns()
         if upcoming is not None and upcoming < integ.time_of(target):
-            # An output due before the change: published first, as it would have been.
-            output = self.schedule.advance(integ.time_of(target) - 1)
-            self._check_health(reasons)
-            if output is not None:
-                self._publish(output, publish, clock_ns)
+            # Outputs due before the change: published first, as they would have been.
+            self._publish_due(integ.time_of(target) - 1, publish, clock_ns, reasons)
         integ.advance_index(target)
         self._ready = None
         self.swap(change)
@@ -262,7 +259,10 @@ class RealtimeResponse:
 
     def tick(self, now_ns, publish, clock_ns=None):
         """
-        Integrate to the latest output due by ``now_ns`` and ``publish(output)`` it.
+        Integrate to the outputs due by ``now_ns`` and ``publish(output)`` each, oldest first.
+
+        When more are due than ``schedule.catch_up`` the older ones are skipped
+        (:class:`OutputSchedule`).
 
         Parameters
         ----------
@@ -284,14 +284,20 @@ class RealtimeResponse:
         if not self.integrator.started:
             self.integrator.advance(now_ns)         # the grid's origin
         self._apply_change(now_ns, publish, clock_ns, reasons)
-        output = self.schedule.advance(now_ns)
-        self._check_health(reasons)
-        if output is not None:
-            self._publish(output, publish, clock_ns)
+        self._publish_due(now_ns, publish, clock_ns, reasons)
         if clock_ns is None:
             self.integrator.advance(now_ns)
             self._check_health(reasons)
         return reasons
+
+    def _publish_due(self, now_ns, publish, clock_ns, reasons):
+        """Publish the outputs due by ``now_ns``, oldest first, at most ``schedule.catch_up``."""
+        for _ in range(self.schedule.catch_up):
+            output = self.schedule.advance(now_ns)
+            if output is None:
+                return      # nothing integrated
+            self._check_health(reasons)
+            self._publish(output, publish, clock_ns)
 
     def _publish(self, output, publish, clock_ns):
         publish(output)

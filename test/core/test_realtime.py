@@ -308,6 +308,76 @@ def test_a_late_wake_up_publishes_the_latest_output_due_and_counts_the_skipped(s
     assert (out.outputs, out.missed, out.late) == (3, 2, 1)
 
 
+def test_catch_up_publishes_the_outputs_due_oldest_first_up_to_its_count(setup):
+    _, model, _ = setup
+    out = schedule(model, MS, 10 * MS)                  # 1 kHz grid, 100 Hz outputs
+    out.catch_up = 5
+    out.published(out.advance(ORIGIN), ORIGIN)
+    # Woken at 34.5 ms: 10, 20 and 30 ms are due, within the catch-up: all three, in order.
+    got = []
+    while (output := out.advance(ORIGIN + 34500000)) is not None:
+        assert out.integrator.grid_ns == output.time_ns        # the state at its own time
+        got.append((output.time_ns - ORIGIN, output.first_ns - ORIGIN, output.skipped))
+        out.published(output, ORIGIN + 35 * MS)
+    assert got == [(10 * MS, 10 * MS, 0), (20 * MS, 20 * MS, 0), (30 * MS, 30 * MS, 0)]
+    # Lateness 25, 15 and 5 ms: the first two past their deadline (one period).
+    assert (out.outputs, out.missed, out.late) == (4, 0, 2)
+    assert out.take_max_lateness_ns() == 25 * MS
+    # Woken at 91 ms with 40 ... 90 ms due (6), a catch-up of 2: 40-70 skipped, 80 then 90.
+    out.catch_up = 2
+    first = out.advance(ORIGIN + 91 * MS)
+    assert (first.time_ns - ORIGIN, first.first_ns - ORIGIN, first.skipped) == (
+        80 * MS, 40 * MS, 4)
+    out.published(first, ORIGIN + 91 * MS)
+    second = out.advance(ORIGIN + 91 * MS)
+    assert (second.time_ns - ORIGIN, second.first_ns - ORIGIN, second.skipped) == (
+        90 * MS, 90 * MS, 0)
+    out.published(second, ORIGIN + 91 * MS)
+    assert out.advance(ORIGIN + 91 * MS) is None
+    assert (out.outputs, out.missed, out.late) == (6, 4, 3)
+    with pytest.raises(InputError, match='catch_up'):
+        out.catch_up = 0
+    with pytest.raises(InputError, match='catch_up'):
+        OutputSchedule(out.integrator, MS, catch_up=-1)
+
+
+def test_caught_up_outputs_are_those_of_a_caller_on_time(setup):
+    """A late caller with catch-up publishes the very states a punctual one publishes."""
+    from discus_ros.core.realtime import RealtimeResponse
+    _, model, _ = setup
+
+    def run_with(wake_ups, catch_up):
+        run = RealtimeResponse(MS, 2 * MS, 1000 * MS, 1000 * MS)
+        run.install(ResponseSimulator(model))
+        run.schedule.catch_up = catch_up
+        published = []
+
+        def publish(output):
+            published.append((output.time_ns, run.simulator.interface_load_array().copy()))
+        pending = sorted((ORIGIN + a, f, w) for f, w, a, _ in events())
+        for now in wake_ups:
+            while pending and pending[0][0] <= now:
+                arrival, frame, w = pending.pop(0)
+                assert run.receive(frame, np.asarray(w), (5, 0), arrival) is None
+            run.tick(now, publish, clock_ns=lambda: now)
+        return published, run.counters()
+    punctual, on_time = run_with([ORIGIN + k * MS for k in range(31)], 1)
+    late_wakes = [ORIGIN, ORIGIN + 300000, ORIGIN + 6900000, ORIGIN + 7 * MS,
+                  ORIGIN + 17500000, ORIGIN + 30 * MS]
+    caught, late = run_with(late_wakes, 20)
+    assert [t for t, _ in caught] == [ORIGIN + k * 2 * MS for k in range(16)]
+    assert [t for t, _ in punctual] == [t for t, _ in caught]
+    scale = max(np.abs(a).max() for _, a in punctual)
+    assert scale > 0.0
+    for (_, a), (_, b) in zip(punctual, caught):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * scale)
+    assert on_time['missed_outputs'] == late['missed_outputs'] == 0
+    assert late['late_outputs'] > 0 and on_time['late_outputs'] == 0
+    # Without the catch-up the same late caller skips the outputs in between.
+    skipping, counters = run_with(late_wakes, 1)
+    assert len(skipping) == 4 and counters['missed_outputs'] == 12
+
+
 def test_schedule_restarts_on_a_clock_jump_back_and_retimes_from_the_grid_time(setup):
     _, model, _ = setup
     out = schedule(model, MS, 10 * MS)

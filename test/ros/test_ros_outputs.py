@@ -131,3 +131,45 @@ def test_decimation_counts(ros, every):
     assert wait_for(lambda: st.node.counters['outputs'] == 9, 10.0)
     want = 0 if every == 0 else len(range(every // 3, 9, every))     # staggered by N // 3
     assert wait_for(lambda: len(got) == want, 5.0), (len(got), want)
+
+
+@pytest.mark.parametrize('catch_up', [1, 3])
+def test_output_catch_up_publishes_every_output_due_at_its_own_state(ros, catch_up):
+    """/clock jumps three output periods at a time: a catch-up of 3 publishes all of them."""
+    from std_msgs.msg import Float64MultiArray
+    from discus_ros.core.response import ResponseSimulator
+    from discus_ros.ros_convert import load_array_from_message
+    st = Station(ros, rate_hz=200.0, publish_rate_hz=200.0, load_array=True,
+                 output_catch_up=catch_up)
+    arrays = Recorder(st.probe, Float64MultiArray, 'interface_loads_array', array_stamp)
+    assert wait_for(lambda: st.node.count_publishers('interface_loads_array') == 1, 10.0)
+    st.advance_to(1.0)
+    st.send('Core', WRENCH)
+    st.wait_accepted(1)
+    jumps = 5
+    for k in range(1, jumps + 1):
+        st.advance_to(1.0 + 3 * k * H)
+    last = 1000000000 + int(round(3 * jumps * H * 1e9))
+    assert wait_for(lambda: arrays.stamps() and arrays.stamps()[-1] == last, 10.0)
+    every = [1000000000 + int(round(k * H * 1e9)) for k in range(3 * jumps + 1)]
+    # A catch-up of 1: the latest output of each jump only.
+    assert arrays.stamps() == (every if catch_up == 3 else every[::3])
+    ref = ResponseSimulator(st.node.model)
+    for stamp in every[1:]:
+        ref.step(H, {'Core': WRENCH})
+        if stamp in arrays.by_stamp:
+            loads = load_array_from_message(arrays.by_stamp[stamp])[1]
+            expected = ref.interface_load_array()
+            np.testing.assert_allclose(loads, expected, rtol=1e-10,
+                                       atol=1e-10 * np.abs(expected).max())
+    assert st.node.counters['outputs'] == len(arrays.stamps())
+
+
+def test_output_catch_up_checked_and_applied_at_run_time(ros):
+    from rclpy.parameter import Parameter
+    st = Station(ros, rate_hz=200.0)
+    for bad in (0, -2, 1001):
+        result = st.node.set_parameters([Parameter('output_catch_up', value=bad)])[0]
+        assert not result.successful and 'output_catch_up' in result.reason
+    assert st.node.set_parameters([Parameter('output_catch_up', value=8)])[0].successful
+    assert st.node._run.schedule.catch_up == 8
