@@ -141,10 +141,17 @@ NODE_PREFIX = []
 NODE_ENV = {}
 
 
+#: A ``params`` entry ``params-file:=PATH``: the node reads that parameter file first.
+PARAMS_FILE = 'params-file:='
+#: The packaged 1 kHz parameter file (load_array, the rest every 10th, output_catch_up 10).
+ONE_KHZ_FILE = os.path.join(os.path.dirname(HERE), 'config', 'response_1khz.yaml')
+
+
 def start_response(model, rate_hz, publish_rate_hz, ns, max_modes=0, marker_rate_hz=0.0,
                    params=()):
     """Start a response node; ``params``: more ``name:=value`` parameters."""
-    extra = [a for p in params for a in ('-p', p)]
+    extra = [a for p in params for a in (('--params-file', p[len(PARAMS_FILE):])
+                                         if p.startswith(PARAMS_FILE) else ('-p', p))]
     command = discus('run', 'response_node', '--ros-args',
                      '-p', f'model_file:={model}', '-p', f'rate_hz:={rate_hz}',
                      '-p', f'publish_rate_hz:={publish_rate_hz}',
@@ -178,8 +185,12 @@ def load_probe(ns, child, array):
 def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, params=(),
                   array=False):
     """
-    Return ((p50, p99, n) ms, sleep loop alongside) of wrench -> first load reflecting it.
+    Return ((p50, p99, n) ms, sleep loop alongside, (p50, p99, n) ms) of wrench -> first load.
 
+    The first: the wrench published here to the callback here of the first load reflecting
+    it (``time.perf_counter``); the last: to the time the middleware here received that load
+    (``received_timestamp``, the system clock), without this client's own dispatch delay
+    (its executor's wake-up: a Python subscriber's p99 at 1 kHz is 2.4 ms by itself).
     ``array``: watch ``interface_loads_array`` instead of ``interface_loads/<child>``.
     """
     from std_srvs.srv import Trigger
@@ -196,14 +207,16 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, param
             return int(msg.data[0]) * 1000000000 + int(msg.data[1])
         return msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
     inbound, outbound = [], []      # send -> the output's grid time, grid time -> arrival
+    middleware = []                 # send -> the middleware here received the load (system clock)
 
-    def on_load(msg):
+    def on_load(msg, info):
         value = value_of(msg)
         state['last'] = value
         if state['t'] is not None and state['arrival'] is None and value > 0.0:
             state['arrival'] = time.perf_counter()
             state['arrival_ns'] = client.node.get_clock().now().nanoseconds
             state['stamp_ns'] = stamp_of(msg)
+            state['received_ns'] = info['received_timestamp']
 
     sub = client.node.create_subscription(kind, topic, on_load, 10)
     pub = client.node.create_publisher(WrenchStamped, f'{ns}/wrench', 10)
@@ -225,9 +238,11 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, param
             msg = wrench_message([1000.0, 0.0, 0.0, 0.0, 0.0, 0.0], primary,
                                  client.node.get_clock().now().to_msg())
             state['t'] = time.perf_counter()
+            sent_wall = time.time_ns()
             pub.publish(msg)
             client.spin_until(lambda: state['arrival'] is not None, 10.0, 'loads')
             samples.append(state['arrival'] - state['t'])
+            middleware.append((state['received_ns'] - sent_wall) * 1e-9)
             inbound.append((state['stamp_ns'] - sent_ns) * 1e-9)
             outbound.append((state['arrival_ns'] - state['stamp_ns']) * 1e-9)
             state['t'] = None
@@ -238,7 +253,7 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, param
                   f'{"/".join(f"{v:.2f}" for v in percentiles(inbound[5:])[:2])} ms, grid '
                   f'time -> arrival {"/".join(f"{v:.2f}" for v in percentiles(outbound[5:])[:2])}'
                   ' ms')
-        return percentiles(samples[5:]), result
+        return percentiles(samples[5:]), result, percentiles(middleware[5:])
     finally:
         if floor is not None:
             floor.kill()
@@ -309,7 +324,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
     proc = start_response(model, rate_hz, publish_rate_hz, ns, max_modes, marker_rate_hz,
                           params)
     kind, topic, _ = load_probe(ns, child, array)
-    diag, outputs, ages = [], [0], []
+    diag, outputs, ages, received = [], [0], [], []    # ages: at the callback, at reception
     keys = ('ticks', 'missed_ticks', 'outputs', 'missed_outputs', 'late_outputs')
 
     def on_diag(msg):
@@ -324,12 +339,13 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
                                                      for k in ('p50_ms', 'p99_ms', 'max_ms',
                                                                'count'))
 
-    def on_load(msg):
+    def on_load(msg, info):
         outputs[0] += 1
         now = client.node.get_clock().now().nanoseconds
         stamp = (int(msg.data[0]) * 1000000000 + int(msg.data[1]) if array else
                  stamp_nanoseconds(msg.header.stamp))
         ages.append((now - stamp) * 1e-9)
+        received.append((info['received_timestamp'] - stamp) * 1e-9)
 
     subs = [client.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10),
             client.node.create_subscription(kind, topic, on_load, 100)]
@@ -349,6 +365,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         client.spin_until(lambda: diag, 10.0, 'diagnostics')
         start_out, start_diag, t0 = outputs[0], diag[-1], time.monotonic()
         ages.clear()
+        received.clear()
         diag.clear()
         diag.append(start_diag)
         floor = start_sleep_floor(publish_rate_hz, seconds)     # alongside, at the output rate
@@ -370,6 +387,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
         out.update(received=outputs[0] - start_out, expected=publish_rate_hz * elapsed,
                    elapsed=elapsed, lateness_max_ms=max(d['lateness_max_ms'] for d in diag[1:]),
                    age=percentiles(ages) + (1e3 * max(ages),),
+                   received_age=percentiles(received) + (1e3 * max(received),),
                    floor=sleep_floor_result(floor, seconds), values=diag[-1]['values'],
                    node_latency=[d['node_latency'] for d in diag[1:] if 'node_latency' in d])
         return out
@@ -426,6 +444,10 @@ OUTPUT_PROFILES = (
      LEAN + ('integration_spin_us:=200',), True),
     ('load_array, the rest every 10th, integration_spin_us 400',
      LEAN + ('integration_spin_us:=400',), True),
+    ('config/response_1khz.yaml (load_array, the rest every 10th, output_catch_up 10)',
+     (PARAMS_FILE + ONE_KHZ_FILE,), True),
+    ('load_array, the rest at defaults, output_catch_up 10',
+     ('load_array:=true', 'output_catch_up:=10'), True),
 )
 
 
@@ -451,16 +473,18 @@ def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES, st
             NODE_ENV['PYTHONPATH'] = str(tree)
         topic = 'interface_loads_array' if array else 'interface_loads/<child>'
         before = load_text()
-        (p50, p99, n), fl = bench_latency(client, skylab, 1000.0, 1000.0, samples, params,
-                                          array)
+        (p50, p99, n), fl, (m50, m99, _) = bench_latency(client, skylab, 1000.0, 1000.0,
+                                                         samples, params, array)
         print(f'[{label}] wrench -> first {topic} reflecting it (1 kHz integration, 1 kHz '
-              f'output): p50 {p50:.3f} ms, p99 {p99:.3f} ms (n={n}); alongside, a bare sleep '
-              f'loop at 1 kHz: {fl[1]} of {fl[0]} periods missed, worst lateness '
-              f'{fl[2]:.2f} ms (load {before} -> {load_text()})')
+              f'output): to the callback here p50 {p50:.3f} ms, p99 {p99:.3f} ms; to its '
+              f'reception by the middleware here p50 {m50:.3f} ms, p99 {m99:.3f} ms (n={n}); '
+              f'alongside, a bare sleep loop at 1 kHz: {fl[1]} of {fl[0]} periods missed, '
+              f'worst lateness {fl[2]:.2f} ms (load {before} -> {load_text()})')
         before = load_text()
         r = bench_rate(client, skylab, 1000.0, 1000.0, seconds, f'o{k}', params=params,
                        array=array, stream_hz=stream_hz)
         p50, p99, n, worst = r['age']
+        m50, m99, _, mworst = r['received_age']
         lat = np.array(r['node_latency']) if r['node_latency'] else np.zeros((1, 4))
         print(f'[{label}] sustained 1 kHz / 1 kHz, wrenches streamed at {stream_hz:g} Hz, '
               f'{r["elapsed"]:.1f} s: {r["ticks"]} periods '
@@ -471,7 +495,8 @@ def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES, st
               f'1 s report, p50 {np.median(lat[:, 0]):.3f} ms, p99 {lat[:, 1].min():.3f}-'
               f'{lat[:, 1].max():.3f} ms, max {lat[:, 2].max():.3f} ms '
               f'({int(lat[:, 3].sum())} wrenches); {topic}: received {r["received"]}, age at '
-              f'arrival p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {worst:.3f} ms; alongside, a '
+              f'the callback p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {worst:.3f} ms, at the '
+              f'reception p50 {m50:.3f} ms, p99 {m99:.3f} ms, max {mworst:.3f} ms; alongside, a '
               f'bare sleep loop at 1 kHz: {r["floor"][1]} of {r["floor"][0]} periods missed, '
               f'worst lateness {r["floor"][2]:.2f} ms (load {before} -> {load_text()})')
 
@@ -550,7 +575,7 @@ def main():
         print(f'floor: bare rclpy WrenchStamped publish-to-callback at 1 kHz: p50 {p50:.3f} ms, '
               f'p99 {p99:.3f} ms (n={n}, {rate:.0f} msg/s received)')
         for pub_rate in (100.0, 1000.0):
-            (p50, p99, n), _ = bench_latency(client, skylab, 1000.0, pub_rate, n_lat)
+            (p50, p99, n), _, _ = bench_latency(client, skylab, 1000.0, pub_rate, n_lat)
             print(f'wrench -> first interface_loads reflecting it (Skylab, 1 kHz integration, '
                   f'{pub_rate:g} Hz output, output period {1e3 / pub_rate:g} ms): '
                   f'p50 {p50:.3f} ms, p99 {p99:.3f} ms (n={n})')

@@ -462,7 +462,7 @@ class ResponseNode(ManagedNode):
                 self._wrench_input.take(self._receive_wrench, self._wrench_depth, now_ns)
 
     def _publish(self, output):
-        self._outputs.publish(self._run.simulator, ros_convert.nanoseconds_stamp(output.time_ns))
+        self._outputs.publish(self._run.simulator, output.time_ns)
 
     def _deformation(self):
         """Return (scene, generalised coordinates) for the markers, a copy under the lock."""

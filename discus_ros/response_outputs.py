@@ -6,18 +6,20 @@ do: it creates the publishers (``interface_loads/<child>`` per interface of the
 model in service, ``module_poses``, ``modal_state``, and with ``load_array``
 ``interface_loads_array``; reliable, volatile, depth 10; a configuration
 change's new ones made ahead by :meth:`ResponseOutputs.prepare`, the old ones
-destroyed after it by :meth:`ResponseOutputs.release`) and keeps one message
-per topic, refilled at each output (rclpy copies a message when it is
-published, and refilling costs about a tenth of building one). Layouts and
-frames: docs/ros.md ("response_node").
+destroyed after it by :meth:`ResponseOutputs.release`) and keeps each topic's
+message serialized (:class:`~discus_ros.ros_cdr.SerializedMessage`): an output
+rewrites its stamp and values in place and publishes the bytes, which subscribers
+read as the message filled with those values, without a message object
+(a third of the cost of refilling and publishing one for the loads, a quarter
+for the poses). Layouts and frames: docs/ros.md ("response_node").
 
 What an output publishes (:data:`OUTPUT_PARAMETERS`, :meth:`ResponseOutputs.configure`).
-Publishing costs about 10 us per WrenchStamped, 65 us for the PoseArray of
-Skylab's 24 poses and 25 us for its modal state (docs/performance.md): at a 1 kHz
-output the per-message Python cost of 11 messages is most of what an output
-costs. ``load_array`` publishes every interface load of an output in one
+Publishing costs about 3 us per WrenchStamped and 20 us for the PoseArray of
+Skylab's poses (docs/performance.md; 8 and 85 us as refilled message objects):
+at a 1 kHz output the per-message cost of 11 messages is still much of what an
+output costs. ``load_array`` publishes every interface load of an output in one
 std_msgs/Float64MultiArray (:func:`~discus_ros.ros_convert.load_array_message`,
-about 10 us, published first); ``loads_every``, ``poses_every`` and
+about 4 us, published first); ``loads_every``, ``poses_every`` and
 ``state_every`` publish the per-child WrenchStamped topics, the poses and the
 modal state at every N-th output only (0: never), staggered so that their costs
 fall on different outputs: with N = 10, the loads at outputs 0, 10, 20, ...
@@ -28,7 +30,9 @@ everything at every output, as before these parameters.
 
 from discus_ros import ros_convert
 from discus_ros.node_params import flag, integer, Param
+from discus_ros.ros_cdr import SerializedMessage
 from geometry_msgs.msg import PoseArray, WrenchStamped
+import numpy as np
 from std_msgs.msg import Float64MultiArray
 
 #: Topic of the aggregated interface loads (``load_array``).
@@ -50,7 +54,7 @@ OUTPUT_PARAMETERS = (
 
 class ResponseOutputs:
     """
-    Publishers of a response and the messages they refill.
+    Publishers of a response and the serialized messages they rewrite.
 
     Parameters
     ----------
@@ -71,15 +75,16 @@ class ResponseOutputs:
         self._create = create or node.create_publisher
         self._destroy = destroy or node.destroy_publisher
         self._load_pubs = {}
-        self._load_msgs = []
+        self._loads = []            # (publisher, SerializedMessage) per child, in order
         self._pose_pub = self._create(PoseArray, 'module_poses', qos)
         self._state_pub = self._create(Float64MultiArray, 'modal_state', qos)
-        self._pose_msg = None
-        self._state_msg = None
+        self._pose_frame = ''
+        self._poses = None          # made at the first output (the number of poses)
+        self._state = None          # the same (the state's size)
         self._children = set()
         self._interfaces = []       # the installed model's children, in order
         self._array_pub = None
-        self._array_msg = None
+        self._array = None
         self._every = (1, 1, 1)     # loads, poses, state
         self._count = 0             # outputs published
 
@@ -95,11 +100,10 @@ class ResponseOutputs:
                        int(values['state_every']))
         if values['load_array'] and self._array_pub is None:
             self._array_pub = self._create(Float64MultiArray, LOAD_ARRAY_TOPIC, self._qos)
-            self._array_msg = ros_convert.load_array_message(
-                self._interfaces, ros_convert.nanoseconds_stamp(0))
+            self._array = load_array_serialized(self._interfaces)
         elif not values['load_array'] and self._array_pub is not None:
             self._destroy(self._array_pub)
-            self._array_pub = self._array_msg = None
+            self._array_pub = self._array = None
 
     def prepare(self, model):
         """Create the load publishers ``model`` needs and that do not exist yet (no message)."""
@@ -117,14 +121,15 @@ class ResponseOutputs:
         """
         self.prepare(model)
         zero = ros_convert.nanoseconds_stamp(0)
-        self._load_msgs = [(self._load_pubs[c], ros_convert.wrench_message([0.0] * 6, c, zero))
-                           for c in model.interface_names]
-        self._pose_msg = ros_convert.pose_array_message([], [], model.pose_frame_id, zero)
-        self._state_msg = None
+        self._loads = [(self._load_pubs[c],
+                        SerializedMessage(ros_convert.wrench_message([0.0] * 6, c, zero), 6))
+                       for c in model.interface_names]
+        self._pose_frame = model.pose_frame_id
+        self._poses = self._state = None
         self._children = set(model.interface_names)
         self._interfaces = list(model.interface_names)
         if self._array_pub is not None:
-            self._array_msg = ros_convert.load_array_message(self._interfaces, zero)
+            self._array = load_array_serialized(self._interfaces)
 
     def release(self, keep=()):
         """Destroy the load publishers of interfaces neither installed nor in ``keep``."""
@@ -137,25 +142,44 @@ class ResponseOutputs:
         """Return the children whose load topics exist (sorted)."""
         return sorted(self._load_pubs)
 
-    def publish(self, sim, stamp):
-        """Publish the outputs of ``sim`` (a ResponseSimulator of the model) stamped ``stamp``."""
+    def publish(self, sim, time_ns):
+        """Publish the outputs of ``sim`` (a ResponseSimulator of the model) at ``time_ns``."""
         count, self._count = self._count, self._count + 1
         loads_every, poses_every, state_every = self._every
+        sec, nanosec = divmod(int(time_ns), 1000000000)
         loads = sim.interface_load_array()
         if self._array_pub is not None:
-            self._array_pub.publish(ros_convert.fill_load_array_message(
-                self._array_msg, loads, stamp))
+            array = self._array
+            array.put((sec, nanosec))       # data[0], data[1]: the stamp
+            array.put(loads, 2)
+            self._array_pub.publish(array.data())
         if loads_every and count % loads_every == 0:
-            for (pub, msg), wrench in zip(self._load_msgs, loads.tolist()):
-                pub.publish(ros_convert.fill_wrench_message(msg, wrench, stamp))
+            for (pub, wrench), values in zip(self._loads, loads):
+                wrench.stamp(sec, nanosec)
+                wrench.put(values)
+                pub.publish(wrench.data())
         if poses_every and count % poses_every == poses_every // 3:
             positions, quaternions = sim.pose_arrays()
-            self._pose_pub.publish(ros_convert.fill_pose_array_message(
-                self._pose_msg, positions, quaternions, stamp))
+            block = np.concatenate((positions, quaternions), axis=1)   # a Pose: 7 float64
+            poses = self._poses
+            if poses is None or poses.doubles_count != block.size:
+                poses = self._poses = SerializedMessage(ros_convert.pose_array_message(
+                    positions, quaternions, self._pose_frame, ros_convert.nanoseconds_stamp(0)),
+                    block.size)
+            poses.stamp(sec, nanosec)
+            poses.put(block)
+            self._pose_pub.publish(poses.data())
         if state_every and count % state_every == 2 * state_every // 3:
-            state = sim.modal_state
-            if self._state_msg is None or len(self._state_msg.data) != state.size:
-                self._state_msg = ros_convert.state_message(state)
-            else:
-                self._state_msg.data = state.tolist()
-            self._state_pub.publish(self._state_msg)
+            values = sim.modal_state
+            state = self._state
+            if state is None or state.doubles_count != values.size:
+                state = self._state = SerializedMessage(ros_convert.state_message(values),
+                                                        values.size, stamped=False)
+            state.put(values)
+            self._state_pub.publish(state.data())
+
+
+def load_array_serialized(children):
+    """Return the serialized ``interface_loads_array`` message of ``children`` (loads zero)."""
+    msg = ros_convert.load_array_message(children, ros_convert.nanoseconds_stamp(0))
+    return SerializedMessage(msg, len(msg.data), stamped=False)

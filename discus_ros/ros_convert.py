@@ -36,10 +36,10 @@ not frame-locked), optionally led by a ``DELETEALL`` marker
 """
 
 import math
-import struct
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from discus_ros.ros_cdr import wrench_from_cdr  # noqa: F401 (re-exported: its first home)
 from geometry_msgs.msg import Point, Pose, PoseArray, WrenchStamped
 import numpy as np
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
@@ -126,37 +126,6 @@ def shapes_message(shapes):
 def state_message(state):
     """Return the ``modal_state`` message of a 1-D state vector."""
     return array_to_multiarray(np.asarray(state, dtype=np.float64), ['state'])
-
-
-#: CDR encapsulation of a little-endian plain CDR stream (what Fast DDS writes here).
-_CDR_LE = b'\x00\x01'
-
-
-def wrench_from_cdr(data):
-    """
-    Return ``(frame, (Fx, Fy, Fz, Mx, My, Mz), (sec, nanosec))`` of a serialized WrenchStamped.
-
-    ``data``: a raw take (4-byte CDR encapsulation, then the fields), read without a
-    message object (a seventh of a deserialized take). Little-endian CDR is read here
-    (stamp, frame_id with its length and NUL, six float64 aligned to 8 after the
-    encapsulation); any other goes through rclpy. ValueError: not a WrenchStamped.
-    """
-    data = bytes(data)
-    if data[:2] != _CDR_LE:
-        from rclpy.serialization import deserialize_message
-        msg = deserialize_message(data, WrenchStamped)
-        frame, values = wrench_from_message(msg)
-        return frame, tuple(values.tolist()), (msg.header.stamp.sec, msg.header.stamp.nanosec)
-    try:
-        sec, nanosec, length = struct.unpack_from('<iII', data, 4)
-        end = 16 + length
-        if end > len(data) or (length and data[end - 1] != 0):
-            raise ValueError('bad frame_id length')
-        frame = data[16:end - 1].decode('utf-8') if length else ''
-        values = struct.unpack_from('<6d', data, end + (-(end - 4)) % 8)
-    except (struct.error, UnicodeDecodeError) as exc:
-        raise ValueError(f'not a WrenchStamped: {exc}') from None
-    return frame, values, (sec, nanosec)
 
 
 def wrench_from_message(msg):

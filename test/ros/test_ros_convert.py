@@ -50,6 +50,63 @@ def test_wrench_from_cdr_reads_what_rclpy_serializes():
             ros_convert.wrench_from_cdr(bad)
 
 
+def test_serialized_messages_are_the_bytes_rclpy_serializes():
+    """
+    ros_cdr.SerializedMessage rewritten in place reads back as the message filled alike.
+
+    The reference: rclpy's own deserializer, and the float64 bytes of rclpy's serialization
+    of that message (the alignment padding is whatever the serializer's buffer held, so
+    whole byte strings are not compared).
+    """
+    import math
+    from rclpy.serialization import deserialize_message, serialize_message
+    import pytest
+    from discus_ros.response_outputs import load_array_serialized
+    from discus_ros.ros_cdr import SerializedMessage
+    from geometry_msgs.msg import PoseArray, WrenchStamped
+    from std_msgs.msg import Float64MultiArray
+    rng = np.random.default_rng(7)
+    zero = ros_convert.nanoseconds_stamp(0)
+    stamps = (0, 1797169460468932802, 2 ** 31 * 10 ** 9 - 1)
+    awkward = [-0.0, 1e-300, -2.5e300, math.inf, 7.0, 3.0]
+    for frame in ['', 'a', 'Core', 'docking', 'OWS_SA_1', 'ATM_SA_1/tip', 'M\u00fcnchen']:
+        raw = SerializedMessage(ros_convert.wrench_message([0.0] * 6, frame, zero), 6)
+        for stamp_ns, values in zip(stamps, (rng.normal(size=6), awkward, rng.normal(size=6))):
+            stamp = ros_convert.nanoseconds_stamp(stamp_ns)
+            raw.stamp(stamp.sec, stamp.nanosec)
+            raw.put(values)
+            want = ros_convert.wrench_message(values, frame, stamp)
+            assert deserialize_message(raw.data(), WrenchStamped) == want, frame
+            assert raw.data()[-48:] == serialize_message(want)[-48:]     # -0.0 bit for bit
+            assert raw.data()[:12] == serialize_message(want)[:12]       # the stamp
+    for count in (1, 5, 24):
+        p, q = rng.normal(size=(count, 3)), rng.normal(size=(count, 4))
+        raw = SerializedMessage(ros_convert.pose_array_message(p * 0, q * 0, 'OWS/mean_axes',
+                                                               zero), 7 * count)
+        stamp = ros_convert.nanoseconds_stamp(stamps[1] + count)
+        raw.stamp(stamp.sec, stamp.nanosec)
+        raw.put(np.concatenate((p, q), axis=1))
+        want = ros_convert.pose_array_message(p, q, 'OWS/mean_axes', stamp)
+        assert deserialize_message(raw.data(), PoseArray) == want
+    children = ['OWS', 'ATM', 'ATM_SA_1', 'Rescue_CSM']
+    raw = load_array_serialized(children)
+    loads = rng.normal(size=(4, 6))
+    stamp = ros_convert.nanoseconds_stamp(stamps[2])
+    raw.put((stamp.sec, stamp.nanosec))
+    raw.put(loads, 2)
+    want = ros_convert.fill_load_array_message(ros_convert.load_array_message(children, zero),
+                                               loads, stamp)
+    assert deserialize_message(raw.data(), Float64MultiArray) == want
+    state = rng.normal(size=40)
+    raw = SerializedMessage(ros_convert.state_message(state * 0), 40, stamped=False)
+    raw.put(state)
+    assert deserialize_message(raw.data(), Float64MultiArray) == ros_convert.state_message(state)
+    with pytest.raises(ValueError, match='overrun'):
+        raw.put(np.zeros(3), 38)
+    with pytest.raises(ValueError, match='cannot end with'):
+        SerializedMessage(ros_convert.state_message(state), 100, stamped=False)
+
+
 def test_pose_array_fill_resizes_and_writes_every_pose():
     rng = np.random.default_rng(1)
     stamp = ros_convert.nanoseconds_stamp(5)

@@ -551,6 +551,25 @@ def test_launch_file_and_parameter_file_agree_with_nodes(ros):
             node.destroy_node()
 
 
+def test_1khz_parameter_file_is_accepted_by_the_node(ros):
+    """config/response_1khz.yaml: every name a parameter of the node, every value accepted."""
+    import os
+    from rclpy.parameter import Parameter
+    from conftest import ROOT
+    from discus_ros.response_node import ResponseNode
+    with open(os.path.join(ROOT, 'config', 'response_1khz.yaml')) as f:
+        (key, section), = yaml.safe_load(f).items()
+    assert key == '/**/modal_response'
+    values = section['ros__parameters']
+    node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
+        Parameter('model_file', value=EXAMPLE_MODEL)] + [
+        Parameter(k, value=v) for k, v in values.items()]))
+    for name, value in values.items():
+        assert node.get_parameter(name).value == value, name
+    assert node.count_publishers('interface_loads_array') == 1
+    assert node._run.schedule.catch_up == values['output_catch_up']
+
+
 def test_launch_description_with_stub_launch_packages(monkeypatch):
     """Run generate_launch_description against stand-ins of launch and launch_ros."""
     import importlib.util
