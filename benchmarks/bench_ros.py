@@ -29,11 +29,14 @@ domain (localhost discovery), this process being the client:
 6. issue 16 point 5 (``--output-only``): 1 kHz integration and output on Skylab per
    output profile (:data:`OUTPUT_PROFILES`: the defaults; ``load_array`` with the other
    topics every 10th output; ``load_array`` alone; with the integration thread at
-   SCHED_FIFO; with the wrenches taken by the executor, the way in before), the latency
-   to the first load reflecting a wrench (on ``interface_loads_array`` when it is
-   published) and a sustained run with a wrench stream at 1 kHz from a process of its
-   own (``--stream-hz``), each with a bare sleep loop at 1 kHz alongside; the floors
-   before: the sleep loop alone and a busy loop alone (its gaps without the CPU).
+   SCHED_FIFO; with the wrenches taken by the executor, the way in before; spinning the
+   last 200 or 400 us; ``config/response_1khz.yaml``, the 1 kHz parameter file, alone
+   and spinning; ``output_catch_up``), the latency to the first load reflecting a wrench
+   (on ``interface_loads_array`` when it is published; to the callback here and to the
+   middleware's reception here) and a sustained run with a wrench stream at 1 kHz from a
+   process of its own (``--stream-hz``), each with a bare sleep loop at 1 kHz alongside;
+   the floors before: the sleep loop alone and a busy loop alone (its gaps without the
+   CPU). ``bench_join.py`` measures the stall of a process joining the domain.
 
 Every figure is printed with the load average before and after it (the 2 cores are shared).
 
@@ -448,6 +451,8 @@ OUTPUT_PROFILES = (
      (PARAMS_FILE + ONE_KHZ_FILE,), True),
     ('load_array, the rest at defaults, output_catch_up 10',
      ('load_array:=true', 'output_catch_up:=10'), True),
+    ('config/response_1khz.yaml, integration_spin_us 200',
+     (PARAMS_FILE + ONE_KHZ_FILE, 'integration_spin_us:=200'), True),
 )
 
 
