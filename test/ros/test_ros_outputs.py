@@ -48,6 +48,14 @@ def array_stamp(msg):
     return load_array_from_message(msg)[2]
 
 
+def wrench_from_one_second(st):
+    """Once interface_loads_array is published: /clock at 1 s, WRENCH on Core from then."""
+    assert wait_for(lambda: st.node.count_publishers('interface_loads_array') == 1, 10.0)
+    st.advance_to(1.0)
+    st.send('Core', WRENCH)
+    st.wait_accepted(1)
+
+
 def test_load_array_equals_the_wrench_topics_and_the_core_and_decimation(ros):
     from geometry_msgs.msg import PoseArray, WrenchStamped
     from std_msgs.msg import Float64MultiArray
@@ -63,10 +71,7 @@ def test_load_array_equals_the_wrench_topics_and_the_core_and_decimation(ros):
     states, poses = [], []
     st.probe.create_subscription(Float64MultiArray, 'modal_state', states.append, 100)
     st.probe.create_subscription(PoseArray, 'module_poses', poses.append, 10)
-    assert wait_for(lambda: st.node.count_publishers('interface_loads_array') == 1, 10.0)
-    st.advance_to(1.0)
-    st.send('Core', WRENCH)
-    st.wait_accepted(1)
+    wrench_from_one_second(st)
     steps = 12
     for k in range(1, steps + 1):
         st.advance_to(1.0 + k * H)
@@ -142,10 +147,7 @@ def test_output_catch_up_publishes_every_output_due_at_its_own_state(ros, catch_
     st = Station(ros, rate_hz=200.0, publish_rate_hz=200.0, load_array=True,
                  output_catch_up=catch_up)
     arrays = Recorder(st.probe, Float64MultiArray, 'interface_loads_array', array_stamp)
-    assert wait_for(lambda: st.node.count_publishers('interface_loads_array') == 1, 10.0)
-    st.advance_to(1.0)
-    st.send('Core', WRENCH)
-    st.wait_accepted(1)
+    wrench_from_one_second(st)
     jumps = 5
     for k in range(1, jumps + 1):
         st.advance_to(1.0 + 3 * k * H)
