@@ -15,7 +15,7 @@ for the poses). Layouts and frames: docs/ros.md ("response_node").
 
 What an output publishes (:data:`OUTPUT_PARAMETERS`, :meth:`ResponseOutputs.configure`).
 Publishing costs about 3 us per WrenchStamped and 20 us for the PoseArray of
-Skylab's poses (docs/performance.md; 8 and 85 us as refilled message objects):
+Skylab's poses (docs/performance.md; 9 and 85 us as refilled message objects):
 at a 1 kHz output the per-message cost of 11 messages is still much of what an
 output costs. ``load_array`` publishes every interface load of an output in one
 std_msgs/Float64MultiArray (:func:`~discus_ros.ros_convert.load_array_message`,

@@ -79,10 +79,11 @@ def test_load_array_equals_the_wrench_topics_and_the_core_and_decimation(ros):
     assert wait_for(lambda: arrays.stamps() and arrays.stamps()[-1] == last, 10.0)
     # The offline reference: from rest, the wrench acting from 1.0 s (it arrived then).
     ref = ResponseSimulator(model)
-    expected = {}
+    expected, expected_state = {}, {}
     for k in range(1, steps + 1):
         ref.step(H, {'Core': WRENCH})
         expected[1000000000 + int(round(k * H * 1e9))] = ref.interface_load_array().copy()
+        expected_state[k] = ref.modal_state.copy()
     stamps = arrays.stamps()
     assert stamps == [1000000000 + int(round(k * H * 1e9)) for k in range(steps + 1)]
     for stamp in stamps[1:]:
@@ -102,6 +103,9 @@ def test_load_array_equals_the_wrench_topics_and_the_core_and_decimation(ros):
                 got[1], load_array_from_message(arrays.by_stamp[stamp])[1][i])
     # poses_every 0: none; state_every 3, offset 2 * 3 // 3 (staggered): outputs 2, 5, 8, 11.
     assert wait_for(lambda: len(states) == 4, 5.0), len(states)
+    for msg, k in zip(states, (2, 5, 8, 11)):
+        want = expected_state[k]
+        np.testing.assert_allclose(msg.data, want, rtol=1e-10, atol=1e-10 * np.abs(want).max())
     assert poses == []
     assert st.node.counters['outputs'] == steps + 1
 
