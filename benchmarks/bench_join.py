@@ -11,8 +11,10 @@ as the benchmark's client) and times every ``publish`` call; a process then join
 WrenchStamped messages to this process's subscription at 1 kHz for 3 s and leaves, N times
 in turn. Printed: the longest publish before any join, and per join. Asserts nothing.
 
-The transport follows the environment (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` turns the
-shared-memory transport off, for every process started from here).
+The transport and the discovery range follow the environment
+(``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` turns the shared-memory transport off,
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` is LOCALHOST unless set), for every process started
+from here.
 
 Usage: ``python benchmarks/bench_join.py [--joins 30]``.
 """
@@ -98,13 +100,14 @@ def main():
     parser.add_argument('--joins', type=int, default=30, help='processes joining, in turn')
     args = parser.parse_args()
     os.environ['ROS_DOMAIN_ID'] = str(random.randint(1, 100))
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='bench-join-log-'))
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     transports = os.environ.get('FASTDDS_BUILTIN_TRANSPORTS', 'DEFAULT (SHM and UDPv4)')
     print(f'# bench_join: {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}, {machine()}; '
-          f'Fast DDS transports {transports}')
+          f'Fast DDS transports {transports}; discovery range '
+          f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}')
     rclpy.init()
     node = rclpy.create_node('join_probe')
     node.create_subscription(WrenchStamped, 'wrench', lambda msg: None, 100)
