@@ -50,7 +50,7 @@ def test_wrench_from_cdr_reads_what_rclpy_serializes():
             ros_convert.wrench_from_cdr(bad)
 
 
-def test_serialized_messages_are_the_bytes_rclpy_serializes():
+def test_serialized_messages_read_back_as_the_messages_filled_alike():
     """
     ros_cdr.SerializedMessage rewritten in place reads back as the message filled alike.
 
