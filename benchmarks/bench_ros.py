@@ -191,12 +191,13 @@ OUTPUT_PROFILES = (
 
 
 def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES, stream_hz=1000.0,
-                  trees=(('now', None),)):
+                  trees=(('now', None),), c_probe=None):
     """
     Run and print issue 16 point 5: 1 kHz output on Skylab, per output profile.
 
     ``trees``: (label, package directory or None for this one) of the response nodes, run
-    one after the other for each profile (a baseline side by side).
+    one after the other for each profile (a baseline side by side); ``c_probe``: the
+    compiled latency probe (``cprobe.build``), also run for the profiles with ``load_array``.
     """
     ticks, missed, worst = bench_sleep_floor(client, 1000.0, seconds)
     print(f'floor: bare Python sleep loop at 1 kHz alone: {ticks} wake-ups, {missed} periods '
@@ -219,6 +220,17 @@ def report_output(client, skylab, seconds, samples, profiles=OUTPUT_PROFILES, st
               f'reception by the middleware here p50 {m50:.3f} ms, p99 {m99:.3f} ms (n={n}); '
               f'alongside, a bare sleep loop at 1 kHz: {fl[1]} of {fl[0]} periods missed, '
               f'worst lateness {fl[2]:.2f} ms (load {before} -> {load_text()})')
+        if c_probe and array:
+            from cprobe import c_latency
+            before = load_text()
+            (p50, p99, n), (m50, m99, _), fl, lost = c_latency(client, skylab, c_probe,
+                                                               samples, params)
+            print(f'[{label}] the same to a compiled client (C, rcl wait set): to its take '
+                  f'p50 {p50:.3f} ms, p99 {p99:.3f} ms; to the reception by its middleware p50 '
+                  f'{m50:.3f} ms, p99 {m99:.3f} ms (n={n}; {len(lost)} samples given up after '
+                  f'2 s: {" ".join(lost) or "none"}); alongside, a bare sleep loop at 1 '
+                  f'kHz: {fl[1]} of {fl[0]} periods missed, worst lateness {fl[2]:.2f} ms '
+                  f'(load {before} -> {load_text()})')
         before = load_text()
         r = bench_rate(client, skylab, 1000.0, 1000.0, seconds, f'o{k}', params=params,
                        array=array, stream_hz=stream_hz)
@@ -263,6 +275,10 @@ def main():
     parser.add_argument('--baseline', default=None,
                         help='with --output-only: also run each profile with the response node '
                         'of this commit (extracted with git archive), side by side')
+    parser.add_argument('--c-probe', action='store_true',
+                        help='with --output-only: also measure the latency with a compiled '
+                        'client (latency_probe.c, built here with the C compiler against the '
+                        "wheels' rcl)")
     parser.add_argument('--profiles', default=None,
                         help='with --output-only: the profiles run, e.g. 0,1 (default: all)')
     args = parser.parse_args()
@@ -305,7 +321,12 @@ def main():
                 from bench_clustered import baseline_tree
                 trees.insert(0, (args.baseline, baseline_tree(args.baseline, tmp,
                                                               ('discus_ros', 'config'))))
-            report_output(client, skylab, seconds, n_lat, chosen, args.stream_hz, trees)
+            probe = None
+            if args.c_probe:
+                from cprobe import build
+                probe, why = build(tmp)
+                print(f'compiled probe: {probe or why}')
+            report_output(client, skylab, seconds, n_lat, chosen, args.stream_hz, trees, probe)
             return 0
         (p50, p99, n), size = bench_get_modes(client, skylab, 100 if args.quick else 500)
         print(f'get_modes round trip (Skylab, {size} B JSON): p50 {p50:.3f} ms, '
