@@ -36,12 +36,14 @@ domain (localhost discovery), this process being the client:
    middleware's reception here) and a sustained run with a wrench stream at 1 kHz from a
    process of its own (``--stream-hz``), each with a bare sleep loop at 1 kHz alongside;
    the floors before: the sleep loop alone and a busy loop alone (its gaps without the
-   CPU). ``bench_join.py`` measures the stall of a process joining the domain.
+   CPU); with ``--c-probe`` the latency also to a compiled client (``cprobe.py``,
+   ``latency_probe.c``). ``bench_join.py`` measures the stall of a process joining the
+   domain.
 
 Every figure is printed with the load average before and after it (the 2 cores are shared).
 
 Usage: ``python benchmarks/bench_ros.py [--quick] [--changes-only [--workers process,thread]]
-[--output-only [--profiles 0,1,2]]``.
+[--output-only [--profiles 0,1,2] [--c-probe]]``.
 """
 
 import argparse
