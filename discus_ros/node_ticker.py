@@ -1,7 +1,7 @@
 """
 The integration clock of ``response_node``: a thread sleeping to each output, or a ROS timer.
 
-Split from :mod:`discus_ros.node_common` (re-exported there): one concept, the ticker.
+Split from :mod:`discus_ros.node_common`: one concept, the ticker.
 """
 
 import os

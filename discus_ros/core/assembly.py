@@ -87,6 +87,9 @@ class System:
         (zero where the model gives none).
     components : list of ComponentInfo
         Modules (primary first) then appendages, in coordinate order.
+    modal_stiffness : list of ndarray
+        Per appendage, its modal stiffnesses ``modal_masses * omega_rad_s ** 2`` (the
+        diagonal of its K block; the strain-energy weights of its modes).
 
     """
 
@@ -176,7 +179,7 @@ class System:
         mb, kb, cb = (rows, cols, vals), (krows, kcols, kvals), (crows, ccols, cvals)
         # The 6x6 mass matrices and the modal stiffnesses, kept for component_energies.
         self._mass_matrices = [c.mass_matrix for c in st.modules + st.appendages]
-        self._modal_stiffness = [a.modal_masses * a.omega_rad_s ** 2 for a in st.appendages]
+        self.modal_stiffness = [a.modal_masses * a.omega_rad_s ** 2 for a in st.appendages]
         for i, m in enumerate(st.modules):
             idx = np.arange(6 * i, 6 * i + 6)
             add(idx, idx, self._mass_matrices[i], mb)
@@ -205,7 +208,7 @@ class System:
             vals.append(a.modal_masses)
             krows.append(aidx)
             kcols.append(aidx)
-            kvals.append(self._modal_stiffness[j])
+            kvals.append(self.modal_stiffness[j])
             if a.damping_ratios is not None:
                 crows.append(aidx)
                 ccols.append(aidx)
@@ -418,7 +421,7 @@ class System:
             kin[c] = (np.einsum('ik,ij,jk->k', vm, self._mass_matrices[c], vm)
                       + 2.0 * np.einsum('nk,nj,jk->k', amp, a.participation, vm)
                       + np.einsum('n,nk->k', a.modal_masses, amp2))
-            strain[c] = np.einsum('n,nk->k', self._modal_stiffness[j], amp2)
+            strain[c] = np.einsum('n,nk->k', self.modal_stiffness[j], amp2)
         if single:
             return kin[:, 0], strain[:, 0]
         return kin, strain

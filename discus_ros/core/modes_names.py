@@ -64,7 +64,7 @@ def label_weights(system):
                 a = st.appendages[info.index]
                 dofs = np.arange(info.dofs.start, info.dofs.stop)
                 labels = a.labels
-                weight = system._modal_stiffness[info.index]     # modal_masses * omega^2
+                weight = system.modal_stiffness[info.index]
             elif info.index > 0:
                 m = st.modules[info.index]
                 dofs = np.arange(6 * info.index, 6 * info.index + 6)
