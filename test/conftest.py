@@ -2,7 +2,7 @@
 Test isolation and ROS fixtures.
 
 At import (before any test creates a ROS context) every test run gets its own
-random ``ROS_DOMAIN_ID``, localhost-only discovery and a private
+random ``ROS_DOMAIN_ID`` (``DISCUS_TEST_DOMAIN_ID`` pins it), localhost-only discovery and a private
 ``ROS_LOG_DIR``, inherited by the node subprocesses, so parallel runs on one
 machine never see each other's nodes.
 """
@@ -17,7 +17,9 @@ import time
 
 import pytest
 
-os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 100))
+# DISCUS_TEST_DOMAIN_ID pins the domain (several suites run side by side on one machine).
+os.environ['ROS_DOMAIN_ID'] = (os.environ.get('DISCUS_TEST_DOMAIN_ID')
+                               or str(random.SystemRandom().randint(1, 100)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)
 os.environ['ROS_LOG_DIR'] = tempfile.mkdtemp(prefix='discus-ros-log-')
