@@ -46,3 +46,63 @@ def positive_float(text):
     """Argparse type: a finite number > 0."""
     from discus_ros.core.schema import parse_number
     return parse_number(text, _argument(), positive=True, must='a finite number > 0')
+
+
+def add_configuration_options(parser, what='the modes'):
+    """
+    Add ``--dock``, ``--angle``, ``--scenario`` and ``--at``: the configuration analysed.
+
+    ``what`` names the result in the help (``'the plant'``). Resolved by
+    :func:`configured`.
+    """
+    group = parser.add_argument_group('configuration (default: the model file\'s)')
+    group.add_argument('--dock', action='append', default=[], metavar='VEHICLE',
+                       help=f'{what} with this vehicle docked (repeatable)')
+    group.add_argument('--angle', action='append', default=[], metavar='APPENDAGE=RAD',
+                       help=f'{what} with an articulated appendage at this angle (repeatable)')
+    group.add_argument('--scenario', metavar='FILE', dest='state_scenario',
+                       help=f'{what} in the configuration of this scenario at --at T (its '
+                            'dockings, undockings and angles up to T; --dock and --angle '
+                            'then apply on top)')
+    group.add_argument('--at', metavar='T', dest='state_time',
+                       help='the time (s) of --scenario (events at T included)')
+
+
+def configured(station, args, label=False):
+    """
+    Return the station of the configuration named by ``args`` (:func:`add_configuration_options`).
+
+    The model file's configuration when no option is given (the same object). With
+    ``label``, the station's name says the configuration (``Skylab (docked: Rescue_CSM;
+    OWS_SA_1 0.3 rad)``): it then names the plant file, the pictures' titles.
+    """
+    from discus_ros.core.errors import InputError
+    from discus_ros.core.schema import CommandLine, parse_number
+    docked, angles = list(args.dock), list(args.angle)
+    scenario_file = getattr(args, 'state_scenario', None)
+    at = getattr(args, 'state_time', None)
+    if (scenario_file is None) != (at is None):
+        raise InputError('--scenario FILE and --at T go together')
+    if not docked and not angles and scenario_file is None:
+        return station
+    from dataclasses import replace
+
+    from discus_ros.core.configuration import configured_station, initial_configuration
+    if scenario_file is not None:
+        from discus_ros.core.scenario import configuration_at, load_scenario
+        time = parse_number(at, CommandLine(), '--at', nonnegative=True)
+        conf = configuration_at(station, load_scenario(scenario_file, station), time)
+    else:
+        conf = initial_configuration(station)
+    for vehicle in docked:
+        conf = conf.with_vehicle(vehicle)
+    for text in angles:
+        name, sep, value = text.partition('=')
+        if not sep:
+            raise InputError(f'--angle {text!r}: expected APPENDAGE=RAD')
+        conf = conf.with_angle(name.strip(), parse_number(value, CommandLine(),
+                                                          f'--angle {name.strip()}'))
+    out = configured_station(station, conf)
+    if label:
+        out = replace(out, name=f'{station.name} ({conf.describe()})')
+    return out

@@ -1,6 +1,7 @@
 """``discus modes``: the free-free modes of a station, as a table like the paper's Table 2."""
 
-from discus_ros.commands.common import add_model_argument, load, positive_float, positive_int
+from discus_ros.commands.common import (add_configuration_options, add_model_argument,
+                                        configured, load, positive_float, positive_int)
 
 
 def add_arguments(parser):
@@ -13,11 +14,7 @@ def add_arguments(parser):
     parser.add_argument('--json', action='store_true', help='print the result as JSON')
     parser.add_argument('--method', choices=('auto', 'dense', 'sparse'), default='auto',
                         help='eigen-solver (default: dense up to 800 DOF, else sparse)')
-    parser.add_argument('--dock', action='append', default=[], metavar='VEHICLE',
-                        help='the modes with this vehicle docked (repeatable)')
-    parser.add_argument('--angle', action='append', default=[], metavar='APPENDAGE=RAD',
-                        help='the modes with an articulated appendage at this angle '
-                             '(repeatable)')
+    add_configuration_options(parser)
 
 
 def format_table(result):
@@ -51,7 +48,7 @@ def run(args):
     with collection_paused():
         # (Imports and the model: new objects, no garbage; the collector would walk them.)
         from discus_ros.core.modes import solve_modes
-        station = configured(load(args), args.dock, args.angle)
+        station = configured(load(args), args)
     result = solve_modes(station, count=args.count, max_frequency_hz=args.max_frequency,
                          method=args.method)
     for warning in result.warnings:
@@ -62,25 +59,6 @@ def run(args):
     else:
         print(format_table(result))
     return 0
-
-
-def configured(station, docked, angles):
-    """Return the station of the configuration named by ``--dock`` and ``--angle``."""
-    if not docked and not angles:
-        return station
-    from discus_ros.core.configuration import configured_station, initial_configuration
-    from discus_ros.core.schema import CommandLine, parse_number
-    conf = initial_configuration(station)
-    for vehicle in docked:
-        conf = conf.with_vehicle(vehicle)
-    for text in angles:
-        name, sep, value = text.partition('=')
-        if not sep:
-            from discus_ros.core.errors import InputError
-            raise InputError(f'--angle {text!r}: expected APPENDAGE=RAD')
-        conf = conf.with_angle(name.strip(), parse_number(value, CommandLine(),
-                                                          f'--angle {name.strip()}'))
-    return configured_station(station, conf)
 
 
 def write_json(document, stream, chunk=1 << 16):

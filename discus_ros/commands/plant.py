@@ -21,7 +21,8 @@ equations: :mod:`discus_ros.core.plant` and docs/plant.md.
 
 import os
 
-from discus_ros.commands.common import add_model_argument, load
+from discus_ros.commands.common import (add_configuration_options, add_model_argument,
+                                        configured, load)
 
 #: Output file formats by suffix.
 FORMATS = ('.npz', '.mat', '.json')
@@ -53,6 +54,7 @@ def add_plant_options(parser):
                              "or in the station's mean axes")
     parser.add_argument('--no-residual', action='store_true',
                         help='no static correction of the truncated modes in D')
+    add_configuration_options(parser, 'the plant')
 
 
 def add_arguments(parser):
@@ -90,7 +92,7 @@ def build_plant(args, dt=None):
         'damping_ratio': None if args.damping is None else _number(
             args.damping, '--damping', nonnegative=True),
     }
-    station = load(args)
+    station = configured(load(args), args, label=True)
     return plant(station, args.input, args.output, rigid_body=not args.flex_only,
                  pose_reference=args.pose_reference,
                  residual_correction=not args.no_residual, dt=dt, **options)

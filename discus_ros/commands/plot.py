@@ -10,7 +10,8 @@ display).
 
 import os
 
-from discus_ros.commands.common import add_model_argument, load, positive_int
+from discus_ros.commands.common import (add_configuration_options, add_model_argument,
+                                        configured, load, positive_int)
 
 
 def add_arguments(parser):
@@ -39,6 +40,7 @@ def add_arguments(parser):
                         help='number of elastic modes (default: all, or 100 for large models)')
     parser.add_argument('--by', choices=('component', 'group'), default='component',
                         help='columns of --energy (default: component)')
+    add_configuration_options(parser, 'the modes drawn')
 
 
 def _size(text):
@@ -113,7 +115,7 @@ def run(args):
     from discus_ros import plotting
     from discus_ros.core.modes import solve_modes
     from discus_ros.scene import Scene
-    station = load(args)
+    station = configured(load(args), args, label=True)
     count = args.count
     if mode is not None:
         if mode < 1:

@@ -403,3 +403,53 @@ def sink_state_of(sim, t, poses=True):
     return RunResult(np.array([t]), loads, pos, quat, rpos, rquat, None, None,
                      tuple(sim.model.interface_names), tuple(sim.model.pose_names),
                      modal_states=sim.modal_state[None] if poses else None)
+
+
+def configuration_at(station, scenario, time):
+    """
+    Return the configuration of a scenario at ``time`` (s): docked vehicles and angles.
+
+    The events at or before ``time`` are applied in order (events at ``time`` included):
+    dockings and undockings, angle steps, and drives, whose appendage is at its angle at the
+    drive's start plus ``rate`` times the time driven (up to ``until``). This is the
+    configuration the run is in at ``time`` (the run re-synthesises a drive at the middle
+    angles of its sub-intervals; this gives the exact angle).
+
+    Raises
+    ------
+    InputError
+        A name unknown to ``station``, or an angle step while the appendage is driven (as
+        the run refuses it).
+
+    """
+    from .configuration import initial_configuration
+    conf = initial_configuration(station)
+    drives = {}
+
+    def angle(appendage, t):
+        if appendage not in drives:
+            return conf.angle(appendage)
+        t0, a0, rate, until = drives[appendage]
+        return a0 + rate * (min(t, until) - t0)
+
+    for e in scenario.events:
+        if e.time > time:
+            break
+        if e.action == 'dock':
+            conf = conf.with_vehicle(e.target)
+        elif e.action == 'undock':
+            conf = conf.with_vehicle(e.target, docked=False)
+        elif e.action == 'articulate':
+            if e.rate is None:
+                if e.target in drives and drives[e.target][3] > e.time:
+                    raise InputError(f'{scenario.source}: events[{e.index}]: articulate '
+                                     f'{e.target!r}: a step while it is driven at a rate')
+                drives.pop(e.target, None)
+                conf = conf.with_angle(e.target, e.angle)
+            else:
+                start = angle(e.target, e.time)
+                conf = conf.with_angle(e.target, start)
+                drives[e.target] = (e.time, start, e.rate, e.until)
+    for appendage in drives:
+        conf = conf.with_angle(appendage, angle(appendage, time))
+    return conf
