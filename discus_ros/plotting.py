@@ -9,7 +9,9 @@ ROS nodes never import this module.
 * :func:`deformation_figure` / :func:`mode_figure`: three orthogonal views
   (front, top, end, as the paper's Fig. 3) of the undeformed station (light)
   and the deformed one (bold, coloured by group), with a bar chart of the
-  kinetic and strain energy per group;
+  kinetic and strain energy per group; a mode the drawing cannot show (a twist about a
+  line, an appendage without nodes: :mod:`discus_ros.scene.visibility`) says so in red
+  under the title, with how to show it;
 * :func:`spectrum_figure`: the frequencies, coloured by the dominant group;
 * :func:`energy_figure`: heat maps of the kinetic and strain energy fractions
   (modes x components or groups);
@@ -166,7 +168,8 @@ def _energy_by_group(system, q):
     return groups, ke, pe
 
 
-def deformation_figure(scene, q, scale=None, title=None, size=DEFAULT_SIZE, subtitle=None):
+def deformation_figure(scene, q, scale=None, title=None, size=DEFAULT_SIZE, subtitle=None,
+                       warning=None):
     """
     Draw the station undeformed (light) and deformed by ``scale * q`` (bold), in three views.
 
@@ -181,6 +184,8 @@ def deformation_figure(scene, q, scale=None, title=None, size=DEFAULT_SIZE, subt
         :data:`AUTO_FRACTION` of the station size.
     title, subtitle : str, optional
         Figure title (default: the model name) and a second line.
+    warning : str, optional
+        A note drawn under them in red (wrapped): e.g. what the drawing cannot show.
     size : (int, int)
         Picture size in pixels.
 
@@ -211,12 +216,20 @@ def deformation_figure(scene, q, scale=None, title=None, size=DEFAULT_SIZE, subt
     ext = hi - lo
     front, top, end = view_axes(scene)
     lw = max(0.8, 1.6 * _font_size(size) / 11.0)
+    warning_lines = []
+    if warning:
+        import textwrap
+        # About 0.6 em per character of the small font across the figure's width.
+        width = max(40, int(0.86 * size[0] / (0.6 * 0.85 * _font_size(size) * _DPI / 72)))
+        warning_lines = textwrap.wrap(warning, width)[:5]
+    line_h = 1.3 * 0.85 * _font_size(size) * _DPI / 72 / size[1]
+    top_edge = 0.88 - line_h * len(warning_lines)
 
     with style(size):
         fig = new_figure(size)
         gs = fig.add_gridspec(2, 2, width_ratios=[ext[front[0]], ext[end[0]]],
                               height_ratios=[ext[front[1]], ext[top[1]]],
-                              left=0.07, right=0.98, bottom=0.07, top=0.88,
+                              left=0.07, right=0.98, bottom=0.07, top=top_edge,
                               wspace=0.18, hspace=0.22)
         views = []
         for cell, hv, name in ((gs[0, 0], front, 'Front'), (gs[1, 0], top, 'Top'),
@@ -261,6 +274,9 @@ def deformation_figure(scene, q, scale=None, title=None, size=DEFAULT_SIZE, subt
                 f'(largest displacement {scale * peak:.3g} m)')
         fig.text(0.07, 0.925, (subtitle + '   ' if subtitle else '') + note, ha='left',
                  va='center', color=(0.3, 0.3, 0.3))
+        if warning_lines:
+            fig.text(0.07, 0.905, '\n'.join(warning_lines), ha='left', va='top',
+                     color=(0.7, 0.1, 0.05), fontsize='small', linespacing=1.15)
     fig.discus_views = views
     fig.discus_scale = scale
     return fig
@@ -273,12 +289,18 @@ def mode_figure(result, mode, scale=None, size=DEFAULT_SIZE, scene=None):
     The title gives the mode number, frequency and description, as the
     paper's figures do; ``scene`` may be passed to reuse one across modes.
     """
+    from .scene.visibility import visibility
     q = mode_vector(result, mode)
     scene = scene or Scene(result.system)
     d = result.descriptions()[mode - 1]
+    seen = visibility(scene, q)
     title = (f'{result.system.station.name}: mode {mode}, {d.frequency_hz:.3f} Hz, '
-             f'{d.description}')
-    return deformation_figure(scene, q, scale=scale, title=title, size=size)
+             f'{d.description}' + ('' if seen.shown else ' (not visible in this drawing)'))
+    summary = seen.summary()
+    fig = deformation_figure(scene, q, scale=scale, title=title, size=size,
+                             warning=summary[0].upper() + summary[1:] if summary else None)
+    fig.discus_visibility = seen
+    return fig
 
 
 # --------------------------------------------------------------------------- spectrum, energy

@@ -56,6 +56,9 @@ def add_arguments(parser):
     parser.add_argument('--size', metavar='WxH', default='1200x900',
                         help='picture size in pixels (default 1200x900)')
     parser.add_argument('--title', help='picture title (default: model, inputs, outputs)')
+    parser.add_argument('--db', action='store_true',
+                        help='magnitude in dB (20 log10 |H|) on a linear axis; the --csv '
+                             'magnitudes stay |H|')
 
 
 def frequency_grid(p, fmin=None, fmax=None, points=1500):
@@ -134,8 +137,14 @@ def _unit(name):
     return _WRENCH_UNITS[comp]
 
 
-def bode_figure(p, response, marked, size=(1200, 900), title=None):
-    """Draw magnitude and phase of every pair of ``response``; mark the ``marked`` modes."""
+def bode_figure(p, response, marked, size=(1200, 900), title=None, db=False):
+    """
+    Draw magnitude and phase of every pair of ``response``; mark the ``marked`` modes.
+
+    ``db``: magnitude as ``20 log10 |H|`` (dB) on a linear axis. One legend for the
+    figure (each input's colour, the same in every panel), at the right of the panels,
+    above the list of the modes marked: it covers no curve.
+    """
     import numpy as np
 
     from discus_ros.core.errors import InputError
@@ -164,14 +173,18 @@ def bode_figure(p, response, marked, size=(1200, 900), title=None):
             axes += [ax_m, ax_p]
             for i, in_name in enumerate(response.input_names):
                 col = group_color(i)
-                label = f'{in_name} [{_unit(out_name)}/{_unit(in_name)}]'
-                ax_m.loglog(f, mag[:, o, i], color=col, lw=1.3, label=label)
+                if db:
+                    with np.errstate(divide='ignore'):
+                        ax_m.semilogx(f, 20.0 * np.log10(mag[:, o, i]), color=col, lw=1.3)
+                else:
+                    ax_m.loglog(f, mag[:, o, i], color=col, lw=1.3)
                 ax_p.semilogx(f, phase[:, o, i], color=col, lw=1.1)
-            ax_m.set_ylabel('magnitude')
+            in_units = sorted({_unit(n) for n in response.input_names})
+            per = in_units[0] if len(in_units) == 1 else 'input'
+            unit = f'{_unit(out_name)}/{per}'
+            magnitude = f'|H| [dB re 1 {unit}]' if db else f'|H| [{unit}]'
+            ax_m.set_ylabel(f'{out_name}\n{magnitude}')
             ax_p.set_ylabel('phase [deg]')
-            ax_m.text(0.01, 0.04, out_name, transform=ax_m.transAxes, ha='left', va='bottom',
-                      fontweight='bold')
-            ax_m.legend(loc='upper right', frameon=False)
             for ax in (ax_m, ax_p):
                 ax.grid(True, which='both', color=(0.92, 0.92, 0.92))
                 ax.set_axisbelow(True)
@@ -195,10 +208,19 @@ def bode_figure(p, response, marked, size=(1200, 900), title=None):
             axes[0].annotate(tag, xy=(fm, 1.0), xycoords=('data', 'axes fraction'),
                              xytext=(0, 3 + 11 * row), textcoords='offset points', ha='center',
                              va='bottom', fontsize='x-small', color=(0.25, 0.25, 0.25))
+        # The inputs' legend, then the modes marked, in the column right of the panels.
+        from matplotlib.lines import Line2D
+        handles = [Line2D([], [], color=group_color(i), lw=1.3) for i in range(n_in)]
+        names = [f'{n} [{_unit(n)}]' for n in response.input_names]
+        legend = fig.legend(handles, names, loc='upper left', bbox_to_anchor=(0.72, 0.86),
+                            frameon=False, title='inputs', alignment='left')
+        fig.canvas.draw()
+        box = legend.get_window_extent().transformed(fig.transFigure.inverted())
         lines = ['modes marked (dotted):'] + [f'{tag:>6}  {fm:7.3f} Hz  {desc}'
                                               for fm, tag, desc in labels]
-        fig.text(0.72, 0.86, '\n'.join(lines), ha='left', va='top', family='monospace',
-                 fontsize='x-small', color=(0.2, 0.2, 0.2))
+        fig.text(0.72, box.y0 - 0.02, '\n'.join(lines), ha='left', va='top',
+                 family='monospace', fontsize='x-small', color=(0.2, 0.2, 0.2))
+        fig.discus_legend = legend
         what = 'inertial poses' if p.inertial_poses else f'poses relative to {p.pose_reference}'
         fig.suptitle(title or f'{p.station_name}: frequency response', x=0.09, ha='left',
                      y=0.975, fontweight='bold')
@@ -251,7 +273,8 @@ def run(args):
         write_csv(response, args.csv)
     marked = marked_modes(p, response)
     if args.output_file:
-        save_figure(bode_figure(p, response, marked, size, args.title), args.output_file)
+        save_figure(bode_figure(p, response, marked, size, args.title, args.db),
+                    args.output_file)
     names = ', '.join(f'{tag} {desc}' for _, tag, desc in mode_labels(p, marked))
     print(f'{p.station_name}: {len(response.output_names)} outputs x '
           f'{len(response.input_names)} inputs, {len(grid)} frequencies '

@@ -97,4 +97,6 @@ def _run(args):
           + ('' if outcome.complete else ': continue with --resume'))
     if outcome.resubmitted:
         print(f'{outcome.resubmitted} tasks submitted again after a worker was lost')
+    for name in ('runs.csv', 'campaign.json'):
+        print(f'wrote {os.path.join(directory, name)}')
     return 0

@@ -55,7 +55,7 @@ def add_configuration_options(parser, what='the modes'):
     ``what`` names the result in the help (``'the plant'``). Resolved by
     :func:`configured`.
     """
-    group = parser.add_argument_group('configuration (default: the model file\'s)')
+    group = parser.add_argument_group("configuration (default: the model file's)")
     group.add_argument('--dock', action='append', default=[], metavar='VEHICLE',
                        help=f'{what} with this vehicle docked (repeatable)')
     group.add_argument('--angle', action='append', default=[], metavar='APPENDAGE=RAD',
@@ -106,3 +106,15 @@ def configured(station, args, label=False):
     if label:
         out = replace(out, name=f'{station.name} ({conf.describe()})')
     return out
+
+
+def wrote(path, args=None):
+    """
+    Print ``wrote PATH`` for a file or directory a command wrote.
+
+    On stdout, or on stderr when the command prints a JSON document on stdout (``--json``),
+    which must stay a document alone.
+    """
+    import sys
+    json_out = bool(getattr(args, 'json', False))
+    print(f'wrote {path}', file=sys.stderr if json_out else sys.stdout, flush=True)

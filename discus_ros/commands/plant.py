@@ -22,7 +22,7 @@ equations: :mod:`discus_ros.core.plant` and docs/plant.md.
 import os
 
 from discus_ros.commands.common import (add_configuration_options, add_model_argument,
-                                        configured, load)
+                                        configured, load, wrote)
 
 #: Output file formats by suffix.
 FORMATS = ('.npz', '.mat', '.json')
@@ -163,4 +163,5 @@ def run(args):
     print(f'{p.station_name}: {len(p.state_names)} states ({p.rigid_body_modes} zero-frequency '
           f'and {elastic} elastic modes), {len(p.input_names)} inputs, '
           f'{len(p.output_names)} outputs, {kind} -> {args.output_file}')
+    wrote(args.output_file)
     return 0

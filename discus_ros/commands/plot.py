@@ -11,7 +11,7 @@ display).
 import os
 
 from discus_ros.commands.common import (add_configuration_options, add_model_argument,
-                                        configured, load, positive_int)
+                                        configured, load, positive_int, wrote)
 
 
 def add_arguments(parser):
@@ -89,6 +89,16 @@ def _output(path, default):
     return path
 
 
+def _say_hidden(result, mode, fig):
+    """Print on stderr what the picture of ``mode`` cannot show (nothing when it shows it)."""
+    import sys
+    summary = fig.discus_visibility.summary()
+    if summary:
+        d = result.descriptions()[mode - 1]
+        print(f'discus: warning: mode {mode} ({d.frequency_hz:.4g} Hz, {d.description}): '
+              f'{summary}', file=sys.stderr)
+
+
 def run(args):
     """Run ``discus plot``."""
     from discus_ros.core.errors import InputError
@@ -130,16 +140,19 @@ def run(args):
         scene = Scene(result.system)
         for k in range(1, result.count + 1):
             path = os.path.join(args.all, f'mode_{k:02d}.{args.format}')
-            plotting.save_figure(plotting.mode_figure(result, k, scale, size, scene), path)
+            fig = plotting.mode_figure(result, k, scale, size, scene)
+            _say_hidden(result, k, fig)
+            plotting.save_figure(fig, path)
             written.append(path)
     elif mode is not None:
-        written.append(plotting.save_figure(
-            plotting.mode_figure(result, mode, scale, size), output))
+        fig = plotting.mode_figure(result, mode, scale, size)
+        _say_hidden(result, mode, fig)
+        written.append(plotting.save_figure(fig, output))
     elif args.spectrum:
         written.append(plotting.save_figure(plotting.spectrum_figure(result, size), output))
     else:
         written.append(plotting.save_figure(
             plotting.energy_figure(result, size, args.by), output))
     for path in written:
-        print(path)
+        wrote(path)
     return 0

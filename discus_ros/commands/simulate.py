@@ -8,7 +8,7 @@
 
 import math
 
-from discus_ros.commands.common import add_model_argument, load
+from discus_ros.commands.common import add_model_argument, load, wrote
 
 #: Most integration steps one ``discus simulate`` takes (a typo such as --dt 1e-9 is refused
 #: with the count instead of running for days).
@@ -239,6 +239,7 @@ def _run(args):
             'configuration': result.configuration.describe(),
         }
         print(json.dumps(doc, indent=2, allow_nan=False))
+        _written(args)
         return 0
     print(f'{station.name}: {model.mode_count} elastic modes, t = {sim.time:g} s'
           + (f', {result.configuration.describe()}' if result.events and args.scenario
@@ -265,7 +266,15 @@ def _run(args):
     for frame, (p, q) in poses.items():
         print(f'{frame:<24} ' + ' '.join(f'{v:>11.6g}' for v in p) + ' '
               + ' '.join(f'{v:>11.6g}' for v in q))
+    _written(args)
     return 0
+
+
+def _written(args):
+    """Print a ``wrote`` line for the CSV file and the bag of the run."""
+    for path in (args.csv, args.bag):
+        if path:
+            wrote(path, args)
 
 
 def _union_names(station, scenario, vehicles_in_order):

@@ -16,7 +16,9 @@ One idea per module:
   from its node shapes (cubic Hermite along a spine of nodes);
 * :mod:`~discus_ros.scene.kinematics` -- :class:`Scene`: the bodies placed in
   the primary frame and moved linearly by ``q``;
-* :mod:`~discus_ros.scene.markers` -- :func:`marker_data`, the marker specs.
+* :mod:`~discus_ros.scene.markers` -- :func:`marker_data`, the marker specs;
+* :mod:`~discus_ros.scene.visibility` -- :func:`visibility`: whether the drawing can show a
+  motion (a twist about a drawn line, an appendage without nodes), and how to show it.
 """
 
 from .colors import group_color, GROUP_COLORS
@@ -24,6 +26,8 @@ from .kinematics import Body, mode_vector, Scene
 from .markers import marker_data, MarkerSpec
 from .meshes import CYLINDER_SIDES, FLEX_SEGMENTS
 from .spine import Spine
+from .visibility import HiddenPart, Visibility, visibility
 
-__all__ = ['Body', 'CYLINDER_SIDES', 'FLEX_SEGMENTS', 'GROUP_COLORS', 'MarkerSpec', 'Scene',
-           'Spine', 'group_color', 'marker_data', 'mode_vector']
+__all__ = ['Body', 'CYLINDER_SIDES', 'FLEX_SEGMENTS', 'GROUP_COLORS', 'HiddenPart', 'MarkerSpec',
+           'Scene', 'Spine', 'Visibility', 'group_color', 'marker_data', 'mode_vector',
+           'visibility']

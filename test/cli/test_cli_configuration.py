@@ -123,6 +123,7 @@ def test_scenario_state_is_the_configuration_at_that_time(models, tmp_path, caps
     np.testing.assert_allclose(at6['frequencies_hz'], written['frequencies_hz'], rtol=1e-9,
                                atol=1e-9)
     # At 3.5 s the wing is half-way (0.15 rad); at 9 s the vehicle has left.
+
     def frequencies(*options):
         capsys.readouterr()
         assert cli_main(['modes', str(models['vehicle']), *options, '--json']) == 0

@@ -56,7 +56,7 @@ def render(fig):
 def test_mode_png_has_the_requested_size(model_file, tmp_path, capsys):
     out = tmp_path / 'mode.png'
     assert main(['plot', model_file, '--mode', '3', '-o', str(out), '--size', '640x480']) == 0
-    assert capsys.readouterr().out.strip() == str(out)
+    assert capsys.readouterr().out.strip() == f'wrote {out}'
     img = read_png(out)
     assert img.shape == (480, 640, 3)
     assert_not_blank(img)
