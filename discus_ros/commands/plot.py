@@ -1,7 +1,9 @@
 """
-``discus plot``: pictures of mode shapes, the spectrum and the energy maps.
+``discus plot``: pictures of mode shapes, the spectrum, the energy maps and time histories.
 
-Exactly one of ``--mode N``, ``--all DIR``, ``--spectrum`` and ``--energy``.
+Exactly one of ``--mode N``, ``--all DIR``, ``--spectrum`` and ``--energy``; or
+``discus plot history RUN.csv|BAG [RUN.json]`` and ``discus plot scenario SCENARIO
+[MODEL]``, the time histories of a run (:mod:`discus_ros.commands.plot_history`).
 The format follows the output file's suffix (``.png`` or ``.svg``). Errors in
 the arguments (a mode number out of range, a bad size, an unknown format) are
 one line on stderr with exit status 2. Needs matplotlib (Agg canvas, no
@@ -16,7 +18,11 @@ from discus_ros.commands.common import (add_configuration_options, add_model_arg
 
 def add_arguments(parser):
     """Add the arguments of ``discus plot``."""
+    from discus_ros.commands.plot_history import add_history_options
     add_model_argument(parser)
+    parser.add_argument('files', nargs='*', metavar='FILE',
+                        help='after history: RUN.csv or BAG, and RUN.json; after scenario: '
+                             'SCENARIO [MODEL] (the files before the options)')
     what = parser.add_argument_group('picture (exactly one)')
     what.add_argument('--mode', metavar='N',
                       help='draw elastic mode N (numbered from 1, as in the paper) in 3 views')
@@ -41,6 +47,7 @@ def add_arguments(parser):
     parser.add_argument('--by', choices=('component', 'group'), default='component',
                         help='columns of --energy (default: component)')
     add_configuration_options(parser, 'the modes drawn')
+    add_history_options(parser)
 
 
 def _size(text):
@@ -102,6 +109,16 @@ def _say_hidden(result, mode, fig):
 def run(args):
     """Run ``discus plot``."""
     from discus_ros.core.errors import InputError
+    if args.model in ('history', 'scenario'):
+        from discus_ros.commands import plot_history
+        output = _output(args.output, f'{args.model}.png')
+        draw = (plot_history.run_history if args.model == 'history'
+                else plot_history.run_scenario_picture)
+        draw(args, _size(args.size), output)
+        return 0
+    if args.files:
+        raise InputError(f'plot: unexpected arguments {" ".join(args.files)} (a model file, '
+                         'or history FILES, or scenario SCENARIO [MODEL])')
     chosen = [name for name, on in (('--mode', args.mode is not None),
                                     ('--all', args.all is not None),
                                     ('--spectrum', args.spectrum), ('--energy', args.energy))
