@@ -35,6 +35,11 @@ COMMANDS = {
     'replay': ('discus_ros.commands.replay', "publish a bag's wrenches again on wrench"),
     'campaign': ('discus_ros.commands.campaign',
                  'dispersed runs over cases on Dask; campaign report DIR for statistics'),
+    'call': ('discus_ros.commands.ros_call',
+             'call a Trigger service (get_modes: the modes), as ros2 service call'),
+    'echo': ('discus_ros.commands.ros_echo', "print a topic's messages, as ros2 topic echo"),
+    'pub': ('discus_ros.commands.ros_pub', 'publish a wrench, as ros2 topic pub'),
+    'topics': ('discus_ros.commands.ros_topics', 'list topics and types, as ros2 topic list -t'),
 }
 
 
