@@ -22,6 +22,8 @@ COMMANDS = {
     'simulate': ('discus_ros.commands.simulate', 'forced response to constant wrenches'),
     'plant': ('discus_ros.commands.plant', 'the flexible plant (A, B, C, D) for control design'),
     'bode': ('discus_ros.commands.bode', 'Bode plot of the plant, the modes marked by name'),
+    'random': ('discus_ros.commands.random',
+               'random vibration: RMS, PSD and one-third-octave bands of any output, margins'),
     'plot': ('discus_ros.commands.plot', 'mode-shape, spectrum and energy pictures'),
     'calibrate': ('discus_ros.commands.calibrate', 'fit model parameters to target frequencies'),
     'run': ('discus_ros.commands.run', 'run a node, as ros2 run discus_ros NODE would'),

@@ -34,7 +34,7 @@ MARK_SHARE = 0.5
 MAX_PAIRS = 24
 #: Most outputs (panel pairs) in one picture.
 MAX_OUTPUTS = 4
-_UNITS = {'load': ('N', 'N m', 'N', 'N m', 'N', 'N m'),
+_UNITS = {'load': ('N', 'N', 'N', 'N m', 'N m', 'N m'),
           'pose': ('m', 'm', 'm', 'rad', 'rad', 'rad'),
           'velocity': ('m/s', 'm/s', 'm/s', 'rad/s', 'rad/s', 'rad/s'),
           'acceleration': ('m/s^2', 'm/s^2', 'm/s^2', 'rad/s^2', 'rad/s^2', 'rad/s^2')}

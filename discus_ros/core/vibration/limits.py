@@ -37,9 +37,11 @@ class BandMargins:
     allowed : ndarray (B,)
         The allowed RMS of each band of the response (SI); NaN where the limit has none.
     ratio : ndarray (B, O)
-        Allowed over response RMS; NaN where no limit, inf where the response is zero.
+        Allowed over response RMS; NaN where no limit (or not applicable to the output),
+        inf where the response is zero.
     worst : tuple
-        Per output, the index of its worst band (None: no band has a limit).
+        Per output, the index of its worst band (None: no band has a limit, or the limit
+        does not apply to the output).
     outside : tuple of float
         The limit's centres (Hz) outside the analysed bands.
 
@@ -64,19 +66,30 @@ class BandMargins:
 
 
 def check_applies(limit, output_names):
-    """Raise InputError where an acceleration limit is applied to another output."""
+    """
+    Return, per output, whether ``limit`` applies to it (module docstring).
+
+    Raises
+    ------
+    InputError
+        It applies to none of them.
+
+    """
     if not limit.acceleration_only:
-        return
-    for name in output_names:
-        if not (name.startswith('acceleration:') and name.endswith(_TRANSLATIONS)):
-            raise InputError(f'{limit.source}: a limit in {limit.unit} applies to translational '
-                             f'accelerations (acceleration:FRAME.ax, ay, az), not {name}; '
-                             'write the limit as center_hz,rms (SI) for other outputs')
+        return [True] * len(output_names)
+    out = [n.startswith('acceleration:') and n.endswith(_TRANSLATIONS) for n in output_names]
+    if not any(out):
+        raise InputError(f'{limit.source}: a limit in {limit.unit} applies to translational '
+                         'accelerations (acceleration:FRAME.ax, ay, az), and no output is one; '
+                         'write the limit as center_hz,rms (SI) for other outputs')
+    return out
 
 
 def band_margins(result, limit):
     """
     Return the :class:`BandMargins` of a :class:`RandomResponse` against ``limit``.
+
+    The outputs the limit does not apply to (:func:`check_applies`) have no margins.
 
     Raises
     ------
@@ -84,10 +97,10 @@ def band_margins(result, limit):
         A centre of the limit that is no one-third-octave band centre (naming the row), or
         two rows naming one band.
     InputError
-        An acceleration limit applied to another output.
+        An acceleration limit and no translational acceleration among the outputs.
 
     """
-    check_applies(limit, result.output_names)
+    applies = np.array(check_applies(limit, result.output_names))
     by_band = {}
     for k, c in enumerate(limit.centers_hz):
         row = f'row {limit.rows[k]}' if k < len(limit.rows) else f'band {k + 1}'
@@ -106,6 +119,7 @@ def band_margins(result, limit):
     with np.errstate(divide='ignore', invalid='ignore'):
         ratio = np.where(rms > 0, allowed[:, None] / rms, np.inf)
     ratio[np.isnan(allowed)] = np.nan
+    ratio[:, ~applies] = np.nan
     worst = []
     for o in range(ratio.shape[1]):
         col = ratio[:, o]
