@@ -68,6 +68,7 @@ class _Table:
         self.peaks = [h for h in header if h.startswith('peak_') and
                       not h.startswith('peak_time_')]
         self.deflections = [h for h in header if h.startswith(('deflection_', 'rotation_'))]
+        self.vibration = [h for h in header if h.startswith(('rms_', 'worst_margin_'))]
 
     def rows_of(self, case):
         return np.array([c == case for c in self.cases], dtype=bool)
@@ -110,6 +111,10 @@ def write_report(directory, probability=0.9973, confidence=0.90):
         if table.deflections:
             lines += ['', 'Peak deflections (m, rad):', '']
             lines += _stats_table([(n, n, table.values[n][mask]) for n in table.deflections],
+                                  probability, confidence, '')
+        if table.vibration:
+            lines += ['', 'Random vibration (RMS in SI units; worst-band margins):', '']
+            lines += _stats_table([(n, n, table.values[n][mask]) for n in table.vibration],
                                   probability, confidence, '')
         if table.parameters:
             quantities = _sensitive_quantities(table, mask)

@@ -16,7 +16,9 @@ Run *i* (:mod:`~discus_ros.campaign.sampling` for its seed and factors):
    ``record.pose_deflections``, the largest deflection of each frame from its nominal pose on
    the output grid (translation :math:`|\Delta p|` in m and rotation angle
    :math:`2\,\mathrm{atan2}(|v|, |w|)` of the relative quaternion
-   :math:`q_0^{-1} q = (v, w)` in rad, the poses relative to the primary module's body).
+   :math:`q_0^{-1} q = (v, w)` in rad, the poses relative to the primary module's body);
+4. with ``record.random``, the RMS and worst-band margin of outputs to input PSDs on the
+   dispersed model as read (:mod:`~discus_ros.campaign.vibration`).
 
 A row holds the values in the order of :attr:`Campaign.columns
 <discus_ros.campaign.spec.Campaign.columns>` (None where a quantity does not exist: an
@@ -59,7 +61,11 @@ def run_one(campaign, run):
     factors = sample_factors(campaign.dispersions, seed)
     row = [run, case.name, seed] + factors
     try:
-        row += _quantities(campaign, case, dispersed_station(campaign, factors))
+        station = dispersed_station(campaign, factors)
+        row += _quantities(campaign, case, station)
+        if campaign.record.random is not None:
+            from .vibration import random_quantities
+            row += random_quantities(campaign.record.random, station, campaign.model_options)
     except DiscusError as exc:
         raise type(exc)(f'run {run} (case {case.name}, seed {seed}): {exc}') from None
     return row

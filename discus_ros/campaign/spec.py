@@ -41,7 +41,7 @@ recorded frames, the mode count. An error is one
 ``camp.yaml: dispersions[1], field 'sigma': must be >= 0, got -0.1``.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import hashlib
 import itertools
 import json
@@ -74,7 +74,7 @@ _TOP_KEYS = {'format_version', 'name', 'model', 'seed', 'samples', 'duration', '
              'modes', 'articulation_step', 'batch', 'dispersions', 'cases', 'record'}
 _TOP_REQUIRED = ('model', 'seed', 'samples', 'duration', 'dt', 'cases')
 _CASE_KEYS = {'name', 'scenario', 'events', 'grid'}
-_RECORD_KEYS = {'frequencies', 'interface_loads', 'peak_times', 'pose_deflections'}
+_RECORD_KEYS = {'frequencies', 'interface_loads', 'peak_times', 'pose_deflections', 'random'}
 _PLACEHOLDER = re.compile(r'\$\{([^}]*)\}')
 
 
@@ -141,6 +141,9 @@ class Record:
     pose_deflections : tuple of str
         Frames whose peak deflection (translation m, rotation rad) from their nominal pose
         is recorded (on the output grid).
+    random : RandomRecord or None
+        RMS and worst-band margins of outputs to input PSDs
+        (:mod:`~discus_ros.campaign.vibration`).
 
     """
 
@@ -148,6 +151,7 @@ class Record:
     interface_loads: bool = True
     peak_times: bool = True
     pose_deflections: tuple = ()
+    random: object = None
 
 
 @dataclass(frozen=True)
@@ -222,6 +226,8 @@ class Campaign:
                 cols += [f'peak_time_{c}_{x}' for c in self.interfaces for x in COMPONENTS]
         for frame in self.record.pose_deflections:
             cols += [f'deflection_{frame}_m', f'rotation_{frame}_rad']
+        if self.record.random is not None:
+            cols += self.record.random.columns
         return cols
 
     def describe(self):
@@ -307,11 +313,15 @@ def campaign_from_dict(data, source='<dict>'):
                             f"unknown frame '{frame}' (pose frames: {', '.join(poses)})")
     if record.pose_deflections == ('*',):
         record = Record(record.frequencies, record.interface_loads, record.peak_times,
-                        tuple(poses))
+                        tuple(poses), record.random)
     if record.frequencies:
         _check_mode_count(station, record.frequencies, top)
     options = {'damping_ratio': damping, 'max_modes': modes, 'residual_correction': True,
                'pose_reference': 'primary'}
+    if (data.get('record') or {}).get('random') is not None:
+        from .vibration import parse_random
+        record = replace(record, random=parse_random(data['record']['random'], top, base,
+                                                     station, options))
     fingerprint = _fingerprint(station.raw, seed, samples, duration, dt, options, step,
                                dispersions, cases, record)
     return Campaign(source, name, station, seed, samples, duration, dt, options, step, batch,
@@ -532,5 +542,7 @@ def _fingerprint(raw, seed, samples, duration, dt, options, step, dispersions, c
            'cases': [[c.name, c.events] for c in cases],
            'record': [record.frequencies, record.interface_loads, record.peak_times,
                       list(record.pose_deflections)]}
+    if record.random is not None:
+        doc['random'] = record.random.fingerprint()
     text = json.dumps(doc, sort_keys=True, default=str, separators=(',', ':'))
     return hashlib.sha256(text.encode()).hexdigest()
