@@ -1,3 +1,4 @@
+# noqa: A005 (the module of the "discus random" command; imports are absolute)
 r"""
 ``discus random``: random vibration of any plant output, its band spectrum and limit margins.
 

@@ -64,8 +64,8 @@ def test_json_report_equals_the_core(station, files, capsys):
     for o, name in enumerate(want.output_names):
         out = doc['outputs'][name]
         assert out['rms'] == pytest.approx(want.rms[o], rel=1e-12)
-        assert [b['rms'] for b in out['bands']] == pytest.approx(list(want.band_rms[:, o]),
-                                                                  rel=1e-12)
+        bands = [b['rms'] for b in out['bands']]
+        assert bands == pytest.approx(list(want.band_rms[:, o]), rel=1e-12)
         assert out['psd']['value'] == pytest.approx(list(want.psd[:, o]), rel=1e-12)
         assert len(out['psd']['frequency_hz']) == len(out['psd']['value'])
     # The limit (micro-g) applies to the translational accelerations only.
@@ -121,8 +121,8 @@ def test_scenario_route_equals_the_core(station, tmp_path, capsys):
     assert doc['method'] == 'history' and doc['integral'] is None
     assert doc['details']['windows'] == 4 and doc['details']['window_s'] == pytest.approx(10)
     assert out['rms'] == pytest.approx(want.rms[0], rel=1e-12)
-    assert [b['rms'] for b in out['bands']] == pytest.approx(list(want.band_rms[:, 0]),
-                                                              rel=1e-12)
+    bands = [b['rms'] for b in out['bands']]
+    assert bands == pytest.approx(list(want.band_rms[:, 0]), rel=1e-12)
 
 
 def test_pictures(files, tmp_path):
@@ -147,7 +147,7 @@ def test_pictures(files, tmp_path):
     (['--input', 'Core:fz', '--psd', '{good}', '--output', 'load:Lab', '--coherence',
       'Core.fz,Core.fq,0.5'], "'Core.fq' is no input"),
     (['--input', 'Core:fz', '--psd', '{good}', '--output', 'load:Lab', '--limit', '{good}'],
-     "{good}: row 1: expected the header center_hz,"),
+     '{good}: row 1: expected the header center_hz,'),
     (['--input', 'Core:fz', '--psd', '{good}', '--output', 'load:Lab', '--limit', '{ug}'],
      'applies to translational accelerations'),
     (['--input', 'Core:fz', '--psd', '{good}', '--output', 'load:Lab', '--window', '10'],

@@ -61,8 +61,8 @@ def test_rms_and_worst_margin_follow_the_closed_form_in_every_run(tmp_path):
 
 
 def test_bad_random_record_names_the_field(tmp_path):
-    with pytest.raises(ModelError, match=r"camp.yaml: field 'record.random': output "
-                                         r"load:Nobody: unknown interface child"):
+    with pytest.raises(ModelError, match=(r"camp.yaml: field 'record.random': output "
+                                          r'load:Nobody: unknown interface child')):
         load_campaign(campaign(tmp_path, outputs=['load:Nobody']))
     write(tmp_path / 'bad.csv', 'frequency_hz,psd\n1,1\n2,x\n')
     with pytest.raises(ModelError, match=r"bad.csv: row 3, field 'psd': expected a number"):

@@ -20,7 +20,7 @@ import math
 
 from discus_ros.core.errors import InputError, ModelError
 from discus_ros.core.model import load_model
-from discus_ros.core.plant import parse_input, parse_output, plant, Plant
+from discus_ros.core.plant import parse_input, parse_output, Plant, plant
 from discus_ros.core.vibration import (band_margins, bands_covering, coherence_matrix,
                                        history_response, Limit, match_band, nominal_center,
                                        psd_from_points, random_response, read_limit, read_psd,
@@ -62,7 +62,6 @@ def full_order_h(ref, inputs, outputs, f_hz):
         else:
             app, node = name.split('/')
             a = st.component(app)
-            nd = [x for x in a.nodes if x.name == node][0]
             ra, _ = ref.poses[a.name]
             jf, r = ref.node_map(app, node), ra
         v = jf @ q                                       # inertial motion (all DOF)
@@ -111,7 +110,7 @@ def test_integral_equals_full_order_quad(station, zeta, correlated):
     # The reference's own modes (its eigen-solution) as break points of quad.
     freqs = np.sqrt(np.maximum(np.linalg.eigvals(np.linalg.solve(ref.m, ref.k)).real, 0))
     freqs = freqs / (2 * np.pi)
-    want = full_order_integral(ref, inputs, [o for o in OUTPUTS], spectra, gamma,
+    want = full_order_integral(ref, inputs, list(OUTPUTS), spectra, gamma,
                                sorted(freqs[freqs > 1e-6]))
     # quad_vec is asked for 1e-11; the graded Gauss rule is below 1e-9 (module docstring).
     assert np.max(np.abs(got.mean_square - want) / want) < 1e-7
@@ -163,7 +162,8 @@ def test_single_mode_white_noise_closed_form(zeta):
     # (relative corrections of the tails ~ (fa / fn)^2 and (fn / fb)^2: 1e-8 of 1e-6).
     var_x = s0 / (8 * zeta * wn ** 3 * m ** 2) - s0 * fa / (m ** 2 * wn ** 4) \
         - s0 / (3 * m ** 2 * (2 * np.pi) ** 4 * fb ** 3)
-    var_v = s0 / (8 * zeta * wn * m ** 2) - s0 * (2 * np.pi) ** 2 * fa ** 3 / (3 * m ** 2 * wn ** 4) \
+    var_v = s0 / (8 * zeta * wn * m ** 2) \
+        - s0 * (2 * np.pi) ** 2 * fa ** 3 / (3 * m ** 2 * wn ** 4) \
         - s0 / (m ** 2 * (2 * np.pi) ** 2 * fb)
     assert abs(r.mean_square[0] / var_x - 1) < 1e-9
     assert abs(r.mean_square[1] / var_v - 1) < 1e-9
@@ -204,7 +204,7 @@ def test_log_log_interpolation_and_closed_form_mean_square(tmp_path):
 
 
 @pytest.mark.parametrize('text, message', [
-    ('freq,psd\n1,2\n2,3\n', "row 1: expected the header frequency_hz,psd"),
+    ('freq,psd\n1,2\n2,3\n', 'row 1: expected the header frequency_hz,psd'),
     ('frequency_hz,psd\n1,2\n2,x\n', "row 3, field 'psd': expected a number, got 'x'"),
     ('frequency_hz,psd\n1,2\n1,3\n', "row 3, field 'frequency_hz': 1 Hz does not increase"),
     ('frequency_hz,psd\n0,2\n1,3\n', "row 2, field 'frequency_hz': expected a frequency > 0"),

@@ -21,7 +21,7 @@ No ROS import; docs/random-vibration.md has the conventions and a Skylab example
 """
 
 from .bands import (band_mean_squares, band_number, Bands, bands_covering, match_band,
-                    NOMINAL_DECADE, nominal_center)
+                    nominal_center, NOMINAL_DECADE)
 from .history import (history_response, scenario_frames, scenario_response,
                       simulate_outputs, wrench_steps)
 from .limits import band_margins, BandMargins, check_applies

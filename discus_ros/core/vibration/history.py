@@ -92,8 +92,8 @@ def history_response(dt, values, output_names, window=None, details=None):
         if m % 2 == 0:
             p[-1] *= 0.5
         psd_sum += p
-        band_ms = np.maximum(band_ms, band_mean_squares(freqs[1:], p, bands,
-                                                         np.full(len(p), df)))
+        band_ms = np.maximum(band_ms,
+                             band_mean_squares(freqs[1:], p, bands, np.full(len(p), df)))
         ms = np.maximum(ms, np.mean(seg ** 2, axis=0))
     info = {'dt_s': h, 'window_s': m * h, 'windows': count, 'samples': k,
             'resolution_hz': df, 'nyquist_hz': 0.5 / h}

@@ -55,7 +55,7 @@ class BandMargins:
 
     @property
     def margin_db(self):
-        """Return the margins in decibels, :math:`20\\log_{10} m` (B, O)."""
+        r"""Return the margins in decibels, :math:`20\log_{10} m` (B, O)."""
         with np.errstate(divide='ignore', invalid='ignore'):
             return 20.0 * np.log10(self.ratio)
 

@@ -87,7 +87,7 @@ class Quadrature:
 
 @dataclass(frozen=True)
 class RandomResponse:
-    """
+    r"""
     RMS, PSD and one-third-octave band spectra of a plant's outputs.
 
     Attributes
@@ -95,7 +95,7 @@ class RandomResponse:
     output_names, input_names : tuple of str
         The plant's signal names (``acceleration:S2.ax``).
     mean_square : ndarray (O,)
-        :math:`\\sigma_o^2` (SI units squared).
+        :math:`\sigma_o^2` (SI units squared).
     frequencies_hz : ndarray (F,)
         The frequencies at which :attr:`psd` is given.
     psd : ndarray (F, O)
@@ -147,15 +147,15 @@ class RandomResponse:
 # ---------------------------------------------------------------------------- inputs
 
 def coherence_matrix(count, pairs=None):
-    """
-    Return the coherence matrix :math:`\\Gamma` of ``count`` inputs.
+    r"""
+    Return the coherence matrix :math:`\Gamma` of ``count`` inputs.
 
     Parameters
     ----------
     count : int
         Inputs.
     pairs : iterable of (i, j, gamma, phase_deg), optional
-        :math:`\\Gamma_{ij} = \\gamma e^{i\\phi}`, :math:`\\Gamma_{ji} = \\bar\\Gamma_{ij}`
+        :math:`\Gamma_{ij} = \gamma e^{i\phi}`, :math:`\Gamma_{ji} = \bar\Gamma_{ij}`
         (0 <= gamma <= 1); the other pairs are uncorrelated.
 
     Raises
@@ -203,7 +203,7 @@ def check_coherence(gamma):
 
 
 def _factor(gamma):
-    """Return L with :math:`\\Gamma = L L^H` (None for the identity)."""
+    r"""Return L with :math:`\Gamma = L L^H` (None for the identity)."""
     if gamma is None:
         return None
     g = check_coherence(gamma)
@@ -304,8 +304,9 @@ def poles_hz(plant):
 
 def graded_mesh(breaks, poles):
     """
-    Return the mesh points: ``breaks`` refined until each interval is no wider than twice
-    its distance to the nearest pole (module docstring).
+    Return the mesh: ``breaks`` refined around the poles (module docstring).
+
+    Each interval ends no wider than twice its distance to the nearest pole.
 
     Raises
     ------
@@ -370,7 +371,7 @@ def display_grid(plant, lo, hi, points=DEFAULT_POINTS, extra=()):
 
 
 def random_response(plant, spectra, coherence=None, points=DEFAULT_POINTS):
-    """
+    r"""
     Return the :class:`RandomResponse` of a plant's outputs to input PSDs.
 
     Parameters
@@ -380,7 +381,7 @@ def random_response(plant, spectra, coherence=None, points=DEFAULT_POINTS):
     spectra : sequence of Psd
         One PSD per plant input, in ``plant.input_names`` order (input unit^2/Hz).
     coherence : ndarray (inputs, inputs), optional
-        The coherence matrix :math:`\\Gamma` (:func:`coherence_matrix`); default: the
+        The coherence matrix :math:`\Gamma` (:func:`coherence_matrix`); default: the
         inputs are uncorrelated.
     points : int
         Log-spaced display frequencies of the response PSD.

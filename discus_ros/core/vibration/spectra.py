@@ -42,7 +42,7 @@ LIMIT_UNITS = {'rms_m_s2': (1.0, 'm/s^2'), 'rms_g': (STANDARD_GRAVITY, 'g'),
 
 @dataclass(frozen=True)
 class Psd:
-    """
+    r"""
     A PSD specification: points joined by power laws, zero outside (module docstring).
 
     Attributes
@@ -50,7 +50,7 @@ class Psd:
     frequencies_hz : ndarray (P,)
         Increasing, > 0.
     values : ndarray (P,)
-        :math:`S_k \\ge 0`, (unit)^2/Hz.
+        :math:`S_k \ge 0`, (unit)^2/Hz.
     source : str
         Where it was read from (a file name, or a description).
 
@@ -102,7 +102,7 @@ class Psd:
         return float(np.sum(np.where(live, s[:-1] * f[:-1] * power, 0.0)))
 
     def rms(self):
-        """Return the RMS of the specification, :math:`\\sqrt{\\int S\\,df}`."""
+        r"""Return the RMS of the specification, :math:`\sqrt{\int S\,df}`."""
         return math.sqrt(self.mean_square())
 
     def scaled(self, factor):
@@ -239,7 +239,7 @@ class Limit:
 
 def read_limit(path):
     """
-    Read a band limit: CSV with the header ``center_hz,rms_g`` (or ``rms_ug``, ``rms_m_s2``, ``rms``).
+    Read a band limit: CSV ``center_hz,rms_g`` (or ``rms_ug``, ``rms_m_s2``, ``rms``).
 
     ``rms_g`` / ``rms_ug`` / ``rms_m_s2``: an acceleration limit in g (9.80665 m/s^2),
     micro-g or m/s^2; ``rms``: in the SI unit of whatever output it is applied to. Centres
