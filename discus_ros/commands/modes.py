@@ -1,4 +1,10 @@
-"""``discus modes``: the free-free modes of a station, as a table like the paper's Table 2."""
+"""
+``discus modes``: the free-free modes of a station, as a table like the paper's Table 2.
+
+``--closed-loop``: the modes with the model's ``control:`` loops closed
+(:mod:`discus_ros.core.control.modes`): eigenvalue, frequency, damping ratio, description and
+the open-loop mode each continues, with a stability verdict.
+"""
 
 from discus_ros.commands.common import add_model_argument, load, positive_float, positive_int
 
@@ -18,6 +24,9 @@ def add_arguments(parser):
     parser.add_argument('--angle', action='append', default=[], metavar='APPENDAGE=RAD',
                         help='the modes with an articulated appendage at this angle '
                              '(repeatable)')
+    parser.add_argument('--closed-loop', action='store_true',
+                        help="the modes with the model's control loops closed (eigenvalue, "
+                             'frequency, damping ratio, stability; docs/control.md)')
 
 
 def format_table(result):
@@ -56,12 +65,58 @@ def run(args):
                          method=args.method)
     for warning in result.warnings:
         print(f'discus: warning: {warning}', file=sys.stderr)
+    closed = closed_loop_of(station, result) if args.closed_loop else None
     if args.json:
-        write_json(result.to_dict(), sys.stdout)
+        doc = result.to_dict()
+        if closed is not None:
+            doc['closed_loop'] = closed.to_dict()
+        write_json(doc, sys.stdout)
         sys.stdout.write('\n')
+    elif closed is not None:
+        print(format_closed_loop(closed, result))
     else:
         print(format_table(result))
     return 0
+
+
+def closed_loop_of(station, result):
+    """Return the closed-loop modes of ``station`` on the modes ``result`` (InputError: none)."""
+    import numpy as np
+
+    from discus_ros.core.control import closed_loop_modes
+    from discus_ros.core.errors import InputError
+    from discus_ros.core.response import ResponseModel
+    if not station.control:
+        raise InputError(f'--closed-loop: {station.source}: the model has no control loops '
+                         '(docs/model-format.md, "Control")')
+    rm = ResponseModel(station, modes=result, recovery_dtype=np.float64)
+    closed = closed_loop_modes(rm)
+    if not closed.loops:
+        raise InputError('--closed-loop: no control loop is active in this configuration '
+                         '(a loop on a vehicle closes when it is docked: --dock)')
+    return closed
+
+
+def format_closed_loop(closed, result):
+    """Return the text table of :class:`~discus_ros.core.control.ClosedLoopModes`."""
+    st = result.system.station
+    loops = ', '.join(closed.loops)
+    lines = [f'{st.name}: {result.system.dof} DOF, {result.count} elastic modes, closed loop '
+             f'({loops}); {closed.rigid_body_modes} free rigid-body modes (directions the '
+             'loops neither see nor drive)',
+             '',
+             f'{"Mode":>4}  {"Frequency (Hz)":>14}  {"Damping":>8}  {"Eigenvalue (1/s)":>24}  '
+             f'{"Description":<36}  Continues (MAC)']
+    for i, m in enumerate(closed.modes, start=1):
+        lam = m.eigenvalue
+        eig = f'{lam.real:+.5g} {"+" if lam.imag >= 0 else "-"} {abs(lam.imag):.5g}j'
+        cont = ('rigid body' if m.kind == 'rigid' else
+                f'mode {m.open_loop_mode}' if m.open_loop_mode is not None else m.kind)
+        lines.append(f'{i:>4}  {m.frequency_hz:>14.4f}  {m.damping_ratio:>8.4f}  {eig:>24}  '
+                     f'{m.description:<36}  {cont} ({m.mac:.2f})')
+    lines.append('')
+    lines.append(closed.verdict())
+    return '\n'.join(lines)
 
 
 def configured(station, docked, angles):

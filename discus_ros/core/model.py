@@ -37,7 +37,7 @@ from .yamlio import collection_paused, load_yaml
 FORMAT_VERSION = 1
 
 _TOP_KEYS = {'format_version', 'name', 'modules', 'appendages', 'load_points', 'damping',
-             'vehicles'}
+             'vehicles', 'control', 'sensors'}
 _MODULE_KEYS = {'name', 'group', 'parent', 'mass', 'center_of_mass', 'inertia',
                 'interface', 'longitudinal_axis', 'geometry'}
 _INTERFACE_KEYS = {'position', 'rpy', 'stiffness', 'damping'}
@@ -447,13 +447,20 @@ def _model_from_dict(data, source, copy_raw):
     _depths({m.name: m.parent for m in modules if m.parent},
             lambda n: ctx.sub(f"module '{n}'"), primary.name)
 
+    # The control loops and sensors name frames of any configuration (docs/model-format.md).
+    from .control.spec import parse_control, parse_sensors, StationFrameNames
+    frames = StationFrameNames(modules, appendages, load_points, vehicles)
+    control = parse_control(data.get('control'), ctx, frames)
+    sensors = parse_sensors(data.get('sensors'), ctx, frames)
+
     ordered = [primary] + [m for m in modules if m is not primary]
     return Station(name=name, modules=tuple(ordered), appendages=tuple(appendages),
                    load_points=tuple(p for p in load_points if p.parent in by_name),
                    damping=damping, source=source, raw=copy.deepcopy(data) if copy_raw else data,
                    vehicles=tuple(vehicles),
                    vehicle_load_points=tuple(p for p in load_points
-                                             if p.parent in vehicle_names))
+                                             if p.parent in vehicle_names),
+                   control=control, sensors=sensors)
 
 
 def load_model(path):

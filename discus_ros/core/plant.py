@@ -79,8 +79,8 @@ from .plant_signals import (ACCELERATION_COMPONENTS, OUTPUT_KINDS, parse_input, 
                             WRENCH_COMPONENTS)
 
 __all__ = ['ACCELERATION_COMPONENTS', 'FrequencyResponse', 'OUTPUT_KINDS', 'Plant',
-           'POSE_COMPONENTS', 'VELOCITY_COMPONENTS', 'WRENCH_COMPONENTS', 'parse_input',
-           'parse_output', 'plant']
+           'POSE_COMPONENTS', 'VELOCITY_COMPONENTS', 'WRENCH_COMPONENTS', 'input_feedthrough',
+           'parse_input', 'parse_output', 'plant']
 
 #: Frequencies evaluated at once by :meth:`Plant.frequency_response` (bounds the memory).
 _FREQUENCY_CHUNK = 64
@@ -439,6 +439,45 @@ def plant(model, inputs, outputs, max_modes=None, max_frequency_hz=None, damping
         station_name=rm.station.name)
     _check_unique(result)
     return result if dt is None else result.discretise(dt)
+
+
+def input_feedthrough(rm, outputs, rigid_body=True):
+    r"""
+    Return *F* (outputs, N + rows): the outputs' direct part from an input vector.
+
+    For any wrenches *w* acting together, ``F @ rm.input_vector(w)`` is the direct
+    part :math:`D w` of the outputs ``outputs`` (the *D* of :func:`plant` for the
+    inputs at those frames): for loads and poses the feed-through rows of the
+    input vector (inertial poses: with the reference's rows carried to the frame),
+    for accelerations the pose rows applied to the modal forces, for velocities none.
+
+    Parameters
+    ----------
+    rm : ResponseModel
+        The response model (its input vectors).
+    outputs : iterable of str or tuple
+        Output specs, as for :func:`plant`.
+    rigid_body : bool
+        Inertial poses (True, as :func:`plant` with the rigid-body modes kept).
+
+    """
+    out_specs = [parse_output(s) for s in _listed(outputs, 'outputs')]
+    rows, post, kinds, _ = _output_rows(rm, out_specs, rigid_body)
+    n = rm.n_modal
+    width = n + rm.recovery.rows
+    f = np.zeros((len(rows), width))
+    picked = np.concatenate([rows, _rigid_rows(rm)]) + n
+    np.add.at(f, (slice(None), picked), post)
+    cy, cv, ca = _dense_rows(rm.recovery, rows)
+    cy, ca = (post @ np.vstack([m, r]) for m, r in
+              zip((cy, ca), _dense_rows(rm.recovery, _rigid_rows(rm))[::2]))
+    for kind, sl in kinds:
+        if kind == 'velocity':
+            f[sl] = 0.0
+        elif kind == 'acceleration':
+            f[sl] = 0.0
+            f[sl, :n] = cy[sl] - ca[sl] * rm.omega_squared
+    return f
 
 
 def _listed(specs, what):

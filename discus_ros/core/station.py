@@ -146,7 +146,8 @@ class Station:
     ``vehicles`` are modules that are not attached (they dock during a run:
     :mod:`discus_ros.core.configuration` puts a docked one after the modules);
     ``vehicle_load_points`` are the load points on them (wrench frames once
-    docked).
+    docked). ``control`` holds the attitude-control loops and ``sensors`` the
+    named sensor frames (:mod:`discus_ros.core.control`).
     """
 
     name: str
@@ -158,6 +159,8 @@ class Station:
     raw: dict = field(default_factory=dict, repr=False, compare=False)
     vehicles: tuple = ()
     vehicle_load_points: tuple = ()
+    control: tuple = ()
+    sensors: tuple = ()
 
     @property
     def primary(self):

@@ -1,0 +1,133 @@
+r"""
+An independent full-order closed loop: physical M, K plus attitude control, no discus_ros.
+
+The station is assembled in absolute coordinates by :class:`fe_reference.AbsoluteStation`
+(every module's translation and small rotation in inertial axes, then the appendages'
+modal amplitudes), written from the textbook. Damping is modal, built from this
+reference's own eigen-solution, :math:`C = M\Phi_e\,\mathrm{diag}(2\zeta\omega)\Phi_e^T M`.
+
+Frames, in inertial axes: a module's rotation is its own coordinates, seen in its axes as
+:math:`R_i^T\theta_i`; a load point on module *P* turns that by its ``rpy``; a node of an
+appendage on *P* adds the node's modal rotations :math:`\psi_r^T a` (appendage axes) to the
+mount's :math:`R_a^T\theta_P`. A torque :math:`\tau` in a frame's axes on module *P* is the
+generalised force :math:`R\,\tau` on *P*'s inertial rotation.
+
+The attitude law in the sensor's axes, :math:`\tau_s = -(K_p\theta + K_d\omega + K_i\xi)`,
+:math:`\dot\xi = \theta` on the axes with :math:`k_i > 0`, applied at the actuator as
+:math:`\tau_a = R_a^T R_s\tau_s`; linear controllers on a frame's rotation rate likewise.
+The closed loop is the first-order form of :math:`M\ddot q + C\dot q + Kq = B\tau`.
+"""
+
+from fe_reference import AbsoluteStation, generalized_eigh, rpy_matrix
+import numpy as np
+from scipy.integrate import solve_ivp
+import scipy.linalg as sla
+
+__all__ = ['ClosedLoopReference']
+
+
+class ClosedLoopReference:
+    """Full-order matrices of a model dict and the attitude loops on them."""
+
+    def __init__(self, data, zeta):
+        self.data = data
+        st = self.st = AbsoluteStation(data)
+        self.m, self.k = st.mass, st.stiffness
+        n = self.n = self.m.shape[0]
+        lam, vec = generalized_eigh(self.k, self.m)
+        omega = np.sqrt(np.maximum(lam[6:], 0.0))
+        phie = vec[:, 6:]
+        self.c = self.m @ phie @ np.diag(2.0 * zeta * omega) @ phie.T @ self.m
+        self.index = {name: i for i, name in enumerate(st.names)}
+        self.app_start = {}
+        start = 6 * len(st.names)
+        for a in data.get('appendages') or []:
+            self.app_start[a['name']] = start
+            start += len(a['modes']['frequencies_hz'])
+        assert start == n
+
+    # ------------------------------------------------------------------ frames
+
+    def frame(self, name):
+        """Return (module index, R inertial of the frame, extra rotation rows (3, n))."""
+        st, data = self.st, self.data
+        extra = np.zeros((3, self.n))
+        if name in self.index:
+            return self.index[name], st.rotation[name], extra
+        for lp in data.get('load_points') or []:
+            if lp['name'] == name:
+                rot = st.rotation[lp['parent']] @ rpy_matrix(lp.get('rpy', [0, 0, 0]))
+                return self.index[lp['parent']], rot, extra
+        app_name, node_name = name.split('/')
+        app = [a for a in data['appendages'] if a['name'] == app_name][0]
+        node = [nd for nd in app['nodes'] if nd['name'] == node_name][0]
+        rot = st.rotation[app['parent']] @ rpy_matrix(app['mount'].get('rpy', [0, 0, 0]))
+        shapes = np.asarray(node['shapes'], dtype=float)          # modes x [t, r]
+        s = self.app_start[app_name]
+        extra[:, s:s + shapes.shape[0]] = shapes[:, 3:].T
+        return self.index[app['parent']], rot, extra
+
+    def rotation_rows(self, name):
+        """Return (S (3, n), R): the frame's small rotation in its own axes, S q."""
+        i, rot, extra = self.frame(name)
+        s = extra.copy()
+        s[:, 6 * i + 3:6 * i + 6] += rot.T
+        return s, rot
+
+    def torque_columns(self, name):
+        """Return (B (n, 3), R): the generalised force of a torque in the frame's axes."""
+        i, rot, extra = self.frame(name)
+        assert not extra.any(), 'torques at modules and load points only'
+        b = np.zeros((self.n, 3))
+        b[6 * i + 3:6 * i + 6] = rot
+        return b, rot
+
+    # ------------------------------------------------------------------ closed loop
+
+    def attitude_loop(self, sensor, actuator, kp, kd, ki=(0.0, 0.0, 0.0)):
+        """Return (A, states) of the closed loop with one attitude law."""
+        n = self.n
+        s, r_s = self.rotation_rows(sensor)
+        b, r_a = self.torque_columns(actuator)
+        bt = b @ (r_a.T @ r_s)                          # torque in the sensor's axes
+        kp, kd, ki = (np.diag(np.asarray(v, dtype=float)) for v in (kp, kd, ki))
+        axes = [i for i in range(3) if ki[i, i] > 0.0]
+        e = np.eye(3)[:, axes]
+        minv = np.linalg.inv(self.m)
+        nc = len(axes)
+        a = np.zeros((2 * n + nc, 2 * n + nc))
+        a[:n, n:2 * n] = np.eye(n)
+        a[n:2 * n, :n] = -minv @ (self.k + bt @ kp @ s)
+        a[n:2 * n, n:2 * n] = -minv @ (self.c + bt @ kd @ s)
+        a[n:2 * n, 2 * n:] = -minv @ bt @ ki @ e
+        a[2 * n:, :n] = e.T @ s
+        return a
+
+    def rate_filter_loop(self, sensor, sensor_axis, actuator, actuator_axis, gain, pole):
+        """Return A of a lagged rate loop: x' = pole (omega_s - x), tau_a = gain x (one axis)."""
+        n = self.n
+        s, r_s = self.rotation_rows(sensor)
+        b, r_a = self.torque_columns(actuator)
+        minv = np.linalg.inv(self.m)
+        a = np.zeros((2 * n + 1, 2 * n + 1))
+        a[:n, n:2 * n] = np.eye(n)
+        a[n:2 * n, :n] = -minv @ self.k
+        a[n:2 * n, n:2 * n] = -minv @ self.c
+        a[n:2 * n, 2 * n] = gain * (minv @ b[:, actuator_axis])
+        a[2 * n, n:2 * n] = pole * s[sensor_axis]
+        a[2 * n, 2 * n] = -pole
+        return a
+
+    @staticmethod
+    def eigenvalues(a, zero_tol=1e-7):
+        """Return the eigenvalues of ``a`` without the zero ones (the free rigid modes)."""
+        lam = sla.eigvals(a)
+        return lam[np.abs(lam) > zero_tol], lam[np.abs(lam) <= zero_tol]
+
+    def integrate(self, a, b, u, duration, x0=None):
+        """Integrate x' = a x + b u from ``x0`` (rest) over ``duration`` (DOP853, tight)."""
+        x0 = np.zeros(a.shape[0]) if x0 is None else x0
+        bu = b @ u
+        sol = solve_ivp(lambda _, x: a @ x + bu, (0.0, duration), x0, method='DOP853',
+                        rtol=1e-11, atol=1e-16, dense_output=True)
+        return sol
