@@ -23,7 +23,42 @@ import numpy as np
 from scipy.integrate import solve_ivp
 import scipy.linalg as sla
 
-__all__ = ['ClosedLoopReference']
+__all__ = ['CONTROL_STATION', 'ClosedLoopReference']
+
+#: The test station of the control tests: a primary, two modules on turned interfaces, a
+#: wing with a tip node, a turned load point.
+CONTROL_STATION = {
+    'name': 'control test',
+    'modules': [
+        {'name': 'Core', 'mass': 2000.0, 'center_of_mass': [0.5, 0.1, 0.0],
+         'inertia': [4000.0, 9000.0, 9500.0, 50.0, 0.0, 0.0]},
+        {'name': 'Lab', 'parent': 'Core', 'mass': 800.0, 'center_of_mass': [2.0, 0.0, 0.0],
+         'inertia': [900.0, 5000.0, 5000.0, 0.0, 0.0, 0.0],
+         'interface': {'position': [3.0, 0.0, 0.0], 'rpy': [0.0, 0.0, 0.3],
+                       'stiffness': [2e6, 1e6, 1e6, 5e6, 2e6, 2e6]}},
+        {'name': 'Arm', 'parent': 'Lab', 'mass': 50.0, 'center_of_mass': [1.0, 0.0, 0.0],
+         'inertia': [2.0, 70.0, 70.0, 0.0, 0.0, 0.0],
+         'interface': {'position': [4.0, 0.0, 1.0], 'rpy': [0.0, -1.5707963, 0.0],
+                       'stiffness': [5e5, 5e5, 5e5, 2e5, 2e5, 2e5]}},
+    ],
+    'appendages': [
+        {'name': 'Wing', 'parent': 'Core',
+         'mount': {'position': [0.0, 2.0, 0.0], 'rpy': [0.0, 0.0, 0.5 * np.pi]},
+         'mass': 100.0, 'center_of_mass': [5.0, 0.0, 0.0],
+         'inertia': [33.0, 3333.0, 3366.0, 0.0, 0.0, 0.0],
+         'modes': {'frequencies_hz': [0.5, 1.6, 2.2],
+                   'labels': ['Bending', 'In-Plane Bending', 'Twisting'],
+                   'participation': [[0.0, 0.0, 7.83, 0.0, -56.9, 0.0],
+                                     [0.0, 7.83, 0.0, 0.0, 0.0, 56.9],
+                                     [0.0, 0.0, 0.0, 5.2, 0.0, 0.0]]},
+         'nodes': [{'name': 'tip', 'position': [10.0, 0.0, 0.0],
+                    'shapes': [[0.0, 0.0, 0.2, 0.0, -0.03, 0.0],
+                               [0.0, 0.2, 0.0, 0.0, 0.0, 0.03],
+                               [0.0, 0.0, 0.0, 1.1, 0.0, 0.0]]}]},
+    ],
+    'load_points': [{'name': 'dock', 'parent': 'Lab', 'position': [8.0, 0.0, 0.0],
+                     'rpy': [0.2, 0.0, 0.0]}],
+}
 
 
 class ClosedLoopReference:
@@ -82,19 +117,50 @@ class ClosedLoopReference:
         b[6 * i + 3:6 * i + 6] = rot
         return b, rot
 
+    def wrench_force(self, name, wrench):
+        """Return the generalised force (n,) of a wrench [F; M] at a frame, in its axes."""
+        i, rot, extra = self.frame(name)
+        assert not extra.any(), 'wrenches at modules and load points only'
+        w = np.asarray(wrench, dtype=float)
+        force, moment = rot @ w[:3], rot @ w[3:]
+        offset = np.zeros(3)
+        for lp in self.data.get('load_points') or []:
+            if lp['name'] == name:
+                offset = self.st.rotation[lp['parent']] @ np.asarray(lp['position'], float)
+        f = np.zeros(self.n)
+        f[6 * i:6 * i + 3] = force
+        f[6 * i + 3:6 * i + 6] = moment + np.cross(offset, force)
+        return f
+
+    def interface_load(self, child, q):
+        """Return the wrench the parent's spring exerts on module ``child`` (child axes)."""
+        mod = [m for m in self.data['modules'] if m['name'] == child][0]
+        c, p = self.index[child], self.index[mod['parent']]
+        rc = self.st.rotation[child]
+        arm = self.st.origin[child] - self.st.origin[mod['parent']]
+        d = q[6 * c:6 * c + 3] - q[6 * p:6 * p + 3] - np.cross(q[6 * p + 3:6 * p + 6], arm)
+        rel = np.concatenate([rc.T @ d, rc.T @ (q[6 * c + 3:6 * c + 6] - q[6 * p + 3:6 * p + 6])])
+        k = np.asarray(mod['interface']['stiffness'], dtype=float)
+        k = np.diag(k) if k.ndim == 1 else k
+        return -k @ rel
+
     # ------------------------------------------------------------------ closed loop
 
-    def attitude_loop(self, sensor, actuator, kp, kd, ki=(0.0, 0.0, 0.0)):
-        """Return (A, states) of the closed loop with one attitude law."""
-        n = self.n
+    def attitude_law(self, sensor, actuator, kp, kd, ki=(0.0, 0.0, 0.0)):
+        """Return (S, Bt, Kp, Kd, Ki, E): the law's maps (torque columns in sensor axes)."""
         s, r_s = self.rotation_rows(sensor)
         b, r_a = self.torque_columns(actuator)
-        bt = b @ (r_a.T @ r_s)                          # torque in the sensor's axes
+        bt = b @ (r_a.T @ r_s)
         kp, kd, ki = (np.diag(np.asarray(v, dtype=float)) for v in (kp, kd, ki))
         axes = [i for i in range(3) if ki[i, i] > 0.0]
-        e = np.eye(3)[:, axes]
+        return s, bt, kp, kd, ki, np.eye(3)[:, axes]
+
+    def attitude_loop(self, sensor, actuator, kp, kd, ki=(0.0, 0.0, 0.0)):
+        """Return A of the closed loop with one attitude law, state [q; q'; xi]."""
+        n = self.n
+        s, bt, kp, kd, ki, e = self.attitude_law(sensor, actuator, kp, kd, ki)
         minv = np.linalg.inv(self.m)
-        nc = len(axes)
+        nc = e.shape[1]
         a = np.zeros((2 * n + nc, 2 * n + nc))
         a[:n, n:2 * n] = np.eye(n)
         a[n:2 * n, :n] = -minv @ (self.k + bt @ kp @ s)
@@ -124,10 +190,16 @@ class ClosedLoopReference:
         lam = sla.eigvals(a)
         return lam[np.abs(lam) > zero_tol], lam[np.abs(lam) <= zero_tol]
 
-    def integrate(self, a, b, u, duration, x0=None):
-        """Integrate x' = a x + b u from ``x0`` (rest) over ``duration`` (DOP853, tight)."""
-        x0 = np.zeros(a.shape[0]) if x0 is None else x0
-        bu = b @ u
-        sol = solve_ivp(lambda _, x: a @ x + bu, (0.0, duration), x0, method='DOP853',
-                        rtol=1e-11, atol=1e-16, dense_output=True)
-        return sol
+    def input_matrix(self, a):
+        """Return B of the first-order form [q; q'; x_c]: a generalised force f enters q''."""
+        b = np.zeros((a.shape[0], self.n))
+        b[self.n:2 * self.n] = np.linalg.inv(self.m)
+        return b
+
+    @staticmethod
+    def integrate(a, b, f, duration, x0):
+        """Integrate x' = a x + b f over ``duration`` from ``x0`` (DOP853, rtol 1e-11)."""
+        bf = b @ f
+        sol = solve_ivp(lambda _, x: a @ x + bf, (0.0, duration), x0, method='DOP853',
+                        rtol=1e-11, atol=1e-14 * max(1.0, float(np.abs(x0).max())))
+        return sol.y[:, -1]

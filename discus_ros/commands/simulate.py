@@ -3,7 +3,9 @@
 
 ``--wrench`` gives constant wrenches from t = 0; ``--scenario FILE`` a timeline of wrenches
 (constant, pulses, histories), dockings, undockings and articulations
-(:mod:`discus_ros.core.scenario`, docs/scenarios.md).
+(:mod:`discus_ros.core.scenario`, docs/scenarios.md). A model with ``control:`` loops is
+simulated with them closed (:mod:`discus_ros.core.control`: the exact zero-order hold of the
+closed loop, the controller states carried through every configuration change).
 """
 
 import math
@@ -218,6 +220,7 @@ def _run(args):
         raise InputError(f'the response overflowed ({unhealthy}): shorten --duration or '
                          'reduce the wrenches')
     model = sim.model
+    closed = [lp.name for lp in getattr(getattr(sim, 'loop', None), 'loops', ())]
     loads = sim.interface_loads()
     poses = sim.poses()
     rpos, rquat = sim.rigid_body()
@@ -238,11 +241,13 @@ def _run(args):
             'events': [_plain(e) for e in result.events],
             'configuration': result.configuration.describe(),
         }
+        if station.control:
+            doc['closed_loop'] = closed        # the loops active at the end
         print(json.dumps(doc, indent=2, allow_nan=False))
         return 0
     print(f'{station.name}: {model.mode_count} elastic modes, t = {sim.time:g} s'
           + (f', {result.configuration.describe()}' if result.events and args.scenario
-             else ''))
+             else '') + (f', loops closed: {", ".join(closed)}' if closed else ''))
     for e in result.events if args.scenario else ():
         extra = f', re-synthesis {e["resynthesis_s"] * 1e3:.1f} ms' \
             if e.get('resynthesis_s') else ''

@@ -80,8 +80,9 @@ class _Runner:
         self.sink = sink
         self.conf = self.cache.initial
         self.model = self.cache.model(self.conf)
-        from .response import ResponseSimulator
-        self.sim = ResponseSimulator(self.model)
+        # The model's control loops stay closed through every change (core/control).
+        from .control.simulator import simulator_for
+        self.sim = simulator_for(self.model)
         self.wrenches = {}          # frame -> Event acting there (constant or history)
         self.rates = {}             # appendage -> (rate, until) of the drives running
         # The angles of the driven appendages now (the model in use is at the middle angle of

@@ -208,6 +208,11 @@ class ResponseSimulator:
         """
         self.hold_input(self.model.input_vector(self.model.wrenches(wrenches)))
 
+    @property
+    def held_input(self):
+        """Return the input vector acting now (:meth:`hold_input`, or the last step's)."""
+        return self._feed
+
     def hold_input(self, u):
         """
         Set the input acting now, without advancing: see :meth:`set_wrenches`.

@@ -16,7 +16,7 @@ block) and are counted apart below 1e-4 rad/s, far below the lowest controlled m
 import copy
 import os
 
-from control_reference import ClosedLoopReference
+from control_reference import ClosedLoopReference, CONTROL_STATION as STATION
 from discus_ros import cli
 from discus_ros.core.control import closed_loop_modes
 from discus_ros.core.model import model_from_dict
@@ -33,38 +33,6 @@ RTOL = 1e-8
 #: Below this (rad/s) a reference eigenvalue is one of the free translations.
 ZERO = 1e-4
 
-STATION = {
-    'name': 'control test',
-    'modules': [
-        {'name': 'Core', 'mass': 2000.0, 'center_of_mass': [0.5, 0.1, 0.0],
-         'inertia': [4000.0, 9000.0, 9500.0, 50.0, 0.0, 0.0]},
-        {'name': 'Lab', 'parent': 'Core', 'mass': 800.0, 'center_of_mass': [2.0, 0.0, 0.0],
-         'inertia': [900.0, 5000.0, 5000.0, 0.0, 0.0, 0.0],
-         'interface': {'position': [3.0, 0.0, 0.0], 'rpy': [0.0, 0.0, 0.3],
-                       'stiffness': [2e6, 1e6, 1e6, 5e6, 2e6, 2e6]}},
-        {'name': 'Arm', 'parent': 'Lab', 'mass': 50.0, 'center_of_mass': [1.0, 0.0, 0.0],
-         'inertia': [2.0, 70.0, 70.0, 0.0, 0.0, 0.0],
-         'interface': {'position': [4.0, 0.0, 1.0], 'rpy': [0.0, -1.5707963, 0.0],
-                       'stiffness': [5e5, 5e5, 5e5, 2e5, 2e5, 2e5]}},
-    ],
-    'appendages': [
-        {'name': 'Wing', 'parent': 'Core',
-         'mount': {'position': [0.0, 2.0, 0.0], 'rpy': [0.0, 0.0, 0.5 * np.pi]},
-         'mass': 100.0, 'center_of_mass': [5.0, 0.0, 0.0],
-         'inertia': [33.0, 3333.0, 3366.0, 0.0, 0.0, 0.0],
-         'modes': {'frequencies_hz': [0.5, 1.6, 2.2],
-                   'labels': ['Bending', 'In-Plane Bending', 'Twisting'],
-                   'participation': [[0.0, 0.0, 7.83, 0.0, -56.9, 0.0],
-                                     [0.0, 7.83, 0.0, 0.0, 0.0, 56.9],
-                                     [0.0, 0.0, 0.0, 5.2, 0.0, 0.0]]},
-         'nodes': [{'name': 'tip', 'position': [10.0, 0.0, 0.0],
-                    'shapes': [[0.0, 0.0, 0.2, 0.0, -0.03, 0.0],
-                               [0.0, 0.2, 0.0, 0.0, 0.0, 0.03],
-                               [0.0, 0.0, 0.0, 1.1, 0.0, 0.0]]}]},
-    ],
-    'load_points': [{'name': 'dock', 'parent': 'Lab', 'position': [8.0, 0.0, 0.0],
-                     'rpy': [0.2, 0.0, 0.0]}],
-}
 #: A round inertia for the gains (kg m^2): the station's is 17,000 - 30,000 about its axes.
 INERTIA = 20000.0
 

@@ -15,11 +15,13 @@ from .loop import (close_loop, closed_loop_plant, ClosedLoop, ClosedLoopPlant, C
                    controller_of, frame_rotation, GAIN_SCALES, loop_active)
 from .modes import (closed_loop_modes, ClosedLoopMode, ClosedLoopModes, free_rigid_directions,
                     STABILITY_ATOL, STABILITY_RTOL)
+from .simulator import ClosedLoopSimulator, simulator_for
 from .spec import (AttitudeLaw, LinearController, MAX_CONTROLLER_STATES, parse_control,
                    parse_sensors, Sensor, StationFrameNames)
 
 __all__ = ['AttitudeLaw', 'ClosedLoop', 'ClosedLoopMode', 'ClosedLoopModes', 'ClosedLoopPlant',
-           'Controller', 'GAIN_SCALES', 'LinearController', 'MAX_CONTROLLER_STATES',
-           'STABILITY_ATOL', 'STABILITY_RTOL', 'Sensor', 'StationFrameNames', 'close_loop',
-           'closed_loop_modes', 'closed_loop_plant', 'controller_of', 'frame_rotation',
-           'free_rigid_directions', 'loop_active', 'parse_control', 'parse_sensors']
+           'ClosedLoopSimulator', 'Controller', 'GAIN_SCALES', 'LinearController',
+           'MAX_CONTROLLER_STATES', 'STABILITY_ATOL', 'STABILITY_RTOL', 'Sensor',
+           'StationFrameNames', 'close_loop', 'closed_loop_modes', 'closed_loop_plant',
+           'controller_of', 'frame_rotation', 'free_rigid_directions', 'loop_active',
+           'parse_control', 'parse_sensors', 'simulator_for']

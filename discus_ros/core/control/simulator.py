@@ -1,0 +1,404 @@
+r"""
+The response with the loops closed: a response simulator whose step is the closed loop's.
+
+:class:`ClosedLoopSimulator` (a :class:`~discus_ros.core.simulator.ResponseSimulator`) keeps
+the modal state *(y, y')* of its response model and the controller states :math:`x_c`, and
+advances them with the closed loop of :class:`~discus_ros.core.control.loop.ClosedLoop`:
+
+* ``exact`` (default): the exact zero-order hold of the continuous closed loop,
+  :math:`X^+ = \Phi X + \Gamma r` (:meth:`ClosedLoop.discretise
+  <discus_ros.core.control.loop.ClosedLoop.discretise>`), the external input held over the
+  step, the control law continuous: the state after each step is the exact response of the
+  linear closed loop, for any step;
+* ``sampled``: a digital controller at the step rate. At each step's start the loops read
+  their signals and set their wrench, held over the step (zero-order hold); the structure
+  then takes the open-loop exact step under the external input plus that wrench, and the
+  controller states the exact step of the controller's own equations under the signals
+  read. This is a flight computer's loop; its sample delay is half a step.
+
+Everything the response simulator gives (loads, poses, the rigid body, batch runs with peaks,
+configuration changes) works unchanged: the outputs are the recovery with the input acting
+now, the external input plus the loops' wrench (:attr:`ClosedLoopSimulator.held_input`).
+:meth:`ClosedLoopSimulator.reconfigure` carries the controller states of the loops that
+stay active by their names (a loop that becomes active starts at zero) and closes the loops
+of the new configuration. With no loop active the steps are the response simulator's own.
+
+:func:`simulator_for` returns the simulator a model needs.
+"""
+
+import math
+
+import numpy as np
+
+from .loop import ClosedLoop
+from ..errors import InputError
+from ..frames import small_rotation_quaternions
+from ..simulator import ResponseSimulator, RunResult, STATE_LIMIT
+
+__all__ = ['ClosedLoopSimulator', 'simulator_for']
+
+_IDENTITY = np.array([[0.0, 0.0, 0.0, 1.0]])
+#: Closed loops kept by one simulator (models of the configurations in use).
+_LOOP_CACHE = 8
+
+
+def simulator_for(model, sampled=False):
+    """Return a :class:`ClosedLoopSimulator` if the model has control loops, else a plain one."""
+    if model.station.control:
+        return ClosedLoopSimulator(model, sampled=sampled)
+    return ResponseSimulator(model)
+
+
+class ClosedLoopSimulator(ResponseSimulator):
+    """
+    State of a response with the model's control loops closed, and its stepping.
+
+    Parameters
+    ----------
+    model : ResponseModel
+        The precomputed model; the simulator starts at rest.
+    sampled : bool
+        A digital controller at the step rate (module docstring) instead of the exact
+        continuous closed loop.
+    factors, scale : optional
+        Gain factors per loop (:class:`~discus_ros.core.control.loop.ClosedLoop`).
+
+    Attributes
+    ----------
+    loop : ClosedLoop
+        The closed loop of the current model.
+
+    """
+
+    def __init__(self, model, sampled=False, factors=None, scale='gain'):
+        super().__init__(model)
+        self.sampled = bool(sampled)
+        self._factors, self._scale = factors, scale
+        self._loops = {}
+        self._install(model, None)
+
+    # ------------------------------------------------------------------ state
+
+    def _closed(self, model):
+        key = id(model)
+        found = self._loops.get(key)
+        if found is None or found[0] is not model:
+            if len(self._loops) >= _LOOP_CACHE:
+                self._loops.pop(next(iter(self._loops)))
+            found = (model, ClosedLoop(model, factors=self._factors, scale=self._scale))
+            self._loops[key] = found
+        return found[1]
+
+    def _install(self, model, carried):
+        """Close the loops of ``model``; controller states by name from ``carried``."""
+        self.loop = self._closed(model)
+        names = self.loop.controller.state_names
+        carried = carried or {}
+        self._xc = np.array([carried.get(n, 0.0) for n in names], dtype=float)
+        self._ext = np.zeros(model.input_maps.shape[1])
+        self._cache = (None, None, None)
+        self._ctrl_steps = {}
+        self._sync_feed()
+
+    def _state(self):
+        return np.concatenate([self._x, self._v, self._xc])
+
+    def _set_state(self, big):
+        n = self._n
+        self._x, self._v, self._xc = big[:n].copy(), big[n:2 * n].copy(), big[2 * n:].copy()
+
+    def _sync_feed(self):
+        """Set the input acting now: the external input plus the loops' wrench at this state."""
+        if self.loop.is_open:
+            self._feed = self._ext
+        else:
+            self._feed = self.loop.total_input(self._ext, self._state())
+        self._out = None
+
+    @property
+    def held_input(self):
+        """Return the input vector acting now (external input plus the loops' wrench)."""
+        return self._feed
+
+    @property
+    def external_input(self):
+        """Return the external input vector held (without the loops' wrench)."""
+        return self._ext
+
+    @property
+    def controller_state(self):
+        """Return the controller states (copy), named by ``loop.controller.state_names``."""
+        return self._xc.copy()
+
+    def set_controller_state(self, state):
+        """Set the controller states (finite numbers, one per state name)."""
+        s = np.asarray(state, dtype=float)
+        if s.shape != self._xc.shape or not np.all(np.isfinite(s)):
+            raise InputError(f'controller state: expected {self._xc.size} finite numbers')
+        self._xc = s.copy()
+        self._sync_feed()
+
+    def loop_wrenches(self):
+        """Return {``FRAME.COMPONENT``: value} of the loops' wrench components acting now."""
+        if self.loop.is_open:
+            return {}
+        w = self.loop.wrench(self._state(), self.loop.reduced_input(self._ext))
+        return dict(zip(self.loop.controller.output_names, w.tolist()))
+
+    def reset(self):
+        """Put the station at rest at time 0, no wrench, the controller states at zero."""
+        super().reset()
+        self._xc[:] = 0.0
+        self._ext = np.zeros_like(self._ext)
+        self._sync_feed()
+
+    def set_modal_state(self, state):
+        """Set the modal state (the layout of :attr:`modal_state`); controller states kept."""
+        super().set_modal_state(state)
+        self._sync_feed()
+
+    def reconfigure(self, model, x, v):
+        """
+        Continue on another model from the modal state ``(x, v)``, the loops closed there.
+
+        The controller states of the loops active before and after are kept (by name); the
+        held input is cleared, as for the response simulator.
+        """
+        carried = dict(zip(self.loop.controller.state_names, self._xc))
+        super().reconfigure(model, x, v)
+        self._install(model, carried)
+
+    def health(self):
+        """Return None when the state is physical, else why not (controller states too)."""
+        found = super().health()
+        if found is not None:
+            return found
+        big = abs(self._xc).max() if self._xc.size else 0.0
+        if not big <= STATE_LIMIT:
+            return ('controller state not finite' if not big < np.inf else
+                    f'controller state beyond {STATE_LIMIT:g}')
+        return None
+
+    # ------------------------------------------------------------------ stepping
+
+    def hold_input(self, u):
+        """Set the external input acting now (the loops' wrench follows it at once)."""
+        self._ext = u
+        self._sync_feed()
+
+    def _controller_step(self, dt):
+        """Return (Ad, Bd) of the controller's exact step under held signals."""
+        found = self._ctrl_steps.get(dt)
+        if found is None:
+            from scipy.linalg import expm
+            k = self.loop.controller
+            nc, p = k.B.shape
+            big = np.zeros((nc + p, nc + p))
+            big[:nc, :nc] = k.A * dt
+            big[:nc, nc:] = k.B * dt
+            e = expm(big)
+            found = (e[:nc, :nc], e[:nc, nc:])
+            if len(self._ctrl_steps) >= 16:
+                self._ctrl_steps.pop(next(iter(self._ctrl_steps)))
+            self._ctrl_steps[dt] = found
+        return found
+
+    def _signals(self, x, v, u_total):
+        cq, cv = self.loop.signal_rows
+        return cq @ x + cv @ v + self.loop.feedthrough @ u_total
+
+    def step_input(self, dt, u):
+        """
+        Advance by ``dt`` seconds with the external input vector ``u`` held over the step.
+
+        ``u`` is an input vector of :meth:`ResponseModel.input_vector` (not checked); the
+        loops add their wrench (module docstring).
+        """
+        loop = self.loop
+        if loop.is_open:
+            super().step_input(dt, u)
+            self._ext = u
+            return
+        if self.sampled:
+            x, v = self._x, self._v
+            r = loop.reduced_input(u)
+            w = loop.wrench(self._state(), r)
+            total = u + loop.input_columns @ w
+            s = self._signals(x, v, total)
+            if self._xc.size:
+                ad, bd = self._controller_step(dt)
+                self._xc = ad @ self._xc + bd @ s
+            super().step_input(dt, total)       # the structure's exact step, wrench held
+            self._ext = u
+            return
+        key_u, key_dt, found = self._cache
+        if key_u is not u or key_dt != dt:
+            phi, gamma = loop.discretise(dt)
+            r = loop.reduced_input(u)
+            found = (phi, gamma @ r, loop.Ur @ r)
+            self._cache = (u, dt, found)
+        phi, g, ur = found
+        big = phi @ self._state()
+        big += g
+        n = self._n
+        self._x, self._v, self._xc = big[:n], big[n:2 * n], big[2 * n:]
+        self._ext = u
+        self._feed = u + loop.input_columns @ (loop.Ux @ big + ur)
+        self.time += dt
+        self._out = None
+
+    # ------------------------------------------------------------------ batch runs
+
+    def run(self, dt, steps, wrenches=None, every=1, poses=True, chunk=256, sink=None):
+        """
+        Advance ``steps`` steps of ``dt`` under constant wrenches; see ResponseSimulator.run.
+
+        The result equals ``steps`` calls of :meth:`step`. With no loop active this is the
+        response simulator's vectorised run.
+        """
+        if self.loop.is_open:
+            result = super().run(dt, steps, wrenches, every, poses, chunk, sink)
+            self._ext = self._feed
+            return result
+        h = _checked_dt(dt)
+        steps, every, chunk = int(steps), max(1, int(every)), max(1, int(chunk))
+        m, loop, n = self.model, self.loop, self._n
+        u = m.input_vector(m.wrenches(wrenches))
+        r = loop.reduced_input(u)
+        g_out = loop.input_columns[n:]
+        n_loads = m.n_load_rows
+        loads_rec = m.recovery.select(0, n_loads).without_acceleration()
+        rest_rec = m.recovery.select(n_loads, m.recovery.rows).without_acceleration()
+        peaks, peak_times = np.zeros(n_loads), np.zeros(n_loads)
+        kept = []
+        t0 = self.time
+        done = 0
+        big = self._state()
+        held = None
+        while done < steps:
+            count = min(chunk, steps - done)
+            if self.sampled:
+                states, held_w = self._sampled_chunk(h, u, r, count)
+                big = np.concatenate([self._x, self._v, self._xc])
+                w = held_w
+            else:
+                phi, gamma = loop.discretise(h)
+                g = gamma @ r
+                states = np.empty((count, big.size))
+                for i in range(count):
+                    big = phi @ big
+                    big += g
+                    states[i] = big
+                self._set_state(big)
+                w = states @ loop.Ux.T + loop.Ur @ r
+            held = w[-1]
+            xs, vs = states[:, :n], states[:, n:2 * n]
+            feeds = u[n:] + w @ g_out.T
+            index = np.arange(done + 1, done + count + 1)
+            times = t0 + h * index
+            loads = loads_rec.apply(xs, vs, feeds[:, :n_loads])
+            mag = np.abs(loads)
+            best = np.argmax(mag, axis=0)
+            top = mag[best, np.arange(n_loads)]
+            better = top > peaks
+            peaks[better] = top[better]
+            peak_times[better] = times[best[better]]
+            pick = index % every == 0
+            if pick.any():
+                rest = rest_rec.apply(xs[pick], vs[pick], feeds[pick, n_loads:]) \
+                    if poses else None
+                rec = _record(m, times[pick], loads[pick], rest,
+                              (xs[pick], vs[pick]) if poses else None)
+                if sink is not None:
+                    sink(rec)
+                else:
+                    kept.append(rec)
+            done += count
+        self.time = t0 + h * steps
+        self._ext = u
+        if held is None:
+            self._sync_feed()
+        else:
+            self._feed = u + loop.input_columns @ held
+            self._out = None
+        return _concatenate(m, kept, peaks, peak_times, poses)
+
+    def _sampled_chunk(self, h, u, r, count):
+        """Advance ``count`` sampled steps; return the states after each and the held wrenches."""
+        loop, n = self.loop, self._n
+        c_y, c_v, c_u = self._steps(h)
+        ad, bd = self._controller_step(h) if self._xc.size else (None, None)
+        states = np.empty((count, 2 * n + self._xc.size))
+        held = np.empty((count, loop.Ux.shape[0]))
+        x, v, xc = self._x, self._v, self._xc
+        for i in range(count):
+            big = np.concatenate([x, v, xc])
+            w = loop.Ux @ big + loop.Ur @ r
+            total = u + loop.input_columns @ w
+            if xc.size:
+                xc = ad @ xc + bd @ self._signals(x, v, total)
+            new = c_y * x
+            new += c_v * v
+            new += c_u * total[:n]
+            x, v = new
+            states[i, :n], states[i, n:2 * n], states[i, 2 * n:] = x, v, xc
+            held[i] = w
+        self._x, self._v, self._xc = x.copy(), v.copy(), xc.copy()
+        return states, held
+
+
+def _checked_dt(dt):
+    try:
+        h = float(dt)
+    except (TypeError, ValueError):
+        raise InputError(f'step: dt must be a number of seconds, got {dt!r}') from None
+    if not math.isfinite(h) or h <= 0.0:
+        raise InputError(f'step: dt must be a finite number > 0 s, got {dt!r}')
+    return h
+
+
+def _poses(model, out):
+    start = model.n_load_rows
+    d = out[..., start:start + model.n_pose_rows].reshape(out.shape[:-1] + (-1, 6))
+    return (model.nominal_positions + d[..., :3],
+            small_rotation_quaternions(model.nominal_quaternions, d[..., 3:],
+                                       model.quaternion_left))
+
+
+def _rigid(model, out):
+    d = out[..., model.n_load_rows + model.n_pose_rows:]
+    quat = small_rotation_quaternions(_IDENTITY, d[..., None, 3:])[..., 0, :]
+    return d[..., :3].copy(), quat
+
+
+def _record(model, times, loads, rest, states):
+    """Return the samples of one chunk as a RunResult (``rest``: pose and rigid rows)."""
+    names = (tuple(model.interface_names), tuple(model.pose_names))
+    pos = quat = rpos = rquat = modal = None
+    if rest is not None:
+        full = np.concatenate([loads, rest], axis=1)
+        pos, quat = _poses(model, full)
+        rpos, rquat = _rigid(model, full)
+    if states is not None:
+        n0 = model.rigid_body_modes
+        x, v = states
+        modal = np.concatenate([x[:, :n0], v[:, :n0], x[:, n0:], v[:, n0:]], axis=1)
+    return RunResult(times, loads.reshape(len(times), -1, 6), pos, quat, rpos, rquat,
+                     None, None, *names, modal_states=modal)
+
+
+def _concatenate(model, parts, peaks, peak_times, poses):
+    def cat(attr, shape):
+        if not poses and attr not in ('times', 'interface_loads'):
+            return None
+        if not parts:
+            return np.zeros(shape)
+        return np.concatenate([getattr(p, attr) for p in parts])
+
+    c, p = len(model.interface_names), len(model.pose_names)
+    return RunResult(cat('times', (0,)), cat('interface_loads', (0, c, 6)),
+                     cat('positions', (0, p, 3)), cat('quaternions', (0, p, 4)),
+                     cat('rigid_positions', (0, 3)), cat('rigid_quaternions', (0, 4)),
+                     peaks.reshape(-1, 6), peak_times.reshape(-1, 6),
+                     tuple(model.interface_names), tuple(model.pose_names),
+                     modal_states=cat('modal_states', (0, 2 * model.n_modal)))
