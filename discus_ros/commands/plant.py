@@ -13,6 +13,12 @@ The file format follows the suffix of ``-o FILE``:
   cell arrays of strings;
 * ``.json``: the same, ``dt`` null for the continuous plant.
 
+``--closed-loop``: the plant with the model's ``control:`` loops closed
+(:func:`discus_ros.core.control.closed_loop_plant`), from the disturbance inputs to the
+outputs; its states are the open-loop plant's, then the controller's (``<loop>.<state>``),
+and the files hold ``A``, ``B``, ``C``, ``D``, the names, ``dt``, ``model`` and
+``closed_loop`` (the loops closed).
+
 ``--input P`` alone is all six wrench components at P (``fx fy fz mx my mz``),
 ``--output load:S1`` all six load components on S1; a suffix picks some
 (``--input OWS:mx``, ``--output pose:ATM:rx,ry``). Signals, conventions and
@@ -63,6 +69,9 @@ def add_arguments(parser):
                              "DT (s), the integrator's own")
     parser.add_argument('-o', '--output-file', required=True, metavar='FILE',
                         help='output file: .npz, .mat (MATLAB) or .json')
+    parser.add_argument('--closed-loop', action='store_true',
+                        help="close the model's control loops: disturbance inputs to outputs "
+                             '(docs/control.md)')
 
 
 def _number(text, option, positive=False, nonnegative=False):
@@ -91,14 +100,40 @@ def build_plant(args, dt=None):
             args.damping, '--damping', nonnegative=True),
     }
     station = load(args)
+    if getattr(args, 'closed_loop', False):
+        return _closed_loop_plant(args, station, options, dt)
     return plant(station, args.input, args.output, rigid_body=not args.flex_only,
                  pose_reference=args.pose_reference,
                  residual_correction=not args.no_residual, dt=dt, **options)
 
 
+def _closed_loop_plant(args, station, options, dt):
+    """Return the ClosedLoopPlant of ``--closed-loop`` (the loops need the rigid-body modes)."""
+    import numpy as np
+
+    from discus_ros.core.control import closed_loop_plant
+    from discus_ros.core.errors import InputError
+    from discus_ros.core.response import ResponseModel
+    if args.flex_only:
+        raise InputError('--closed-loop with --flex-only: the loops act on the rigid-body '
+                         'motion too (leave --flex-only out)')
+    if not station.control:
+        raise InputError(f'--closed-loop: {station.source}: the model has no control loops '
+                         '(docs/model-format.md, "Control")')
+    rm = ResponseModel(station, recovery_dtype=np.float64, pose_reference=args.pose_reference,
+                       residual_correction=not args.no_residual, **options)
+    return closed_loop_plant(rm, args.input, args.output, dt=dt)
+
+
 def _arrays(p):
     """Return the exported variables of a plant as numpy values."""
     import numpy as np
+    if not hasattr(p, 'modal_input'):            # a closed-loop plant: no modal form
+        doc = {'A': p.A, 'B': p.B, 'C': p.C, 'D': p.D,
+               'dt': np.float64(0.0 if p.dt is None else p.dt)}
+        names = {'state_names': p.state_names, 'input_names': p.input_names,
+                 'output_names': p.output_names, 'closed_loop': p.loops}
+        return doc, names
     doc = {
         'A': p.A, 'B': p.B, 'C': p.C, 'D': p.D,
         'dt': np.float64(0.0 if p.dt is None else p.dt),
@@ -132,10 +167,12 @@ def write_plant(p, path):
                 fh.write('\n')
             return path
         doc, names = _arrays(p)
+        extra = {} if not hasattr(p, 'pose_reference') else {
+            'pose_reference': p.pose_reference}
         if suffix == '.npz':
             with open(path, 'wb') as fh:
                 np.savez(fh, model=np.str_(p.station_name),
-                         pose_reference=np.str_(p.pose_reference),
+                         **{k: np.str_(v) for k, v in extra.items()},
                          **doc, **{k: np.array(v, dtype=str) for k, v in names.items()})
         else:
             from scipy.io import savemat
@@ -144,8 +181,7 @@ def write_plant(p, path):
                 cell = np.empty((len(v), 1), dtype=object)    # a column cell array of strings
                 cell[:, 0] = list(v)
                 cells[k] = cell
-            savemat(path, {'model': p.station_name, 'pose_reference': p.pose_reference,
-                           **doc, **cells}, oned_as='column')
+            savemat(path, {'model': p.station_name, **extra, **doc, **cells}, oned_as='column')
     except OSError as exc:
         raise InputError(f'{path}: cannot write: {exc.strerror or exc}') from None
     return path
@@ -156,8 +192,13 @@ def run(args):
     dt = None if args.discrete is None else _number(args.discrete, '--discrete', positive=True)
     p = build_plant(args, dt)
     write_plant(p, args.output_file)
-    elastic = p.mode_count - p.rigid_body_modes
     kind = 'continuous' if p.dt is None else f'discrete, dt = {p.dt:g} s'
+    if not hasattr(p, 'modal_input'):
+        print(f'{p.station_name}: {len(p.state_names)} states (loops closed: '
+              f'{", ".join(p.loops)}), {len(p.input_names)} inputs, {len(p.output_names)} '
+              f'outputs, {kind} -> {args.output_file}')
+        return 0
+    elastic = p.mode_count - p.rigid_body_modes
     print(f'{p.station_name}: {len(p.state_names)} states ({p.rigid_body_modes} zero-frequency '
           f'and {elastic} elastic modes), {len(p.input_names)} inputs, '
           f'{len(p.output_names)} outputs, {kind} -> {args.output_file}')
