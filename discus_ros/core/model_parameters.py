@@ -60,6 +60,10 @@ refused as ambiguous. The kinds:
   ``GJ``, ``EA`` by *s* (the beam then computes exactly the above); an
   ``fe:`` appendage is written out with its computed modes and scaled so.
 * ``beam:NAME:FIELD`` -- a numeric field of a beam idealisation (e.g. ``GJ``).
+* ``control:LOOP`` -- the output of a control loop (docs/model-format.md, "Control"): an
+  attitude law's three gains together, a linear controller's output (its ``gain``);
+  ``control:LOOP:kp`` (``kd``, ``ki``) -- one gain vector of an attitude law,
+  ``control:LOOP:gain`` -- the loop's ``gain`` factor.
 
 :func:`resolve_parameters` turns names into :class:`Parameter` (members, bounds);
 :func:`apply_parameters` writes the scaled raw model. Used by
@@ -78,7 +82,9 @@ from .schema import Location
 
 DOF_NAMES = ('x', 'y', 'z', 'rx', 'ry', 'rz')
 DEFAULT_BOUNDS = (0.1, 10.0)
-KINDS = ('stiffness', 'frequency', 'mass', 'beam')
+KINDS = ('stiffness', 'frequency', 'mass', 'beam', 'control')
+#: The gains a ``control:LOOP:FIELD`` parameter scales.
+CONTROL_FIELDS = ('kp', 'kd', 'ki', 'gain')
 #: Smallest eigenvalue of the normalised interface stiffness kept by the coupling bounds.
 COUPLING_MARGIN = 1e-3
 _BEAM_MASS_FIELDS = ('mass_per_length', 'tip_mass')
@@ -91,8 +97,8 @@ class Parameter:
     """One calibration parameter: a scale factor with bounds."""
 
     name: str
-    kind: str                 # 'stiffness', 'frequency', 'mass' or 'beam'
-    target: str               # module, vehicle, appendage or group name
+    kind: str                 # 'stiffness', 'frequency', 'mass', 'beam' or 'control'
+    target: str               # module, vehicle, appendage, group or control loop name
     sub: object               # DOF index, (i, j) coupling, mode index (0-based), field, None
     initial: float = 1.0
     lower: float = DEFAULT_BOUNDS[0]
@@ -102,8 +108,8 @@ class Parameter:
 
 
 _UNKNOWN = ('unknown parameter (expected stiffness:MODULE[:DOF[,DOF2]], '
-            'frequency:APPENDAGE_OR_GROUP[:MODE], mass:COMPONENT_OR_GROUP or '
-            'beam:APPENDAGE_OR_GROUP:FIELD)')
+            'frequency:APPENDAGE_OR_GROUP[:MODE], mass:COMPONENT_OR_GROUP, '
+            'beam:APPENDAGE_OR_GROUP:FIELD or control:LOOP[:kp|kd|ki|gain])')
 
 
 def _select(station, name, kinds, where):
@@ -267,6 +273,8 @@ def resolve_parameters(station, specs, source='<targets>'):
                     sub = (i, j)
                 else:
                     sub = DOF_NAMES.index(dofs[0])
+        elif kind == 'control':
+            members, sub = _control_target(station, target, sub, where)
         elif kind == 'mass':
             members = _select(station, target, ('module', 'vehicle', 'appendage'), where)
             if not members:
@@ -320,6 +328,34 @@ def resolve_parameters(station, specs, source='<targets>'):
             r[5], r[6], r[8] = it[2], it[3], note
     return tuple(Parameter(name, kind, target, sub, x0, lo, hi, members, note)
                  for name, kind, target, sub, x0, lo, hi, members, note in rows)
+
+
+def _control_target(station, loop_name, field, where):
+    """Check a ``control:LOOP[:FIELD]`` parameter; return ((loop,), field or None)."""
+    loops = {lp.name: lp for lp in getattr(station, 'control', ())}
+    if loop_name not in loops:
+        raise where.error('name', f"no control loop '{loop_name}' (loops: "
+                                  + (', '.join(loops) or 'none') + ')')
+    attitude = hasattr(loops[loop_name], 'kp')
+    if field is not None and field not in (CONTROL_FIELDS if attitude else ('gain',)):
+        allowed = ', '.join(CONTROL_FIELDS) if attitude else 'gain'
+        raise where.error('name', f"loop '{loop_name}' has no gain '{field}' ({allowed})")
+    if attitude and field == 'ki' and not loops[loop_name].ki.any():
+        raise where.error('name', f"loop '{loop_name}' has no integral gain to scale (ki 0)")
+    return (loop_name,), field
+
+
+def _scale_control(entry, field, s):
+    """Scale a control loop entry in place: its gains (all, or one field) or its gain."""
+    attitude = 'controller' not in entry
+    if field is None and attitude:
+        fields = [f for f in ('kp', 'kd', 'ki') if f in entry]
+    else:
+        fields = [field or 'gain']
+    for f in fields:
+        value = entry.get(f, 1.0)
+        entry[f] = ([float(v) * s for v in value] if isinstance(value, (list, tuple))
+                    else float(value) * s)
 
 
 def _explicit_appendage(entry, app):
@@ -457,6 +493,8 @@ def apply_parameters(raw, station, parameters, values):
     for key in ('modules', 'vehicles', 'appendages'):
         for i, comp in enumerate(data.get(key) or []):
             index[comp['name']] = (key, i)
+    loops = {entry.get('name'): entry for entry in data.get('control') or []
+             if isinstance(entry, dict)}
     # An fe: appendage whose modes are scaled is written out with its computed modes.
     for par in parameters:
         if par.kind in ('frequency', 'mass'):
@@ -467,6 +505,9 @@ def apply_parameters(raw, station, parameters, values):
     coupled = {}
     for par, s in zip(parameters, values):
         s = float(s)
+        if par.kind == 'control':
+            _scale_control(loops[par.target], par.sub, s)
+            continue
         if par.kind == 'stiffness':
             key, i = index[par.target]
             itf = data[key][i]['interface']
@@ -511,5 +552,5 @@ def _k_without(k, dofs, s):
     return k
 
 
-__all__ = ['COUPLING_MARGIN', 'DEFAULT_BOUNDS', 'DOF_NAMES', 'KINDS', 'Parameter',
-           'apply_parameters', 'coupling_interval', 'resolve_parameters']
+__all__ = ['CONTROL_FIELDS', 'COUPLING_MARGIN', 'DEFAULT_BOUNDS', 'DOF_NAMES', 'KINDS',
+           'Parameter', 'apply_parameters', 'coupling_interval', 'resolve_parameters']
