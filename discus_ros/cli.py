@@ -23,6 +23,8 @@ COMMANDS = {
     'plant': ('discus_ros.commands.plant', 'the flexible plant (A, B, C, D) for control design'),
     'bode': ('discus_ros.commands.bode', 'Bode plot of the plant, the modes marked by name'),
     'plot': ('discus_ros.commands.plot', 'mode-shape, spectrum and energy pictures'),
+    'csi': ('discus_ros.commands.csi',
+            "control-structure interaction: a control loop's gain swept, margins"),
     'calibrate': ('discus_ros.commands.calibrate', 'fit model parameters to target frequencies'),
     'run': ('discus_ros.commands.run', 'run a node, as ros2 run discus_ros NODE would'),
     'launch': ('discus_ros.commands.launch', 'start both nodes with config/discus.yaml'),

@@ -38,6 +38,8 @@ FORMAT_VERSION = 1
 
 _TOP_KEYS = {'format_version', 'name', 'modules', 'appendages', 'load_points', 'damping',
              'vehicles', 'control', 'sensors'}
+#: Most files in a chain of ``base:`` models.
+_MAX_BASES = 8
 _MODULE_KEYS = {'name', 'group', 'parent', 'mass', 'center_of_mass', 'inertia',
                 'interface', 'longitudinal_axis', 'geometry'}
 _INTERFACE_KEYS = {'position', 'rpy', 'stiffness', 'damping'}
@@ -467,8 +469,10 @@ def load_model(path):
     """
     Read and validate a station model file (YAML, read by :func:`~.yamlio.load_yaml`).
 
-    The memory guard is not part of validation: programs that go on to solve
-    the station call :func:`~discus_ros.core.memory.check_memory`.
+    A file with ``base: OTHER.yaml`` (relative to it) is that model with this file's other
+    top-level keys in place of the base's (a variant: the packaged Skylab model with a
+    ``control:`` section). The memory guard is not part of validation: programs that go
+    on to solve the station call :func:`~discus_ros.core.memory.check_memory`.
 
     Raises
     ------
@@ -477,4 +481,24 @@ def load_model(path):
 
     """
     source = os.fspath(path)
-    return model_from_dict(load_yaml(source, 'model'), source, copy_raw=False)
+    return model_from_dict(_with_bases(load_yaml(source, 'model'), source), source,
+                           copy_raw=False)
+
+
+def _with_bases(data, source):
+    """Return a model's data with its ``base:`` chain applied (each file's keys win)."""
+    chain = [os.path.abspath(source)]
+    while isinstance(data, dict) and 'base' in data:
+        base = data['base']
+        where = Location(chain[-1] if len(chain) > 1 else source)
+        if not isinstance(base, str) or not base.strip():
+            raise where.error('base', f'expected a model file name, got {schema.kind(base)}')
+        path = base if os.path.isabs(base) else os.path.join(os.path.dirname(chain[-1]), base)
+        path = os.path.abspath(path)
+        if path in chain or len(chain) > _MAX_BASES:
+            raise where.error('base', f'{base}: a cycle or a chain of more than {_MAX_BASES} '
+                                      'base models')
+        chain.append(path)
+        inner = load_yaml(path, 'model')
+        data = {**inner, **{k: v for k, v in data.items() if k != 'base'}}
+    return data

@@ -198,3 +198,28 @@ def test_controller_file_not_an_npz_and_static_gain(tmp_path):
     write(tmp_path, data, controller={'A': np.zeros((0, 0)), 'B': np.zeros((0, 1)),
                                       'C': np.zeros((1, 0)), 'D': [[-20.0]]})
     assert load_model(path).control[1].A.shape == (0, 0)
+
+
+def test_base_model_variants(tmp_path):
+    # A variant names its base (relative to itself); its own keys replace the base's.
+    plain = {k: v for k, v in BASE.items() if k not in ('control', 'sensors')}
+    (tmp_path / 'plain.yaml').write_text(yaml.safe_dump(plain))
+    write(tmp_path, BASE)                                   # the controller file
+    variant = {'base': 'plain.yaml', 'name': 'with control', 'control': BASE['control'][:1]}
+    (tmp_path / 'variant.yaml').write_text(yaml.safe_dump(variant))
+    again = {'base': 'variant.yaml', 'sensors': BASE['sensors']}
+    (tmp_path / 'again.yaml').write_text(yaml.safe_dump(again))
+    st = load_model(tmp_path / 'again.yaml')
+    assert st.name == 'with control' and [lp.name for lp in st.control] == ['attitude']
+    assert len(st.sensors) == 2 and [m.name for m in st.modules] == ['Core', 'Lab']
+    assert 'base' not in st.raw
+    # A cycle, a missing base and a base that is not a name: one line each.
+    (tmp_path / 'loop.yaml').write_text(yaml.safe_dump({'base': 'loop.yaml'}))
+    with pytest.raises(ModelError, match="field 'base': loop.yaml: a cycle"):
+        load_model(tmp_path / 'loop.yaml')
+    (tmp_path / 'lost.yaml').write_text(yaml.safe_dump({'base': 'nowhere.yaml'}))
+    with pytest.raises(ModelError, match='nowhere.yaml: cannot read file'):
+        load_model(tmp_path / 'lost.yaml')
+    (tmp_path / 'num.yaml').write_text(yaml.safe_dump({'base': 3}))
+    with pytest.raises(ModelError, match="field 'base': expected a model file name"):
+        load_model(tmp_path / 'num.yaml')

@@ -280,12 +280,18 @@ class ClosedLoop:
         Loop name -> scale factor (default 1), see :func:`controller_of`.
     scale : {'gain', 'bandwidth'}
         What the factors scale.
+    signals : tuple, optional
+        The :attr:`signals` of another closed loop of the same model and signals (reused).
 
     Attributes
     ----------
     model : ResponseModel
     loops : tuple
         The active loops.
+    all_loops : tuple
+        The loops given (active or not).
+    signals : tuple
+        ``(key, (C_q, C_v, F, G))``: the signal maps, reusable by :meth:`rescaled`.
     controller : Controller
         All active loops as one controller (:func:`controller_of`, stacked).
     n_modal, n_controller : int
@@ -306,9 +312,10 @@ class ClosedLoop:
 
     """
 
-    def __init__(self, rm, loops=None, factors=None, scale='gain'):
+    def __init__(self, rm, loops=None, factors=None, scale='gain', signals=None):
         self.model = rm
         loops = tuple(rm.station.control if loops is None else loops)
+        self.all_loops = loops
         factors = dict(factors or {})
         unknown = set(factors) - {lp.name for lp in loops}
         if unknown:
@@ -323,20 +330,24 @@ class ClosedLoop:
         n = self.n_modal = rm.n_modal
         self.n_controller = k.A.shape[0]
         p, m = len(k.inputs), len(k.outputs)
-        if m:
+        key = (k.inputs, k.outputs)
+        if signals is not None and signals[0] == key:
+            cq, cv, f, g = signals[1]
+        elif m:
             fi = np.array([rm.frame_index(f) for f, _ in k.outputs])
             ci = np.array([c[0] for _, c in k.outputs])
-            self.input_columns = np.ascontiguousarray(rm.input_maps[fi, :, ci].T)
+            g = np.ascontiguousarray(rm.input_maps[fi, :, ci].T)
             pl = plant(rm, list(k.outputs), list(k.inputs))
             cq, cv = pl.modal_output_displacement, pl.modal_output_velocity
             f = input_feedthrough(rm, list(k.inputs))
         else:
-            self.input_columns = np.zeros((rm.input_maps.shape[1], 0))
+            g = np.zeros((rm.input_maps.shape[1], 0))
             cq = cv = np.zeros((0, n))
             f = np.zeros((0, rm.input_maps.shape[1]))
+        self.signals = (key, (cq, cv, f, g))
+        self.input_columns = g
         self.signal_rows = (cq, cv)
         self.feedthrough = f
-        g = self.input_columns
         self.modal_input = g[:n]
         a = np.zeros((2 * n, 2 * n))
         a[:n, n:] = np.eye(n)
@@ -351,6 +362,11 @@ class ClosedLoop:
         self.state_names = tuple(f'y{i}' for i in range(n)) + tuple(
             f'yd{i}' for i in range(n)) + k.state_names
         self._steps = {}
+
+    def rescaled(self, factors, scale=None):
+        """Return the closed loop with other gain factors (the signal maps reused)."""
+        return ClosedLoop(self.model, self.all_loops, factors,
+                          self.scale if scale is None else scale, self.signals)
 
     @property
     def is_open(self):

@@ -252,8 +252,8 @@ def _describe(rm, lam, y):
         g = int(np.argmax(groups[:, j]))
         mac = float(groups[g, j] / total[j])
         if g == 0:
-            out.append(ClosedLoopMode(complex(value), freq, zeta,
-                                      _rigid_description(rm, y[:n6, j]), None, mac, 'rigid'))
+            out.append(ClosedLoopMode(complex(value), freq, zeta, 'Rigid-body motion', None,
+                                      mac, 'rigid'))
             continue
         m = g - 1 + n6                                     # column in the basis
         if m < n0:
@@ -270,6 +270,7 @@ def _describe(rm, lam, y):
         fallback = open_desc[number - 1] if number - 1 < len(open_desc) else f'Mode {number}'
         out.append(ClosedLoopMode(complex(value), freq, zeta, fallback, number, mac,
                                   'elastic'))
+    out = _name_rigid(rm, out, y)
     if elastic_shapes:
         try:
             named = describe_modes(rm.system, np.array([out[i].frequency_hz
@@ -287,21 +288,59 @@ def _describe(rm, lam, y):
     return out
 
 
-def _rigid_description(rm, yr):
-    """Name a rigid-body motion by the primary's motion: rotation or translation, and axis."""
+def _rigid_motion(rm, yr):
+    """
+    Return ``(kind, weights)`` of a rigid-body motion of modal amplitudes ``yr``.
+
+    ``kind`` is ``'rotation'`` or ``'translation'`` (the larger kinetic energy of the whole
+    station's motion, about its centre of mass, of the primary's phase-aligned motion);
+    ``weights`` (3,) that energy per axis of the primary frame.
+    """
     q0 = rm.basis[:6, :len(yr)] @ yr                        # the primary's motion (complex)
     big = q0[np.argmax(np.abs(q0))]
     v = (q0 * np.conj(big) / abs(big)).real if abs(big) > 0 else np.zeros(6)
-    # Kinetic energy split of the whole station's rigid motion about the primary origin.
     m6 = rm.system.mass[:6, :6]
     m6 = m6.toarray() if hasattr(m6, 'toarray') else np.asarray(m6)
     mass = m6[0, 0]
     c = np.array([m6[5, 1], m6[3, 2], m6[4, 0]]) / mass      # m6[3:, :3] = m [c]x
     d_com = v[:3] + np.cross(v[3:], c)
     i_c = m6[3:, 3:] - mass * (c @ c * np.eye(3) - np.outer(c, c))
-    trans = mass * d_com @ d_com
-    rot = v[3:] @ i_c @ v[3:]
-    if rot >= trans:
-        axis = _AXES[int(np.argmax(np.abs(v[3:]) * np.sqrt(np.diag(i_c))))]
-        return f'Rigid-body rotation about {axis}'
-    return f'Rigid-body translation along {_AXES[int(np.argmax(np.abs(d_com)))]}'
+    rot = np.diag(i_c) * v[3:] ** 2
+    trans = mass * d_com ** 2
+    if v[3:] @ i_c @ v[3:] >= trans.sum():
+        return 'rotation', rot
+    return 'translation', trans
+
+
+def _name_rigid(rm, modes, amplitudes):
+    """
+    Name the rigid-body modes: ``Rigid-body rotation about x`` (or ``translation along``).
+
+    Each mode is named by the axis holding most of its kinetic energy; the oscillating
+    rotations (at most three: one per axis the loops hold) are assigned the axes one to one,
+    maximising the energy named (rotations coupled through a product of inertia would
+    otherwise share a name).
+    """
+    from scipy.optimize import linear_sum_assignment
+    n6 = min(6, rm.rigid_body_modes)
+    found = {}
+    for j, mode in enumerate(modes):
+        if mode.kind == 'rigid':
+            kind, weights = _rigid_motion(rm, amplitudes[:n6, j])
+            group = (kind, mode.eigenvalue.imag > 0.0)
+            found.setdefault(group, []).append((j, weights / max(weights.sum(), 1e-300)))
+    out = list(modes)
+    for (kind, oscillating), items in found.items():
+        share = np.array([w for _, w in items])
+        if oscillating and len(items) <= 3:
+            rows, cols = linear_sum_assignment(-share)
+            axes = dict(zip(rows, cols))
+        else:
+            axes = {r: int(np.argmax(share[r])) for r in range(len(items))}
+        word = 'rotation about' if kind == 'rotation' else 'translation along'
+        for r, (j, _) in enumerate(items):
+            m = out[j]
+            out[j] = ClosedLoopMode(m.eigenvalue, m.frequency_hz, m.damping_ratio,
+                                    f'Rigid-body {word} {_AXES[axes[r]]}', None, m.mac,
+                                    m.kind)
+    return out
