@@ -109,6 +109,38 @@ class ClosedLoopReference:
         s[:, 6 * i + 3:6 * i + 6] += rot.T
         return s, rot
 
+    def translation_rows(self, name):
+        """Return T (3, n): the displacement of the frame's origin, in its own axes, T q."""
+        st, data = self.st, self.data
+        i, rot, _ = self.frame(name)
+        parent = st.names[i]
+        if name in self.index:
+            origin, local = st.origin[name], np.zeros((3, self.n))
+        else:
+            local = np.zeros((3, self.n))
+            lps = [lp for lp in data.get('load_points') or [] if lp['name'] == name]
+            if lps:
+                origin = st.origin[parent] + st.rotation[parent] @ np.asarray(
+                    lps[0]['position'], dtype=float)
+            else:
+                app_name, node_name = name.split('/')
+                app = [a for a in data['appendages'] if a['name'] == app_name][0]
+                node = [nd for nd in app['nodes'] if nd['name'] == node_name][0]
+                mount = st.origin[parent] + st.rotation[parent] @ np.asarray(
+                    app['mount']['position'], dtype=float)
+                origin = mount + rot @ np.asarray(node['position'], dtype=float)
+                shapes = np.asarray(node['shapes'], dtype=float)
+                s0 = self.app_start[app_name]
+                local[:, s0:s0 + shapes.shape[0]] = shapes[:, :3].T
+        # d + theta x (o - o_P), inertial, then in the frame's axes; plus the node's own.
+        rows = np.zeros((3, self.n))
+        rows[:, 6 * i:6 * i + 3] = np.eye(3)
+        arm = origin - st.origin[parent]
+        cross = np.array([[0.0, -arm[2], arm[1]], [arm[2], 0.0, -arm[0]],
+                          [-arm[1], arm[0], 0.0]])
+        rows[:, 6 * i + 3:6 * i + 6] = -cross
+        return rot.T @ rows + local
+
     def torque_columns(self, name):
         """Return (B (n, 3), R): the generalised force of a torque in the frame's axes."""
         i, rot, extra = self.frame(name)

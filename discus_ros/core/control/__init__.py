@@ -15,13 +15,16 @@ from .loop import (close_loop, closed_loop_plant, ClosedLoop, ClosedLoopPlant, C
                    controller_of, frame_rotation, GAIN_SCALES, loop_active)
 from .modes import (closed_loop_modes, ClosedLoopMode, ClosedLoopModes, free_rigid_directions,
                     STABILITY_ATOL, STABILITY_RTOL)
+from .sensors import PrimaryMotion, SensorMap, SensorReading
 from .simulator import ClosedLoopSimulator, simulator_for
 from .spec import (AttitudeLaw, LinearController, MAX_CONTROLLER_STATES, parse_control,
                    parse_sensors, Sensor, StationFrameNames)
+from .sweep import ChannelMargin, gain_sweep, GainSweep, loop_margins, parse_factors
 
-__all__ = ['AttitudeLaw', 'ClosedLoop', 'ClosedLoopMode', 'ClosedLoopModes', 'ClosedLoopPlant',
-           'ClosedLoopSimulator', 'Controller', 'GAIN_SCALES', 'LinearController',
-           'MAX_CONTROLLER_STATES', 'STABILITY_ATOL', 'STABILITY_RTOL', 'Sensor',
-           'StationFrameNames', 'close_loop', 'closed_loop_modes', 'closed_loop_plant',
-           'controller_of', 'frame_rotation', 'free_rigid_directions', 'loop_active',
-           'parse_control', 'parse_sensors', 'simulator_for']
+__all__ = ['AttitudeLaw', 'ChannelMargin', 'ClosedLoop', 'ClosedLoopMode', 'ClosedLoopModes',
+           'ClosedLoopPlant', 'ClosedLoopSimulator', 'Controller', 'GAIN_SCALES', 'GainSweep',
+           'LinearController', 'MAX_CONTROLLER_STATES', 'PrimaryMotion', 'STABILITY_ATOL',
+           'STABILITY_RTOL', 'Sensor', 'SensorMap', 'SensorReading', 'StationFrameNames',
+           'close_loop', 'closed_loop_modes', 'closed_loop_plant', 'controller_of',
+           'frame_rotation', 'free_rigid_directions', 'gain_sweep', 'loop_active', 'loop_margins',
+           'parse_control', 'parse_factors', 'parse_sensors', 'simulator_for']
