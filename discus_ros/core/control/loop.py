@@ -203,8 +203,8 @@ def close_loop(a, b_w, b_u, c_y, d_yw, d_yu, k, c_z=None, d_zw=None, d_zu=None):
     Returns
     -------
     dict
-        ``A``, ``B`` (closed loop, state ``[x; x_c]``), ``Ux``, ``Ur`` and, with ``c_z``,
-        ``C``, ``D``.
+        ``A``, ``B`` (closed loop, state ``[x; x_c]``), ``Ux``, ``Ur``, the signals read
+        :math:`s = Y_x [x; x_c] + Y_r r` (``Yx``, ``Yr``) and, with ``c_z``, ``C``, ``D``.
 
     Raises
     ------
@@ -228,7 +228,7 @@ def close_loop(a, b_w, b_u, c_y, d_yw, d_yu, k, c_z=None, d_zw=None, d_zu=None):
     big_a[:nx] += b_u @ ux
     big_a[nx:] += k.B @ yx
     big_b = np.vstack([b_w + b_u @ ur, k.B @ yr])
-    out = {'A': big_a, 'B': big_b, 'Ux': ux, 'Ur': ur}
+    out = {'A': big_a, 'B': big_b, 'Ux': ux, 'Ur': ur, 'Yx': yx, 'Yr': yr}
     if c_z is not None:
         out['C'] = np.hstack([c_z, np.zeros((c_z.shape[0], nc))]) + d_zu @ ux
         out['D'] = d_zw + d_zu @ ur
@@ -300,6 +300,8 @@ class ClosedLoop:
         :math:`\dot X = A X + B r`, ``(2N + n_c)`` states, ``N + p`` inputs *r*.
     Ux, Ur : ndarray
         The loops' wrench components :math:`w = U_x X + U_r r`.
+    Yx, Yr : ndarray
+        The signals they read, :math:`s = Y_x X + Y_r r`.
     modal_input : ndarray (N, m)
         :math:`G_m`: modal force per unit wrench component.
     signal_rows : tuple of ndarray
@@ -359,6 +361,7 @@ class ClosedLoop:
         d_yw = np.hstack([np.zeros((p, n)), np.eye(p)])
         cl = close_loop(a, b_w, b_u, np.hstack([cq, cv]), d_yw, f @ g, k)
         self.A, self.B, self.Ux, self.Ur = cl['A'], cl['B'], cl['Ux'], cl['Ur']
+        self.Yx, self.Yr = cl['Yx'], cl['Yr']
         self.state_names = tuple(f'y{i}' for i in range(n)) + tuple(
             f'yd{i}' for i in range(n)) + k.state_names
         self._steps = {}

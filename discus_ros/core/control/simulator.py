@@ -94,31 +94,63 @@ class ClosedLoopSimulator(ResponseSimulator):
         self.loop = self._closed(model)
         names = self.loop.controller.state_names
         carried = carried or {}
-        self._xc = np.array([carried.get(n, 0.0) for n in names], dtype=float)
+        xc = np.array([carried.get(n, 0.0) for n in names], dtype=float)
         self._ext = np.zeros(model.input_maps.shape[1])
         self._cache = (None, None, None)
         self._ctrl_steps = {}
-        self._sync_feed()
+        self._adopt(self._x, self._v, xc)
 
-    def _state(self):
-        return np.concatenate([self._x, self._v, self._xc])
-
-    def _set_state(self, big):
+    def _adopt(self, x, v, xc):
+        """Make ``[x; v; xc]`` the state (one vector; the parts are views of it)."""
         n = self._n
-        self._x, self._v, self._xc = big[:n].copy(), big[n:2 * n].copy(), big[2 * n:].copy()
+        big = np.concatenate([x, v, xc])
+        self._X, self._x, self._v, self._xc = big, big[:n], big[n:2 * n], big[2 * n:]
+        self._held, self._out, self._feed_ok = None, None, False
 
-    def _sync_feed(self):
-        """Set the input acting now: the external input plus the loops' wrench at this state."""
-        if self.loop.is_open:
-            self._feed = self._ext
-        else:
-            self._feed = self.loop.total_input(self._ext, self._state())
-        self._out = None
+    def _set_big(self, big, held=None):
+        n = self._n
+        self._X, self._x, self._v, self._xc = big, big[:n], big[n:2 * n], big[2 * n:]
+        self._held, self._out, self._feed_ok = held, None, False
+
+    def _inputs(self, u, dt):
+        """Return the products of the held input (cached for the same ``u`` object and step)."""
+        key_u, key_dt, found = self._cache
+        if key_u is not u or key_dt != dt:
+            loop = self.loop
+            r = loop.reduced_input(u)
+            found = {'Ur': loop.Ur @ r}
+            if dt is not None:
+                if self.sampled:
+                    found['Yr'] = loop.Yr @ r
+                else:
+                    phi, gamma = loop.discretise(dt)
+                    found['phi'], found['g'] = phi, gamma @ r
+            self._cache = (u, dt, found)
+        return found
+
+    def _wrench(self):
+        """Return the loops' wrench acting now (held over a sampled step, else the law's)."""
+        if self._held is not None:
+            return self._held
+        return self.loop.Ux @ self._X + self._inputs(self._ext, None)['Ur']
 
     @property
     def held_input(self):
         """Return the input vector acting now (external input plus the loops' wrench)."""
+        if self.loop.is_open:
+            return self._feed
+        if not self._feed_ok:
+            self._feed = self._ext + self.loop.input_columns @ self._wrench()
+            self._feed_ok = True
         return self._feed
+
+    def _outputs(self):
+        if self.loop.is_open:
+            return super()._outputs()
+        if self._out is None:
+            feed = self.held_input
+            self._out = self.model.recovery.apply(self._x, self._v, feed[self._n:])
+        return self._out
 
     @property
     def external_input(self):
@@ -135,27 +167,24 @@ class ClosedLoopSimulator(ResponseSimulator):
         s = np.asarray(state, dtype=float)
         if s.shape != self._xc.shape or not np.all(np.isfinite(s)):
             raise InputError(f'controller state: expected {self._xc.size} finite numbers')
-        self._xc = s.copy()
-        self._sync_feed()
+        self._adopt(self._x, self._v, s)
 
     def loop_wrenches(self):
         """Return {``FRAME.COMPONENT``: value} of the loops' wrench components acting now."""
         if self.loop.is_open:
             return {}
-        w = self.loop.wrench(self._state(), self.loop.reduced_input(self._ext))
-        return dict(zip(self.loop.controller.output_names, w.tolist()))
+        return dict(zip(self.loop.controller.output_names, self._wrench().tolist()))
 
     def reset(self):
         """Put the station at rest at time 0, no wrench, the controller states at zero."""
         super().reset()
-        self._xc[:] = 0.0
         self._ext = np.zeros_like(self._ext)
-        self._sync_feed()
+        self._adopt(self._x, self._v, np.zeros_like(self._xc))
 
     def set_modal_state(self, state):
         """Set the modal state (the layout of :attr:`modal_state`); controller states kept."""
         super().set_modal_state(state)
-        self._sync_feed()
+        self._adopt(self._x, self._v, self._xc)
 
     def reconfigure(self, model, x, v):
         """
@@ -183,8 +212,10 @@ class ClosedLoopSimulator(ResponseSimulator):
 
     def hold_input(self, u):
         """Set the external input acting now (the loops' wrench follows it at once)."""
+        if self.loop.is_open:
+            super().hold_input(u)
         self._ext = u
-        self._sync_feed()
+        self._held, self._out, self._feed_ok = None, None, False
 
     def _controller_step(self, dt):
         """Return (Ad, Bd) of the controller's exact step under held signals."""
@@ -203,9 +234,22 @@ class ClosedLoopSimulator(ResponseSimulator):
             self._ctrl_steps[dt] = found
         return found
 
-    def _signals(self, x, v, u_total):
-        cq, cv = self.loop.signal_rows
-        return cq @ x + cv @ v + self.loop.feedthrough @ u_total
+    def _sampled_step(self, dt, u, found):
+        """Return the state after one sampled step, and the wrench held over it."""
+        loop, n, big = self.loop, self._n, self._X
+        w = loop.Ux @ big + found['Ur']
+        c_y, c_v, c_u = self._steps(dt)
+        force = loop.modal_input @ w
+        force += u[:n]
+        new = np.empty_like(big)
+        step = c_y * big[:n]
+        step += c_v * big[n:2 * n]
+        step += c_u * force
+        new[:n], new[n:2 * n] = step
+        if self._xc.size:
+            ad, bd = self._controller_step(dt)
+            new[2 * n:] = ad @ big[2 * n:] + bd @ (loop.Yx @ big + found['Yr'])
+        return new, w
 
     def step_input(self, dt, u):
         """
@@ -214,38 +258,21 @@ class ClosedLoopSimulator(ResponseSimulator):
         ``u`` is an input vector of :meth:`ResponseModel.input_vector` (not checked); the
         loops add their wrench (module docstring).
         """
-        loop = self.loop
-        if loop.is_open:
+        if self.loop.is_open:
             super().step_input(dt, u)
             self._ext = u
+            self._adopt(self._x, self._v, self._xc)
             return
+        found = self._inputs(u, dt)
         if self.sampled:
-            x, v = self._x, self._v
-            r = loop.reduced_input(u)
-            w = loop.wrench(self._state(), r)
-            total = u + loop.input_columns @ w
-            s = self._signals(x, v, total)
-            if self._xc.size:
-                ad, bd = self._controller_step(dt)
-                self._xc = ad @ self._xc + bd @ s
-            super().step_input(dt, total)       # the structure's exact step, wrench held
-            self._ext = u
-            return
-        key_u, key_dt, found = self._cache
-        if key_u is not u or key_dt != dt:
-            phi, gamma = loop.discretise(dt)
-            r = loop.reduced_input(u)
-            found = (phi, gamma @ r, loop.Ur @ r)
-            self._cache = (u, dt, found)
-        phi, g, ur = found
-        big = phi @ self._state()
-        big += g
-        n = self._n
-        self._x, self._v, self._xc = big[:n], big[n:2 * n], big[2 * n:]
+            new, held = self._sampled_step(dt, u, found)
+        else:
+            new = found['phi'] @ self._X
+            new += found['g']
+            held = None
         self._ext = u
-        self._feed = u + loop.input_columns @ (loop.Ux @ big + ur)
+        self._set_big(new, held)
         self.time += dt
-        self._out = None
 
     # ------------------------------------------------------------------ batch runs
 
@@ -259,12 +286,13 @@ class ClosedLoopSimulator(ResponseSimulator):
         if self.loop.is_open:
             result = super().run(dt, steps, wrenches, every, poses, chunk, sink)
             self._ext = self._feed
+            self._adopt(self._x, self._v, self._xc)
             return result
         h = _checked_dt(dt)
         steps, every, chunk = int(steps), max(1, int(every)), max(1, int(chunk))
         m, loop, n = self.model, self.loop, self._n
         u = m.input_vector(m.wrenches(wrenches))
-        r = loop.reduced_input(u)
+        found = self._inputs(u, h)
         g_out = loop.input_columns[n:]
         n_loads = m.n_load_rows
         loads_rec = m.recovery.select(0, n_loads).without_acceleration()
@@ -273,25 +301,24 @@ class ClosedLoopSimulator(ResponseSimulator):
         kept = []
         t0 = self.time
         done = 0
-        big = self._state()
-        held = None
+        big, held = self._X, None
         while done < steps:
             count = min(chunk, steps - done)
+            states = np.empty((count, big.size))
             if self.sampled:
-                states, held_w = self._sampled_chunk(h, u, r, count)
-                big = np.concatenate([self._x, self._v, self._xc])
-                w = held_w
+                w = np.empty((count, loop.Ux.shape[0]))
+                for i in range(count):
+                    self._X = big
+                    big, w[i] = self._sampled_step(h, u, found)
+                    states[i] = big
+                held = w[-1]
             else:
-                phi, gamma = loop.discretise(h)
-                g = gamma @ r
-                states = np.empty((count, big.size))
+                phi, g = found['phi'], found['g']
                 for i in range(count):
                     big = phi @ big
                     big += g
                     states[i] = big
-                self._set_state(big)
-                w = states @ loop.Ux.T + loop.Ur @ r
-            held = w[-1]
+                w = states @ loop.Ux.T + found['Ur']
             xs, vs = states[:, :n], states[:, n:2 * n]
             feeds = u[n:] + w @ g_out.T
             index = np.arange(done + 1, done + count + 1)
@@ -316,35 +343,8 @@ class ClosedLoopSimulator(ResponseSimulator):
             done += count
         self.time = t0 + h * steps
         self._ext = u
-        if held is None:
-            self._sync_feed()
-        else:
-            self._feed = u + loop.input_columns @ held
-            self._out = None
+        self._set_big(big.copy(), held)
         return _concatenate(m, kept, peaks, peak_times, poses)
-
-    def _sampled_chunk(self, h, u, r, count):
-        """Advance ``count`` sampled steps; return the states after each and the held wrenches."""
-        loop, n = self.loop, self._n
-        c_y, c_v, c_u = self._steps(h)
-        ad, bd = self._controller_step(h) if self._xc.size else (None, None)
-        states = np.empty((count, 2 * n + self._xc.size))
-        held = np.empty((count, loop.Ux.shape[0]))
-        x, v, xc = self._x, self._v, self._xc
-        for i in range(count):
-            big = np.concatenate([x, v, xc])
-            w = loop.Ux @ big + loop.Ur @ r
-            total = u + loop.input_columns @ w
-            if xc.size:
-                xc = ad @ xc + bd @ self._signals(x, v, total)
-            new = c_y * x
-            new += c_v * v
-            new += c_u * total[:n]
-            x, v = new
-            states[i, :n], states[i, n:2 * n], states[i, 2 * n:] = x, v, xc
-            held[i] = w
-        self._x, self._v, self._xc = x.copy(), v.copy(), xc.copy()
-        return states, held
 
 
 def _checked_dt(dt):
