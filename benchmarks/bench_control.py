@@ -8,10 +8,11 @@ the ATM; 96 DOF, all 90 elastic modes retained, 3 integral states):
   response model (signal maps, LFT) and the dense eigenproblem with the energy naming;
 * a 20-point gain sweep (``discus csi``'s core, 0.1 to 10, the first unstable factor refined
   by bisection), and the same without the refinement;
-* the response step of the node's period (one step of 1 ms, then the interface loads and
-  the poses, as ``response_node`` publishes them) open loop (``ResponseSimulator``) and with
-  the loop closed (``ClosedLoopSimulator``: exact zero-order hold of the closed loop, and a
-  digital controller sampled at the step), alternated batches, best of 5.
+* the response step of the node's period (one step of 1 ms; the node's default mix, 1 kHz
+  steps with the health check, loads and poses published at 100 Hz; one step then the
+  interface loads and the poses) open loop (``ResponseSimulator``) and with the loop closed
+  (``ClosedLoopSimulator``: exact zero-order hold of the closed loop, and a digital
+  controller sampled at the step), alternated batches, best of 5.
 
 Run: ``. .venv/bin/activate && python benchmarks/bench_control.py [--quick]``.
 """
@@ -103,17 +104,33 @@ def bench_step(rm, label, steps=2000):
     def step_only(sim):
         return lambda: sim.step_input(1e-3, u)
 
+    def node(sim):
+        state = {'k': 0}
+
+        def run():                              # 1 kHz steps, outputs every 10th (100 Hz)
+            sim.step_input(1e-3, u)
+            state['k'] += 1
+            if state['k'] % 10 == 0:
+                sim.health()
+                sim.interface_load_array()
+                sim.pose_arrays()
+        return run
+
     full = {k: [] for k in sims}
     bare = {k: [] for k in sims}
+    mixed = {k: [] for k in sims}
     for _ in range(5):                          # alternated batches
         for k, sim in sims.items():
             full[k].append(best(period(sim), steps, repeat=1))
             bare[k].append(best(step_only(sim), steps, repeat=1))
-    base_full, base_bare = min(full['open loop']), min(bare['open loop'])
+            mixed[k].append(best(node(sim), steps, repeat=1))
+    base = {name: min(d['open loop']) for name, d in (('full', full), ('bare', bare),
+                                                      ('mixed', mixed))}
     for k in sims:
-        f, b = min(full[k]), min(bare[k])
-        print(f'| {label} | {k} | {b * 1e6:.1f} | {(b / base_bare - 1) * 100:+.0f} % | '
-              f'**{f * 1e6:.1f}** | **{(f / base_full - 1) * 100:+.1f} %** |')
+        f, b, m = min(full[k]), min(bare[k]), min(mixed[k])
+        print(f'| {label} | {k} | {b * 1e6:.1f} | {(b / base["bare"] - 1) * 100:+.0f} % | '
+              f'{m * 1e6:.1f} | {(m / base["mixed"] - 1) * 100:+.0f} % | '
+              f'**{f * 1e6:.1f}** | **{(f / base["full"] - 1) * 100:+.1f} %** |')
 
 
 def main():
@@ -147,10 +164,12 @@ def main():
     for label, rm in models.items():
         bench_sweep(rm, label, 20, max(1, repeat // 2))
     print('')
-    print('Response step of a 1 ms period (us): the step alone, and with the loads and poses '
-          "(the node's period)")
-    print('| loop | simulator | step | vs open | **step + outputs** | **vs open** |')
-    print('| --- | --- | ---: | ---: | ---: | ---: |')
+    print("Response step of a 1 ms period (us): the step alone; the node's default mix (1 kHz "
+          'steps, the health check, loads and poses at 100 Hz), per step; the step with the '
+          'loads and poses every step')
+    print('| loop | simulator | step | vs open | node mix | vs open | **step + outputs** | '
+          '**vs open** |')
+    print('| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |')
     bench_step(models['OWS sensor'], 'OWS sensor', 500 if args.quick else 2000)
 
 

@@ -126,3 +126,14 @@ def test_csi_command(tmp_path, capsys):
         assert cli.main(argv) == 2
         err = capsys.readouterr().err
         assert err.count('\n') == 1 and fragment in err
+
+
+def test_control_package_imports_no_extra():
+    # python-control and matplotlib are imported only by the margins and the picture.
+    import subprocess
+    import sys
+    code = ('import sys, discus_ros.core.control, discus_ros.commands.csi\n'
+            "print(sorted(m for m in ('control', 'matplotlib', 'rclpy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    assert out.strip() == '[]'

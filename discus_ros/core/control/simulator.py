@@ -114,18 +114,19 @@ class ClosedLoopSimulator(ResponseSimulator):
 
     def _inputs(self, u, dt):
         """Return the products of the held input (cached for the same ``u`` object and step)."""
-        key_u, key_dt, found = self._cache
-        if key_u is not u or key_dt != dt:
-            loop = self.loop
+        key_u, _, found = self._cache
+        loop = self.loop
+        if key_u is not u:
             r = loop.reduced_input(u)
-            found = {'Ur': loop.Ur @ r}
-            if dt is not None:
-                if self.sampled:
-                    found['Yr'] = loop.Yr @ r
-                else:
-                    phi, gamma = loop.discretise(dt)
-                    found['phi'], found['g'] = phi, gamma @ r
-            self._cache = (u, dt, found)
+            found = {'r': r, 'Ur': loop.Ur @ r}
+            self._cache = (u, None, found)
+        if dt is not None and found.get('dt') != dt:
+            if self.sampled:
+                found['Yr'] = loop.Yr @ found['r']
+            else:
+                phi, gamma = loop.discretise(dt)
+                found['phi'], found['g'] = phi, gamma @ found['r']
+            found['dt'] = dt
         return found
 
     def _wrench(self):
