@@ -257,7 +257,9 @@ class ClosedLoopSimulator(ResponseSimulator):
         Advance by ``dt`` seconds with the external input vector ``u`` held over the step.
 
         ``u`` is an input vector of :meth:`ResponseModel.input_vector` (not checked); the
-        loops add their wrench (module docstring).
+        loops add their wrench (module docstring). Its products are kept while the same
+        array object is passed (the grid integrator's held input): pass a new array for a
+        new input, never one changed in place.
         """
         if self.loop.is_open:
             super().step_input(dt, u)
