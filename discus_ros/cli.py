@@ -25,6 +25,8 @@ COMMANDS = {
     'random': ('discus_ros.commands.random',
                'random vibration: RMS, PSD and one-third-octave bands of any output, margins'),
     'plot': ('discus_ros.commands.plot', 'mode-shape, spectrum and energy pictures'),
+    'csi': ('discus_ros.commands.csi',
+            "control-structure interaction: a control loop's gain swept, margins"),
     'calibrate': ('discus_ros.commands.calibrate', 'fit model parameters to target frequencies'),
     'run': ('discus_ros.commands.run', 'run a node, as ros2 run discus_ros NODE would'),
     'launch': ('discus_ros.commands.launch', 'start both nodes with config/discus.yaml'),

@@ -48,18 +48,20 @@ def positive_float(text):
     return parse_number(text, _argument(), positive=True, must='a finite number > 0')
 
 
-def add_configuration_options(parser, what='the modes'):
+def add_configuration_options(parser, what='the modes', scenario_state=True):
     """
     Add ``--dock``, ``--angle``, ``--scenario`` and ``--at``: the configuration analysed.
 
-    ``what`` names the result in the help (``'the plant'``). Resolved by
-    :func:`configured`.
+    ``what`` names the result in the help (``'the plant'``); ``scenario_state=False`` leaves
+    ``--scenario``/``--at`` out. Resolved by :func:`configured`.
     """
     group = parser.add_argument_group("configuration (default: the model file's)")
     group.add_argument('--dock', action='append', default=[], metavar='VEHICLE',
                        help=f'{what} with this vehicle docked (repeatable)')
     group.add_argument('--angle', action='append', default=[], metavar='APPENDAGE=RAD',
                        help=f'{what} with an articulated appendage at this angle (repeatable)')
+    if not scenario_state:
+        return
     group.add_argument('--scenario', metavar='FILE', dest='state_scenario',
                        help=f'{what} in the configuration of this scenario at --at T (its '
                             'dockings, undockings and angles up to T; --dock and --angle '

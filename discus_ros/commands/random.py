@@ -35,7 +35,7 @@ MAX_PANELS = 6
 
 def add_arguments(parser):
     """Add the arguments of ``discus random``."""
-    add_plant_options(parser)
+    add_plant_options(parser, scenario_state=False)
     parser.add_argument('--psd', action='append', default=[], metavar='FILE.csv',
                         help='PSD of the input given in the same position (CSV frequency_hz,'
                              'psd in the input unit^2/Hz, log-log between points, zero outside)')
@@ -398,7 +398,7 @@ def run(args):
 
     import numpy as np
 
-    from discus_ros.commands.common import load
+    from discus_ros.commands.common import configured, load
     from discus_ros.commands.plot import _size
     from discus_ros.core.vibration import band_margins, read_limit
     _figure_paths(args)
@@ -406,7 +406,7 @@ def run(args):
     limit = None
     if args.limit:
         limit = read_limit(args.limit)
-    station = load(args)
+    station = configured(load(args), args, label=True)
     with np.errstate(over='ignore', invalid='ignore'):
         if args.scenario:
             result, p = scenario_route(args, station)

@@ -37,7 +37,9 @@ from .yamlio import collection_paused, load_yaml
 FORMAT_VERSION = 1
 
 _TOP_KEYS = {'format_version', 'name', 'modules', 'appendages', 'load_points', 'damping',
-             'vehicles'}
+             'vehicles', 'control', 'sensors'}
+#: Most files in a chain of ``base:`` models.
+_MAX_BASES = 8
 _MODULE_KEYS = {'name', 'group', 'parent', 'mass', 'center_of_mass', 'inertia',
                 'interface', 'longitudinal_axis', 'geometry'}
 _INTERFACE_KEYS = {'position', 'rpy', 'stiffness', 'damping'}
@@ -447,21 +449,30 @@ def _model_from_dict(data, source, copy_raw):
     _depths({m.name: m.parent for m in modules if m.parent},
             lambda n: ctx.sub(f"module '{n}'"), primary.name)
 
+    # The control loops and sensors name frames of any configuration (docs/model-format.md).
+    from .control.spec import parse_control, parse_sensors, StationFrameNames
+    frames = StationFrameNames(modules, appendages, load_points, vehicles)
+    control = parse_control(data.get('control'), ctx, frames)
+    sensors = parse_sensors(data.get('sensors'), ctx, frames)
+
     ordered = [primary] + [m for m in modules if m is not primary]
     return Station(name=name, modules=tuple(ordered), appendages=tuple(appendages),
                    load_points=tuple(p for p in load_points if p.parent in by_name),
                    damping=damping, source=source, raw=copy.deepcopy(data) if copy_raw else data,
                    vehicles=tuple(vehicles),
                    vehicle_load_points=tuple(p for p in load_points
-                                             if p.parent in vehicle_names))
+                                             if p.parent in vehicle_names),
+                   control=control, sensors=sensors)
 
 
 def load_model(path):
     """
     Read and validate a station model file (YAML, read by :func:`~.yamlio.load_yaml`).
 
-    The memory guard is not part of validation: programs that go on to solve
-    the station call :func:`~discus_ros.core.memory.check_memory`.
+    A file with ``base: OTHER.yaml`` (relative to it) is that model with this file's other
+    top-level keys in place of the base's (a variant: the packaged Skylab model with a
+    ``control:`` section). The memory guard is not part of validation: programs that go
+    on to solve the station call :func:`~discus_ros.core.memory.check_memory`.
 
     Raises
     ------
@@ -470,4 +481,24 @@ def load_model(path):
 
     """
     source = os.fspath(path)
-    return model_from_dict(load_yaml(source, 'model'), source, copy_raw=False)
+    return model_from_dict(_with_bases(load_yaml(source, 'model'), source), source,
+                           copy_raw=False)
+
+
+def _with_bases(data, source):
+    """Return a model's data with its ``base:`` chain applied (each file's keys win)."""
+    chain = [os.path.abspath(source)]
+    while isinstance(data, dict) and 'base' in data:
+        base = data['base']
+        where = Location(chain[-1] if len(chain) > 1 else source)
+        if not isinstance(base, str) or not base.strip():
+            raise where.error('base', f'expected a model file name, got {schema.kind(base)}')
+        path = base if os.path.isabs(base) else os.path.join(os.path.dirname(chain[-1]), base)
+        path = os.path.abspath(path)
+        if path in chain or len(chain) > _MAX_BASES:
+            raise where.error('base', f'{base}: a cycle or a chain of more than {_MAX_BASES} '
+                                      'base models')
+        chain.append(path)
+        inner = load_yaml(path, 'model')
+        data = {**inner, **{k: v for k, v in data.items() if k != 'base'}}
+    return data
