@@ -14,11 +14,14 @@ is no drift at the high end.
 
 import copy
 
+from discus_ros.core.assembly import assemble
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes, stiffness_warnings
+from discus_ros.core.modes_dense import SPREAD_LIMIT
 import numpy as np
 import pytest
 from response_reference import EXAMPLE
+import scipy.linalg as sla
 
 MODES = 10                     # compared: every elastic mode of the merged model (12) but 2
 
@@ -67,30 +70,63 @@ def with_lab_stiffness(s):
     return model_from_dict(data)
 
 
+def accuracy(station, freqs):
+    r"""
+    Return the dense solver's stated relative accuracy of each frequency in ``freqs``.
+
+    LAPACK's eigenvalues of (K, M) in the stiffness form are off by up to
+    :math:`p(n)\,\epsilon\lambda_{max}` (absolute), a relative
+    :math:`p(n)\,\epsilon\lambda_{max}/\lambda_i`; *p(n)* is the growth of the rounding
+    of the Householder reduction with the size, at most like *n* (the LAPACK Users' Guide
+    sets it to 1 in its error-bound fragments; here *n*, the DOF). Where
+    :math:`\lambda_{max}/\lambda_{min}` passes ``SPREAD_LIMIT`` the dense path recomputes
+    the low modes in flexibility form, so no relative error exceeds
+    :math:`p(n)\,\epsilon` ``SPREAD_LIMIT`` (for spreads up to its square; the sweep's
+    reach 7e15). A frequency's relative error is half its eigenvalue's. The top eigenvalue
+    comes from LAPACK on the assembled matrices (accurate to rounding).
+    """
+    system = assemble(station)
+    n = system.dof
+    lam_max = sla.eigh(system.stiffness.toarray(), system.mass.toarray(), eigvals_only=True,
+                       subset_by_index=[n - 1, n - 1])[0]
+    lam = (2 * np.pi * np.asarray(freqs)) ** 2
+    return 0.5 * n * np.finfo(float).eps * np.minimum(lam_max / lam, SPREAD_LIMIT)
+
+
 @pytest.fixture(scope='module')
 def sweep():
-    ref = solve_modes(merged_reference(), method='dense').frequencies_hz[:MODES]
+    merged = merged_reference()
+    ref = solve_modes(merged, method='dense').frequencies_hz[:MODES]
     exponents = np.arange(8, 21)
-    freqs = np.array([solve_modes(with_lab_stiffness(10.0 ** e), method='dense',
-                                  count=MODES).frequencies_hz for e in exponents])
-    return exponents, freqs, ref
+    stations = [with_lab_stiffness(10.0 ** e) for e in exponents]
+    freqs = np.array([solve_modes(st, method='dense', count=MODES).frequencies_hz
+                      for st in stations])
+    tol = np.array([accuracy(st, f) for st, f in zip(stations, freqs)])
+    return exponents, freqs, ref, tol, accuracy(merged, ref)
 
 
 def test_the_reference_is_the_limit_of_the_sweep(sweep):
-    _, freqs, ref = sweep
+    _, freqs, ref, _, _ = sweep
     assert freqs.shape[1] == MODES
     assert np.max(np.abs(freqs[-1] / ref - 1.0)) < 1e-9
 
 
 def test_frequencies_rise_monotonically_with_the_stiffness(sweep):
-    _, freqs, ref = sweep
-    assert np.all(np.diff(freqs, axis=0) >= -1e-12 * freqs[1:])
-    assert np.all(freqs <= ref * (1.0 + 1e-12))            # from below
+    _, freqs, ref, tol, tol_ref = sweep
+    # Rayleigh: a stiffer interface never lowers a frequency. Two solutions differ by their
+    # rounding, at most the sum of their stated accuracies (accuracy()). Measured: every fall
+    # is under 6e-4 of its allowance (the largest, 2.2e-11, from 1e11 to 1e12 N/m); a real
+    # fall (without the flexibility form mode 7 falls 1.1 %, 4.354 to 4.307 Hz, from 1e19
+    # to 1e20 N/m) is 4e4 times the largest allowance (2.7e-7).
+    assert np.all(np.diff(freqs, axis=0) >= -(tol[1:] + tol[:-1]) * freqs[1:])
+    # From below, to the two accuracies; measured: under 5e-3 of the allowance (mode 5,
+    # 2.2 Hz, which the Lab interface does not move: 5e-14 of rounding).
+    assert np.all(freqs <= ref * (1.0 + tol + tol_ref))
     assert np.max(ref / freqs[0] - 1.0) > 1e-3              # 1e8 is far from rigid: not vacuous
 
 
 def test_within_1e6_once_a_million_times_the_other_interfaces_and_no_drift(sweep):
-    exponents, freqs, ref = sweep
+    exponents, freqs, ref, _, _ = sweep
     other = 5.0e6        # the largest of the model's other interface stiffnesses (Arm's)
     error = np.max(np.abs(freqs / ref - 1.0), axis=1)
     stiff = 10.0 ** exponents >= 1e6 * other
