@@ -11,12 +11,17 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .errors import SolverError
 from .modes_dense import mass_orthonormalise
 
 
 class StructuredFailure(Exception):
-    """The structured path could not certify its result (the single-shift path takes over)."""
+    """
+    The structured path could not solve or certify (the single-shift path takes over).
+
+    Raised for a failed check (Sturm count, residuals) and for any failed factorisation
+    or eigen-solution inside the path (a shift on an eigenvalue or a pole, a singular
+    Schur complement, ARPACK).
+    """
 
 
 class Arrowhead:
@@ -185,9 +190,17 @@ class Arrowhead:
         return sp.csc_matrix((data, self._indices, self._indptr), shape=(nr, nr))
 
     def count(self, lam):
-        """Return the number of reduced eigenvalues below ``lam`` (not at a pole)."""
+        """
+        Return the number of reduced eigenvalues below ``lam`` (not at a pole).
+
+        Raises :class:`StructuredFailure` where no count can be had (a shift that is not
+        finite, a Schur complement whose inertia LAPACK cannot compute).
+        """
+        if not np.isfinite(lam):
+            raise StructuredFailure(f'Sturm count at a shift of {lam}')
         below = int(np.count_nonzero(self.w2 < lam))
-        s = self.schur(lam)
+        with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+            s = self.schur(lam)
         try:
             lu = spla.splu(s, permc_spec='MMD_AT_PLUS_A', diag_pivot_thresh=0.0,
                            options={'SymmetricMode': True})
@@ -196,7 +209,10 @@ class Arrowhead:
         except RuntimeError:
             pass
         # Pivoted off the diagonal (or singular): the inertia of the dense matrix.
-        return below + int(np.count_nonzero(np.linalg.eigvalsh(s.toarray()) < 0.0))
+        try:
+            return below + int(np.count_nonzero(np.linalg.eigvalsh(s.toarray()) < 0.0))
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise StructuredFailure(f'Sturm count: {exc}') from None
 
     def to_standard(self, x):
         """Return y = R^T x (x: reduced coordinates, (dof,) or (dof, k))."""
@@ -218,14 +234,19 @@ class Arrowhead:
         Return the standard-form shift-invert operator :math:`P R^T (K - \sigma M)^{-1} R P`.
 
         *P* projects out the zero-frequency modes; its eigenvalues are
-        :math:`1 / (\lambda - \sigma)` over the elastic modes.
+        :math:`1 / (\lambda - \sigma)` over the elastic modes. A shift that cannot be
+        factorised (not finite, on a pole, or S singular: on an eigenvalue) raises
+        :class:`StructuredFailure`.
         """
         nr, nb = self.n_rigid, self.system.n_modules
         d = self.w2 - sigma
+        if not np.isfinite(sigma) or np.any(d == 0.0):
+            raise StructuredFailure(f'sparse factorisation at a shift of {sigma} '
+                                    '(not finite or on a pole)')
         try:
             lu = spla.splu(self.schur(sigma), permc_spec='MMD_AT_PLUS_A')
         except RuntimeError as exc:
-            raise SolverError(f'sparse factorisation failed: {exc}') from None
+            raise StructuredFailure(f'sparse factorisation failed: {exc}') from None
         c, ct, chol, chol_t = self.c, self._ct, self._chol, self._chol_t
         null, null_t = self.null_y, np.ascontiguousarray(self.null_y.T)
         gain = 1.0 + sigma / d

@@ -7,9 +7,12 @@ coordinates are then compressed (:func:`~discus_ros.core.modes_arrowhead.compres
 that makes the problem much smaller. (0, lambda_top] is cut at Sturm points into slices of
 at most :data:`SLICE_SIZE` eigenvalues, each solved by shift-invert Lanczos at its centre.
 The result is certified on the assembled matrices (Sturm count at the highest mode
-returned, residuals of all); a compressed solution that fails is solved again without the
-compression, and a failure of that hands the whole solution to the single-shift Lanczos
-of ``discus_ros.core.modes_lanczos``.
+returned, residuals of all: :func:`certify`); a compressed solution that fails is solved
+again without the compression, and a failure of that, or any failed factorisation or
+eigen-solution on the way (:class:`~discus_ros.core.modes_arrowhead.StructuredFailure`),
+hands the whole solution to the single-shift Lanczos of ``discus_ros.core.modes_lanczos``,
+whose result is certified in the same way (a :class:`~discus_ros.core.errors.SolverError`
+if it fails).
 """
 
 import numpy as np
@@ -23,7 +26,12 @@ from .modes_lanczos import count_below, solve_lanczos
 
 
 def solve_sparse(system, n0, k, max_frequency_hz):
-    """Solve by the structured path, or by single-shift Lanczos where it cannot certify."""
+    """
+    Solve by the structured path, or by single-shift Lanczos where it cannot certify.
+
+    Either result passes :func:`certify` (Sturm count, residuals); ``details['fallback']``
+    says why the structured path gave way.
+    """
     n = system.dof
     if k == 0:
         return np.zeros(0), np.zeros((n, 0)), {}
@@ -47,8 +55,23 @@ def solve_sparse(system, n0, k, max_frequency_hz):
             failures.append(str(exc.args[0]))
             if exc.args[-1] != 'compressed':
                 break
-    lam, shapes, details = solve_lanczos(system, n0, k, max_frequency_hz)
+        except np.linalg.LinAlgError as exc:
+            # (A factorisation of LAPACK's on the way, e.g. a Cholesky of a mass block.)
+            failures.append(f'factorisation failed: {exc}')
+            break
+    try:
+        lam, shapes, details = solve_lanczos(system, n0, k, max_frequency_hz)
+    except SolverError as exc:
+        raise SolverError(f'sparse eigen-solution failed: the structured path '
+                          f'({failures[-1]}), then the single-shift Lanczos ({exc})') from None
     details['fallback'] = failures[-1]
+    if details.get('path') == 'lanczos':
+        try:
+            details['max_residual'] = certify(system, n0, lam, system.to_absolute(shapes))
+        except StructuredFailure as exc:
+            raise SolverError(f'sparse eigen-solution failed: the structured path '
+                              f'({failures[-1]}), then the single-shift Lanczos '
+                              f'({exc.args[0]})') from None
     return lam, shapes, details
 
 
@@ -59,8 +82,10 @@ SLICE_SIZE = 24
 _MIN_SLICE_WIDTH = 1.0e-7
 #: Relative distance kept between a shift or a Sturm point and a pole omega_b^2.
 _POLE_CLEARANCE = 1.0e-7
-#: Largest relative residual ||K phi - lambda M phi|| / ||K phi|| the structured path returns.
+#: Largest relative residual ||K phi - lambda M phi|| / ||K phi|| the sparse path returns.
 RESIDUAL_LIMIT = 1.0e-8
+#: No shift beyond this (a quarter of the largest float): the top search stops there.
+_HUGE = np.finfo(float).max / 4.0
 
 
 def _clear_of(lam, poles):
@@ -103,6 +128,9 @@ def solve_structured(system, n0, k, max_frequency_hz, far=True):
     ratios = kd[kd > 0] / md[kd > 0]
     lo, hi = 0.0, _clear_of(float(np.min(ratios)) if ratios.size else 1.0, arrow.poles)
     while count_all(hi) - n0 < k and hi < cut:
+        if not hi < _HUGE:
+            # (Every eigenvalue is finite: a count that never reaches k is wrong.)
+            raise StructuredFailure('Sturm count: fewer than the wanted modes below any shift')
         lo, hi = hi, _clear_of(4.0 * hi, arrow.poles)
     if hi >= cut:
         hi = _clear_of(cut * (1.0 + 1e-9), arrow.poles)
@@ -196,15 +224,39 @@ def solve_structured(system, n0, k, max_frequency_hz, far=True):
         z[:, red], lam[red] = solver.shapes(vec_red[:, from_red], lam_red[from_red])
         z[:, ~red] = arrow.deflated[:, from_def].toarray()
     del vec_red, vecs
-    # The guarantees, on the assembled matrices: nothing missed below the highest mode
-    # returned (Sturm count), and small residuals.
+    try:
+        worst = certify(system, n0, lam, z, count_all)
+    except StructuredFailure as exc:
+        raise StructuredFailure(str(exc.args[0]), *tag) from None
+    details = {'path': 'sliced', 'slices': slices, 'reduced_dof': arrow.dof,
+               'solved_dof': solver.dof,
+               'deflated': int(arrow.deflated_lam.size), 'max_residual': worst}
+    return lam, system.from_absolute(z, in_place=True), details
+
+
+def certify(system, n0, lam, z, count=None):
+    r"""
+    Return the largest relative residual of modes (``lam``, absolute shapes ``z``).
+
+    The guarantees, on the assembled matrices: nothing missed below the highest mode
+    returned (Sturm count, :func:`~discus_ros.core.modes_lanczos.count_below`; where its
+    factorisation pivots off the diagonal, ``count`` or the inertia of the dense matrix),
+    and every residual :math:`\|K\phi - \lambda M\phi\| / \|K\phi\|` at most
+    :data:`RESIDUAL_LIMIT`. Raises :class:`StructuredFailure` ('Sturm count', 'residual')
+    otherwise.
+    """
     if len(lam):
         top = lam[-1] * (1.0 - 1e-8)
-        below = count_below(system, top)
+        try:
+            below = count_below(system, top)
+        except SolverError:
+            below = None
+        if below is None and count is not None:
+            below = count(top)
         if below is None:
-            below = count_all(top)
+            below = _dense_count(system, top)
         if below != n0 + int(np.count_nonzero(lam < top)):
-            raise StructuredFailure('Sturm count', *tag)
+            raise StructuredFailure('Sturm count')
     worst = 0.0
     for s0 in range(0, len(lam), 32):
         # In blocks of columns: two products of the whole basis would double the memory.
@@ -213,12 +265,25 @@ def solve_structured(system, n0, k, max_frequency_hz, far=True):
         res = np.linalg.norm(kz - (system.mass_absolute @ zz) * lam[s0:s0 + 32], axis=0)
         res /= np.maximum(np.linalg.norm(kz, axis=0), np.finfo(float).tiny)
         worst = max(worst, float(np.max(res)))
-    if worst > RESIDUAL_LIMIT:
-        raise StructuredFailure('residual', *tag)
-    details = {'path': 'sliced', 'slices': slices, 'reduced_dof': arrow.dof,
-               'solved_dof': solver.dof,
-               'deflated': int(arrow.deflated_lam.size), 'max_residual': worst}
-    return lam, system.from_absolute(z, in_place=True), details
+    if not worst <= RESIDUAL_LIMIT:
+        raise StructuredFailure('residual')
+    return worst
+
+
+#: Largest model whose Sturm count may come from the dense inertia (when the sparse
+#: factorisation pivots off the diagonal).
+_DENSE_COUNT_LIMIT = 2 * DENSE_LIMIT
+
+
+def _dense_count(system, lam):
+    """Return the eigenvalues below ``lam`` by the inertia of the dense K - lam M."""
+    if system.dof > _DENSE_COUNT_LIMIT:
+        raise StructuredFailure('Sturm count (the factorisation pivoted off the diagonal)')
+    a = (system.stiffness_absolute - lam * system.mass_absolute).toarray()
+    try:
+        return int(np.count_nonzero(np.linalg.eigvalsh(0.5 * (a + a.T)) < 0.0))
+    except np.linalg.LinAlgError:
+        raise StructuredFailure('Sturm count (dense inertia)') from None
 
 
 def _solve_slice(arrow, a, b, c, rng, count_reduced, last):
@@ -280,5 +345,5 @@ def _dense_reduced(arrow):
     try:
         lam, vec = sla.eigh(arrow.k.toarray(), arrow.m.toarray())
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise SolverError(f'dense eigen-solution failed: {exc}') from None
+        raise StructuredFailure(f'dense eigen-solution failed: {exc}') from None
     return lam[arrow.n0:], vec[:, arrow.n0:]

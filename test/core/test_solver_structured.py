@@ -9,16 +9,20 @@ single-shift Lanczos path (``method='lanczos'``, the sparse path before issue 16
 * identical modules in a cyclic pattern give repeated module frequencies;
 * residuals :math:`\|K\phi - \lambda M\phi\| / \|K\phi\|`, mass-orthonormal shapes and
   the Sturm count (no eigenvalue below the highest returned is missed);
-* a path that cannot certify its result gives way to the single-shift Lanczos.
+* a path that cannot certify its result, or cannot factorise at a shift, gives way to the
+  single-shift Lanczos, whose result is certified the same way (else a SolverError).
 """
 
 import copy
+import types
 
-from discus_ros.core import modes_arrowhead
+from discus_ros.core import modes_arrowhead, modes_sliced
+from discus_ros.core.errors import SolverError
 from discus_ros.core.model import model_from_dict
-from discus_ros.core.modes import count_below, solve_modes
+from discus_ros.core.modes import count_below, RESIDUAL_LIMIT, solve_modes
 import numpy as np
 import pytest
+import scipy.linalg as sla
 
 BEAM = {'length': 10.0, 'mass_per_length': 8.0, 'EI_out_of_plane': 3.0e4,
         'EI_in_plane': 3.0e5, 'GJ': 2.0e4, 'EA': 2.0e7,
@@ -155,3 +159,70 @@ def test_a_wrong_count_gives_way_to_lanczos(identical_appendages, monkeypatch):
     assert res.details['path'] == 'lanczos' and 'fallback' in res.details
     dense = solve_modes(identical_appendages, count=30, method='dense')
     np.testing.assert_allclose(res.frequencies_hz, dense.frequencies_hz, rtol=1e-9)
+
+
+def dense_reference(system, count):
+    """Return the lowest ``count`` elastic frequencies (Hz) by LAPACK on the assembled K, M."""
+    lam = sla.eigh(system.stiffness.toarray(), system.mass.toarray(), eigvals_only=True)
+    return np.sqrt(lam[6:6 + count]) / (2 * np.pi)
+
+
+def test_a_singular_factorisation_gives_way_to_lanczos(identical_appendages, monkeypatch):
+    # SuperLU finds the Schur complement exactly singular at every shift (as at a shift on
+    # an eigenvalue): the structured path gives way, the single-shift Lanczos answers and
+    # its result is certified (Sturm count, residuals) like the structured one's.
+    real = modes_arrowhead.spla
+
+    def singular(*args, **kwargs):
+        raise RuntimeError('Factor is exactly singular')
+
+    monkeypatch.setattr(modes_arrowhead, 'spla', types.SimpleNamespace(
+        splu=singular, LinearOperator=real.LinearOperator))
+    res = solve_modes(identical_appendages, count=30, method='sparse')
+    assert res.details['path'] == 'lanczos'
+    assert res.details['fallback'] == 'sparse factorisation failed: Factor is exactly singular'
+    assert res.details['max_residual'] <= RESIDUAL_LIMIT
+    # Against LAPACK on the assembled matrices, written here: measured 8e-13.
+    want = dense_reference(res.system, 30)
+    np.testing.assert_allclose(res.frequencies_hz, want, rtol=1e-9)
+    assert np.max(residuals(res)) < 1e-8
+    lam = (2 * np.pi * res.frequencies_hz) ** 2
+    top = lam[-1] * (1 - 1e-8)
+    assert count_below(res.system, top) == 6 + np.count_nonzero(lam < top)
+
+
+@pytest.mark.parametrize('shift', ['pole', 'inf', 'nan'])
+def test_a_shift_that_cannot_be_factorised_is_a_structured_failure(identical_appendages,
+                                                                   shift):
+    arrow = modes_arrowhead.Arrowhead(solve_modes(identical_appendages, count=1,
+                                                  method='dense').system)
+    sigma = {'pole': float(arrow.poles[0]), 'inf': np.inf, 'nan': np.nan}[shift]
+    with pytest.raises(modes_arrowhead.StructuredFailure, match='sparse factorisation'):
+        arrow.operator(sigma)
+    if shift != 'pole':
+        with pytest.raises(modes_arrowhead.StructuredFailure, match='Sturm count'):
+            arrow.count(sigma)
+
+
+@pytest.mark.parametrize('fault', ['lost mode', 'bad shape'])
+def test_the_fallback_result_is_certified(identical_appendages, monkeypatch, fault):
+    # The structured path gives way (a wrong count) and the single-shift Lanczos returns a
+    # wrong result: the Sturm count or the residual check refuses it (SolverError), it is
+    # never returned.
+    monkeypatch.setattr(modes_arrowhead.Arrowhead, 'count', lambda self, lam: 0)
+    real = modes_sliced.solve_lanczos
+
+    def faulty(system, n0, k, max_frequency_hz):
+        lam, shapes, details = real(system, n0, k, max_frequency_hz)
+        if fault == 'lost mode':
+            # One mode missing below the highest returned.
+            return np.delete(lam, 3), np.delete(shapes, 3, axis=1), details
+        # One coordinate of one shape off by 1e-6 of the shape's largest.
+        shapes = shapes.copy()
+        shapes[0, 5] += 1e-6 * np.max(np.abs(shapes[:, 5]))
+        return lam, shapes, details
+
+    monkeypatch.setattr(modes_sliced, 'solve_lanczos', faulty)
+    reason = 'Sturm count' if fault == 'lost mode' else 'residual'
+    with pytest.raises(SolverError, match=reason):
+        solve_modes(identical_appendages, count=30, method='sparse')
