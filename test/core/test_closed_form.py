@@ -136,7 +136,9 @@ def single_appendage(m_primary, participation, freq_hz, mass=50.0, com=(2.0, 0.0
 
 def test_single_mode_appendage_on_heavy_primary_is_its_cantilever_frequency():
     part = [0.0, 0.0, 4.0, 0.0, -9.0, 0.0]
-    res = solve_modes(model_from_dict(single_appendage(1e12, part, 0.73)))
+    # The primary's finite mass raises the frequency by a relative 1.35e-13 (measured; it
+    # falls as 1 / m_primary from 1e12 to 1e16 kg, so it is that and not rounding).
+    res = solve_modes(model_from_dict(single_appendage(1e15, part, 0.73)))
     assert res.count == 1
     np.testing.assert_allclose(res.frequencies_hz, [0.73], rtol=1e-9)
 
@@ -193,7 +195,8 @@ def test_mode_carrying_all_the_mass_is_accepted(arm):
     m, r = 40.0, 0.1
     i_s = 0.4 * m * r * r
     root = np.sqrt(m)
-    data = single_appendage(1e12, [0.0, 0.0, root, 0.0, -arm * root, 0.0], 1.7, mass=m,
+    # (The primary's finite mass raises it by 5e-13 at most, as 1 / m_primary: 1e15 kg.)
+    data = single_appendage(1e15, [0.0, 0.0, root, 0.0, -arm * root, 0.0], 1.7, mass=m,
                             com=(arm, 0.0, 0.0),
                             inertia=(i_s, i_s + m * arm * arm, i_s + m * arm * arm, 0, 0, 0))
     res = solve_modes(model_from_dict(data))

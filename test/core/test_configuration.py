@@ -18,6 +18,7 @@ Closed forms and independent references:
 
 import copy
 
+from discus_ros.core.assembly import assemble
 from discus_ros.core.configuration import (articulation_coupling, carry_state,
                                            ConfigurationCache, configured_station,
                                            initial_configuration, slew_impulse)
@@ -29,6 +30,7 @@ from discus_ros.core.response import ResponseSimulator
 import numpy as np
 import pytest
 from response_reference import EXAMPLE, example_with_visitor
+import scipy.linalg as sla
 
 M1, M2 = 2000.0, 500.0              # kg
 K = 4.0e4                           # N/m, axial
@@ -152,8 +154,16 @@ def test_modes_at_an_angle_equal_a_file_with_the_mount_rotated():
     rot = (rotation_vector_to_matrix(np.zeros(3)) @ _rpy(mount['rpy'])
            @ rotation_vector_to_matrix(np.array([0.6, 0.0, 0.8]) * angle))
     mount['rpy'] = matrix_to_rpy(rot).tolist()
-    ref = solve_modes(model_from_dict(data)).frequencies_hz
-    np.testing.assert_allclose(got, ref, rtol=1e-12)
+    ref_model = model_from_dict(data)
+    ref = solve_modes(ref_model).frequencies_hz
+    # The two models differ by the rounding of the rotations (rpy round trip), the solutions
+    # by LAPACK's, each within n eps lambda_max / lambda_i / 2 in frequency (n DOF, the
+    # stiffness form; see test_stiff_interfaces.accuracy): 5.4e-11 for the lowest mode
+    # here, the sum of the two; measured: 2.2e-13, at most 0.05 of the bound (a higher mode).
+    system = assemble(ref_model)
+    lam_max = sla.eigh(system.stiffness.toarray(), system.mass.toarray(), eigvals_only=True)[-1]
+    tol = system.dof * np.finfo(float).eps * lam_max / (2 * np.pi * ref) ** 2
+    assert np.all(np.abs(got / ref - 1) <= tol)
     base = solve_modes(st).frequencies_hz
     assert np.max(np.abs(got / base - 1)) > 1e-4                 # the angle matters
     with pytest.raises(InputError, match="'WingB' is not articulated"):

@@ -5,7 +5,9 @@ The flexible plant (issue 14): checks against independent references.
   :math:`q = (K - \omega^2 M + i\omega C)^{-1} F`, with loads, poses,
   velocities and accelerations recovered from *q* by their definitions
   (test/response_reference.py, written without the modal core), all modes
-  retained: equal to 1e-8 at frequencies between and near the modes.
+  retained: equal to rounding (a bound derived per pair from the conditioning of
+  the solve and LAPACK's eigen-solution error) at frequencies between and near
+  the modes.
 * Truncated plants: with the static correction in *D* the low-frequency loads
   are the full-order ones; without it they are not.
 * Time domain: the plant's step response (scipy.signal, python-control)
@@ -66,73 +68,130 @@ def pose_frames(ref):
     return out
 
 
-def full_order_response(ref, inputs, outputs, omegas, motion='inertial'):
+def output_maps(ref, cols, outputs, s, motion, frames):
     """
-    Return H (F, outputs, inputs) of the full station by direct solution at each omega.
+    Return (C, D): the outputs at s = i omega are C q + D u for the full-order state q.
 
-    ``motion``: 'inertial' (J_F q), 'primary' (J_F with the primary's columns removed) or
-    'mean_axes' (q less its M-projection on the rigid-body motion).
+    ``cols`` are the input columns (frame, component, J_F^T e_c); ``motion`` as for
+    :func:`full_order_response`. Every output is linear in q: loads from the interface
+    deflections (module) or the appendage's momentum rate less the wrenches at its nodes
+    (the only feedthrough), poses from the frame maps.
     """
     st, sysm = ref.st, ref.sys
     n = ref.n
+    eye = np.eye(n, dtype=complex)
+    b6 = eye[:, :6]
+    proj = np.linalg.solve(b6.T @ ref.m @ b6, b6.T @ ref.m)          # drift of q
+    crows, drows = [], []
+    for spec in outputs:
+        kind, name, comps = parse_output(spec)
+        d = np.zeros((6, len(cols)), dtype=complex)
+        if kind == 'load':
+            if name in [m.name for m in st.modules]:
+                i = [m.name for m in st.modules].index(name)
+                m = st.modules[i]
+                c = np.zeros((6, n), dtype=complex)
+                c[:, 6 * i:6 * i + 6] = -m.interface.stiffness
+                if ref.cc.any() and m.interface.damping is not None:
+                    c[:, 6 * i:6 * i + 6] -= s * m.interface.damping
+            else:
+                a = st.component(name)
+                sl = sysm.components[sysm.component_names.index(name)].dofs
+                qdd = s * s * eye
+                c = a.mass_matrix @ (ref.mount_map(a) @ qdd) + a.participation.T @ qdd[sl]
+                for k, (frame, comp, _) in enumerate(cols):
+                    for nd in a.nodes:
+                        if frame == f'{a.name}/{nd.name}':
+                            d[:, k] -= motion_transform(np.eye(3), nd.position).T[:, comp]
+        else:
+            jf, (r, _) = frames[name]
+            qm = eye
+            if motion == 'primary':
+                qm = eye.copy()
+                qm[:6] = 0.0
+            elif motion == 'mean_axes':
+                qm = eye - b6 @ proj
+            v = jf @ qm
+            c = np.vstack([r @ v[:3], v[3:]])            # position rows in primary axes
+            c = c * {'pose': 1.0, 'velocity': s, 'acceleration': s * s}[kind]
+        crows.append(c[list(comps)])
+        drows.append(d[list(comps)])
+    return np.vstack(crows), np.vstack(drows)
+
+
+def full_order_response(ref, inputs, outputs, omegas, motion='inertial', bound=False):
+    r"""
+    Return H (F, outputs, inputs) of the full station by direct solution at each omega.
+
+    ``motion``: 'inertial' (J_F q), 'primary' (J_F with the primary's columns removed) or
+    'mean_axes' (q less its M-projection on the rigid-body motion). With ``bound``, return
+    (H, E): E (F, outputs, inputs) bounds the rounding error of H here and of a modal
+    solution from LAPACK's modes, to first order (:math:`A = K + i\omega C - \omega^2 M`,
+    :math:`H_{ij} = c_i^T A^{-1} b_j + d_{ij}`, perturbations :math:`\delta H_{ij} =
+    -c_i^T A^{-1}\,\delta A\,A^{-1} b_j`):
+
+    * this direct solve is backward stable (LU with partial pivoting): the solution for
+      :math:`A + \delta A`, :math:`\|\delta A\|_2 \lesssim \epsilon\,\|A\|_2 \le \epsilon
+      (\|K\| + \omega\|C\| + \omega^2\|M\|)`, so :math:`|\delta H_{ij}| \lesssim
+      \epsilon\,\|A\|\,\|A^{-T} c_i\|\,\|A^{-1} b_j\|`;
+    * LAPACK's (K, M) modes are exact for the M-orthonormal problem
+      :math:`L^{-1} K L^{-T}` (:math:`M = L L^T`) perturbed by up to
+      :math:`\epsilon\,\|K\|\,\|M^{-1}\|` (the LAPACK Users' Guide, generalized symmetric
+      definite eigenproblem; with the diagonal scaling :math:`D = \mathrm{diag}(M)^{-1/2}`
+      it gives for a mass diagonal spanning decades, here 1 to 1e6: *DKD*, *DMD*), a
+      perturbation seen through :math:`L^T A^{-1}`: :math:`|\delta H_{ij}| \lesssim
+      \epsilon\,\|DKD\|\,\|(DMD)^{-1}\|\,\|A^{-T} c_i\|_M\,\|A^{-1} b_j\|_M`
+      (:math:`\|x\|_M^2 = x^H M x`). The damping is built from the modes, so it follows.
+
+    E is the sum of the two (the modal sum's own rounding, N times epsilon times the sum of
+    the N modal terms' magnitudes, is under 1e-2 of it here).
+    """
     cols = []                           # (frame, component, J_F^T e_c)
     for spec in inputs:
         frame, comps = parse_input(spec)
         jf = ref.frame_map(frame)
         cols += [(frame, c, jf[c]) for c in comps]
-    fmat = np.array([c[2] for c in cols]).T                          # n x inputs
+    fmat = np.array([c[2] for c in cols]).T.astype(complex)          # n x inputs
     frames = pose_frames(ref)
-    b6 = np.eye(n)[:, :6]
-    proj = np.linalg.solve(b6.T @ ref.m @ b6, b6.T @ ref.m)          # drift of q
-    out = []
+    eps = np.finfo(float).eps
+    norms = [np.linalg.norm(x, 2) for x in (ref.k, ref.c, ref.m)]
+    dsc = 1.0 / np.sqrt(np.diag(ref.m))
+    lapack = (np.linalg.norm(dsc[:, None] * ref.k * dsc, 2)
+              * np.linalg.norm(np.linalg.inv(dsc[:, None] * ref.m * dsc), 2))
+    chol = np.linalg.cholesky(ref.m)
+    out, err = [], []
     for w in omegas:
         s = 1j * w
-        q = np.linalg.solve(ref.k + s * ref.c + s * s * ref.m, fmat.astype(complex))
-        rows = []
-        for spec in outputs:
-            kind, name, comps = parse_output(spec)
-            if kind == 'load':
-                if name in [m.name for m in st.modules]:
-                    i = [m.name for m in st.modules].index(name)
-                    m = st.modules[i]
-                    qi = q[6 * i:6 * i + 6]
-                    load = -m.interface.stiffness @ qi
-                    if ref.cc.any() and m.interface.damping is not None:
-                        load -= s * (m.interface.damping @ qi)
-                else:
-                    a = st.component(name)
-                    sl = sysm.components[sysm.component_names.index(name)].dofs
-                    qdd = s * s * q
-                    load = a.mass_matrix @ (ref.mount_map(a) @ qdd) + a.participation.T @ qdd[sl]
-                    for k, (frame, c, _) in enumerate(cols):
-                        for nd in a.nodes:
-                            if frame == f'{a.name}/{nd.name}':
-                                load[:, k] -= motion_transform(np.eye(3), nd.position).T[:, c]
-                rows.append(load[list(comps)])
-                continue
-            jf, (r, _) = frames[name]
-            qm = q.copy()
-            if motion == 'primary':
-                qm[:6] = 0.0
-            elif motion == 'mean_axes':
-                qm = q - b6 @ (proj @ q)
-            v = jf @ qm
-            v = np.vstack([r @ v[:3], v[3:]])            # position rows in primary axes
-            v = v * {'pose': 1.0, 'velocity': s, 'acceleration': s * s}[kind]
-            rows.append(v[list(comps)])
-        out.append(np.vstack(rows))
-    return np.array(out)
+        a = ref.k + s * ref.c + s * s * ref.m
+        cmat, dmat = output_maps(ref, cols, outputs, s, motion, frames)
+        q = np.linalg.solve(a, fmat)
+        out.append(cmat @ q + dmat)
+        if bound:
+            y = np.linalg.solve(a.T, cmat.T)                         # A^-T c_i
+            direct = (norms[0] + w * norms[1] + w * w * norms[2]) * np.outer(
+                np.linalg.norm(y, axis=0), np.linalg.norm(q, axis=0))
+            modal = lapack * np.outer(np.linalg.norm(chol.T @ y, axis=0),
+                                      np.linalg.norm(chol.T @ q, axis=0))
+            err.append(eps * (direct + modal))
+    return (np.array(out), np.array(err)) if bound else np.array(out)
 
 
-def pair_errors(got, ref):
+def pair_errors(got, ref, bound=None):
     """
     Return the largest error of an input-output pair relative to its largest response.
 
     Errors and responses are maxima over the frequencies. A pair with no response (below 1e-10
     of the largest of its output row: structurally zero, rounding only) must be as small.
+    With ``bound`` (the rounding bound E of :func:`full_order_response`), return the largest
+    ratio of a pair's error to its bound instead (maxima over the frequencies), over every
+    pair (a pair bound to 0, an output that does not depend on the state, must be exact).
     """
-    scale = np.max(np.abs(ref), axis=0)                      # (outputs, inputs)
     err = np.max(np.abs(got - ref), axis=0)
+    if bound is not None:
+        b = np.max(bound, axis=0)
+        assert np.all(err[b == 0.0] == 0.0)
+        return float(np.max(err[b > 0.0] / b[b > 0.0]))
+    scale = np.max(np.abs(ref), axis=0)                      # (outputs, inputs)
     row = np.max(scale, axis=1, keepdims=True)
     live = scale > 1e-10 * row
     assert np.all((err <= 1e-10 * row + 1e-300)[~live])
@@ -162,9 +221,16 @@ def test_frequency_response_equals_full_order_solution(station, case, reference_
     freqs = probe_frequencies(p)
     got = p.frequency_response(freqs).response
     motion = 'inertial' if rigid_body else reference_frame
-    want = full_order_response(ref, INPUTS, outputs, 2 * np.pi * freqs, motion)
+    want, bound = full_order_response(ref, INPUTS, outputs, 2 * np.pi * freqs, motion,
+                                      bound=True)
     assert got.shape == want.shape == (len(freqs), len(p.output_names), len(p.input_names))
-    assert pair_errors(got, want) < 1e-8
+    # Equal to rounding: every pair's error (its maximum over the frequencies) within its
+    # rounding bound (full_order_response: the conditioning of this solve and LAPACK's
+    # eigen-solution error, seen through the pair's response). Measured: at most 0.083 of
+    # it (flex-only, primary axes, acceleration:Arm.alpha_y from Core.my). The largest
+    # relative errors, 1.1e-8 and 5.1e-8 of the pair's response (load:Arm.mx from
+    # WingA/tip.fz), are on a weakly coupled pair whose bound is 2e-5 and 2e-4 of it.
+    assert pair_errors(got, want, bound) < 1.0
 
 
 # ---------------------------------------------------------------------------- truncation
@@ -193,7 +259,9 @@ def test_static_correction_gives_the_low_frequency_loads_of_the_full_model(stati
     assert errors[True] < 1e-3
     # Mode displacement: the static part of 15 truncated modes is missing.
     assert errors[False] > 0.1
-    assert pair_errors(full.frequency_response(freqs).response, want) < 1e-8
+    # The full plant: to rounding (the bound of full_order_response; measured 1e-6 of it).
+    want, bound = full_order_response(ref, INPUTS, loads, 2 * np.pi * freqs, bound=True)
+    assert pair_errors(full.frequency_response(freqs).response, want, bound) < 1.0
 
 
 # ---------------------------------------------------------------------------- time domain
