@@ -11,8 +11,9 @@ ws="$(mktemp -d "${TMPDIR:-/tmp}/discus-colcon.XXXXXX")"
 trap 'rm -rf "$ws"' EXIT
 mkdir -p "$ws/src/discus_ros"
 # A copy of the working tree, so that the build never writes into the checkout.
-tar -C "$root" --exclude=./.venv --exclude=./.git --exclude='*.egg-info' --exclude=./build \
-  --exclude=./install --exclude=./log --exclude='__pycache__' -cf - . | tar -C "$ws/src/discus_ros" -xf -
+tar -C "$root" --exclude=./.venv --exclude=./.venv-latest --exclude=./.git --exclude='*.egg-info' \
+  --exclude=./build --exclude=./install --exclude=./log --exclude='__pycache__' -cf - . \
+  | tar -C "$ws/src/discus_ros" -xf -
 cd "$ws"
 export AMENT_PREFIX_PATH="$VIRTUAL_ENV"
 colcon build --event-handlers console_cohesion- 2>&1 | tail -n 3
