@@ -11,8 +11,8 @@ returned, residuals of all: :func:`certify`); a compressed solution that fails i
 again without the compression, and a failure of that, or any failed factorisation or
 eigen-solution on the way (:class:`~discus_ros.core.modes_arrowhead.StructuredFailure`),
 hands the whole solution to the single-shift Lanczos of ``discus_ros.core.modes_lanczos``,
-whose result is certified in the same way (a :class:`~discus_ros.core.errors.SolverError`
-if it fails).
+whose result is certified in the same way; if it fails, a model of at most ``DENSE_LIMIT``
+DOF is solved by LAPACK, a larger one ends in a :class:`~discus_ros.core.errors.SolverError`.
 """
 
 import numpy as np
@@ -29,8 +29,9 @@ def solve_sparse(system, n0, k, max_frequency_hz):
     """
     Solve by the structured path, or by single-shift Lanczos where it cannot certify.
 
-    Either result passes :func:`certify` (Sturm count, residuals); ``details['fallback']``
-    says why the structured path gave way.
+    Either result passes :func:`certify` (Sturm count, residuals), else a model of at most
+    ``DENSE_LIMIT`` DOF is solved by LAPACK and a larger one raises SolverError;
+    ``details['fallback']`` says why the structured path gave way.
     """
     n = system.dof
     if k == 0:
@@ -61,17 +62,17 @@ def solve_sparse(system, n0, k, max_frequency_hz):
             break
     try:
         lam, shapes, details = solve_lanczos(system, n0, k, max_frequency_hz)
-    except SolverError as exc:
-        raise SolverError(f'sparse eigen-solution failed: the structured path '
-                          f'({failures[-1]}), then the single-shift Lanczos ({exc})') from None
-    details['fallback'] = failures[-1]
-    if details.get('path') == 'lanczos':
-        try:
+        if details.get('path') == 'lanczos':
             details['max_residual'] = certify(system, n0, lam, system.to_absolute(shapes))
-        except StructuredFailure as exc:
-            raise SolverError(f'sparse eigen-solution failed: the structured path '
-                              f'({failures[-1]}), then the single-shift Lanczos '
-                              f'({exc.args[0]})') from None
+    except (SolverError, StructuredFailure) as exc:
+        why = f'the structured path ({failures[-1]}), then the single-shift Lanczos ' \
+            f'({exc.args[0]})'
+        if n > DENSE_LIMIT:
+            raise SolverError(f'sparse eigen-solution failed: {why}') from None
+        # A model the dense path takes: LAPACK answers (a result certified by construction).
+        lam, shapes = solve_dense(system, n0, k, max_frequency_hz)
+        return lam, shapes, {'path': 'dense', 'fallback': why}
+    details['fallback'] = failures[-1]
     return lam, shapes, details
 
 

@@ -207,8 +207,7 @@ def test_a_shift_that_cannot_be_factorised_is_a_structured_failure(identical_app
 @pytest.mark.parametrize('fault', ['lost mode', 'bad shape'])
 def test_the_fallback_result_is_certified(identical_appendages, monkeypatch, fault):
     # The structured path gives way (a wrong count) and the single-shift Lanczos returns a
-    # wrong result: the Sturm count or the residual check refuses it (SolverError), it is
-    # never returned.
+    # wrong result: the Sturm count or the residual check refuses it, it is never returned.
     monkeypatch.setattr(modes_arrowhead.Arrowhead, 'count', lambda self, lam: 0)
     real = modes_sliced.solve_lanczos
 
@@ -224,5 +223,12 @@ def test_the_fallback_result_is_certified(identical_appendages, monkeypatch, fau
 
     monkeypatch.setattr(modes_sliced, 'solve_lanczos', faulty)
     reason = 'Sturm count' if fault == 'lost mode' else 'residual'
+    # A model the dense path takes (432 DOF): LAPACK answers instead.
+    res = solve_modes(identical_appendages, count=30, method='sparse')
+    assert res.details['path'] == 'dense' and res.details['fallback'].endswith(
+        f'single-shift Lanczos ({reason})')
+    np.testing.assert_allclose(res.frequencies_hz, dense_reference(res.system, 30), rtol=1e-9)
+    # A larger one ends in a SolverError: nothing uncertified is returned.
+    monkeypatch.setattr(modes_sliced, 'DENSE_LIMIT', 400)
     with pytest.raises(SolverError, match=reason):
         solve_modes(identical_appendages, count=30, method='sparse')
