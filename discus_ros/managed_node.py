@@ -21,6 +21,14 @@ standard state machine, services ``~/change_state``, ``~/get_state``,
     from any primary state; the node is *finalized* (the process stays until it
     is stopped, as every ROS 2 managed node).
 
+Every ``change_state`` request is answered, whatever it names: by label or by
+transition id (lifecycle managers such as nav2's send ids), valid or not, from
+any number of callers. One that is not a transition of the current state
+(``activate`` to an unconfigured node, an id that does not exist, a request
+while a transition runs) is refused (``success=false``) with a throttled log
+line, the state unchanged. (rclpy 7.1.6 checks labels but not ids: an invalid
+id raised out of its service callback and ended the process.)
+
 The parameter ``autostart`` (default true) configures and activates the node in
 its constructor, for users without a lifecycle manager: a bad model is then one
 error line and exit status 2, as for a plain node. With ``autostart:=false`` the
@@ -38,6 +46,7 @@ docs/ros.md. A bad override fails ``configure`` with its one-line reason.
 
 import threading
 
+from discus_ros.core.admission import clipped
 from discus_ros.core.errors import DiscusError
 from discus_ros.node_common import error_line, summarise
 from discus_ros.node_params import flag, Param
@@ -47,6 +56,8 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 
 #: The states in which a node has its model (configured).
 CONFIGURED = ('inactive', 'active')
+#: Ids of the primary states (lifecycle_msgs/State: unconfigured, inactive, active, finalized).
+PRIMARY_STATES = (1, 2, 3, 4)
 #: The ``autostart`` parameter of both nodes.
 AUTOSTART = Param('autostart', True, 'Configure and activate at start (false: start '
                   'unconfigured and wait for a lifecycle manager)', flag())
@@ -109,6 +120,10 @@ class ManagedNode(LifecycleNode):
         self._deferred = threading.local()
         self.configure_error = ''
         self.add_post_set_parameters_callback(self._after_parameters_set)
+        # rclpy's change_state handler, behind the check of what the request names.
+        self._rclpy_change_state = self._service_change_state.callback
+        self._service_change_state.callback = self._on_change_state
+        self._transition_lock = threading.Lock()
 
     # ------------------------------------------------------------------ state
 
@@ -252,6 +267,43 @@ class ManagedNode(LifecycleNode):
             self._destroy_owned()
 
     # ------------------------------------------------------------------ transitions
+
+    def transition_refusal(self, transition):
+        """
+        Return why a ``lifecycle_msgs/Transition`` request cannot run now ('' if it can).
+
+        By label when it has one (as rclpy reads it), else by id; either must be
+        a transition of the current primary state (its ``available_transitions``).
+        """
+        state_id, state = self._state_machine.current_state
+        if state_id not in PRIMARY_STATES:
+            return f'the node is {state} (a transition is running)'
+        available = {t[0]: t[1] for t in self._state_machine.available_transitions
+                     if t[2] == state_id}
+        listed = ', '.join(f'{label} ({tid})' for tid, label in sorted(available.items()))
+        if transition.label:
+            if transition.label in available.values():
+                return ''
+            what = f'transition {clipped(transition.label)!r}'
+        elif transition.id in available:
+            return ''
+        else:
+            what = f'transition id {transition.id}'
+        return f'{what} is not available from {state} (available: {listed or "none"})'
+
+    def _on_change_state(self, request, response):
+        """Answer a change_state request: refused unless it names a transition of the state."""
+        try:
+            with self._transition_lock:
+                refusal = self.transition_refusal(request.transition)
+                if not refusal:
+                    return self._rclpy_change_state(request, response)
+        except Exception as exc:  # noqa: B902 - every request gets its answer
+            refusal = f'failed: {error_line(exc)}'
+        self.get_logger().warning(f'change_state refused: {refusal}',
+                                  throttle_duration_sec=1.0)
+        response.success = False
+        return response
 
     def on_configure(self, state):
         """Load the model and create the entities; a failure leaves nothing behind."""
