@@ -29,6 +29,7 @@ within :math:`\pm 2\pi` (:func:`angles`: 90 is a slip for degrees).
 import itertools
 import math
 import re
+import reprlib
 
 import numpy as np
 
@@ -42,6 +43,8 @@ FREE_KEYS = frozenset({'notes', 'description'})
 AXES = {'x': 0, 'y': 1, 'z': 2}
 #: The types of a number (``bool`` is not one).
 _NUMBER_TYPES = frozenset({int, float})
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlong = 3, 160, 160, 160
 
 # Relative tolerances of the matrix checks.
 _SYM_RTOL = 1e-6
@@ -108,6 +111,18 @@ def kind(value):
     return type(value).__name__
 
 
+def quoted(value, limit=200):
+    """
+    Return the repr of ``value`` for a message, at most ``limit`` characters.
+
+    Bounded before it is built (:mod:`reprlib`): a value YAML aliases made of shared
+    lists (a billion items in a few lines of text) is quoted by its first few items,
+    never expanded.
+    """
+    text = _REPR.repr(value)
+    return text if len(text) <= limit else text[:limit] + '...'
+
+
 def is_number(value):
     """Return whether ``value`` is a finite int or float (not a bool)."""
     return (isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -169,8 +184,8 @@ def number(value, where, field, positive=False, nonnegative=False, expected=None
 
     """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise where.error(field, f'expected {expected}, got {value!r}' if expected else
-                          f'expected a number, got {kind(value)} {value!r}'[:200])
+        raise where.error(field, f'expected {expected}, got {quoted(value)}' if expected else
+                          f'expected a number, got {kind(value)} {quoted(value)}')
     x = float(value)
     if math.isfinite(x) and not (positive and x <= 0.0) and not (nonnegative and x < 0.0):
         return x
@@ -196,7 +211,7 @@ def integer(value, where, field, lo=None, hi=None, what='a whole number'):
             what += f' >= {lo}'
         elif hi is not None:
             what += f' <= {hi}'
-        raise where.error(field, f'expected {what}, got {value!r}')
+        raise where.error(field, f'expected {what}, got {quoted(value)}')
     return value
 
 
@@ -299,8 +314,8 @@ def angles(value, where, field):
 def name(value, where, field='name'):
     """Check a name usable as a ROS frame id and topic token (:data:`NAME_PATTERN`)."""
     if not isinstance(value, str) or not NAME_PATTERN.match(value):
-        raise where.error(field, f'{value!r} is not a valid name (letters, digits, underscore; '
-                                 'starting with a letter)')
+        raise where.error(field, f'{quoted(value)} is not a valid name (letters, digits, '
+                                 'underscore; starting with a letter)')
     return value
 
 
@@ -316,14 +331,15 @@ def axis(value, where, field):
     if value is None:
         return None
     if value not in AXES:
-        raise where.error(field, f'expected one of x, y, z, got {value!r}')
+        raise where.error(field, f'expected one of x, y, z, got {quoted(value)}')
     return AXES[value]
 
 
 def boolean(value, where, field):
     """Check a boolean: ``true`` or ``false`` in YAML, not a number or a string."""
     if not isinstance(value, bool):
-        raise where.error(field, f'expected true or false, got {kind(value)} {value!r}'[:200])
+        raise where.error(field,
+                          f'expected true or false, got {kind(value)} {quoted(value)}')
     return value
 
 

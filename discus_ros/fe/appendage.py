@@ -21,14 +21,19 @@ optional ``mass_name``, ``stiffness_name``; both: ``units`` (default
 ``mode_count``, ``max_frequency_hz``, ``nodes`` (grid ids), ``damping_ratio``.
 """
 
+import math
 import os
+import re
 
 import numpy as np
 
 from . import cache as fe_cache
 from .checks import component_checks
+from .reduction import AUTO_NODES
 from ..core import schema
+from ..core.admission import clipped
 from ..core.errors import DiscusError, ModelError
+from ..core.yamlio import read_bytes
 
 #: Keys of the ``fe:`` mapping.
 FE_KEYS = {'format', 'file', 'mass', 'stiffness', 'grids', 'boundary', 'boundary_grids',
@@ -40,13 +45,103 @@ COMPUTED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes', 'beam')
 CACHED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes')
 _REQUIRED = {'matrices': ('mass', 'stiffness', 'grids', 'boundary'),
              'op4': ('file', 'boundary_grids')}
+#: The fields of an appendage's ``modes`` that :func:`appendage_entry` writes (and
+#: ``damping_ratios`` with a damping ratio).
+_MODE_FIELDS = ('frequencies_hz', 'modal_masses', 'participation', 'labels')
+#: The name of an automatically chosen recovery node (``g<grid id>``).
+_NODE_NAME = re.compile(r'g-?[0-9]+')
 
 
 def _path(base_dir, value):
     return value if os.path.isabs(value) or not base_dir else os.path.join(base_dir, value)
 
 
-def load_component(spec, base_dir=None, where=None):
+def _grid_ids(value, where, field):
+    """Check a list of grid ids (whole numbers); return it."""
+    if not isinstance(value, list):
+        raise where.error(field, f'expected a list of grid ids, got {schema.kind(value)}')
+    if len(value) > fe_cache.MAX_SPEC_ITEMS:
+        raise where.error(field, f'{len(value)} grid ids, more than {fe_cache.MAX_SPEC_ITEMS}')
+    for i, g in enumerate(value):
+        schema.integer(g, where, f'{field}[{i}]')
+    return value
+
+
+def _spec_text(value, where, field):
+    """Check a text option or a path of the ``fe:`` mapping (at most MAX_SPEC_TEXT chars)."""
+    text = schema.text(value, where, field)
+    if len(value) > fe_cache.MAX_SPEC_TEXT:
+        raise where.error(field, f'{len(value)} characters, more than {fe_cache.MAX_SPEC_TEXT}')
+    return text
+
+
+def check_spec(spec, where=None):
+    """
+    Check the keys and values of an ``fe:`` mapping; return them, checked, in a dict.
+
+    Every value must be a string, a number or a flat list of grid ids (nothing nested,
+    nothing unknown), so that the mapping can be keyed (:mod:`discus_ros.fe.cache`) and
+    quoted without expanding what YAML aliases share. The dict holds ``format``,
+    ``files`` (``fe:`` key -> path as written), ``units`` (UnitSystem), ``reference``,
+    ``count``, ``fmax``, ``damping``, ``boundary``, ``nodes`` and ``names`` (OP4
+    matrix names).
+
+    Raises
+    ------
+    ModelError
+        Naming the field (``fe.<key>`` at a model file's ``where``).
+
+    """
+    from .units import unit_system
+    where = where or schema.CommandLine(ModelError)
+    pre = 'fe.' if isinstance(where, schema.Location) else ''
+    schema.check_keys(spec, FE_KEYS, ('format',), where, pre)
+    fmt = spec['format']
+    if not isinstance(fmt, str) or fmt not in _REQUIRED:
+        got = repr(clipped(fmt)) if isinstance(fmt, str) else schema.kind(fmt)
+        raise where.error(pre + 'format', f'expected matrices or op4, got {got}')
+    for key in _REQUIRED[fmt]:
+        if spec.get(key) is None:
+            raise where.error(pre + key, f'missing (format {fmt} needs '
+                                         f'{", ".join(_REQUIRED[fmt])})')
+    out = {'format': fmt, 'files': {}}
+    for key in ('file', 'mass', 'stiffness', 'grids', 'boundary_grids'):
+        if spec.get(key) is not None:
+            out['files'][key] = _spec_text(spec[key], where, pre + key)
+    names = []
+    for key in ('mass_name', 'stiffness_name'):
+        names.append(None if spec.get(key) is None else
+                     _spec_text(spec[key], where, pre + key))
+    out['names'] = names
+    units = spec.get('units', 'SI')
+    units = _spec_text(units, where, pre + 'units')
+    try:
+        out['units'] = unit_system(units)
+    except DiscusError as exc:
+        raise where.error(pre + 'units', str(exc)) from None
+    ref = spec.get('reference_point')
+    out['reference'] = None if ref is None else schema.vector(ref, 3, where,
+                                                              pre + 'reference_point')
+    count = spec.get('mode_count')
+    out['count'] = None if count is None else schema.integer(count, where, pre + 'mode_count',
+                                                             lo=1)
+    fmax = spec.get('max_frequency_hz')
+    out['fmax'] = None if fmax is None else schema.number(fmax, where, pre + 'max_frequency_hz',
+                                                          positive=True)
+    damping = spec.get('damping_ratio')
+    out['damping'] = None if damping is None else schema.number(
+        damping, where, pre + 'damping_ratio', nonnegative=True)
+    boundary = spec.get('boundary')
+    if boundary is not None:
+        boundary = _grid_ids(boundary if isinstance(boundary, list) else [boundary], where,
+                             pre + 'boundary')
+    out['boundary'] = boundary
+    nodes = spec.get('nodes')
+    out['nodes'] = None if nodes is None else _grid_ids(nodes, where, pre + 'nodes')
+    return out
+
+
+def load_component(spec, base_dir=None, where=None, contents=None):
     """
     Read and reduce the FE source ``spec``; return its CantileverModel.
 
@@ -59,56 +154,27 @@ def load_component(spec, base_dir=None, where=None):
     where : Location, optional
         Location of ``spec`` for value errors (field names ``fe.<key>``);
         default: a command-line style location.
+    contents : dict, optional
+        ``fe:`` key -> the bytes of the file it names, read by
+        :func:`~discus_ros.core.yamlio.read_bytes` (the files not given are read here,
+        the same way).
 
     """
     from .readers import read_grid_table, read_matrix, read_op4
     from .reduction import reduce_craig_bampton, reduce_matrices
-    from .units import unit_system
-    where = where or schema.CommandLine(ModelError)
-    pre = 'fe.' if isinstance(where, schema.Location) else ''
-    schema.check_keys(spec, FE_KEYS, ('format',), where, pre)
-    fmt = spec['format']
-    if fmt not in _REQUIRED:
-        raise where.error(pre + 'format', f'expected matrices or op4, got {fmt!r}')
-    for key in _REQUIRED[fmt]:
-        if spec.get(key) is None:
-            raise where.error(pre + key, f'missing (format {fmt} needs '
-                                         f'{", ".join(_REQUIRED[fmt])})')
-    try:
-        units = unit_system(spec.get('units', 'SI'))
-    except DiscusError as exc:
-        raise where.error(pre + 'units', str(exc)) from None
-    ref = spec.get('reference_point')
-    ref = None if ref is None else schema.vector(ref, 3, where, pre + 'reference_point')
-    count = spec.get('mode_count')
-    if count is not None:
-        schema.integer(count, where, pre + 'mode_count', lo=1)
-    fmax = spec.get('max_frequency_hz')
-    if fmax is not None:
-        fmax = schema.number(fmax, where, pre + 'max_frequency_hz', positive=True)
-    files = {}
-    for key in ('file', 'mass', 'stiffness', 'grids', 'boundary_grids'):
-        if spec.get(key) is not None:
-            files[key] = _path(base_dir, schema.text(spec[key], where, pre + key))
-    if fmt == 'matrices':
-        boundary = spec['boundary']
-        boundary = boundary if isinstance(boundary, list) else [boundary]
-        for i, b in enumerate(boundary):
-            schema.integer(b, where, f'{pre}boundary[{i}]')
-        nodes = spec.get('nodes')
-        if nodes is not None:
-            if not isinstance(nodes, list):
-                raise where.error(pre + 'nodes', 'expected a list of grid ids')
-            for i, g in enumerate(nodes):
-                schema.integer(g, where, f'{pre}nodes[{i}]')
-        mass = read_matrix(files['mass'], 'M')
-        stiffness = read_matrix(files['stiffness'], 'K')
-        grids = read_grid_table(files['grids'])
-        return reduce_matrices(mass, stiffness, grids, boundary, units, ref, count, fmax,
-                               nodes, {'mass': files['mass'], 'stiffness': files['stiffness']})
-    names = [spec.get('mass_name'), spec.get('stiffness_name')]
-    m, k, used = read_op4(files['file'], *names)
-    grids = read_grid_table(files['boundary_grids'])
+    checked = check_spec(spec, where)
+    files = {k: _path(base_dir, v) for k, v in checked['files'].items()}
+    data = contents or {}
+    units, ref, count, fmax = (checked[k] for k in ('units', 'reference', 'count', 'fmax'))
+    if checked['format'] == 'matrices':
+        mass = read_matrix(files['mass'], 'M', data.get('mass'))
+        stiffness = read_matrix(files['stiffness'], 'K', data.get('stiffness'))
+        grids = read_grid_table(files['grids'], data.get('grids'))
+        return reduce_matrices(mass, stiffness, grids, checked['boundary'], units, ref, count,
+                               fmax, checked['nodes'],
+                               {'mass': files['mass'], 'stiffness': files['stiffness']})
+    m, k, used = read_op4(files['file'], *checked['names'], data=data.get('file'))
+    grids = read_grid_table(files['boundary_grids'], data.get('boundary_grids'))
     return reduce_craig_bampton(m, k, grids, units, ref, count, fmax, files['file'], used)
 
 
@@ -179,14 +245,19 @@ def expand_fe(data, where):
         not where.source.startswith('<') else None
     if not isinstance(spec, dict):
         raise where.error('fe', f'expected a mapping, got {schema.kind(spec)}')
-    damping = spec.get('damping_ratio')
-    if damping is not None:
-        damping = schema.number(damping, where, 'fe.damping_ratio', nonnegative=True)
-    key = fe_cache.component_key(spec, base, damping)
-    fields = fe_cache.lookup(key)
+    checked = check_spec(spec, where)           # before anything is keyed or read
+    contents = {}
+    for key, value in checked['files'].items():  # each file read once: keyed and parsed
+        try:
+            contents[key] = read_bytes(_path(base, value))
+        except ModelError as exc:
+            raise where.error('fe', str(exc)) from None
+    damping = checked['damping']
+    key = fe_cache.component_key(spec, contents, damping)
+    fields = fe_cache.lookup(key, lambda f: cached_fields_problem(f, checked) is None)
     if fields is None:
         try:
-            model = load_component(spec, base, where)
+            model = load_component(spec, base, where, contents)
         except ModelError as exc:
             if exc.source == where.source and exc.component == where.component:
                 raise
@@ -199,6 +270,78 @@ def expand_fe(data, where):
         fields = {k: entry[k] for k in CACHED_KEYS if k in entry}
         fe_cache.store(key, fields)
     out = {k: v for k, v in data.items() if k != 'fe'}
-    out.update(fields)
+    out.update((k, fields[k]) for k in CACHED_KEYS if k in fields)
     out.setdefault('mount', data.get('mount') or {})
     return out
+
+
+def _finite(values, n, positive=False):
+    """Tell whether ``values`` is a list of ``n`` finite numbers (> 0 if ``positive``)."""
+    return (isinstance(values, list) and len(values) == n and all(
+        type(v) in (int, float) and math.isfinite(v) and (v > 0.0 or not positive)
+        for v in values))
+
+
+def _rows(values, n):
+    """Tell whether ``values`` is ``n`` rows of 6 finite numbers."""
+    return isinstance(values, list) and len(values) == n and all(_finite(r, 6) for r in values)
+
+
+def cached_fields_problem(fields, checked):
+    """
+    Return why cached appendage fields do not fit an ``fe:`` mapping (None: they do).
+
+    Exactly the fields :func:`appendage_entry` writes for that mapping (``checked``:
+    :func:`check_spec`'s dict), with their shapes: a mass > 0, 3 and 6 finite numbers,
+    ``n >= 1`` modes (at most ``mode_count``) with finite frequencies > 0 in increasing
+    order (at most ``max_frequency_hz``), modal masses > 0, ``n`` rows of 6
+    participations, ``n`` labels, the damping ratios of the mapping; nodes (names
+    ``g<grid id>``, those of ``nodes`` when given) with 3 finite numbers and ``n`` rows of
+    6 shapes.
+    """
+    if not isinstance(fields, dict) or not set(CACHED_KEYS) - {'nodes'} <= set(fields) or \
+            not set(fields) <= set(CACHED_KEYS):
+        return 'not the fields of an appendage'
+    mass = fields['mass']
+    if not (type(mass) in (int, float) and math.isfinite(mass) and mass > 0.0):
+        return 'mass'
+    if not _finite(fields['center_of_mass'], 3) or not _finite(fields['inertia'], 6):
+        return 'center_of_mass or inertia'
+    modes = fields['modes']
+    damping = checked['damping']
+    if not isinstance(modes, dict) or set(modes) != set(_MODE_FIELDS) | (
+            set() if damping is None else {'damping_ratios'}):
+        return 'modes: not the fields of modes'
+    freqs = modes['frequencies_hz']
+    n = len(freqs) if isinstance(freqs, list) else 0
+    if n == 0 or (checked['count'] is not None and n > checked['count']) or \
+            not _finite(freqs, n, positive=True) or any(b < a for a, b in zip(freqs, freqs[1:])):
+        return 'modes.frequencies_hz'
+    if checked['fmax'] is not None and freqs[-1] > checked['fmax'] * (1.0 + 1e-12):
+        return 'modes.frequencies_hz beyond max_frequency_hz'
+    labels = modes['labels']
+    if not _finite(modes['modal_masses'], n, positive=True) or \
+            not _rows(modes['participation'], n) or not isinstance(labels, list) or \
+            len(labels) != n or not all(isinstance(t, str) and 0 < len(t) <= 200
+                                        for t in labels):
+        return 'modes: modal_masses, participation or labels'
+    if damping is not None and modes['damping_ratios'] != [damping] * n:
+        return 'modes.damping_ratios'
+    wanted = checked['nodes']
+    nodes = fields.get('nodes')
+    if nodes is None:
+        return None if not wanted else 'nodes missing'
+    if checked['format'] != 'matrices' or not isinstance(nodes, list) or not nodes or \
+            len(nodes) > (AUTO_NODES if wanted is None else len(wanted)):
+        return 'nodes'
+    names = [f'g{g}' for g in wanted] if wanted is not None else None
+    for i, node in enumerate(nodes):
+        if not isinstance(node, dict) or set(node) != {'name', 'position', 'shapes'} or \
+                not isinstance(node['name'], str) or not _finite(node['position'], 3) or \
+                not _rows(node['shapes'], n):
+            return f'nodes[{i}]'
+        if (names[i] != node['name']) if names else not _NODE_NAME.fullmatch(node['name']):
+            return f'nodes[{i}].name'
+    if names and len(nodes) != len(names):
+        return 'nodes'
+    return None

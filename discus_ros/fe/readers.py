@@ -2,8 +2,10 @@
 Readers of finite-element data: matrices, grid tables, NASTRAN OP4 and bulk data.
 
 Every file is read through :func:`discus_ros.core.yamlio.read_bytes` (regular
-files only, within the size limit), and every problem is one
-:class:`~discus_ros.core.errors.ModelError` line naming the file:
+files only, within the size limit; a FIFO or a device is refused before it is
+opened), or given as the bytes a caller read that way (``data``: the ``fe:``
+source reads each file once, for its cache key and its parsing), and every
+problem is one :class:`~discus_ros.core.errors.ModelError` line naming the file:
 
 * :func:`read_matrix` -- a square matrix from Matrix Market (``.mtx``, via
   ``scipy.io.mmread``) or ``.npz`` (``scipy.sparse.save_npz``, or
@@ -104,9 +106,11 @@ def check_square_symmetric(mat, source, what):
     return sp.csc_matrix(0.5 * (mat + mat.T))
 
 
-def read_matrix(path, which):
+def read_matrix(path, which, data=None):
     """
     Read the mass (``which='M'``) or stiffness (``'K'``) matrix of a component file.
+
+    ``data``: the file's bytes, already read by :func:`read_bytes` (else read here).
 
     Returns
     -------
@@ -116,7 +120,7 @@ def read_matrix(path, which):
     """
     source = _name(path)
     what = {'M': 'mass matrix', 'K': 'stiffness matrix'}[which]
-    data = read_bytes(source)
+    data = read_bytes(source) if data is None else data
     ext = os.path.splitext(source)[1].lower()
     try:
         if ext == '.mtx':
@@ -149,18 +153,19 @@ def _read_npz(data, which, source):
         raise ModelError(f'no array {which!r} (arrays: {", ".join(sorted(keys))})', source)
 
 
-def read_grid_table(path):
+def read_grid_table(path, data=None):
     """
     Read a CSV grid table: header ``id,x,y,z`` (optional ``roll,pitch,yaw``, rad).
 
     Positions are in the component frame, FE length unit; ``roll, pitch, yaw``
     orient the grid's output frame in the component frame (default 0).
+    ``data``: the file's bytes, already read by :func:`read_bytes` (else read here).
     """
     source = _name(path)
     ext = os.path.splitext(source)[1].lower()
     if ext in BULK_EXTENSIONS:
-        return read_bulk_grids(source)
-    text = _text(read_bytes(source), source)
+        return read_bulk_grids(source, data)
+    text = _text(read_bytes(source) if data is None else data, source)
     rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)
             and not r[0].lstrip().startswith('#')]
     if not rows:
@@ -220,7 +225,7 @@ def _pyyeti(module, source):
                          "the package's extra: pip install discus_ros[fe])", source) from None
 
 
-def read_bulk_grids(path):
+def read_bulk_grids(path, data=None):
     """
     Read the GRID and CORD2x cards of NASTRAN bulk data (pyyeti.nastran.bulk).
 
@@ -228,9 +233,10 @@ def read_bulk_grids(path):
     file (the order of the OP4 boundary DOF), else sorted by id; positions in
     the basic frame, rotations from each grid's output frame (CD) to basic,
     evaluated at the grid (so cylindrical and spherical frames are honoured).
+    ``data``: the file's bytes, already read by :func:`read_bytes` (else read here).
     """
     source = _name(path)
-    text = _text(read_bytes(source), source)
+    text = _text(read_bytes(source) if data is None else data, source)
     bulk = _pyyeti('nastran.bulk', source)
     n2p = _pyyeti('nastran.n2p', source)
     try:
@@ -256,12 +262,13 @@ def read_bulk_grids(path):
     return GridTable(ids, positions, rots, source)
 
 
-def read_op4(path, mass_name=None, stiffness_name=None):
+def read_op4(path, mass_name=None, stiffness_name=None, data=None):
     """
     Read the Craig-Bampton mass and stiffness matrices of an OP4 file (pyyeti).
 
     Without names, the first pair found of :data:`OP4_PAIRS` (``MAA``/``KAA``,
-    ``MXX``/``KXX`` of an EXTSEOUT run, ...) is used.
+    ``MXX``/``KXX`` of an EXTSEOUT run, ...) is used. ``data``: the file's bytes, already
+    read by :func:`read_bytes` (else read here); pyyeti reads a private copy of them.
 
     Returns
     -------
@@ -269,7 +276,7 @@ def read_op4(path, mass_name=None, stiffness_name=None):
 
     """
     source = _name(path)
-    data = read_bytes(source)
+    data = read_bytes(source) if data is None else data
     op4 = _pyyeti('nastran.op4', source)
     # pyyeti opens files by name: hand it a private copy of the bytes checked above.
     with tempfile.TemporaryDirectory(prefix='discus-op4-') as tmp:

@@ -116,14 +116,14 @@ def test_cache_off_or_unwritable(tmp_path, cache, monkeypatch, how):
     second = load_model(path).appendages[0]
     assert len(cache) == 2
     same_appendage(first, second)
-    assert not fe_cache.store(fe_cache.component_key({'format': 'x'}, None, None), {})
+    assert not fe_cache.store(fe_cache.component_key({'format': 'x'}, {}, None), {})
 
 
-def test_missing_file_is_not_keyed_and_reported_as_before(tmp_path, cache):
+def test_missing_file_is_reported_before_anything_is_keyed(tmp_path, cache):
     from discus_ros.core.errors import ModelError
-    path, _, _, _, spec = station(tmp_path)
+    path, *_ = station(tmp_path)
     (tmp_path / 'beam_M.mtx').unlink()
-    assert fe_cache.component_key(spec, None, None) is None
     with pytest.raises(ModelError) as info:
         load_model(path)
     assert 'beam_M.mtx' in str(info.value) and 'beam' in str(info.value)
+    assert cache == [] and entries(tmp_path) == []

@@ -58,7 +58,7 @@ class Lifecycle:
         return request
 
     def refused(self, transition_id=0, label='', caller=0):
-        """Send a request that must be refused (idempotent: resent until answered)."""
+        """Tell whether the node said no to a request (idempotent: sent again until answered)."""
         return not self.ros.call(self.changes[caller], self.request(transition_id, label),
                                  timeout=30.0).success
 
