@@ -17,8 +17,6 @@ thread gets the interpreter back soon while an executor callback runs.
 from collections import OrderedDict
 import functools
 import math
-import os
-import stat
 import sys
 import threading
 import time
@@ -92,19 +90,13 @@ def model_file_problem(path):
     The cheap check of a set-parameters callback (the file itself is read on a
     worker thread, :class:`BackgroundLoader`): the file exists, is a regular
     file and is within the size limit of every read
-    (:func:`discus_ros.core.yamlio.max_file_bytes`).
+    (:func:`discus_ros.core.yamlio.check_file`, the metadata part of the one reader).
     """
-    from discus_ros.core.yamlio import max_file_bytes
+    from discus_ros.core.yamlio import check_file
     try:
-        info = os.stat(path)
-    except OSError as exc:
-        return f'{path}: cannot read file: {exc.strerror or exc}'
-    if not stat.S_ISREG(info.st_mode):
-        return f'{path}: not a regular file'
-    limit = max_file_bytes()
-    if info.st_size > limit:
-        return (f'{path}: file of {info.st_size / 2 ** 20:.1f} MiB is larger than the limit '
-                f'of {limit / 2 ** 20:.1f} MiB (DISCUS_MAX_FILE_MB)')
+        check_file(path)
+    except DiscusError as exc:
+        return str(exc)
     return None
 
 

@@ -143,10 +143,9 @@ def start(params_file, ros_args=(), env=None, **popen_kwargs):
 
 def run(args):
     """Run ``discus launch`` until a signal or until a node exits."""
-    from discus_ros.core.errors import InputError
+    from discus_ros.core.yamlio import check_file
     params_file = args.params_file or default_params_file()
-    if not os.path.isfile(params_file):
-        raise InputError(f'{params_file}: parameter file not found')
+    check_file(params_file)     # a regular file within the limit: rcl's parser reads it
     if getattr(args, 'single_process', False):
         return run_single_process(params_file, getattr(args, 'ros_args', None) or ())
     stopping = []
