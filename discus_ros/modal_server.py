@@ -39,9 +39,9 @@ Topic ``mode_markers`` (MarkerArray, reliable, volatile, depth 1)
 Following the station (``follow_configuration``, default true)
     ``dock`` (geometry_msgs/TwistStamped, frame_id the vehicle), ``undock``
     (std_msgs/String, the vehicle) and ``joint_states`` (sensor_msgs/JointState:
-    a position more than ``articulation_step`` from the angle served) set
-    ``configuration``, so the modes served and latched are the current
-    configuration's (docs/ros.md, "Configuration changes").
+    a position more than ``articulation_step`` from the angle served, the shortest
+    way round; followed wrapped to (-pi, pi]) set ``configuration``, so the modes
+    served and latched are the current configuration's (docs/ros.md, "Configuration changes").
 
 A loaded model is one immutable snapshot (result, JSON, messages) swapped in
 by a single reference assignment, so a service call never sees half of it.
@@ -50,12 +50,12 @@ by a single reference assignment, so a service call never sees half of it.
 from collections import OrderedDict
 import functools
 import json
-import math
 import sys
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros import ros_convert
+from discus_ros.core.configuration import angle_difference, MAX_JOINT_POSITION, wrap_angle
 from discus_ros.core.errors import DiscusError
 from discus_ros.managed_node import AUTOSTART, lifecycle_status, ManagedNode
 from discus_ros.markers import ANIMATION_QOS, ModeAnimation
@@ -385,10 +385,11 @@ class ModalServer(ManagedNode):
                 self.dropped_joints += len(names)
                 return None
             for name, angle in zip(names, positions):
-                if name not in angles or not math.isfinite(angle):
+                # An angle: wrapped to (-pi, pi], compared the shortest way round.
+                if name not in angles or not abs(angle) <= MAX_JOINT_POSITION:
                     self.dropped_joints += 1
-                elif abs(angle - angles[name]) > step:
-                    conf = conf.with_angle(name, angle)
+                elif abs(angle_difference(angle, angles[name])) > step:
+                    conf = conf.with_angle(name, wrap_angle(angle))
             return conf
         self._follow(change, 'joint_states')
 

@@ -39,7 +39,8 @@ def add_arguments(parser):
                              'docs/scenarios.md)')
     parser.add_argument('--articulation-step', default='0.0175', metavar='RAD',
                         help='largest angle between two re-syntheses of a driven '
-                             'articulation (default: 0.0175 rad, 1 deg)')
+                             'articulation (default: 0.0175 rad, 1 deg; one event takes at '
+                             'most 360, docs/scenarios.md)')
     parser.add_argument('--json', action='store_true', help='print the final state as JSON')
     parser.add_argument('--csv', metavar='FILE', help='write the time series to FILE')
     parser.add_argument('--every', default='1', metavar='K',

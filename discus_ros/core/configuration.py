@@ -38,6 +38,13 @@ The rules, linear (small-motion) theory throughout:
   *step* is the limit of a fast slew: :math:`\Delta q = -M^{-1} m_j \Delta\theta`, taken in
   sub-steps of at most ``articulation_step``.
 
+Bounds. Each sub-step and each sub-interval of a drive is a re-synthesis (a model built): one
+change may take at most :data:`MAX_ARTICULATION_SUBSTEPS` of them (:func:`substep_count`
+refuses more in one line), a drive rate is at most :data:`MAX_ARTICULATION_RATE`. An angle is
+periodic: the configuration at :math:`\theta + 2\pi` is the one at :math:`\theta`; a joint
+position reported live is wrapped to :math:`(-\pi, \pi]` (:func:`wrap_angle`) and followed the
+shortest way (:func:`angle_difference`), as sampled positions of a turning joint are.
+
 In modal coordinates (:math:`q = \Phi x`, :math:`\Phi^T M \Phi = I`) the projections need no
 solve: :math:`x' = \Phi'^T M' q`, :math:`v' = \Phi'^T (p - \sum_j m'_j \dot\theta'_j)`, exact
 when every mode is retained, the M-orthogonal projection on the retained ones otherwise.
@@ -57,6 +64,46 @@ from .frames import matrix_to_rpy, rotation_vector_to_matrix
 DEFAULT_ARTICULATION_STEP = 0.0175
 #: Configurations whose response models a :class:`ConfigurationCache` keeps.
 DEFAULT_CACHE_SIZE = 32
+#: Most re-syntheses one change may take: the sub-steps of an angle step (live or in a
+#: scenario), the sub-intervals of a scenario's drive (360: a full turn at the default step).
+MAX_ARTICULATION_SUBSTEPS = 360
+#: Largest drive rate (rad/s): 10 rad/s, a hundred times an arm joint's (0.1 rad/s) and ten
+#: thousand times a solar array's (orbital rate, 1.1e-3 rad/s); the linear theory here leaves
+#: out the drive's centrifugal terms, negligible only for slow drives.
+MAX_ARTICULATION_RATE = 10.0
+#: Largest joint position (rad) taken from a joint state: beyond, a double's spacing
+#: (1.2e-7 rad at 1e9 rad) no longer tells one degree from the next.
+MAX_JOINT_POSITION = 1e9
+
+
+def wrap_angle(angle):
+    """Return ``angle`` (rad) wrapped to (-pi, pi]."""
+    wrapped = math.remainder(float(angle), 2.0 * math.pi)
+    return math.pi if wrapped <= -math.pi else wrapped
+
+
+def angle_difference(angle, reference):
+    """Return ``angle - reference`` the shortest way round, in (-pi, pi] (rad)."""
+    return wrap_angle(float(angle) - float(reference))
+
+
+def substep_count(delta, step):
+    """
+    Return the number of sub-steps of at most ``step`` (rad) covering ``delta`` (at least 1).
+
+    Raises
+    ------
+    InputError
+        More than :data:`MAX_ARTICULATION_SUBSTEPS` (each a re-synthesis), in one line.
+
+    """
+    ratio = abs(float(delta)) / float(step)
+    if not ratio <= MAX_ARTICULATION_SUBSTEPS:
+        raise InputError(f'{abs(float(delta)):.6g} rad in sub-steps of at most the articulation '
+                         f'step {float(step):.6g} rad takes {ratio:.3g} re-syntheses, more than '
+                         f'the {MAX_ARTICULATION_SUBSTEPS} of one change (a larger articulation '
+                         'step, or a smaller change)')
+    return max(1, int(math.ceil(ratio)))
 
 
 @dataclass(frozen=True)

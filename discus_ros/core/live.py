@@ -15,13 +15,15 @@ from typing import Optional
 import numpy as np
 
 from .admission import clipped
-from .configuration import (carry_state, ConfigurationCache, DEFAULT_ARTICULATION_STEP,
-                            slew_impulse)
+from .configuration import (angle_difference, carry_state, ConfigurationCache,
+                            DEFAULT_ARTICULATION_STEP, MAX_ARTICULATION_RATE, MAX_JOINT_POSITION,
+                            slew_impulse, substep_count, wrap_angle)
 from .errors import InputError
 
 
 #: Reasons :class:`LiveConfiguration` counts a joint state or a docking request dropped for.
-CHANGE_DROP_REASONS = ('unknown_joint', 'non_finite_joint', 'malformed_joints', 'refused_change')
+CHANGE_DROP_REASONS = ('unknown_joint', 'non_finite_joint', 'malformed_joints', 'refused_change',
+                       'joint_out_of_range')
 
 
 @dataclass(frozen=True)
@@ -121,6 +123,11 @@ class LiveConfiguration:
     fast slew, :math:`\Delta q = -M^{-1} m_j \Delta\theta` in sub-steps of at most the
     articulation step at their middle angles (as a scenario's ``articulate: angle``);
     a smaller change is left until it adds up to more. Positions are not extrapolated.
+    A position is an angle: wrapped to (-pi, pi] and followed the shortest way (a position
+    beyond :data:`~discus_ros.core.configuration.MAX_JOINT_POSITION` or a velocity beyond
+    :data:`~discus_ros.core.configuration.MAX_ARTICULATION_RATE` is dropped); a step taking
+    more than :data:`~discus_ros.core.configuration.MAX_ARTICULATION_SUBSTEPS` sub-steps
+    is refused (``refused_change``).
 
     Parameters
     ----------
@@ -257,24 +264,35 @@ class LiveConfiguration:
                 drops.append(('non_finite_joint', f'joint {quoted!r} dropped: position '
                               f'{angle!r}, velocity {rate!r} (finite numbers expected)'))
                 continue
-            wanted[name] = (angle, rate)
+            if abs(angle) > MAX_JOINT_POSITION or abs(rate) > MAX_ARTICULATION_RATE:
+                self.dropped['joint_out_of_range'] += 1
+                drops.append(('joint_out_of_range', f'joint {quoted!r} dropped: position '
+                              f'{angle:.6g} rad, velocity {rate:.6g} rad/s (at most '
+                              f'{MAX_JOINT_POSITION:g} rad and {MAX_ARTICULATION_RATE:g} rad/s)'))
+                continue
+            wanted[name] = (wrap_angle(angle), rate)
         docked, joints = self._base()
         changed = False
         for name, (angle, rate) in wanted.items():
             model_angle, model_rate = self._target(name, joints)
+            off = abs(angle_difference(angle, model_angle))
             if rate != 0.0:
                 half = math.copysign(0.5 * self.step, rate)
-                if rate != model_rate or abs(angle - model_angle) > 0.5 * self.step:
-                    joints[name] = (angle + half, rate)
+                if rate != model_rate or off > 0.5 * self.step:
+                    joints[name] = (wrap_angle(angle + half), rate)
                     changed = True
-            elif model_rate != 0.0 or abs(angle - model_angle) > self.step:
+            elif model_rate != 0.0 or off > self.step:
                 joints[name] = (angle, 0.0)
                 changed = True
         if not changed:
             return None, drops
         pending = self.pending
         when = int(time_ns) if pending is None else max(int(time_ns), pending.time_ns)
-        return self._make(when, None if pending is None else pending.docking, joints), drops
+        try:
+            return self._make(when, None if pending is None else pending.docking, joints), drops
+        except InputError as exc:       # a step beyond the sub-step budget: the pending kept
+            self.dropped['refused_change'] += 1
+            return None, drops + [('refused_change', f'joint state refused: {exc}')]
 
     def _target(self, name, joints):
         """Return (model angle, rate) of appendage ``name`` once ``joints`` are applied."""
@@ -291,13 +309,15 @@ class LiveConfiguration:
             stages.append(Stage(conf, tuple(rates.items())))
         for name, (angle, rate) in joints.items():
             start = conf.angle(name)
-            if rate == 0.0 and rates.get(name, 0.0) == 0.0 and angle != start:
-                # A step: a fast slew in sub-steps of at most the articulation step.
-                count = max(1, int(math.ceil(abs(angle - start) / self.step)))
+            delta = angle_difference(angle, start)
+            if rate == 0.0 and rates.get(name, 0.0) == 0.0 and delta != 0.0:
+                # A step, the shortest way: a fast slew in sub-steps of at most the
+                # articulation step (at most MAX_ARTICULATION_SUBSTEPS, else InputError).
+                count = substep_count(delta, self.step)
                 for k in range(count):
-                    a0 = start + (angle - start) * k / count
-                    a1 = start + (angle - start) * (k + 1) / count
-                    stages.append(Stage(conf.with_angle(name, 0.5 * (a0 + a1)),
+                    a0 = start + delta * k / count
+                    a1 = start + delta * (k + 1) / count
+                    stages.append(Stage(conf.with_angle(name, wrap_angle(0.5 * (a0 + a1))),
                                         tuple(rates.items()), (name, a1 - a0)))
             conf = conf.with_angle(name, angle)
             if rate:

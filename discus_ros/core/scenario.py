@@ -15,6 +15,13 @@ breakpoints); a held history changes at its sample times.
 peak magnitude per component with the time it was reached (over every step, across the
 changes), and the changes as they happened (with the re-synthesis time of each new
 configuration); samples on the output grid go to a ``sink`` (e.g. a CSV writer).
+
+Before anything runs, every articulation is checked against the re-synthesis budget of one
+change (:data:`~discus_ros.core.configuration.MAX_ARTICULATION_SUBSTEPS`): a step's sub-steps
+(``|angle - angle before| / articulation_step``, the angle as written: a step of 7 rad turns
+the appendage more than a turn) and a drive's sub-intervals within the run
+(``|rate| (min(until, duration) - time) / articulation_step``); more is one line naming the
+event and the field.
 """
 
 from dataclasses import dataclass, field
@@ -23,10 +30,12 @@ import math
 import numpy as np
 
 from .configuration import (carry_state, ConfigurationCache, configured_station,
-                            DEFAULT_ARTICULATION_STEP, slew_impulse)
+                            DEFAULT_ARTICULATION_STEP, initial_configuration,
+                            MAX_ARTICULATION_SUBSTEPS, slew_impulse, substep_count)
 from .errors import InputError
 from .scenario_file import (check_against, Event, load_scenario,  # noqa: F401 - re-exported
                             MAX_HISTORY_SAMPLES, read_history, Scenario, scenario_from_dict)
+from .schema import Location
 
 
 def vehicles_in_order(scenario):
@@ -165,7 +174,7 @@ class _Runner:
         if appendage in self.rates:
             raise InputError(f'articulate {appendage!r}: a step while it is driven at a rate')
         start = self.conf.angle(appendage)
-        count = max(1, int(math.ceil(abs(angle - start) / self.step)))
+        count = substep_count(angle - start, self.step)        # checked before the run
         for k in range(count):
             a0 = start + (angle - start) * k / count
             a1 = start + (angle - start) * (k + 1) / count
@@ -247,6 +256,57 @@ def history_value(event, t):
     return np.array([np.interp(s, times, values[:, c]) for c in range(6)])
 
 
+def _drive_intervals(event, duration, step):
+    """Return (sub-intervals of a drive, how many start within ``duration``)."""
+    span = event.until - event.time
+    ratio = abs(event.rate) * span / step
+    if not math.isfinite(ratio):
+        return math.inf, math.inf
+    count = max(1, int(math.ceil(ratio)))
+    within = count if event.until <= duration else min(
+        count, int(math.floor(max(0.0, duration - event.time) / span * count)) + 1)
+    return count, within
+
+
+def check_articulations(scenario, station, duration, step):
+    """
+    Check every articulation against the re-synthesis budget of one change (before the run).
+
+    Raises
+    ------
+    ModelError
+        Naming the scenario file, the event and ``articulate.angle`` (a step) or
+        ``articulate.rate`` (a drive): the sub-steps it needs, the budget.
+
+    """
+    angles = dict(initial_configuration(station).angles)
+    drives = {}                 # appendage -> (rate, start, until)
+    for e in scenario.events:
+        if e.action != 'articulate' or e.time > duration or e.target not in angles:
+            continue
+        where = Location(scenario.source, f'events[{e.index}]')
+        if e.target in drives:                  # a drive before this event: its angle now
+            rate, start, until = drives.pop(e.target)
+            angles[e.target] += rate * (min(until, e.time) - start)
+        try:
+            if e.rate is None:
+                substep_count(e.angle - angles[e.target], step)
+                angles[e.target] = e.angle
+            elif e.rate != 0.0:
+                _, within = _drive_intervals(e, duration, step)
+                if within > MAX_ARTICULATION_SUBSTEPS:
+                    raise InputError(
+                        f'a drive at {e.rate:.6g} rad/s from {e.time:g} s to '
+                        f'{min(e.until, duration):g} s in sub-intervals of at most the '
+                        f'articulation step {step:.6g} rad takes {float(within):.3g} '
+                        f're-syntheses, more than the {MAX_ARTICULATION_SUBSTEPS} of one '
+                        'change (a larger articulation step, or a shorter drive)')
+                drives[e.target] = (e.rate, e.time, e.until)
+        except InputError as exc:
+            field = 'articulate.angle' if e.rate is None else 'articulate.rate'
+            raise where.error(field, f'articulate {e.target!r}: {exc}') from None
+
+
 def _change_times(scenario, duration, step):
     """Return the sorted times at which the input or the configuration may change."""
     out = {0.0, duration}
@@ -256,10 +316,11 @@ def _change_times(scenario, duration, step):
             out.add(e.until)
         if e.history is not None:
             out.update(e.time + e.history[0])
-        if e.rate is not None and e.rate != 0.0:
+        if e.rate is not None and e.rate != 0.0 and e.time <= duration:
+            count, within = _drive_intervals(e, duration, step)
             span = e.until - e.time
-            count = max(1, int(math.ceil(abs(e.rate) * span / step)))
-            out.update(e.time + span * k / count for k in range(1, count))
+            # Only the sub-intervals starting within the run (at most the budget, checked).
+            out.update(e.time + span * k / count for k in range(1, min(count, within + 1)))
     return sorted(t for t in out if 0.0 <= t <= duration)
 
 
@@ -293,8 +354,10 @@ def run_scenario(station, scenario, duration, dt, model_options=None,
 
     """
     check_against(scenario, station)
-    if not articulation_step > 0.0:
-        raise InputError(f'articulation step must be > 0 rad, got {articulation_step!r}')
+    if not (articulation_step > 0.0 and math.isfinite(articulation_step)):
+        raise InputError(f'articulation step must be a finite number > 0 rad, got '
+                         f'{articulation_step!r}')
+    check_articulations(scenario, station, duration, articulation_step)
     run = _Runner(station, scenario, dt, model_options, articulation_step, sink)
     changes = _change_times(scenario, duration, articulation_step)
     pending = list(scenario.events)

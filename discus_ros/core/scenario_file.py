@@ -17,7 +17,8 @@ A scenario file (YAML, read by :func:`~discus_ros.core.yamlio.load_yaml`) is a m
 * ``articulate: {appendage: A, angle: RAD}`` -- a step to ``angle`` (the limit of a fast
   slew); ``articulate: {appendage: A, rate: RAD_S, until: T}`` -- driven at ``rate`` from
   ``time`` to ``until`` (re-synthesised at least every ``articulation_step`` rad, at the
-  middle angle of each sub-interval).
+  middle angle of each sub-interval; ``|rate|`` at most
+  :data:`~discus_ros.core.configuration.MAX_ARTICULATION_RATE`).
 
 :func:`load_scenario` reads a file, :func:`scenario_from_dict` a parsed mapping (one-line
 ModelError naming the file, the event and the field); :func:`check_against` checks the
@@ -32,6 +33,7 @@ from typing import Optional
 import numpy as np
 
 from . import schema
+from .configuration import MAX_ARTICULATION_RATE
 from .errors import ModelError
 from .schema import Location
 from .yamlio import load_yaml, read_bytes
@@ -167,6 +169,10 @@ def _event(item, index, where, base):
             raise where.error('articulate.until', 'only with rate (a step has no end)')
         return Event(index, time, action, target, angle=angle)
     rate = schema.number(body['rate'], where, 'articulate.rate')
+    if abs(rate) > MAX_ARTICULATION_RATE:
+        raise where.error('articulate.rate', f'{rate:g} rad/s is beyond '
+                          f'{MAX_ARTICULATION_RATE:g} rad/s (a drive, not a spin: the linear '
+                          "theory leaves out the drive's centrifugal terms)")
     until = _until(body, time, where, 'articulate.until')
     if until is None:
         raise where.error('articulate.until', 'missing (a drive at a rate needs an end time)')
