@@ -166,8 +166,11 @@ def read_grid_table(path, data=None):
     if ext in BULK_EXTENSIONS:
         return read_bulk_grids(source, data)
     text = _text(read_bytes(source) if data is None else data, source)
-    rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)
-            and not r[0].lstrip().startswith('#')]
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)
+                and not r[0].lstrip().startswith('#')]
+    except csv.Error as exc:        # e.g. a line break inside a field: not a grid table
+        raise ModelError(f'grid table: not CSV ({exc})', source) from None
     if not rows:
         raise ModelError('empty grid table (expected a header id,x,y,z)', source)
     header = [c.strip().lower() for c in rows[0]]

@@ -169,3 +169,17 @@ def test_alias_bomb_in_an_fe_key_is_refused_by_its_field(tmp_path, field, value,
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and len(lines[0]) < 600, proc.stderr[-2000:]
     assert f"{model}: appendage 'boom', {message}" in lines[0], lines[0]
+
+
+def test_random_bytes_as_a_grid_table_are_one_model_error():
+    """Random bytes (a line break inside a field made csv raise its own error) are refused."""
+    import random
+    from discus_ros.fe.readers import read_grid_table
+    rng = random.Random(2412)
+    for case in range(300):
+        data = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 2048)))
+        with pytest.raises(ModelError) as info:
+            read_grid_table('grids.csv', data)
+        assert str(info.value).startswith('grids.csv: ') and '\n' not in str(info.value)
+    with pytest.raises(ModelError, match=r'^grids.csv: grid table: not CSV \('):
+        read_grid_table('grids.csv', b'id,x,y,z\n1,0\r0,0,0\n')
