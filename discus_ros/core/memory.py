@@ -17,12 +17,13 @@ MEMORY_SHARE = 0.8
 
 def available_memory_bytes():
     """Return the memory available to this process (bytes), from /proc/meminfo if present."""
+    from .yamlio import read_bytes
     try:
-        with open('/proc/meminfo') as handle:
-            for line in handle:
-                if line.startswith('MemAvailable:'):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
+        text = read_bytes('/proc/meminfo', 1 << 20).decode('ascii', errors='replace')
+        for line in text.splitlines():
+            if line.startswith('MemAvailable:'):
+                return int(line.split()[1]) * 1024
+    except (ModelError, ValueError, IndexError):
         pass
     return 8 * 1024 ** 3
 

@@ -221,6 +221,12 @@ def expand_fe(data, where):
     """
     Return the appendage dict of an ``fe:`` source, with its modes computed.
 
+    The mapping is checked (:func:`check_spec`), each file it names read once by
+    :func:`~discus_ros.core.yamlio.read_bytes` (a FIFO or a device refused before it
+    is opened), those bytes keyed and, on a cache miss, parsed; a cached entry is used
+    only when :func:`cached_fields_problem` finds nothing, and then only its fields
+    (the model file's ``mount`` and other keys stay).
+
     Parameters
     ----------
     data : dict
