@@ -8,10 +8,14 @@
     discus check MODEL [--json]
 
 A component is checked as ``discus import`` checks it (rigid-body mass about
-the mount, modal mass, boundary-modal coupling, residual stiffness of the
-rigid tie, effective masses, residual mass); a model file per appendage and
-per interface (symmetry, the six stiffness eigenvalues, definiteness). Exit
-status 0 when every check passes, 1 when one fails, 2 on an input error.
+the mount and about the centre of mass, modal mass, boundary-modal coupling,
+residual stiffness of the rigid tie, effective masses, residual mass, and the
+checks of pyYeti's cbcheck on its Craig-Bampton form); a model file per
+appendage, interface and vehicle, with the station's mass summary and its
+effective-mass table (:mod:`discus_ros.fe.checks`). Both warn of lengths,
+inertias or frequencies implausible for the mass (:mod:`discus_ros.fe.plausibility`).
+Exit status 0 when every check passes (warnings included, unless
+``--strict``), 1 when one fails, 2 on an input error.
 """
 
 from discus_ros.commands.import_fe import add_fe_arguments, fe_spec, report_text, SOURCES
@@ -24,6 +28,9 @@ def add_arguments(parser):
     parser.add_argument('file', nargs='?', metavar='FILE.op4', help='op4: the OP4 file')
     add_fe_arguments(parser)
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
+    parser.add_argument('--strict', action='store_true',
+                        help='exit status 1 on a plausibility warning too (a centre of mass, '
+                             'radius of gyration or frequency that does not fit the mass)')
 
 
 def run(args):
@@ -37,10 +44,16 @@ def run(args):
         from discus_ros.fe.appendage import load_component
         report = component_checks(load_component(fe_spec(args, args.source, args.file)))
         print(report_text(report, args.json))
-        return 0 if report['passed'] else 1
+        return _exit_status(report, args.strict)
     if args.file:
         raise InputError(f'a model file takes no second argument (got {args.file!r})')
     from discus_ros.commands.common import load_station
     report = model_checks(load_station(args.source))
     print(json.dumps(report, indent=2, allow_nan=False) if args.json else format_model(report))
-    return 0 if report['passed'] else 1
+    return _exit_status(report, args.strict)
+
+
+def _exit_status(report, strict):
+    if not report['passed']:
+        return 1
+    return 1 if strict and report.get('warnings') else 0

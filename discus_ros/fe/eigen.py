@@ -73,7 +73,8 @@ def check_mass(mass, source):
     return None
 
 
-def clamped_modes(kff, mff, count=None, max_frequency_hz=None, source=None, dof_name=str):
+def clamped_modes(kff, mff, count=None, max_frequency_hz=None, source=None, dof_name=str,
+                  factor=None):
     """
     Return (omega^2, mass-normalised shapes) of the lowest clamped modes.
 
@@ -89,6 +90,10 @@ def clamped_modes(kff, mff, count=None, max_frequency_hz=None, source=None, dof_
         The stiffness file, named in errors.
     dof_name : callable
         ``dof_name(i)`` describes free DOF ``i`` in messages (grid and direction).
+    factor : list, optional
+        If given, the factorisation of ``kff`` (a ``scipy.sparse.linalg.SuperLU``,
+        whose ``solve`` applies :math:`K_{ff}^{-1}`) is appended to it, for the
+        constraint modes of the Craig-Bampton form.
 
     Returns
     -------
@@ -103,6 +108,8 @@ def clamped_modes(kff, mff, count=None, max_frequency_hz=None, source=None, dof_
     """
     n = kff.shape[0]
     pivots, lu = _ldl_pivots(kff)
+    if factor is not None and lu is not None:
+        factor.append(lu)
     if pivots is None:
         raise ModelError('the clamped stiffness matrix is exactly singular: the boundary does '
                          'not restrain the component (rigid-body or mechanism eigenvalue in the '

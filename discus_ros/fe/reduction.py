@@ -60,6 +60,13 @@ class CantileverModel:
     Everything is SI in the appendage frame (axes of the FE component frame,
     origin at the mount point). ``nodes`` are ``(name, grid id, position,
     shapes)`` with ``shapes`` one ``[t(3), r(3)]`` row per mode.
+    ``cb_mass``, ``cb_stiffness`` are the Craig-Bampton form (SI, boundary DOF
+    first, in the order of ``boundary``; then the modal DOF) that
+    :mod:`discus_ros.fe.cbcheck` checks, ``boundary_positions`` (m, component
+    frame, not moved to the mount) and ``boundary_rotations`` the boundary
+    grids' positions and output frames; ``extent`` (m) is the largest distance
+    of a known grid (every grid, or the boundary grids of a Craig-Bampton
+    file) from the mount point.
     """
 
     kind: str
@@ -82,6 +89,11 @@ class CantileverModel:
     nodes: tuple = ()
     modal_stiffness_matrix: Optional[np.ndarray] = None
     mass_min_eigenvalue: Optional[float] = None
+    cb_mass: Optional[np.ndarray] = None
+    cb_stiffness: Optional[np.ndarray] = None
+    boundary_positions: Optional[np.ndarray] = None
+    boundary_rotations: Optional[np.ndarray] = None
+    extent: float = 0.0
 
     @property
     def mass(self):
@@ -186,7 +198,10 @@ def reduce_matrices(mass, stiffness, grids, boundary, units, reference=None, cou
         g = free[i]
         return f'grid {grids.ids[g // 6]} DOF {_DOF[g % 6]}'
 
-    lam, phi_f, method = clamped_modes(kff, mff, count, max_frequency_hz, src_k, dof_name)
+    factor = []
+    lam, phi_f, method = clamped_modes(kff, mff, count, max_frequency_hz, src_k, dof_name,
+                                       factor)
+    cb_m, cb_k = _craig_bampton_form(m, k, bdof, free, phi_f, factor[0])
     phi = np.zeros((n, lam.size))
     phi[free] = phi_f
     rig = rigid_body_vectors(pos, grids.rotations, ref)
@@ -218,7 +233,37 @@ def reduce_matrices(mass, stiffness, grids, boundary, units, reference=None, cou
         coupling_ratio=coupling_ratio, tie_residual=residual,
         tie_ratio=residual_ratio(residual, q_scale), units=units, reference_point_fe=ref_fe,
         boundary=tuple(int(grids.ids[r]) for r in rows), dof=n, method=method,
-        sources=dict(sources, grids=grids.source), nodes=nodes, mass_min_eigenvalue=m_min)
+        sources=dict(sources, grids=grids.source), nodes=nodes, mass_min_eigenvalue=m_min,
+        cb_mass=cb_m, cb_stiffness=cb_k, boundary_positions=pos[rows],
+        boundary_rotations=grids.rotations[rows],
+        extent=float(np.max(np.linalg.norm(pos - ref, axis=1))))
+
+
+def _craig_bampton_form(m, k, bdof, free, phi_f, factor):
+    r"""
+    Return the Craig-Bampton mass and stiffness (dense, boundary DOF first) of a full model.
+
+    Constraint modes :math:`\Psi = -K_{ff}^{-1} K_{fb}` (``factor`` solves with
+    :math:`K_{ff}`) and the kept clamped modes :math:`\Phi_f`; with
+    :math:`T = [I; \Psi]` on the boundary coordinates and :math:`[0; \Phi_f]`
+    on the modal ones, :math:`M_{cb} = [T, \Phi]^T M [T, \Phi]` and likewise
+    :math:`K_{cb}` (whose :math:`K_{qb}` vanishes to rounding).
+    """
+    kfb = k[free][:, bdof]
+    mfb = m[free][:, bdof]
+    mff = m[free][:, free]
+    kff = k[free][:, free]
+    psi = -factor.solve(np.asarray(kfb.toarray(), order='F'))
+    m_psi = mff @ psi
+    mbb = m[bdof][:, bdof].toarray() + mfb.T @ psi + psi.T @ mfb + psi.T @ m_psi
+    mqb = phi_f.T @ (mfb.toarray() + m_psi)
+    mqq = phi_f.T @ (mff @ phi_f)
+    kbb = k[bdof][:, bdof].toarray() + kfb.T @ psi
+    kqb = phi_f.T @ (kfb.toarray() + kff @ psi)
+    kqq = phi_f.T @ (kff @ phi_f)
+    mass = np.block([[mbb, mqb.T], [mqb, mqq]])
+    stiffness = np.block([[kbb, kqb.T], [kqb, kqq]])
+    return 0.5 * (mass + mass.T), 0.5 * (stiffness + stiffness.T)
 
 
 def _nodes(grids, rows, rel, shapes, node_ids):
@@ -322,4 +367,7 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         reference_point_fe=ref_fe, boundary=tuple(int(g) for g in grids.ids), dof=n,
         method=f'Craig-Bampton {names[0]}/{names[1]}',
         sources={'op4': source, 'boundary_grids': grids.source}, modal_stiffness_matrix=kqq,
-        mass_min_eigenvalue=m_min)
+        mass_min_eigenvalue=m_min, cb_mass=m, cb_stiffness=k,
+        boundary_positions=grids.positions * units.length_m, boundary_rotations=grids.rotations,
+        extent=float(np.max(np.linalg.norm((grids.positions - ref_fe) * units.length_m,
+                                           axis=1))))
