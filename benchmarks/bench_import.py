@@ -84,6 +84,7 @@ def main():
         spec = {'format': 'matrices', 'mass': os.path.join(tmp, 'M.npz'),
                 'stiffness': os.path.join(tmp, 'K.npz'),
                 'grids': os.path.join(tmp, 'grids.csv'), 'boundary': edge, 'mode_count': 50,
+                'units': 'SI',
                 'reference_point': [0.0, 4.1, 0.0]}
         t0 = time.perf_counter()
         model = load_component(spec)

@@ -67,9 +67,9 @@ def add_fe_arguments(parser):
     fe.add_argument('--mass-name', metavar='NAME', help='op4: mass matrix name (default: MAA, '
                                                         'MXX, ...)')
     fe.add_argument('--stiffness-name', metavar='NAME', help='op4: stiffness matrix name')
-    fe.add_argument('--units', default='SI', metavar='SYSTEM',
-                    help='unit system of the FE model: SI, mm-kg-s (force mN), tonne-mm-s '
-                         '(force N), in-lbf-s (mass lbf s^2/in); default SI')
+    fe.add_argument('--units', metavar='SYSTEM',
+                    help='unit system of the FE model, required (no default): SI, mm-kg-s '
+                         '(force mN), tonne-mm-s (force N), in-lbf-s (mass lbf s^2/in)')
     fe.add_argument('--modes', type=positive_int, metavar='N', help='keep the lowest N modes')
     fe.add_argument('--max-frequency', type=positive_float, metavar='HZ',
                     help='keep the modes up to HZ')
@@ -83,6 +83,7 @@ def add_fe_arguments(parser):
 def fe_spec(args, source, file=None):
     """Return the ``fe:`` mapping of the command-line options (see fe.appendage)."""
     from discus_ros.core.errors import InputError
+    from discus_ros.fe.units import MISSING
     spec = {'format': source, 'units': args.units}
     if source == 'matrices':
         for opt in ('mass', 'stiffness', 'grids', 'boundary'):
@@ -102,6 +103,8 @@ def fe_spec(args, source, file=None):
             spec['mass_name'] = args.mass_name
         if args.stiffness_name:
             spec['stiffness_name'] = args.stiffness_name
+    if args.units is None:
+        raise InputError(f'--units: {MISSING}')
     if args.modes is not None:
         spec['mode_count'] = args.modes
     if args.max_frequency is not None:

@@ -16,9 +16,10 @@ The ``fe:`` mapping (paths relative to the model file):
 ``format`` ``matrices``: ``mass``, ``stiffness`` (``.mtx`` / ``.npz``),
 ``grids`` (CSV ``id,x,y,z``), ``boundary`` (a grid id or a list);
 ``format`` ``op4``: ``file``, ``boundary_grids`` (CSV or NASTRAN bulk data),
-optional ``mass_name``, ``stiffness_name``; both: ``units`` (default
-``SI``), ``reference_point`` (mount point in the FE frame, FE units),
-``mode_count``, ``max_frequency_hz``, ``nodes`` (grid ids), ``damping_ratio``.
+optional ``mass_name``, ``stiffness_name``; both: ``units`` (required, no
+default: :data:`~discus_ros.fe.units.KNOWN`), ``reference_point`` (mount
+point in the FE frame, FE units), ``mode_count``, ``max_frequency_hz``,
+``nodes`` (grid ids), ``damping_ratio``.
 """
 
 import os
@@ -42,6 +43,17 @@ _REQUIRED = {'matrices': ('mass', 'stiffness', 'grids', 'boundary'),
              'op4': ('file', 'boundary_grids')}
 
 
+def _units(spec, where, pre):
+    """Return the UnitSystem of ``spec['units']`` (required: an FE file carries no units)."""
+    from .units import MISSING, unit_system
+    if spec.get('units') is None:
+        raise where.error(pre + 'units', MISSING)
+    try:
+        return unit_system(spec['units'])
+    except DiscusError as exc:
+        raise where.error(pre + 'units', str(exc)) from None
+
+
 def _path(base_dir, value):
     return value if os.path.isabs(value) or not base_dir else os.path.join(base_dir, value)
 
@@ -63,7 +75,6 @@ def load_component(spec, base_dir=None, where=None):
     """
     from .readers import read_grid_table, read_matrix, read_op4
     from .reduction import reduce_craig_bampton, reduce_matrices
-    from .units import unit_system
     where = where or schema.CommandLine(ModelError)
     pre = 'fe.' if isinstance(where, schema.Location) else ''
     schema.check_keys(spec, FE_KEYS, ('format',), where, pre)
@@ -74,10 +85,7 @@ def load_component(spec, base_dir=None, where=None):
         if spec.get(key) is None:
             raise where.error(pre + key, f'missing (format {fmt} needs '
                                          f'{", ".join(_REQUIRED[fmt])})')
-    try:
-        units = unit_system(spec.get('units', 'SI'))
-    except DiscusError as exc:
-        raise where.error(pre + 'units', str(exc)) from None
+    units = _units(spec, where, pre)
     ref = spec.get('reference_point')
     ref = None if ref is None else schema.vector(ref, 3, where, pre + 'reference_point')
     count = spec.get('mode_count')
@@ -182,6 +190,8 @@ def expand_fe(data, where):
     damping = spec.get('damping_ratio')
     if damping is not None:
         damping = schema.number(damping, where, 'fe.damping_ratio', nonnegative=True)
+    if spec.get('format') in _REQUIRED:
+        _units(spec, where, 'fe.')       # before the cache: never served without its units
     key = fe_cache.component_key(spec, base, damping)
     fields = fe_cache.lookup(key)
     if fields is None:

@@ -81,6 +81,13 @@ _ALIASES = {'si': 'SI', 'm-kg-s': 'SI', 'mm-kg-s': 'mm-kg-s', 'tonne-mm-s': 'mm-
             'in-lbf-s': 'in-lbf-s', 'in-slinch-s': 'in-lbf-s'}
 
 
+#: The names ``--units`` and the ``fe.units`` field accept, for messages.
+KNOWN = 'SI, mm-kg-s, tonne-mm-s, in-lbf-s'
+#: What to say when the unit system is not given (there is no default).
+MISSING = ("missing: the FE model's unit system has no default (a NASTRAN file carries none): "
+           f'give one of {KNOWN}')
+
+
 def unit_system(name):
     """
     Return the :class:`UnitSystem` called ``name`` (case-insensitive, aliases allowed).
@@ -93,6 +100,5 @@ def unit_system(name):
     """
     key = _ALIASES.get(str(name).strip().lower())
     if key is None:
-        raise InputError(f'unknown unit system {name!r} (known: SI, mm-kg-s, tonne-mm-s, '
-                         'in-lbf-s)')
+        raise InputError(f'unknown unit system {name!r} (known: {KNOWN})')
     return UNITS[key]

@@ -126,7 +126,7 @@ def test_check_of_an_fe_component_and_its_exit_status(tmp_path):
 ], ids=['boundary', 'units', 'name', 'degrees'])
 def test_refusals_are_one_line_exit_2(args, message):
     base = dict(zip(BOOM[::2], BOOM[1::2]))
-    base.update({'--name': 'beam', '--parent': 'hub'})
+    base.update({'--name': 'beam', '--parent': 'hub', '--units': 'SI'})
     base.update(dict(zip(args[::2], args[1::2])))
     flat = [v for kv in base.items() for v in kv]
     proc = discus('import', 'matrices', *flat)

@@ -29,7 +29,7 @@ def station(tmp_path, extra=''):
         '  - {name: hub, mass: 60.0, center_of_mass: [0, 0, 0], inertia: [9, 11, 13, 0, 0, 0]}\n'
         'appendages:\n  - name: beam\n    parent: hub\n    mount: {position: [1.0, 0, 0]}\n'
         f'    fe: {{format: matrices, mass: {spec["mass"]}, stiffness: {spec["stiffness"]}, '
-        f'grids: {spec["grids"]}, boundary: 100, mode_count: 4{extra}}}\n')
+        f'grids: {spec["grids"]}, boundary: 100, units: SI, mode_count: 4{extra}}}\n')
     return path, k, m, pts, spec
 
 

@@ -37,7 +37,7 @@ def write(tmp_path, k, m, pts, ids=None):
     scipy.io.mmwrite(tmp_path / 'K.mtx', sp.coo_matrix(k))
     return {'format': 'matrices', 'mass': str(tmp_path / 'M.mtx'),
             'stiffness': str(tmp_path / 'K.mtx'), 'grids': str(tmp_path / 'g.csv'),
-            'boundary': ids[0]}
+            'boundary': ids[0], 'units': 'SI'}
 
 
 def one_line(exc):
@@ -143,7 +143,7 @@ def test_model_file_fe_errors_name_the_model_appendage_and_field(tmp_path):
             'inertia: [9, 11, 13, 0, 0, 0]}\nappendages:\n  - name: boom_a\n    parent: hub\n'
             '    mount: {position: [0, 0, 0]}\n')
     model.write_text(head + '    fe: {format: matrices, mass: M.mtx, stiffness: K.mtx, '
-                     'grids: g.csv, boundary: 99}\n')
+                     'grids: g.csv, boundary: 99, units: SI}\n')
     with pytest.raises(ModelError) as exc:
         load_model(model)
     assert one_line(exc) == (f"{model}: appendage 'boom_a', field 'fe': {spec['grids']}: "

@@ -44,7 +44,7 @@ def write_component(tmp_path, k, m, points, ids=None, kind='mtx', tag='beam'):
         mf = kf = tmp_path / f'{tag}_MK.npz'
         np.savez(mf, M=m, K=k)
     return {'format': 'matrices', 'mass': str(mf), 'stiffness': str(kf), 'grids': str(grids),
-            'boundary': ids[0]}
+            'boundary': ids[0], 'units': 'SI'}
 
 
 def straight_beam(length, elements, direction=(1.0, 0.0, 0.0), y_ref=(0.0, 1.0, 0.0),
@@ -252,7 +252,7 @@ def test_units_convert_to_the_same_si_model(tmp_path, units):
 def test_model_file_fe_source_is_read_relative_and_reloaded(tmp_path):
     k, m, pts = straight_beam(3.0, 10)
     spec = write_component(tmp_path, k, m, pts)
-    rel = {key: (val if key in ('format', 'boundary') else
+    rel = {key: (val if key in ('format', 'boundary', 'units') else
                  str(tmp_path.joinpath(val).relative_to(tmp_path)))
            for key, val in spec.items()}
     model_file = tmp_path / 'station.yaml'
@@ -261,7 +261,7 @@ def test_model_file_fe_source_is_read_relative_and_reloaded(tmp_path):
         '  - {name: hub, mass: 60.0, center_of_mass: [0, 0, 0], inertia: [9, 11, 13, 0, 0, 0]}\n'
         'appendages:\n  - name: beam\n    parent: hub\n    mount: {position: [1.0, 0, 0]}\n'
         f'    fe: {{format: matrices, mass: {rel["mass"]}, stiffness: {rel["stiffness"]}, '
-        f'grids: {rel["grids"]}, boundary: 100, mode_count: 4}}\n')
+        f'grids: {rel["grids"]}, boundary: 100, units: SI, mode_count: 4}}\n')
     first = load_model(model_file).appendages[0]
     ref = Cantilever(k, m, pts)
     assert np.allclose(first.frequencies_hz, ref.omega[:4] / (2 * np.pi), rtol=1e-9)
