@@ -36,8 +36,9 @@ From :math:`R_s`, each boundary grid's coordinates relative to the reference
 grid (its axes): a grid's translation rows are :math:`[T \;\; -T [c]_\times]`
 with *T* the rotation between the two grids' output frames, so
 :math:`T^{-1}` times the rotation block is :math:`-[c]_\times`; its departure from a
-skew matrix is the pattern error, and *c* is compared with the grid file's
-:math:`R_r^T (r_j - r_r)`. Movement checks: the root-sum-square of each
+skew matrix is the pattern error, *c* is compared with the grid file's
+:math:`R_r^T (r_j - r_r)` and *T* with its :math:`R_j^T R_r` (an output frame left
+out of the grid file shows there). Movement checks: the root-sum-square of each
 column's translation (rotation) at each grid is 1 for a rigid motion. Mass
 properties of :math:`R^T M R` for each set (:func:`~discus_ros.fe.massprops.cg_properties`).
 Grounding: :math:`K R` per DOF and :math:`R^T K R` (zero for a free component).
@@ -108,10 +109,17 @@ def _stiffness_rb(kbb):
 
 
 def _coordinates(rbs, positions, rotations):
-    """Return (coords (g, 3), pattern errors (g,)) of each grid from stiffness-based modes."""
-    coords, errors = [], []
+    """
+    Return (coords (g, 3), pattern errors (g,), frame errors (g,)) from stiffness-based modes.
+
+    The frame error is the largest difference between the rotation *T* the stiffness
+    shows between a grid's output axes and the reference grid's, and the grid file's
+    :math:`R_j^T R_r`.
+    """
+    coords, errors, frames = [], [], []
     for j in range(len(positions)):
         t = rbs[6 * j:6 * j + 3, :3]
+        frames.append(float(np.max(np.abs(t - rotations[j].T @ rotations[0]))))
         try:
             rb = np.linalg.solve(t, rbs[6 * j:6 * j + 3, 3:])
         except np.linalg.LinAlgError:
@@ -123,7 +131,7 @@ def _coordinates(rbs, positions, rotations):
                   abs(rb[2, 0] + rb[0, 2]), abs(rb[0, 1] + rb[1, 0]))
         coords.append(c)
         errors.append(err)
-    return np.array(coords, dtype=float), np.array(errors, dtype=float)
+    return np.array(coords, dtype=float), np.array(errors, dtype=float), np.array(frames)
 
 
 def _rss(rb_b, ng):
@@ -214,17 +222,19 @@ def craig_bampton_checks(m, k, grid_ids, positions, rotations, reference, lowest
     rbs[b] = rbs_b
     rbg = rigid_body_vectors(positions, rotations, reference)
 
-    coords, pattern = _coordinates(rbs_b, positions, rotations)
+    coords, pattern, frame_err = _coordinates(rbs_b, positions, rotations)
     r_ref = rotations[0]
     expected = (positions - positions[0]) @ r_ref          # R_ref^T (r_j - r_ref), row-wise
     extent = float(np.max(np.linalg.norm(positions - positions[0], axis=1)))
     diff = np.linalg.norm(coords - expected, axis=1)
     out['coordinates'] = [{'grid': int(g), 'stiffness_m': [float(v) for v in c],
                            'geometry_m': [float(v) for v in e], 'pattern_error_m': float(p),
-                           'difference_m': float(d)}
-                          for g, c, e, p, d in zip(grid_ids, coords, expected, pattern, diff)]
+                           'difference_m': float(d), 'frame_difference': float(f)}
+                          for g, c, e, p, d, f in zip(grid_ids, coords, expected, pattern, diff,
+                                                      frame_err)]
     out['coordinate_error_max_m'] = float(np.max(pattern))
     out['coordinate_difference_max_m'] = float(np.max(diff))
+    out['frame_difference_max'] = float(np.max(frame_err))
     out['boundary_extent_m'] = extent
 
     ff = None
@@ -280,6 +290,11 @@ def craig_bampton_checks(m, k, grid_ids, positions, rotations, reference, lowest
         worst = int(np.argmax(diff))
         failures.append(f'boundary grid {grid_ids[worst]} is {diff[worst]:.6g} m from where the '
                         'stiffness puts it (wrong grid coordinates or output frames)')
+    if out['frame_difference_max'] > GEOMETRY_TOLERANCE:
+        worst = int(np.argmax(frame_err))
+        failures.append(f'the output frame of boundary grid {grid_ids[worst]} in the grid file is '
+                        'not the one the stiffness shows (largest direction-cosine difference '
+                        f'{frame_err[worst]:.3g}): its CD frame left out or wrong?')
     live = np.any(kbb != 0.0, axis=0).reshape(ng, 6)
     for kind in ('stiffness', 'geometry', 'eigensolution'):
         if kind not in movement:

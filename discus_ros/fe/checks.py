@@ -294,11 +294,12 @@ def format_craig_bampton(cb):
              f'  Boundary-grid coordinates from the stiffness [m] (relative to grid {ref}, '
              'its output axes)',
              f'  {"Grid":>8} {"x":>12} {"y":>12} {"z":>12} {"pattern err":>12} '
-             f'{"file - stiff":>12}']
+             f'{"file - stiff":>12} {"frame diff":>12}']
     for c in cb['coordinates']:
         lines.append(f'  {c["grid"]:>8} ' + _vec(c['stiffness_m']) +
                      f' {_num(c["pattern_error_m"], "{:12.3g}")} '
-                     f'{_num(c["difference_m"], "{:12.3g}")}')
+                     f'{_num(c["difference_m"], "{:12.3g}")} '
+                     f'{_num(c["frame_difference"], "{:12.3g}")}')
     kinds = [k for k in ('stiffness', 'geometry', 'eigensolution') if k in cb['movement']]
     for part in ('translation', 'rotation'):
         lines += ['', f'  Rigid-body {part} movement (root-sum-square per grid; should be 1)',

@@ -106,6 +106,8 @@ def test_check_of_an_fe_component_and_its_exit_status(tmp_path):
                   '--units', 'mm-kg-s')
     assert proc.returncode == 0, proc.stderr
     assert 'mass: 1.59038 kg' in proc.stdout
+    assert 'statical determinacy of the reference DOF' in proc.stdout
+    assert '6 free-free eigenvalues near 0' in proc.stdout
     plain = tmp_path / 'no_cd.csv'
     plain.write_text('id,x,y,z\n3,600,0,300\n11,600,300,300\n19,600,300,0\n27,600,0,0\n')
     proc = discus('check', 'op4', op4, '--boundary-grids', plain, '--units', 'mm-kg-s')

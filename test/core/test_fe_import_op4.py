@@ -100,6 +100,11 @@ def test_output_frames_are_honoured_and_their_neglect_is_caught(tmp_path):
     assert not report['passed']
     assert any('residual stiffness of the rigid tie' in f for f in report['failures'])
     assert report['tie_residual_ratio'] > 0.1
+    # The stiffness itself shows grid 11's frame: x, y, z along grid 3's y, z, x (CORD2R 10).
+    assert any(f.startswith('the output frame of boundary grid 11 in the grid file is not the '
+                            'one the stiffness shows') for f in report['failures'])
+    assert report['craig_bampton']['coordinates'][1]['frame_difference'] == \
+        pytest.approx(1.0, abs=1e-9)
 
 
 def test_units_change_rotation_rows_not_translation_rows():
