@@ -64,6 +64,11 @@ FREE_FREE_MAX = 3000
 RB_KINDS = ('stiffness', 'geometry', 'eigensolution')
 
 
+def _gid(grid):
+    """Return a grid id for JSON: an int, or a name (``'mount'``)."""
+    return grid if isinstance(grid, str) else int(grid)
+
+
 def _offdiag_max(mat):
     if mat.shape[0] < 2:
         return 0.0
@@ -179,7 +184,8 @@ def craig_bampton_checks(m, k, grid_ids, positions, rotations, reference, lowest
     m, k : ndarray (n, n)
         Craig-Bampton mass and stiffness, SI, boundary DOF first.
     grid_ids : sequence of int
-        The boundary grids, in the order of the boundary DOF.
+        The boundary grids, in the order of the boundary DOF (or ``('mount',)``
+        for a boundary tied to the mount).
     positions, rotations : ndarray (g, 3), (g, 3, 3)
         The boundary grids' positions (m, component frame) and output frames.
     reference : ndarray (3,)
@@ -202,7 +208,7 @@ def craig_bampton_checks(m, k, grid_ids, positions, rotations, reference, lowest
     n = m.shape[0]
     b, q = slice(0, nb), slice(nb, n)
     mqq, kqq, kbb, kbq = m[q, q], k[q, q], k[b, b], k[b, q]
-    out = {'reference_grid': int(grid_ids[0]), 'boundary_dof': nb, 'modal_dof': n - nb}
+    out = {'reference_grid': _gid(grid_ids[0]), 'boundary_dof': nb, 'modal_dof': n - nb}
 
     dm = np.sqrt(np.maximum(np.abs(np.diag(m)), 1e-300))
     m_eig = np.linalg.eigvalsh(m / np.outer(dm, dm))
@@ -227,7 +233,7 @@ def craig_bampton_checks(m, k, grid_ids, positions, rotations, reference, lowest
     expected = (positions - positions[0]) @ r_ref          # R_ref^T (r_j - r_ref), row-wise
     extent = float(np.max(np.linalg.norm(positions - positions[0], axis=1)))
     diff = np.linalg.norm(coords - expected, axis=1)
-    out['coordinates'] = [{'grid': int(g), 'stiffness_m': [float(v) for v in c],
+    out['coordinates'] = [{'grid': _gid(g), 'stiffness_m': [float(v) for v in c],
                            'geometry_m': [float(v) for v in e], 'pattern_error_m': float(p),
                            'difference_m': float(d), 'frame_difference': float(f)}
                           for g, c, e, p, d, f in zip(grid_ids, coords, expected, pattern, diff,
@@ -265,7 +271,8 @@ def craig_bampton_checks(m, k, grid_ids, positions, rotations, reference, lowest
         props = cg_properties(0.5 * (m6 + m6.T))
         props['rigid_mass_matrix'] = m6.tolist()
         props['about'] = ('the mount point, component axes' if kind == 'geometry' else
-                          f'grid {int(grid_ids[0])}, its output axes')
+                          (f'grid {grid_ids[0]}, its output axes' if ng > 1 or
+                           not isinstance(grid_ids[0], str) else 'the mount point'))
         mass[kind] = props
         forces = stiff @ rb
         grounding[kind] = {'forces': forces.tolist(), 'sum': (rb.T @ forces).tolist(),

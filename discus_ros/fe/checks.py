@@ -152,10 +152,11 @@ def component_checks(model):
         out['modal_stiffness_offdiagonal_ratio'] = _offdiag_ratio(model.modal_stiffness_matrix)
     if model.cb_mass is not None:
         out['craig_bampton'] = craig_bampton_checks(
-            model.cb_mass, model.cb_stiffness, model.boundary, model.boundary_positions,
+            model.cb_mass, model.cb_stiffness, model.cb_grids, model.boundary_positions,
             model.boundary_rotations, model.reference_point_fe * model.units.length_m,
             float(model.frequencies_hz[0]))
         out['craig_bampton']['kept_modes_only'] = model.kind == 'matrices'
+        out['craig_bampton']['tied_to_mount'] = model.cb_grids == ('mount',)
     out['extent_m'] = float(model.extent)
     out['warnings'] = part_warnings('component', mass, com,
                                     np.array(out['mass_properties']['inertia_cg_kg_m2']),
@@ -268,11 +269,14 @@ def _inertia_lines(props, indent='  '):
 def format_craig_bampton(cb):
     """Return the text lines of :func:`~discus_ros.fe.cbcheck.craig_bampton_checks`."""
     ref = cb['reference_grid']
+    ref = f'grid {ref}' if isinstance(ref, int) else ref
     v = cb['values']
     det = cb['determinacy']
     kept = ' of the kept modes' if cb.get('kept_modes_only') else ''
+    if cb.get('tied_to_mount'):
+        kept += ', boundary tied to the mount (too many boundary DOF for constraint modes)'
     lines = [f'Craig-Bampton checks (those of pyYeti\'s cbcheck; SI; {cb["boundary_dof"]} '
-             f'boundary DOF, {cb["modal_dof"]} modal DOF{kept}; reference DOF: grid {ref})',
+             f'boundary DOF, {cb["modal_dof"]} modal DOF{kept}; reference DOF: {ref})',
              '  mass matrix: symmetric (to 1e-06, checked when read); ' +
              ('positive definite' if cb['mass_positive_definite'] else 'NOT positive definite') +
              f' (smallest eigenvalue of D^-1/2 M D^-1/2: {cb["mass_min_scaled_eigenvalue"]:.4g})',
@@ -291,7 +295,7 @@ def format_craig_bampton(cb):
              f'  statical determinacy of the reference DOF ({det["note"]}): ' +
              ('n/a' if det['ratio'] is None else f'{det["ratio"]:.3g} of K_rr') +
              f' (should be 0): {"pass" if det["passed"] else "FAIL"}', '',
-             f'  Boundary-grid coordinates from the stiffness [m] (relative to grid {ref}, '
+             f'  Boundary-grid coordinates from the stiffness [m] (relative to {ref}, '
              'its output axes)',
              f'  {"Grid":>8} {"x":>12} {"y":>12} {"z":>12} {"pattern err":>12} '
              f'{"file - stiff":>12} {"frame diff":>12}']

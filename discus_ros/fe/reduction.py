@@ -50,6 +50,9 @@ from ..core.errors import ModelError
 _DOF = ('x', 'y', 'z', 'rx', 'ry', 'rz')
 #: Default number of automatically chosen recovery nodes.
 AUTO_NODES = 4
+#: Largest constraint-mode matrix (free DOF x boundary DOF) of the Craig-Bampton form of a
+#: full model (16 MB); above, the checks use the form of the boundary tied to the mount.
+CB_FORM_MAX_ENTRIES = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -61,10 +64,14 @@ class CantileverModel:
     origin at the mount point). ``nodes`` are ``(name, grid id, position,
     shapes)`` with ``shapes`` one ``[t(3), r(3)]`` row per mode.
     ``cb_mass``, ``cb_stiffness`` are the Craig-Bampton form (SI, boundary DOF
-    first, in the order of ``boundary``; then the modal DOF) that
+    first, 6 per grid of ``cb_grids``; then the modal DOF) that
     :mod:`discus_ros.fe.cbcheck` checks, ``boundary_positions`` (m, component
-    frame, not moved to the mount) and ``boundary_rotations`` the boundary
-    grids' positions and output frames; ``extent`` (m) is the largest distance
+    frame, not moved to the mount) and ``boundary_rotations`` those grids'
+    positions and output frames. ``cb_grids`` are the boundary grids, or
+    ``('mount',)`` when the constraint modes of a large full model would
+    exceed :data:`CB_FORM_MAX_ENTRIES`: then the form is that of the boundary
+    tied to the mount (M_bb = R^T M R, M_qb = L, K_bb = R^T K R,
+    K_qb = Phi^T K R); ``extent`` (m) is the largest distance
     of a known grid (every grid, or the boundary grids of a Craig-Bampton
     file) from the mount point.
     """
@@ -91,6 +98,7 @@ class CantileverModel:
     mass_min_eigenvalue: Optional[float] = None
     cb_mass: Optional[np.ndarray] = None
     cb_stiffness: Optional[np.ndarray] = None
+    cb_grids: tuple = ()
     boundary_positions: Optional[np.ndarray] = None
     boundary_rotations: Optional[np.ndarray] = None
     extent: float = 0.0
@@ -201,7 +209,6 @@ def reduce_matrices(mass, stiffness, grids, boundary, units, reference=None, cou
     factor = []
     lam, phi_f, method = clamped_modes(kff, mff, count, max_frequency_hz, src_k, dof_name,
                                        factor)
-    cb_m, cb_k = _craig_bampton_form(m, k, bdof, free, phi_f, factor[0])
     phi = np.zeros((n, lam.size))
     phi[free] = phi_f
     rig = rigid_body_vectors(pos, grids.rotations, ref)
@@ -226,6 +233,16 @@ def reduce_matrices(mass, stiffness, grids, boundary, units, reference=None, cou
     labels = labels_from_shapes(shapes, pos - ref, grid_mass, rot_inertia)
 
     nodes = _nodes(grids, rows, pos - ref, shapes, node_ids)
+    if free.size * bdof.size <= CB_FORM_MAX_ENTRIES:
+        cb_m, cb_k = _craig_bampton_form(m, k, bdof, free, phi_f, factor[0])
+        cb_ids, cb_pos, cb_rot = tuple(int(grids.ids[r]) for r in rows), pos[rows], \
+            grids.rotations[rows]
+    else:
+        # Constraint modes too large to hold: the form of the boundary tied to the mount.
+        cb_m = np.block([[m6, part.T], [part, phi_f.T @ (mff @ phi_f)]])
+        cb_k = np.block([[residual, coupling.T], [coupling, phi_f.T @ (kff @ phi_f)]])
+        cb_m, cb_k = 0.5 * (cb_m + cb_m.T), 0.5 * (cb_k + cb_k.T)
+        cb_ids, cb_pos, cb_rot = ('mount',), ref[None, :], np.eye(3)[None]
     return CantileverModel(
         kind='matrices', frequencies_hz=np.sqrt(lam) / (2.0 * np.pi),
         modal_masses=np.ones(lam.size), participation=part, rigid_mass=0.5 * (m6 + m6.T),
@@ -234,8 +251,8 @@ def reduce_matrices(mass, stiffness, grids, boundary, units, reference=None, cou
         tie_ratio=residual_ratio(residual, q_scale), units=units, reference_point_fe=ref_fe,
         boundary=tuple(int(grids.ids[r]) for r in rows), dof=n, method=method,
         sources=dict(sources, grids=grids.source), nodes=nodes, mass_min_eigenvalue=m_min,
-        cb_mass=cb_m, cb_stiffness=cb_k, boundary_positions=pos[rows],
-        boundary_rotations=grids.rotations[rows],
+        cb_mass=cb_m, cb_stiffness=cb_k, cb_grids=cb_ids, boundary_positions=cb_pos,
+        boundary_rotations=cb_rot,
         extent=float(np.max(np.linalg.norm(pos - ref, axis=1))))
 
 
@@ -368,6 +385,7 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         method=f'Craig-Bampton {names[0]}/{names[1]}',
         sources={'op4': source, 'boundary_grids': grids.source}, modal_stiffness_matrix=kqq,
         mass_min_eigenvalue=m_min, cb_mass=m, cb_stiffness=k,
+        cb_grids=tuple(int(g) for g in grids.ids),
         boundary_positions=grids.positions * units.length_m, boundary_rotations=grids.rotations,
         extent=float(np.max(np.linalg.norm((grids.positions - ref_fe) * units.length_m,
                                            axis=1))))

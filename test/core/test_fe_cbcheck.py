@@ -336,7 +336,7 @@ def test_full_model_craig_bampton_form_against_its_free_free_modes(tmp_path):
     m[48:, 48:] += m2
     pts = np.vstack([leg1, leg2])
     (tmp_path / 'g.csv').write_text('id,x,y,z\n' + ''.join(
-        f'{i + 1},{p[0]!r},{p[1]!r},{p[2]!r}\n' for i, p in enumerate(pts)))
+        f'{i + 1},{float(p[0])!r},{float(p[1])!r},{float(p[2])!r}\n' for i, p in enumerate(pts)))
     scipy.io.mmwrite(tmp_path / 'M.mtx', sp.coo_matrix(m))
     scipy.io.mmwrite(tmp_path / 'K.mtx', sp.coo_matrix(k))
     spec = {'format': 'matrices', 'mass': str(tmp_path / 'M.mtx'),
@@ -377,3 +377,35 @@ def test_full_model_craig_bampton_form_against_its_free_free_modes(tmp_path):
         assert np.allclose(ours, theirs, rtol=0, atol=1e-8 * np.abs(theirs).max()), kind
     # The rigid mass of the frame: 14 elements of 2700 kg/m^3 x 20 cm^2 over 3.5 m.
     assert report['mass_kg'] == pytest.approx(2700.0 * 2e-3 * 3.5, rel=1e-12)
+
+
+def test_a_boundary_too_large_for_constraint_modes_is_checked_tied_to_the_mount(
+        tmp_path, monkeypatch):
+    from discus_ros.fe import reduction
+    pts = np.outer(np.linspace(0.0, 3.0, 13), [1.0, 0.0, 0.0])
+    k, m = beam_matrices(pts, [0.0, 1.0, 0.0], PROPS)
+    (tmp_path / 'g.csv').write_text('id,x,y,z\n' + ''.join(
+        f'{i + 1},{float(p[0])!r},0,0\n' for i, p in enumerate(pts)))
+    scipy.io.mmwrite(tmp_path / 'M.mtx', sp.coo_matrix(m))
+    scipy.io.mmwrite(tmp_path / 'K.mtx', sp.coo_matrix(k))
+    spec = {'format': 'matrices', 'mass': str(tmp_path / 'M.mtx'),
+            'stiffness': str(tmp_path / 'K.mtx'), 'grids': str(tmp_path / 'g.csv'),
+            'boundary': 1, 'units': 'SI'}
+    grid = component_checks(load_component(spec))['craig_bampton']
+    monkeypatch.setattr(reduction, 'CB_FORM_MAX_ENTRIES', 0)
+    report = component_checks(load_component(spec))
+    tied = report['craig_bampton']
+    assert report['passed'] and tied['tied_to_mount'] and not grid['tied_to_mount']
+    assert tied['reference_grid'] == 'mount' and grid['reference_grid'] == 1
+    # One boundary grid at the mount: its constraint modes are the rigid-body modes, so the
+    # tied form is the same form; with every mode kept both give the beam's free-free modes.
+    lam, _ = generalized_eigh(k, m)
+    full = np.sqrt(np.abs(lam[6:])) / (2 * np.pi)
+    for cb in (grid, tied):
+        assert cb['free_free_rigid_count'] == 6
+        assert np.allclose(cb['free_free_hz'][6:], full, rtol=1e-8)
+    for kind in KINDS:
+        a = np.array(grid['mass_properties'][kind]['rigid_mass_matrix'])
+        b = np.array(tied['mass_properties'][kind]['rigid_mass_matrix'])
+        assert np.allclose(a, b, rtol=0, atol=1e-9 * np.abs(a).max()), kind
+    assert 'boundary tied to the mount' in format_component(report)
