@@ -77,7 +77,15 @@ def add_fe_arguments(parser):
                     help='mount point in the FE frame, FE units (default: the boundary grid, '
                          'or the centre of the boundary grids)')
     fe.add_argument('--nodes', type=id_list, metavar='ID[,ID...]',
-                    help='matrices: recovery nodes (default: 4 grids out to the farthest)')
+                    help='recovery nodes: matrices, grids (default: 4 grids out to the '
+                         'farthest); op4 with --dtm, recovered grids (default: all but the '
+                         'boundary grids)')
+    fe.add_argument('--dtm', metavar='NAME',
+                    help='op4: displacement recovery matrix in the same file (e.g. MUG1): its '
+                         'recovered grids become nodes (pictures, poses, RViz)')
+    fe.add_argument('--dtm-grids', metavar='FILE',
+                    help='op4: the grids the DTM recovers (CSV or NASTRAN bulk data, output '
+                         'frames read; 6 DTM rows per grid in increasing id)')
 
 
 def fe_spec(args, source, file=None):
@@ -91,8 +99,6 @@ def fe_spec(args, source, file=None):
                 raise InputError(f'--{opt}: required with matrices')
         spec.update(mass=args.mass, stiffness=args.stiffness, grids=args.grids,
                     boundary=args.boundary)
-        if args.nodes is not None:
-            spec['nodes'] = args.nodes
     else:
         if file is None:
             raise InputError('op4: the OP4 file is required (discus import op4 FILE ...)')
@@ -103,6 +109,12 @@ def fe_spec(args, source, file=None):
             spec['mass_name'] = args.mass_name
         if args.stiffness_name:
             spec['stiffness_name'] = args.stiffness_name
+        if args.dtm:
+            spec['dtm'] = args.dtm
+        if args.dtm_grids:
+            spec['dtm_grids'] = args.dtm_grids
+    if args.nodes is not None:
+        spec['nodes'] = args.nodes
     if args.units is None:
         raise InputError(f'--units: {MISSING}')
     if args.modes is not None:

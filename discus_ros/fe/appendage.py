@@ -16,7 +16,10 @@ The ``fe:`` mapping (paths relative to the model file):
 ``format`` ``matrices``: ``mass``, ``stiffness`` (``.mtx`` / ``.npz``),
 ``grids`` (CSV ``id,x,y,z``), ``boundary`` (a grid id or a list);
 ``format`` ``op4``: ``file``, ``boundary_grids`` (CSV or NASTRAN bulk data),
-optional ``mass_name``, ``stiffness_name``; both: ``units`` (required, no
+optional ``mass_name``, ``stiffness_name``, ``dtm`` (the name of a displacement
+recovery matrix in the same file, e.g. ``MUG1``) with ``dtm_grids`` (its
+recovered grids, CSV or bulk data: they become the nodes,
+:mod:`discus_ros.fe.recovery`); both: ``units`` (required, no
 default: :data:`~discus_ros.fe.units.KNOWN`), ``reference_point`` (mount
 point in the FE frame, FE units), ``mode_count``, ``max_frequency_hz``,
 ``nodes`` (grid ids), ``damping_ratio``.
@@ -34,7 +37,7 @@ from ..core.errors import DiscusError, ModelError
 #: Keys of the ``fe:`` mapping.
 FE_KEYS = {'format', 'file', 'mass', 'stiffness', 'grids', 'boundary', 'boundary_grids',
            'mass_name', 'stiffness_name', 'units', 'reference_point', 'mode_count',
-           'max_frequency_hz', 'nodes', 'damping_ratio'}
+           'max_frequency_hz', 'nodes', 'damping_ratio', 'dtm', 'dtm_grids'}
 #: Appendage fields that an ``fe:`` source computes (they may not be given beside it).
 COMPUTED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes', 'beam')
 #: The fields of an ``fe:`` appendage that are computed, as kept by :mod:`discus_ros.fe.cache`.
@@ -95,29 +98,47 @@ def load_component(spec, base_dir=None, where=None):
     if fmax is not None:
         fmax = schema.number(fmax, where, pre + 'max_frequency_hz', positive=True)
     files = {}
-    for key in ('file', 'mass', 'stiffness', 'grids', 'boundary_grids'):
+    for key in ('file', 'mass', 'stiffness', 'grids', 'boundary_grids', 'dtm_grids'):
         if spec.get(key) is not None:
             files[key] = _path(base_dir, schema.text(spec[key], where, pre + key))
+    nodes = spec.get('nodes')
+    if nodes is not None:
+        if not isinstance(nodes, list):
+            raise where.error(pre + 'nodes', 'expected a list of grid ids')
+        for i, g in enumerate(nodes):
+            schema.integer(g, where, f'{pre}nodes[{i}]')
     if fmt == 'matrices':
+        for key in ('dtm', 'dtm_grids'):
+            if spec.get(key) is not None:
+                raise where.error(pre + key, 'op4 only (a recovery matrix of a Craig-Bampton '
+                                             'file)')
         boundary = spec['boundary']
         boundary = boundary if isinstance(boundary, list) else [boundary]
         for i, b in enumerate(boundary):
             schema.integer(b, where, f'{pre}boundary[{i}]')
-        nodes = spec.get('nodes')
-        if nodes is not None:
-            if not isinstance(nodes, list):
-                raise where.error(pre + 'nodes', 'expected a list of grid ids')
-            for i, g in enumerate(nodes):
-                schema.integer(g, where, f'{pre}nodes[{i}]')
         mass = read_matrix(files['mass'], 'M')
         stiffness = read_matrix(files['stiffness'], 'K')
         grids = read_grid_table(files['grids'])
         return reduce_matrices(mass, stiffness, grids, boundary, units, ref, count, fmax,
                                nodes, {'mass': files['mass'], 'stiffness': files['stiffness']})
+    if (spec.get('dtm') is None) != (spec.get('dtm_grids') is None):
+        missing = 'dtm_grids' if spec.get('dtm_grids') is None else 'dtm'
+        raise where.error(pre + missing, 'missing (a recovery matrix needs both dtm, its name '
+                                         'in the OP4 file, and dtm_grids, its grids)')
+    if nodes is not None and spec.get('dtm') is None:
+        raise where.error(pre + 'nodes', 'op4 nodes are recovered grids: give dtm and '
+                                         'dtm_grids')
     names = [spec.get('mass_name'), spec.get('stiffness_name')]
     m, k, used = read_op4(files['file'], *names)
     grids = read_grid_table(files['boundary_grids'])
-    return reduce_craig_bampton(m, k, grids, units, ref, count, fmax, files['file'], used)
+    recovery = None
+    if spec.get('dtm') is not None:
+        from .readers import read_op4_matrix
+        name = schema.text(spec['dtm'], where, pre + 'dtm')
+        recovery = {'dtm': read_op4_matrix(files['file'], name), 'name': name.upper(),
+                    'grids': read_grid_table(files['dtm_grids']), 'nodes': nodes}
+    return reduce_craig_bampton(m, k, grids, units, ref, count, fmax, files['file'], used,
+                                recovery)
 
 
 def _floats(values):

@@ -35,7 +35,7 @@ import tempfile
 #: Version of the entry layout (bumped when it changes).
 CACHE_FORMAT = 1
 #: Keys of the ``fe:`` mapping that name files.
-FILE_KEYS = ('file', 'mass', 'stiffness', 'grids', 'boundary_grids')
+FILE_KEYS = ('file', 'mass', 'stiffness', 'grids', 'boundary_grids', 'dtm_grids')
 #: Values of DISCUS_FE_CACHE that turn the cache off.
 OFF = ('0', 'off', 'false', 'no')
 

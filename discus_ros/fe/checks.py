@@ -177,6 +177,13 @@ def component_checks(model):
         failures.append('residual mass not positive semi-definite (eigenvalue '
                         f'{summary["residual_min_eigenvalue"]:.3g}): effective mass exceeds '
                         'the rigid mass')
+    if model.recovery_check is not None:
+        rec = model.recovery_check
+        out['recovery'] = dict(rec, nodes=[n for n, *_ in model.nodes])
+        if not rec['passed']:
+            failures.append(f'{rec["name"]} does not move its recovered grids rigidly with the '
+                            f'boundary (rigid-body error {rec["rigid_error"]:.3g} of the largest '
+                            'term): wrong grids, grid order, output frames or units')
     failures += out.get('craig_bampton', {}).get('failures', [])
     out['failures'] = failures
     out['passed'] = not failures
@@ -213,6 +220,11 @@ def format_component(report):
     for row in report['rigid_mass_matrix']:
         lines.append('    ' + _fmt_row(row, '{:13.6g}'))
     lines += _inertia_lines(report['mass_properties'])
+    if report.get('recovery'):
+        rec = report['recovery']
+        lines.append(f'  recovery matrix {rec["name"]}: {len(rec["grids"])} grids, nodes '
+                     f'{", ".join(rec["nodes"]) or "none"}; rigid-body error '
+                     f'{rec["rigid_error"]:.3g} (should be 0)')
     lines += [
         f'  modal mass off-diagonal ratio      {report["modal_mass_offdiagonal_ratio"]:10.3g}  '
         '(should be 0)',

@@ -14,7 +14,8 @@ files only, within the size limit), and every problem is one
   ``id,x,y,z`` (and optionally ``roll,pitch,yaw``, the output frame of the
   grid's DOF, rad, URDF convention; default: the component frame).
 * :func:`read_op4` -- the matrices of a NASTRAN OP4 file, read with pyYeti's
-  maintained reader (``pyyeti.nastran.op4``, the optional extra ``fe``).
+  maintained reader (``pyyeti.nastran.op4``, the optional extra ``fe``);
+  :func:`read_op4_matrix` one more of them by name (a recovery matrix).
 * :func:`read_bulk_grids` -- GRID and CORD2R/C/S cards of NASTRAN bulk data
   (``.asm`` of an EXTSEOUT run, ``.dat``, ``.blk``, ``.bdf``, ``.pch``) with
   ``pyyeti.nastran.bulk``: positions in the basic frame and each grid's output
@@ -301,3 +302,40 @@ def read_op4(path, mass_name=None, stiffness_name=None):
         raise ModelError(f'{pair[0].upper()} is {m.shape[0]} x {m.shape[0]} but '
                          f'{pair[1].upper()} is {k.shape[0]} x {k.shape[0]}', source)
     return m.toarray(), k.toarray(), (pair[0].upper(), pair[1].upper())
+
+
+def read_op4_matrix(path, name):
+    """
+    Read one named matrix of an OP4 file (a recovery matrix such as ``MUG1``), real and finite.
+
+    Read as :func:`read_op4` reads the file (its checked bytes handed to pyyeti).
+
+    Returns
+    -------
+    ndarray (2-D)
+
+    """
+    source = _name(path)
+    data = read_bytes(source)
+    op4 = _pyyeti('nastran.op4', source)
+    with tempfile.TemporaryDirectory(prefix='discus-op4-') as tmp:
+        copy = os.path.join(tmp, 'component.op4')
+        with open(copy, 'wb') as fh:
+            fh.write(data)
+        try:
+            mats = op4.read(copy)
+        except Exception as exc:  # noqa: B902 - any parser failure is one line naming the file
+            raise ModelError(f'cannot read OP4: {str(exc).splitlines()[0][:200]}',
+                             source) from None
+    mats = {k.lower(): v for k, v in mats.items()}
+    if str(name).lower() not in mats:
+        raise ModelError(f'no matrix {str(name).upper()} (matrices: '
+                         f'{", ".join(k.upper() for k in mats)})', source)
+    mat = np.asarray(mats[str(name).lower()])
+    if np.iscomplexobj(mat):
+        raise ModelError(f'{str(name).upper()} is complex (a real recovery matrix is expected)',
+                         source)
+    mat = np.atleast_2d(np.asarray(mat, dtype=float))
+    if not np.all(np.isfinite(mat)):
+        raise ModelError(f'{str(name).upper()} has non-finite entries', source)
+    return mat

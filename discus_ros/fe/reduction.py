@@ -99,6 +99,7 @@ class CantileverModel:
     cb_mass: Optional[np.ndarray] = None
     cb_stiffness: Optional[np.ndarray] = None
     cb_grids: tuple = ()
+    recovery_check: Optional[dict] = None
     boundary_positions: Optional[np.ndarray] = None
     boundary_rotations: Optional[np.ndarray] = None
     extent: float = 0.0
@@ -303,7 +304,8 @@ def _nodes(grids, rows, rel, shapes, node_ids):
 
 
 def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=None,
-                         max_frequency_hz=None, source='<op4>', names=('MAA', 'KAA')):
+                         max_frequency_hz=None, source='<op4>', names=('MAA', 'KAA'),
+                         recovery=None):
     """
     Return the :class:`CantileverModel` of a Craig-Bampton component.
 
@@ -326,6 +328,10 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         The OP4 file, named in errors.
     names : (str, str)
         The matrix names, for messages.
+    recovery : dict, optional
+        A displacement recovery matrix: ``{'dtm': ndarray, 'name': str, 'grids':
+        GridTable of the recovered grids, 'nodes': grid ids or None}``; its
+        recovered grids become the nodes (:func:`~discus_ros.fe.recovery.dtm_nodes`).
 
     """
     import scipy.linalg as sla
@@ -375,6 +381,13 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
     coupling_ratio = float(np.max(np.abs(coupling) / np.sqrt(
         np.outer(lam, np.maximum(np.diag(q_scale), 1e-300)))))
     modal_masses = np.einsum('ij,ij->j', phi, mqq @ phi)
+    nodes, recovery_check = (), None
+    if recovery is not None:
+        from .recovery import dtm_nodes
+        # Shapes per unit amplitude of the same modal coordinates as the participation.
+        nodes, recovery_check = dtm_nodes(recovery['dtm'], recovery['grids'], grids, units,
+                                          ref_fe, phi, recovery.get('nodes'), source,
+                                          recovery.get('name', 'DTM'))
     return CantileverModel(
         kind='op4', frequencies_hz=np.sqrt(lam) / (2.0 * np.pi), modal_masses=modal_masses,
         participation=part, rigid_mass=0.5 * (m6 + m6.T),
@@ -384,8 +397,8 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         reference_point_fe=ref_fe, boundary=tuple(int(g) for g in grids.ids), dof=n,
         method=f'Craig-Bampton {names[0]}/{names[1]}',
         sources={'op4': source, 'boundary_grids': grids.source}, modal_stiffness_matrix=kqq,
-        mass_min_eigenvalue=m_min, cb_mass=m, cb_stiffness=k,
-        cb_grids=tuple(int(g) for g in grids.ids),
+        mass_min_eigenvalue=m_min, cb_mass=m, cb_stiffness=k, nodes=nodes,
+        recovery_check=recovery_check, cb_grids=tuple(int(g) for g in grids.ids),
         boundary_positions=grids.positions * units.length_m, boundary_rotations=grids.rotations,
         extent=float(np.max(np.linalg.norm((grids.positions - ref_fe) * units.length_m,
                                            axis=1))))
