@@ -13,8 +13,17 @@ One idea per module:
 * :mod:`~discus_ros.fe.labels` -- bending / twisting / axial labels;
 * :mod:`~discus_ros.fe.reduction` -- full matrices or a Craig-Bampton model
   to the cantilever description (participation, rigid mass, shapes);
-* :mod:`~discus_ros.fe.checks` -- cbcheck-style checks of a component and of
-  a whole station;
+* :mod:`~discus_ros.fe.recovery` -- a displacement recovery matrix (DTM) of a
+  Craig-Bampton part turned into node shapes, with its rigid-body check;
+* :mod:`~discus_ros.fe.cbcheck` -- the checks of pyYeti's cbcheck on a
+  Craig-Bampton form (determinacy, coordinates from the stiffness, rigid-body
+  sets, grounding, free-free modes);
+* :mod:`~discus_ros.fe.massprops` -- mass properties of a 6x6 rigid-body mass
+  matrix and of a whole station (NASTRAN's GPWG);
+* :mod:`~discus_ros.fe.plausibility` -- warnings of lengths, inertias and
+  frequencies that do not fit the mass (unit slips);
+* :mod:`~discus_ros.fe.checks` -- the component and station reports built
+  from them;
 * :mod:`~discus_ros.fe.appendage` -- the appendage entry of the model file
   and the ``fe:`` model-file source.
 
