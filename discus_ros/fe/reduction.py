@@ -71,9 +71,11 @@ class CantileverModel:
     ``('mount',)`` when the constraint modes of a large full model would
     exceed :data:`CB_FORM_MAX_ENTRIES`: then the form is that of the boundary
     tied to the mount (M_bb = R^T M R, M_qb = L, K_bb = R^T K R,
-    K_qb = Phi^T K R); ``extent`` (m) is the largest distance
-    of a known grid (every grid, or the boundary grids of a Craig-Bampton
-    file) from the mount point.
+    K_qb = Phi^T K R). ``recovery_check`` is the rigid-body check of a
+    displacement recovery matrix (:mod:`discus_ros.fe.recovery`) whose
+    recovered grids became the ``nodes``. ``extent`` (m) is the largest
+    distance of a known grid (every grid; of a Craig-Bampton file, its
+    boundary grids and the grids its DTM recovers) from the mount point.
     """
 
     kind: str
@@ -400,5 +402,6 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         mass_min_eigenvalue=m_min, cb_mass=m, cb_stiffness=k, nodes=nodes,
         recovery_check=recovery_check, cb_grids=tuple(int(g) for g in grids.ids),
         boundary_positions=grids.positions * units.length_m, boundary_rotations=grids.rotations,
-        extent=float(np.max(np.linalg.norm((grids.positions - ref_fe) * units.length_m,
-                                           axis=1))))
+        extent=float(max([np.max(np.linalg.norm((grids.positions - ref_fe) * units.length_m,
+                                                axis=1))] +
+                         [np.linalg.norm(pos) for _, _, pos, _ in nodes])))

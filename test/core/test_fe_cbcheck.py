@@ -46,6 +46,17 @@ KINDS = ('stiffness', 'geometry', 'eigensolution')
 C6 = np.diag([1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3])      # mm-kg-s -> SI on a 6x6 mass matrix
 
 
+def frequency_slack(freq):
+    """
+    Return the bound on |ours - pyYeti's printed| free-free frequencies (Hz).
+
+    Half a unit of the 6 printed decimals, plus the convergence of pyYeti's
+    shift-invert Lanczos (ARPACK, a random start vector: 1e-9 relative seen from
+    one run to the next), bound 1e-8 relative.
+    """
+    return 5e-7 + 1e-8 * np.abs(freq)
+
+
 # ----------------------------------------------------------------------------- pyYeti's report
 
 def _numbers(line):
@@ -162,11 +173,10 @@ def test_published_free_free_frequencies(outboard):
     ff = np.array(cb['free_free_hz'])
     assert ff.size == published['free_free_hz'].size == 46
     # The six rigid-body modes: rounding-level frequencies in both (below 1e-4 Hz), far below
-    # the 1.65 Hz of the first fixed-base mode; the elastic ones printed with 6 decimals:
-    # within one unit of the last.
+    # the 1.65 Hz of the first fixed-base mode; the elastic ones printed with 6 decimals.
     assert np.all(ff[:6] < 1e-4) and np.all(published['free_free_hz'][:6] < 1e-4)
     assert cb['free_free_rigid_count'] == 6
-    assert np.max(np.abs(ff[6:] - published['free_free_hz'][6:])) <= 1e-6
+    assert np.all(np.abs(ff[6:] - published['free_free_hz'][6:]) <= frequency_slack(ff[6:]))
 
 
 def test_values_determinacy_and_coordinates_against_pyyeti(outboard):
@@ -249,11 +259,10 @@ def test_free_free_and_grounding_against_pyyeti(outboard):
     report, out, parsed, _ = outboard
     cb = report['craig_bampton']
     ff = np.array(cb['free_free_hz'])
-    # pyYeti's eigsh (shift 1, its 40 lowest modes) against the dense solution here: the
-    # elastic modes agree within one unit of its 6th printed decimal.
+    # pyYeti's eigsh (shift 1, its 40 lowest modes) against the dense solution here.
     theirs = parsed['free_free_hz']
     assert theirs.size == 40
-    assert np.max(np.abs(ff[6:40] - theirs[6:])) <= 1e-6
+    assert np.all(np.abs(ff[6:40] - theirs[6:]) <= frequency_slack(ff[6:40]))
     # Grounding forces of a free component are rounding in both (pyYeti prints 0.000, 3
     # decimals): below 1e-9 of the boundary stiffness times the extent.
     scale = cb['values']['kbb_max'] * cb['boundary_extent_m']
@@ -283,7 +292,7 @@ def test_a_grounded_component_is_caught_as_pyyeti_shows_it():
     assert parsed['determinacy'] == 'FAIL' and not cb['determinacy']['passed']
     assert np.sum(parsed['free_free_hz'] < 1e-3) == 5 == cb['free_free_rigid_count']
     ff = np.array(cb['free_free_hz'])
-    assert np.max(np.abs(ff[5:40] - parsed['free_free_hz'][5:])) <= 1e-6
+    assert np.all(np.abs(ff[5:40] - parsed['free_free_hz'][5:]) <= frequency_slack(ff[5:40]))
     assert any('5 free-free modes near 0 Hz (6 expected): grounded' in f
                for f in report['failures'])
     assert any('not a statically determinate support' in f for f in report['failures'])
@@ -368,7 +377,8 @@ def test_full_model_craig_bampton_form_against_its_free_free_modes(tmp_path):
                       uset=uset, uref=list(model.reference_point_fe), n_freefree_modes=30)
     parsed = parse_cbcheck(buf.getvalue())
     assert parsed['determinacy'] == 'PASS'
-    assert np.max(np.abs(ff[6:30] - parsed['free_free_hz'][6:30])) <= 1e-6
+    assert np.all(np.abs(ff[6:30] - parsed['free_free_hz'][6:30]) <=
+                  frequency_slack(ff[6:30]))
     for kind in KINDS:
         theirs = {'stiffness': out.rbs.T @ out.m @ out.rbs,
                   'geometry': out.rbg.T @ out.m[:12, :12] @ out.rbg,
