@@ -67,9 +67,9 @@ def add_fe_arguments(parser):
     fe.add_argument('--mass-name', metavar='NAME', help='op4: mass matrix name (default: MAA, '
                                                         'MXX, ...)')
     fe.add_argument('--stiffness-name', metavar='NAME', help='op4: stiffness matrix name')
-    fe.add_argument('--units', default='SI', metavar='SYSTEM',
-                    help='unit system of the FE model: SI, mm-kg-s (force mN), tonne-mm-s '
-                         '(force N), in-lbf-s (mass lbf s^2/in); default SI')
+    fe.add_argument('--units', metavar='SYSTEM',
+                    help='unit system of the FE model, required (no default): SI, mm-kg-s '
+                         '(force mN), tonne-mm-s (force N), in-lbf-s (mass lbf s^2/in)')
     fe.add_argument('--modes', type=positive_int, metavar='N', help='keep the lowest N modes')
     fe.add_argument('--max-frequency', type=positive_float, metavar='HZ',
                     help='keep the modes up to HZ')
@@ -77,12 +77,21 @@ def add_fe_arguments(parser):
                     help='mount point in the FE frame, FE units (default: the boundary grid, '
                          'or the centre of the boundary grids)')
     fe.add_argument('--nodes', type=id_list, metavar='ID[,ID...]',
-                    help='matrices: recovery nodes (default: 4 grids out to the farthest)')
+                    help='recovery nodes: matrices, grids (default: 4 grids out to the '
+                         'farthest); op4 with --dtm, recovered grids (default: all but the '
+                         'boundary grids)')
+    fe.add_argument('--dtm', metavar='NAME',
+                    help='op4: displacement recovery matrix in the same file (e.g. MUG1): its '
+                         'recovered grids become nodes (pictures, poses, RViz)')
+    fe.add_argument('--dtm-grids', metavar='FILE',
+                    help='op4: the grids the DTM recovers (CSV or NASTRAN bulk data, output '
+                         'frames read; 6 DTM rows per grid in increasing id)')
 
 
 def fe_spec(args, source, file=None):
     """Return the ``fe:`` mapping of the command-line options (see fe.appendage)."""
     from discus_ros.core.errors import InputError
+    from discus_ros.fe.units import MISSING
     spec = {'format': source, 'units': args.units}
     if source == 'matrices':
         for opt in ('mass', 'stiffness', 'grids', 'boundary'):
@@ -90,8 +99,6 @@ def fe_spec(args, source, file=None):
                 raise InputError(f'--{opt}: required with matrices')
         spec.update(mass=args.mass, stiffness=args.stiffness, grids=args.grids,
                     boundary=args.boundary)
-        if args.nodes is not None:
-            spec['nodes'] = args.nodes
     else:
         if file is None:
             raise InputError('op4: the OP4 file is required (discus import op4 FILE ...)')
@@ -102,6 +109,14 @@ def fe_spec(args, source, file=None):
             spec['mass_name'] = args.mass_name
         if args.stiffness_name:
             spec['stiffness_name'] = args.stiffness_name
+        if args.dtm:
+            spec['dtm'] = args.dtm
+        if args.dtm_grids:
+            spec['dtm_grids'] = args.dtm_grids
+    if args.nodes is not None:
+        spec['nodes'] = args.nodes
+    if args.units is None:
+        raise InputError(f'--units: {MISSING}')
     if args.modes is not None:
         spec['mode_count'] = args.modes
     if args.max_frequency is not None:

@@ -16,9 +16,13 @@ The ``fe:`` mapping (paths relative to the model file):
 ``format`` ``matrices``: ``mass``, ``stiffness`` (``.mtx`` / ``.npz``),
 ``grids`` (CSV ``id,x,y,z``), ``boundary`` (a grid id or a list);
 ``format`` ``op4``: ``file``, ``boundary_grids`` (CSV or NASTRAN bulk data),
-optional ``mass_name``, ``stiffness_name``; both: ``units`` (default
-``SI``), ``reference_point`` (mount point in the FE frame, FE units),
-``mode_count``, ``max_frequency_hz``, ``nodes`` (grid ids), ``damping_ratio``.
+optional ``mass_name``, ``stiffness_name``, ``dtm`` (the name of a displacement
+recovery matrix in the same file, e.g. ``MUG1``) with ``dtm_grids`` (its
+recovered grids, CSV or bulk data: they become the nodes,
+:mod:`discus_ros.fe.recovery`); both: ``units`` (required, no
+default: :data:`~discus_ros.fe.units.KNOWN`), ``reference_point`` (mount
+point in the FE frame, FE units), ``mode_count``, ``max_frequency_hz``,
+``nodes`` (grid ids), ``damping_ratio``.
 """
 
 import math
@@ -38,7 +42,7 @@ from ..core.yamlio import read_bytes
 #: Keys of the ``fe:`` mapping.
 FE_KEYS = {'format', 'file', 'mass', 'stiffness', 'grids', 'boundary', 'boundary_grids',
            'mass_name', 'stiffness_name', 'units', 'reference_point', 'mode_count',
-           'max_frequency_hz', 'nodes', 'damping_ratio'}
+           'max_frequency_hz', 'nodes', 'damping_ratio', 'dtm', 'dtm_grids'}
 #: Appendage fields that an ``fe:`` source computes (they may not be given beside it).
 COMPUTED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes', 'beam')
 #: The fields of an ``fe:`` appendage that are computed, as kept by :mod:`discus_ros.fe.cache`.
@@ -50,6 +54,17 @@ _REQUIRED = {'matrices': ('mass', 'stiffness', 'grids', 'boundary'),
 _MODE_FIELDS = ('frequencies_hz', 'modal_masses', 'participation', 'labels')
 #: The name of an automatically chosen recovery node (``g<grid id>``).
 _NODE_NAME = re.compile(r'g-?[0-9]+')
+
+
+def _units(spec, where, pre):
+    """Return the UnitSystem of ``spec['units']`` (required: an FE file carries no units)."""
+    from .units import MISSING, unit_system
+    if spec.get('units') is None:
+        raise where.error(pre + 'units', MISSING)
+    try:
+        return unit_system(spec['units'])
+    except DiscusError as exc:
+        raise where.error(pre + 'units', str(exc)) from None
 
 
 def _path(base_dir, value):
@@ -92,7 +107,6 @@ def check_spec(spec, where=None):
         Naming the field (``fe.<key>`` at a model file's ``where``).
 
     """
-    from .units import unit_system
     where = where or schema.CommandLine(ModelError)
     pre = 'fe.' if isinstance(where, schema.Location) else ''
     schema.check_keys(spec, FE_KEYS, ('format',), where, pre)
@@ -105,7 +119,7 @@ def check_spec(spec, where=None):
             raise where.error(pre + key, f'missing (format {fmt} needs '
                                          f'{", ".join(_REQUIRED[fmt])})')
     out = {'format': fmt, 'files': {}}
-    for key in ('file', 'mass', 'stiffness', 'grids', 'boundary_grids'):
+    for key in ('file', 'mass', 'stiffness', 'grids', 'boundary_grids', 'dtm_grids'):
         if spec.get(key) is not None:
             out['files'][key] = _spec_text(spec[key], where, pre + key)
     names = []
@@ -113,12 +127,9 @@ def check_spec(spec, where=None):
         names.append(None if spec.get(key) is None else
                      _spec_text(spec[key], where, pre + key))
     out['names'] = names
-    units = spec.get('units', 'SI')
-    units = _spec_text(units, where, pre + 'units')
-    try:
-        out['units'] = unit_system(units)
-    except DiscusError as exc:
-        raise where.error(pre + 'units', str(exc)) from None
+    if spec.get('units') is not None:
+        _spec_text(spec['units'], where, pre + 'units')
+    out['units'] = _units(spec, where, pre)
     ref = spec.get('reference_point')
     out['reference'] = None if ref is None else schema.vector(ref, 3, where,
                                                               pre + 'reference_point')
@@ -138,6 +149,20 @@ def check_spec(spec, where=None):
     out['boundary'] = boundary
     nodes = spec.get('nodes')
     out['nodes'] = None if nodes is None else _grid_ids(nodes, where, pre + 'nodes')
+    out['dtm'] = None if spec.get('dtm') is None else _spec_text(spec['dtm'], where, pre + 'dtm')
+    if fmt == 'matrices':
+        for key in ('dtm', 'dtm_grids'):
+            if spec.get(key) is not None:
+                raise where.error(pre + key, 'op4 only (a recovery matrix of a Craig-Bampton '
+                                             'file)')
+        return out
+    if (spec.get('dtm') is None) != (spec.get('dtm_grids') is None):
+        missing = 'dtm_grids' if spec.get('dtm_grids') is None else 'dtm'
+        raise where.error(pre + missing, 'missing (a recovery matrix needs both dtm, its name '
+                                         'in the OP4 file, and dtm_grids, its grids)')
+    if nodes is not None and spec.get('dtm') is None:
+        raise where.error(pre + 'nodes', 'op4 nodes are recovered grids: give dtm and '
+                                         'dtm_grids')
     return out
 
 
@@ -175,7 +200,16 @@ def load_component(spec, base_dir=None, where=None, contents=None):
                                {'mass': files['mass'], 'stiffness': files['stiffness']})
     m, k, used = read_op4(files['file'], *checked['names'], data=data.get('file'))
     grids = read_grid_table(files['boundary_grids'], data.get('boundary_grids'))
-    return reduce_craig_bampton(m, k, grids, units, ref, count, fmax, files['file'], used)
+    recovery = None
+    if checked['dtm'] is not None:
+        from .readers import read_op4_matrix
+        name = checked['dtm']
+        recovery = {'dtm': read_op4_matrix(files['file'], name, data.get('file')),
+                    'name': name.upper(),
+                    'grids': read_grid_table(files['dtm_grids'], data.get('dtm_grids')),
+                    'nodes': checked['nodes']}
+    return reduce_craig_bampton(m, k, grids, units, ref, count, fmax, files['file'], used,
+                                recovery)
 
 
 def _floats(values):

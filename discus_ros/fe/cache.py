@@ -55,7 +55,7 @@ from ..core.yamlio import max_file_bytes, read_bytes
 #: Version of the entry layout (bumped when it changes).
 CACHE_FORMAT = 2
 #: Keys of the ``fe:`` mapping that name files.
-FILE_KEYS = ('file', 'mass', 'stiffness', 'grids', 'boundary_grids')
+FILE_KEYS = ('file', 'mass', 'stiffness', 'grids', 'boundary_grids', 'dtm_grids')
 #: Values of DISCUS_FE_CACHE that turn the cache off.
 OFF = ('0', 'off', 'false', 'no')
 #: Largest entry read or written (bytes; a 200-mode component with 100 recovery nodes is

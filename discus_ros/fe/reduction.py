@@ -50,6 +50,9 @@ from ..core.errors import ModelError
 _DOF = ('x', 'y', 'z', 'rx', 'ry', 'rz')
 #: Default number of automatically chosen recovery nodes.
 AUTO_NODES = 4
+#: Largest constraint-mode matrix (free DOF x boundary DOF) of the Craig-Bampton form of a
+#: full model (16 MB); above, the checks use the form of the boundary tied to the mount.
+CB_FORM_MAX_ENTRIES = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,19 @@ class CantileverModel:
     Everything is SI in the appendage frame (axes of the FE component frame,
     origin at the mount point). ``nodes`` are ``(name, grid id, position,
     shapes)`` with ``shapes`` one ``[t(3), r(3)]`` row per mode.
+    ``cb_mass``, ``cb_stiffness`` are the Craig-Bampton form (SI, boundary DOF
+    first, 6 per grid of ``cb_grids``; then the modal DOF) that
+    :mod:`discus_ros.fe.cbcheck` checks, ``boundary_positions`` (m, component
+    frame, not moved to the mount) and ``boundary_rotations`` those grids'
+    positions and output frames. ``cb_grids`` are the boundary grids, or
+    ``('mount',)`` when the constraint modes of a large full model would
+    exceed :data:`CB_FORM_MAX_ENTRIES`: then the form is that of the boundary
+    tied to the mount (M_bb = R^T M R, M_qb = L, K_bb = R^T K R,
+    K_qb = Phi^T K R). ``recovery_check`` is the rigid-body check of a
+    displacement recovery matrix (:mod:`discus_ros.fe.recovery`) whose
+    recovered grids became the ``nodes``. ``extent`` (m) is the largest
+    distance of a known grid (every grid; of a Craig-Bampton file, its
+    boundary grids and the grids its DTM recovers) from the mount point.
     """
 
     kind: str
@@ -82,6 +98,13 @@ class CantileverModel:
     nodes: tuple = ()
     modal_stiffness_matrix: Optional[np.ndarray] = None
     mass_min_eigenvalue: Optional[float] = None
+    cb_mass: Optional[np.ndarray] = None
+    cb_stiffness: Optional[np.ndarray] = None
+    cb_grids: tuple = ()
+    recovery_check: Optional[dict] = None
+    boundary_positions: Optional[np.ndarray] = None
+    boundary_rotations: Optional[np.ndarray] = None
+    extent: float = 0.0
 
     @property
     def mass(self):
@@ -186,7 +209,9 @@ def reduce_matrices(mass, stiffness, grids, boundary, units, reference=None, cou
         g = free[i]
         return f'grid {grids.ids[g // 6]} DOF {_DOF[g % 6]}'
 
-    lam, phi_f, method = clamped_modes(kff, mff, count, max_frequency_hz, src_k, dof_name)
+    factor = []
+    lam, phi_f, method = clamped_modes(kff, mff, count, max_frequency_hz, src_k, dof_name,
+                                       factor)
     phi = np.zeros((n, lam.size))
     phi[free] = phi_f
     rig = rigid_body_vectors(pos, grids.rotations, ref)
@@ -211,6 +236,16 @@ def reduce_matrices(mass, stiffness, grids, boundary, units, reference=None, cou
     labels = labels_from_shapes(shapes, pos - ref, grid_mass, rot_inertia)
 
     nodes = _nodes(grids, rows, pos - ref, shapes, node_ids)
+    if free.size * bdof.size <= CB_FORM_MAX_ENTRIES:
+        cb_m, cb_k = _craig_bampton_form(m, k, bdof, free, phi_f, factor[0])
+        cb_ids, cb_pos, cb_rot = tuple(int(grids.ids[r]) for r in rows), pos[rows], \
+            grids.rotations[rows]
+    else:
+        # Constraint modes too large to hold: the form of the boundary tied to the mount.
+        cb_m = np.block([[m6, part.T], [part, phi_f.T @ (mff @ phi_f)]])
+        cb_k = np.block([[residual, coupling.T], [coupling, phi_f.T @ (kff @ phi_f)]])
+        cb_m, cb_k = 0.5 * (cb_m + cb_m.T), 0.5 * (cb_k + cb_k.T)
+        cb_ids, cb_pos, cb_rot = ('mount',), ref[None, :], np.eye(3)[None]
     return CantileverModel(
         kind='matrices', frequencies_hz=np.sqrt(lam) / (2.0 * np.pi),
         modal_masses=np.ones(lam.size), participation=part, rigid_mass=0.5 * (m6 + m6.T),
@@ -218,7 +253,37 @@ def reduce_matrices(mass, stiffness, grids, boundary, units, reference=None, cou
         coupling_ratio=coupling_ratio, tie_residual=residual,
         tie_ratio=residual_ratio(residual, q_scale), units=units, reference_point_fe=ref_fe,
         boundary=tuple(int(grids.ids[r]) for r in rows), dof=n, method=method,
-        sources=dict(sources, grids=grids.source), nodes=nodes, mass_min_eigenvalue=m_min)
+        sources=dict(sources, grids=grids.source), nodes=nodes, mass_min_eigenvalue=m_min,
+        cb_mass=cb_m, cb_stiffness=cb_k, cb_grids=cb_ids, boundary_positions=cb_pos,
+        boundary_rotations=cb_rot,
+        extent=float(np.max(np.linalg.norm(pos - ref, axis=1))))
+
+
+def _craig_bampton_form(m, k, bdof, free, phi_f, factor):
+    r"""
+    Return the Craig-Bampton mass and stiffness (dense, boundary DOF first) of a full model.
+
+    Constraint modes :math:`\Psi = -K_{ff}^{-1} K_{fb}` (``factor`` solves with
+    :math:`K_{ff}`) and the kept clamped modes :math:`\Phi_f`; with
+    :math:`T = [I; \Psi]` on the boundary coordinates and :math:`[0; \Phi_f]`
+    on the modal ones, :math:`M_{cb} = [T, \Phi]^T M [T, \Phi]` and likewise
+    :math:`K_{cb}` (whose :math:`K_{qb}` vanishes to rounding).
+    """
+    kfb = k[free][:, bdof]
+    mfb = m[free][:, bdof]
+    mff = m[free][:, free]
+    kff = k[free][:, free]
+    psi = -factor.solve(np.asarray(kfb.toarray(), order='F'))
+    m_psi = mff @ psi
+    mbb = m[bdof][:, bdof].toarray() + mfb.T @ psi + psi.T @ mfb + psi.T @ m_psi
+    mqb = phi_f.T @ (mfb.toarray() + m_psi)
+    mqq = phi_f.T @ (mff @ phi_f)
+    kbb = k[bdof][:, bdof].toarray() + kfb.T @ psi
+    kqb = phi_f.T @ (kfb.toarray() + kff @ psi)
+    kqq = phi_f.T @ (kff @ phi_f)
+    mass = np.block([[mbb, mqb.T], [mqb, mqq]])
+    stiffness = np.block([[kbb, kqb.T], [kqb, kqq]])
+    return 0.5 * (mass + mass.T), 0.5 * (stiffness + stiffness.T)
 
 
 def _nodes(grids, rows, rel, shapes, node_ids):
@@ -241,7 +306,8 @@ def _nodes(grids, rows, rel, shapes, node_ids):
 
 
 def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=None,
-                         max_frequency_hz=None, source='<op4>', names=('MAA', 'KAA')):
+                         max_frequency_hz=None, source='<op4>', names=('MAA', 'KAA'),
+                         recovery=None):
     """
     Return the :class:`CantileverModel` of a Craig-Bampton component.
 
@@ -264,6 +330,10 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         The OP4 file, named in errors.
     names : (str, str)
         The matrix names, for messages.
+    recovery : dict, optional
+        A displacement recovery matrix: ``{'dtm': ndarray, 'name': str, 'grids':
+        GridTable of the recovered grids, 'nodes': grid ids or None}``; its
+        recovered grids become the nodes (:func:`~discus_ros.fe.recovery.dtm_nodes`).
 
     """
     import scipy.linalg as sla
@@ -313,6 +383,13 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
     coupling_ratio = float(np.max(np.abs(coupling) / np.sqrt(
         np.outer(lam, np.maximum(np.diag(q_scale), 1e-300)))))
     modal_masses = np.einsum('ij,ij->j', phi, mqq @ phi)
+    nodes, recovery_check = (), None
+    if recovery is not None:
+        from .recovery import dtm_nodes
+        # Shapes per unit amplitude of the same modal coordinates as the participation.
+        nodes, recovery_check = dtm_nodes(recovery['dtm'], recovery['grids'], grids, units,
+                                          ref_fe, phi, recovery.get('nodes'), source,
+                                          recovery.get('name', 'DTM'))
     return CantileverModel(
         kind='op4', frequencies_hz=np.sqrt(lam) / (2.0 * np.pi), modal_masses=modal_masses,
         participation=part, rigid_mass=0.5 * (m6 + m6.T),
@@ -322,4 +399,9 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         reference_point_fe=ref_fe, boundary=tuple(int(g) for g in grids.ids), dof=n,
         method=f'Craig-Bampton {names[0]}/{names[1]}',
         sources={'op4': source, 'boundary_grids': grids.source}, modal_stiffness_matrix=kqq,
-        mass_min_eigenvalue=m_min)
+        mass_min_eigenvalue=m_min, cb_mass=m, cb_stiffness=k, nodes=nodes,
+        recovery_check=recovery_check, cb_grids=tuple(int(g) for g in grids.ids),
+        boundary_positions=grids.positions * units.length_m, boundary_rotations=grids.rotations,
+        extent=float(max([np.max(np.linalg.norm((grids.positions - ref_fe) * units.length_m,
+                                                axis=1))] +
+                         [np.linalg.norm(pos) for _, _, pos, _ in nodes])))

@@ -15,7 +15,8 @@ from repo_paths import ROOT
 
 BOOM = os.path.join(ROOT, 'docs', 'fe-example')
 OPTIONS = ['--stiffness', os.path.join(BOOM, 'boom_K.mtx'),
-           '--grids', os.path.join(BOOM, 'boom_grids.csv'), '--boundary', '1']
+           '--grids', os.path.join(BOOM, 'boom_grids.csv'), '--boundary', '1',
+           '--units', 'mm-kg-s']
 
 
 def discus(*args, env=None):

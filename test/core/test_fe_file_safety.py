@@ -39,7 +39,8 @@ KINDS = ('FIFO', '/dev/zero', 'symlink to /dev/zero', 'directory')
 
 def model_text(files, fmt):
     """Return a model file with one appendage of an fe: source of ``files``."""
-    extra = ', boundary: 1, units: mm-kg-s, mode_count: 4' if fmt == 'matrices' else ''
+    extra = (', boundary: 1, units: mm-kg-s, mode_count: 4' if fmt == 'matrices' else
+             ', units: mm-kg-s')
     spec = ', '.join(f'{k}: {v}' for k, v in files.items())
     return ('name: fe station\nmodules:\n'
             '  - {name: hub, mass: 60.0, center_of_mass: [0, 0, 0], '
