@@ -80,9 +80,30 @@ def add_fe_arguments(parser):
                     help='matrices: recovery nodes (default: 4 grids out to the farthest)')
 
 
+def _check_options(args):
+    """Refuse grid ids beyond 64 bits, a node given twice, a mount point beyond the bound."""
+    from discus_ros.core.errors import InputError
+    from discus_ros.fe.readers import MAX_COORDINATE, MAX_GRID_ID
+    for option, ids in (('--boundary', args.boundary), ('--nodes', args.nodes)):
+        seen = set()
+        for gid in ids or ():
+            if abs(gid) > MAX_GRID_ID:
+                raise InputError(f'{option}: grid id {gid} is beyond the 64-bit range (at most '
+                                 f'{MAX_GRID_ID})')
+            if gid in seen:
+                raise InputError(f'{option}: grid {gid} given twice')
+            seen.add(gid)
+    if args.reference_point is not None:
+        worst = max(abs(v) for v in args.reference_point)
+        if worst > MAX_COORDINATE:
+            raise InputError(f'--reference-point: coordinate {worst:g} beyond '
+                             f'{MAX_COORDINATE:g} (FE length units)')
+
+
 def fe_spec(args, source, file=None):
     """Return the ``fe:`` mapping of the command-line options (see fe.appendage)."""
     from discus_ros.core.errors import InputError
+    _check_options(args)
     spec = {'format': source, 'units': args.units}
     if source == 'matrices':
         for opt in ('mass', 'stiffness', 'grids', 'boundary'):

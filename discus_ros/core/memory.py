@@ -7,6 +7,14 @@ assemble and solve a station -- the ``discus`` sub-commands and the ROS
 nodes -- call :func:`check_memory` after loading it, so a model too large for
 this machine is refused with one line instead of being swapped to death or
 killed.
+
+Inputs whose size is read from a header or a count (a matrix file's declared
+dimensions, an ``.npz`` member's unpacked size, the rows of a table, the events
+of a scenario, the points of a campaign grid, the messages of a replay) are
+checked the same way before anything of that size is allocated:
+:func:`check_bytes` compares an estimate with :func:`memory_limit_bytes` and
+refuses in one line saying what needs the memory and, where there is one, which
+option or field reduces it.
 """
 
 from .errors import ModelError
@@ -84,3 +92,52 @@ def check_memory(station, limit_bytes=None):
         raise ModelError(f'model too large for memory: about {need / 2 ** 30:.2f} GiB needed to '
                          f'assemble and solve {station.dof} DOF, {limit / 2 ** 30:.2f} GiB '
                          'available', station.source, None, 'modules')
+
+
+def memory_limit_bytes():
+    """Return the memory one input may take: :data:`MEMORY_SHARE` of the available memory."""
+    return available_memory_bytes() * MEMORY_SHARE
+
+
+def format_bytes(count):
+    """Return a byte count for a message: ``'3.2 GiB'``, ``'120 MiB'``, ``'512 B'``."""
+    if not count < 1000 * 2 ** 60:         # also inf, NaN and Python ints beyond a float
+        return 'more than 1000 EiB'
+    for unit, size in (('EiB', 2 ** 60), ('PiB', 2 ** 50), ('TiB', 2 ** 40), ('GiB', 2 ** 30),
+                       ('MiB', 2 ** 20), ('KiB', 2 ** 10)):
+        if count >= size:
+            return f'{float(count) / size:.3g} {unit}'
+    return f'{float(count):.0f} B'
+
+
+def check_bytes(need, what, error=None, hint=None, limit_bytes=None):
+    """
+    Refuse, in one line, an allocation of about ``need`` bytes that does not fit in memory.
+
+    Parameters
+    ----------
+    need : float
+        Estimated peak bytes (may be huge or ``inf``: it is only compared).
+    what : str
+        What needs them, e.g. ``'mass matrix of 1e+09 x 1e+09 with 1 entries'``.
+    error : callable, optional
+        ``error(message)`` returns the exception to raise (default: a
+        :class:`~discus_ros.core.errors.ModelError` without a file).
+    hint : str, optional
+        What reduces it (an option or a field), appended after ``'; '``.
+    limit_bytes : float, optional
+        The limit (default :func:`memory_limit_bytes`).
+
+    Raises
+    ------
+    DiscusError
+        ``'<what> needs about X GiB of memory, Y GiB available[; <hint>]'``.
+
+    """
+    limit = memory_limit_bytes() if limit_bytes is None else limit_bytes
+    if not need <= limit:
+        amount = format_bytes(need)
+        amount = amount if amount.startswith('more') else f'about {amount}'
+        message = (f'{what} needs {amount} of memory, '
+                   f'{format_bytes(limit)} available' + (f'; {hint}' if hint else ''))
+        raise (error or ModelError)(message)

@@ -61,7 +61,7 @@ def load_component(spec, base_dir=None, where=None):
         default: a command-line style location.
 
     """
-    from .readers import read_grid_table, read_matrix, read_op4
+    from .readers import MAX_COORDINATE, MAX_GRID_ID, read_grid_table, read_matrix, read_op4
     from .reduction import reduce_craig_bampton, reduce_matrices
     from .units import unit_system
     where = where or schema.CommandLine(ModelError)
@@ -80,6 +80,9 @@ def load_component(spec, base_dir=None, where=None):
         raise where.error(pre + 'units', str(exc)) from None
     ref = spec.get('reference_point')
     ref = None if ref is None else schema.vector(ref, 3, where, pre + 'reference_point')
+    if ref is not None and np.max(np.abs(ref)) > MAX_COORDINATE:
+        raise where.error(pre + 'reference_point', f'coordinate {np.max(np.abs(ref)):g} beyond '
+                                                   f'{MAX_COORDINATE:g} (FE length units)')
     count = spec.get('mode_count')
     if count is not None:
         schema.integer(count, where, pre + 'mode_count', lo=1)
@@ -94,16 +97,24 @@ def load_component(spec, base_dir=None, where=None):
         boundary = spec['boundary']
         boundary = boundary if isinstance(boundary, list) else [boundary]
         for i, b in enumerate(boundary):
-            schema.integer(b, where, f'{pre}boundary[{i}]')
+            schema.integer(b, where, f'{pre}boundary[{i}]', lo=-MAX_GRID_ID, hi=MAX_GRID_ID,
+                           what='a grid id')
         nodes = spec.get('nodes')
         if nodes is not None:
             if not isinstance(nodes, list):
                 raise where.error(pre + 'nodes', 'expected a list of grid ids')
+            seen = set()
             for i, g in enumerate(nodes):
-                schema.integer(g, where, f'{pre}nodes[{i}]')
-        mass = read_matrix(files['mass'], 'M')
-        stiffness = read_matrix(files['stiffness'], 'K')
+                schema.integer(g, where, f'{pre}nodes[{i}]', lo=-MAX_GRID_ID, hi=MAX_GRID_ID,
+                               what='a grid id')
+                if g in seen:
+                    # Two nodes of one grid would be two nodes of the same name.
+                    raise where.error(f'{pre}nodes[{i}]', f'grid {g} given twice')
+                seen.add(g)
+        # The grids first: the matrices' declared sizes are checked against them.
         grids = read_grid_table(files['grids'])
+        mass = read_matrix(files['mass'], 'M', grids)
+        stiffness = read_matrix(files['stiffness'], 'K', grids)
         return reduce_matrices(mass, stiffness, grids, boundary, units, ref, count, fmax,
                                nodes, {'mass': files['mass'], 'stiffness': files['stiffness']})
     names = [spec.get('mass_name'), spec.get('stiffness_name')]

@@ -29,13 +29,15 @@ writes.
 import csv
 from dataclasses import dataclass
 import io
+import math
 import os
 import tempfile
 
 import numpy as np
 
+from .headers import check_npz_matrix, check_op4_matrix, matrix_market_header, npz_members
 from ..core.errors import ModelError
-from ..core.frames import rpy_to_matrix
+from ..core.memory import check_bytes
 from ..core.yamlio import read_bytes
 
 #: Relative asymmetry accepted in a matrix file: max|A - A^T| <= rtol max|A|.
@@ -83,6 +85,9 @@ def check_square_symmetric(mat, source, what):
 
     """
     import scipy.sparse as sp
+    if np.iscomplexobj(mat):
+        raise ModelError(f'{what} is complex (dtype {mat.dtype}): a mass or stiffness matrix '
+                         'is real, and its imaginary part would be dropped', source)
     mat = sp.csc_matrix(mat, dtype=float)
     if mat.ndim != 2 or mat.shape[0] != mat.shape[1] or mat.shape[0] == 0:
         raise ModelError(f'{what} is not square (shape {mat.shape[0]} x {mat.shape[1]})',
@@ -104,9 +109,13 @@ def check_square_symmetric(mat, source, what):
     return sp.csc_matrix(0.5 * (mat + mat.T))
 
 
-def read_matrix(path, which):
+def read_matrix(path, which, grids=None):
     """
     Read the mass (``which='M'``) or stiffness (``'K'``) matrix of a component file.
+
+    Its header (dimensions, entries, element type: :mod:`discus_ros.fe.headers`) is checked
+    before its data is read; with ``grids`` (the component's :class:`GridTable`) its
+    dimension must be the grids' 6 DOF each.
 
     Returns
     -------
@@ -121,9 +130,11 @@ def read_matrix(path, which):
     try:
         if ext == '.mtx':
             import scipy.io
+            # Sizes and type checked before the data is parsed.
+            _check_dof(matrix_market_header(data, source, what).rows, grids)
             mat = scipy.io.mmread(io.BytesIO(data))
         elif ext == '.npz':
-            mat = _read_npz(data, which, source)
+            mat = _read_npz(data, which, source, what, grids)
         else:
             raise ModelError(f'unknown matrix format {ext or "(no extension)"!r} (.mtx: '
                              'Matrix Market; .npz: scipy.sparse.save_npz or numpy.savez '
@@ -136,17 +147,28 @@ def read_matrix(path, which):
     return check_square_symmetric(mat, source, what)
 
 
-def _read_npz(data, which, source):
+def _check_dof(n, grids):
+    """Refuse a matrix dimension that is not the grids' 6 DOF each (before its data is read)."""
+    if grids is not None and n != 6 * len(grids):
+        raise ModelError(f'{len(grids)} grids give {6 * len(grids)} DOF (6 per grid) but the '
+                         f'matrices have {n}', grids.source)
+
+
+def _read_npz(data, which, source, what, grids=None):
+    """Read the matrix ``which`` of an .npz archive, its members checked before unpacking."""
     import scipy.sparse as sp
+    members = {m.name: m for m in npz_members(data, source)}
     with np.load(io.BytesIO(data), allow_pickle=False) as npz:
-        keys = set(npz.files)
-        if {'format', 'shape', 'data'} <= keys:
+        if {'format', 'shape', 'data'} <= set(members):
+            if members['shape'].nbytes > 64:
+                raise ModelError(f'{what}: the sparse shape member holds '
+                                 f'{members["shape"].nbytes} bytes, not 2 numbers', source)
+            members['shape'] = tuple(int(v) for v in np.ravel(npz['shape']))
+            _check_dof(check_npz_matrix(members, which, source, what)[1], grids)
             return sp.load_npz(io.BytesIO(data))
-        if which in keys:
-            return npz[which]
-        if len(keys) == 1:
-            return npz[next(iter(keys))]
-        raise ModelError(f'no array {which!r} (arrays: {", ".join(sorted(keys))})', source)
+        name, n = check_npz_matrix(members, which, source, what)
+        _check_dof(n, grids)
+        return npz[name]
 
 
 def read_grid_table(path):
@@ -154,50 +176,121 @@ def read_grid_table(path):
     Read a CSV grid table: header ``id,x,y,z`` (optional ``roll,pitch,yaw``, rad).
 
     Positions are in the component frame, FE length unit; ``roll, pitch, yaw``
-    orient the grid's output frame in the component frame (default 0).
+    orient the grid's output frame in the component frame (default 0). Ids are whole
+    numbers of 64 bits, coordinates within :data:`MAX_COORDINATE`, angles within 2 pi
+    (as in a model file); the rows' memory is checked (:mod:`discus_ros.core.memory`)
+    before they are parsed, and a binary file is refused.
     """
     source = _name(path)
     ext = os.path.splitext(source)[1].lower()
     if ext in BULK_EXTENSIONS:
         return read_bulk_grids(source)
-    text = _text(read_bytes(source), source)
-    rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)
-            and not r[0].lstrip().startswith('#')]
-    if not rows:
-        raise ModelError('empty grid table (expected a header id,x,y,z)', source)
-    header = [c.strip().lower() for c in rows[0]]
-    for col in ('id', 'x', 'y', 'z'):
-        if col not in header:
-            raise ModelError(f"grid table: no column '{col}' in the header (expected "
-                             f"id,x,y,z[,roll,pitch,yaw]; got {','.join(header)})", source)
-    has_rpy = all(c in header for c in ('roll', 'pitch', 'yaw'))
-    cols = ['x', 'y', 'z'] + (['roll', 'pitch', 'yaw'] if has_rpy else [])
-    ids, values = [], []
-    for line, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            raise ModelError(f'grid table row {line}: {len(row)} values, the header has '
-                             f'{len(header)}', source)
-        cells = dict(zip(header, (c.strip() for c in row)))
-        try:
-            gid = int(cells['id'])
-            vals = [float(cells[c]) for c in cols]
-        except ValueError:
-            raise ModelError(f'grid table row {line}: not a number in {row!r}'[:200],
-                             source) from None
-        if not np.all(np.isfinite(vals)):
-            raise ModelError(f'grid table row {line}: non-finite value', source)
-        ids.append(gid)
-        values.append(vals)
-    if not ids:
+    data = read_bytes(source)
+    nul = data.find(b'\0')
+    if nul >= 0:
+        raise ModelError(f'grid table: not a text file (a NUL byte at offset {nul}: binary '
+                         'data?)', source)
+    lines = data.count(b'\n') + 1
+    check_bytes(GRID_BYTES_PER_FILE_BYTE * len(data) + GRID_BYTES_PER_ROW * lines,
+                f'grid table of {lines} lines', lambda message: ModelError(message, source))
+    text = _text(data, source)
+    del data
+    rows = (r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)
+            and not r[0].lstrip().startswith('#'))
+    try:
+        first = next(rows, None)
+        if first is None:
+            raise ModelError('empty grid table (expected a header id,x,y,z)', source)
+        header = [c.strip().lower() for c in first]
+        for col in ('id', 'x', 'y', 'z'):
+            if col not in header:
+                shown = ','.join(header)
+                shown = shown if len(shown) <= 120 else shown[:117] + '...'
+                raise ModelError(f"grid table: no column '{col}' in the header (expected "
+                                 f'id,x,y,z[,roll,pitch,yaw]; got {shown})', source)
+        has_rpy = all(c in header for c in ('roll', 'pitch', 'yaw'))
+        cols = [header.index(c) for c in ['x', 'y', 'z']
+                + (['roll', 'pitch', 'yaw'] if has_rpy else [])]
+        at_id = header.index('id')
+        ids = np.empty(lines, dtype=np.int64)
+        values = np.empty((lines, len(cols)))
+        count = 0
+        for row in rows:
+            line = count + 2
+            if len(row) != len(header):
+                raise ModelError(f'grid table row {line}: {len(row)} values, the header has '
+                                 f'{len(header)}', source)
+            ids[count] = _grid_id(row[at_id], line, source)
+            try:
+                vals = [float(row[c]) for c in cols]
+            except ValueError:
+                raise ModelError(f'grid table row {line}: not a number in {row!r}'[:200],
+                                 source) from None
+            _check_grid_values(vals, line, source)
+            values[count] = vals
+            count += 1
+    except csv.Error as exc:
+        raise ModelError(f'grid table: not a CSV table ({exc})', source) from None
+    if not count:
         raise ModelError('grid table has no grids', source)
-    ids = np.array(ids, dtype=np.int64)
+    ids, values = ids[:count].copy(), values[:count].copy()
     uniq, counts = np.unique(ids, return_counts=True)
     if np.any(counts > 1):
         raise ModelError(f'grid table: duplicate grid id {uniq[counts > 1][0]}', source)
-    values = np.array(values)
-    rots = np.array([rpy_to_matrix(v[3:6]) for v in values]) if has_rpy else \
+    rots = _rotations(values[:, 3:6]) if has_rpy else \
         np.repeat(np.eye(3)[None], len(ids), axis=0)
-    return GridTable(ids, values[:, :3], rots, source)
+    return GridTable(ids, values[:, :3].copy(), rots, source)
+
+
+#: Largest coordinate of a grid or a mount point (FE length unit: 1e9 mm is 1,000 km).
+MAX_COORDINATE = 1e9
+#: Largest grid id: a 64-bit integer.
+MAX_GRID_ID = 2 ** 63 - 1
+#: Memory of reading a grid table: per byte of the file (its text, twice) and per line.
+GRID_BYTES_PER_FILE_BYTE = 9
+GRID_BYTES_PER_ROW = 200
+
+
+def _grid_id(text, line, source):
+    """Return a grid id cell as an int; a ModelError naming the row if it is not one."""
+    text = text.strip()
+    try:
+        gid = int(text)
+    except ValueError:
+        shown = text if len(text) <= 40 else text[:37] + '...'
+        raise ModelError(f'grid table row {line}: grid id {shown!r} is not a whole number',
+                         source) from None
+    if abs(gid) > MAX_GRID_ID:
+        raise ModelError(f'grid table row {line}: grid id {text[:40]} is beyond the 64-bit '
+                         f'range (at most {MAX_GRID_ID})', source)
+    return gid
+
+
+def _check_grid_values(vals, line, source):
+    """Refuse a non-finite value, a coordinate beyond MAX_COORDINATE, an angle beyond 2 pi."""
+    if not all(map(math.isfinite, vals)):
+        raise ModelError(f'grid table row {line}: non-finite value', source)
+    worst = max(abs(v) for v in vals[:3])
+    if worst > MAX_COORDINATE:
+        raise ModelError(f'grid table row {line}: coordinate {worst:g} beyond '
+                         f'{MAX_COORDINATE:g} (FE length units)', source)
+    if len(vals) > 3 and max(abs(v) for v in vals[3:]) > 2 * math.pi:
+        raise ModelError(f'grid table row {line}: roll, pitch, yaw beyond 2 pi rad (in '
+                         'degrees?)', source)
+
+
+def _rotations(rpy):
+    """Return the rotations (n, 3, 3) of fixed-axis roll, pitch, yaw rows (URDF, Rz Ry Rx)."""
+    cr, sr = np.cos(rpy[:, 0]), np.sin(rpy[:, 0])
+    cp, sp = np.cos(rpy[:, 1]), np.sin(rpy[:, 1])
+    cy, sy = np.cos(rpy[:, 2]), np.sin(rpy[:, 2])
+    out = np.empty((len(rpy), 3, 3))
+    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = cy * cp, cy * sp * sr - sy * cr, \
+        cy * sp * cr + sy * sr
+    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = sy * cp, sy * sp * sr + cy * cr, \
+        sy * sp * cr - cy * sr
+    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = -sp, cp * sr, cp * cr
+    return out
 
 
 def _text(data, source):
@@ -277,24 +370,39 @@ def read_op4(path, mass_name=None, stiffness_name=None):
         with open(copy, 'wb') as fh:
             fh.write(data)
         try:
-            mats = op4.read(copy)
+            # The directory first (names, sizes, types: pyyeti skips the data), so that only
+            # the pair used is read, once its sizes and type are checked.
+            names, sizes, _, types = op4.dir(copy, verbose=False)
         except Exception as exc:  # noqa: B902 - any parser failure is one line naming the file
             raise ModelError(f'cannot read OP4: {str(exc).splitlines()[0][:200]}',
                              source) from None
-    mats = {k.lower(): np.asarray(v, dtype=float) for k, v in mats.items()}
-    if mass_name or stiffness_name:
-        pair = ((mass_name or '').lower(), (stiffness_name or '').lower())
-        for name in pair:
-            if name not in mats:
-                raise ModelError(f'no matrix {name.upper() or "(name not given)"} (matrices: '
-                                 f'{", ".join(k.upper() for k in mats)})', source)
-    else:
-        found = [p for p in OP4_PAIRS if p[0] in mats and p[1] in mats]
-        if not found:
-            raise ModelError('no mass/stiffness pair found (looked for '
-                             f'{", ".join(m.upper() + "/" + k.upper() for m, k in OP4_PAIRS)};'
-                             f' matrices: {", ".join(k.upper() for k in mats)})', source)
-        pair = found[0]
+        names = [str(n).lower() for n in names]
+        if mass_name or stiffness_name:
+            pair = ((mass_name or '').lower(), (stiffness_name or '').lower())
+            for name in pair:
+                if name not in names:
+                    raise ModelError(f'no matrix {name.upper() or "(name not given)"} '
+                                     f'(matrices: {", ".join(k.upper() for k in names)})',
+                                     source)
+        else:
+            found = [p for p in OP4_PAIRS if p[0] in names and p[1] in names]
+            if not found:
+                raise ModelError('no mass/stiffness pair found (looked for '
+                                 f'{", ".join(m.upper() + "/" + k.upper() for m, k in OP4_PAIRS)};'
+                                 f' matrices: {", ".join(k.upper() for k in names)})', source)
+            pair = found[0]
+        for name, what in zip(pair, ('mass matrix', 'stiffness matrix')):
+            at = names.index(name)
+            check_op4_matrix(name, sizes[at], types[at], source, what)
+        try:
+            mats = op4.read(copy, namelist=list(pair))
+        except Exception as exc:  # noqa: B902 - any parser failure is one line naming the file
+            raise ModelError(f'cannot read OP4: {str(exc).splitlines()[0][:200]}',
+                             source) from None
+    mats = {str(k).lower(): v for k, v in mats.items()}
+    for name in pair:
+        if name not in mats:
+            raise ModelError(f'cannot read OP4: matrix {name.upper()} not read', source)
     m = check_square_symmetric(mats[pair[0]], source, f'mass matrix {pair[0].upper()}')
     k = check_square_symmetric(mats[pair[1]], source, f'stiffness matrix {pair[1].upper()}')
     if m.shape != k.shape:
