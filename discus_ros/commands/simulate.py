@@ -6,8 +6,6 @@
 (:mod:`discus_ros.core.scenario`, docs/scenarios.md).
 """
 
-import math
-
 from discus_ros.commands.common import add_model_argument, load
 
 #: Most integration steps one ``discus simulate`` takes (a typo such as --dt 1e-9 is refused
@@ -94,6 +92,7 @@ class _CsvWriter:
         self.handle = handle
         self.every = every
         self.count = 0
+        self.rows = 0
         self.last_time = None
         self.load_col = {c: 8 + 6 * i for i, c in enumerate(interfaces)}
         base = 8 + 6 * len(interfaces)
@@ -119,6 +118,7 @@ class _CsvWriter:
         self.count += n
         for row in rows[keep]:
             self.handle.write(','.join('' if v != v else f'{v:.10g}' for v in row) + '\n')
+        self.rows += int(keep.sum())
         if keep.any():
             self.last_time = rows[keep][-1, 0]
 
@@ -162,9 +162,9 @@ def _run(args):
     modes = None if args.modes is None else _count(args.modes, '--modes')
     every = _count(args.every, '--every')
     step = _number(args.articulation_step, '--articulation-step', positive=True)
-    steps = int(math.floor(duration / dt + 1e-9))
-    if steps > MAX_STEPS:
-        raise InputError(f'--duration {args.duration} / --dt {args.dt}: {steps:.3g} steps, '
+    ratio = duration / dt                       # inf for --duration 1e308 --dt 1e-308
+    if not ratio <= MAX_STEPS:
+        raise InputError(f'--duration {args.duration} / --dt {args.dt}: {ratio:.3g} steps, '
                          f'more than {MAX_STEPS:.0e} (raise --dt: the integration is exact '
                          'for any step)')
     wrenches = {}
@@ -182,6 +182,8 @@ def _run(args):
         if frame in start.frame_names or not args.scenario:
             start.wrench(frame, values)
     scenario = _scenario(args, station, wrenches)
+    from discus_ros.core.scenario_file import check_run_memory
+    check_run_memory(scenario, duration, dt, bag=bool(args.bag))
 
     bag = None
     if args.bag:
@@ -265,6 +267,15 @@ def _run(args):
     for frame, (p, q) in poses.items():
         print(f'{frame:<24} ' + ' '.join(f'{v:>11.6g}' for v in p) + ' '
               + ' '.join(f'{v:>11.6g}' for v in q))
+    # The samples went to the files as they were computed: none is kept in memory.
+    written = []
+    if writer is not None:
+        written.append(f'wrote {writer.rows} rows (every {every} '
+                       f'step{"s" if every > 1 else ""}, streamed) to {args.csv}')
+    if bag is not None:
+        written.append(f'wrote {bag.samples} samples (streamed) to the bag {args.bag}')
+    if written:
+        print('\n' + '\n'.join(written))
     return 0
 
 

@@ -18,6 +18,7 @@ configuration); samples on the output grid go to a ``sink`` (e.g. a CSV writer).
 """
 
 from dataclasses import dataclass, field
+import itertools
 import math
 
 import numpy as np
@@ -336,7 +337,8 @@ def _integrate(run, t0, t1, poses):
     grid = _grid_times(t0, t1, dt)
     t = t0
     if run.varying():
-        for g in grid + ([t1] if not grid or grid[-1] < t1 - 1e-12 else []):
+        tail = [t1] if not grid or grid[-1] < t1 - 1e-12 else []
+        for g in itertools.chain(grid, tail):
             u = run.input_vector(t, g)
             run.sim.step_input(g - t, u)
             run.peak(g, run.sim.interface_load_array())
@@ -353,8 +355,10 @@ def _integrate(run, t0, t1, poses):
             t = grid[0]
         full = max(0, len(grid) - 1)
         if full:
-            result = run.sim.run(dt, full, _active(run), every=1, poses=poses,
-                                 sink=None if run.sink is None else
+            # Without a sink nothing is recorded (every > steps): only the peaks, over every
+            # step, so the memory of a run does not grow with its length.
+            result = run.sim.run(dt, full, _active(run), every=1 if run.sink else full + 1,
+                                 poses=poses, sink=None if run.sink is None else
                                  (lambda chunk: run.sink(run.model, chunk)))
             run.merge_peaks(result)
             t = run.sim.time
@@ -375,11 +379,36 @@ def _active(run):
     return {f: e.value for f, e in run.wrenches.items() if e.history is None}
 
 
+class _GridTimes:
+    """The output grid times ``k dt``, ``first <= k <= last``, as a sequence without a list."""
+
+    __slots__ = ('first', 'last', 'dt')
+
+    def __init__(self, first, last, dt):
+        self.first, self.last, self.dt = first, last, dt
+
+    def __len__(self):
+        """Return the number of grid times."""
+        return max(0, self.last - self.first + 1)
+
+    def __getitem__(self, i):
+        """Return the ``i``-th time (negative ``i`` from the end)."""
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(i)
+        return (self.first + (i % n)) * self.dt
+
+    def __iter__(self):
+        """Iterate over the times, in order."""
+        dt = self.dt
+        return (k * dt for k in range(self.first, self.last + 1))
+
+
 def _grid_times(t0, t1, dt):
-    """Return the output grid times k dt in (t0, t1]."""
+    """Return the output grid times k dt in (t0, t1] (a sequence: a run may have 1e9)."""
     first = int(math.floor(t0 / dt + 1e-9)) + 1
     last = int(math.floor(t1 / dt + 1e-9))
-    return [k * dt for k in range(first, last + 1)]
+    return _GridTimes(first, last, dt)
 
 
 def _on_grid(t, dt):

@@ -1,7 +1,7 @@
 r"""
 Scenario files: the timeline of events, read and checked.
 
-A scenario file (YAML, read by :func:`~discus_ros.core.yamlio.load_yaml`) is a mapping with
+A scenario file (YAML, read by :func:`load_document`) is a mapping with
 ``events``, a list of mappings, each with ``time`` (s, >= 0) and one action:
 
 * ``wrench: {frame: F, value: [6]}`` -- a constant wrench ``[Fx, Fy, Fz, Mx, My, Mz]`` (N,
@@ -22,19 +22,29 @@ A scenario file (YAML, read by :func:`~discus_ros.core.yamlio.load_yaml`) is a m
 :func:`load_scenario` reads a file, :func:`scenario_from_dict` a parsed mapping (one-line
 ModelError naming the file, the event and the field); :func:`check_against` checks the
 events against a station. The run is :func:`discus_ros.core.scenario.run_scenario`.
+
+Sizes. A scenario holds at most :data:`MAX_EVENTS` events and a history at most
+:data:`MAX_HISTORY_SAMPLES` samples; before a file is parsed, and before a history's rows or a
+run are allocated, their memory is estimated and checked against the memory guard
+(:func:`~discus_ros.core.memory.check_bytes`; :func:`run_memory_bytes` for a run, which keeps
+nothing per integration step).
 """
 
+import array
 from dataclasses import dataclass
+import io
 import math
 import os
 from typing import Optional
+import warnings
 
 import numpy as np
 
 from . import schema
 from .errors import ModelError
+from .memory import check_bytes, format_bytes
 from .schema import Location
-from .yamlio import load_yaml, read_bytes
+from .yamlio import parse_yaml, read_bytes
 
 _EVENT_ACTIONS = ('wrench', 'dock', 'undock', 'articulate')
 _WRENCH_KEYS = {'frame', 'value', 'file', 'interpolation', 'until'}
@@ -42,6 +52,18 @@ _ARTICULATE_KEYS = {'appendage', 'angle', 'rate', 'until'}
 _HISTORY_COLUMNS = ['time', 'fx', 'fy', 'fz', 'mx', 'my', 'mz']
 #: Most samples a wrench history file may hold.
 MAX_HISTORY_SAMPLES = 10 ** 7
+#: Bytes of reading a history, per line (the array and its copies; measured 134).
+HISTORY_BYTES_PER_ROW = 160
+#: Most events a scenario may hold (a dense time series is a wrench history file).
+MAX_EVENTS = 100_000
+#: Peak bytes of parsing a YAML file of events, per byte of the file (measured 54).
+YAML_BYTES_PER_BYTE = 64
+#: Bytes a run keeps per event: the event, its log entry, its change time (measured 1 kB).
+RUN_BYTES_PER_EVENT = 1500
+#: Bytes a run keeps per history sample: its change time in the timeline (measured 90).
+RUN_BYTES_PER_SAMPLE = 120
+#: Bytes of one message of a bag's /wrench topic before it is written (measured 280).
+BAG_BYTES_PER_WRENCH = 400
 
 
 @dataclass(frozen=True)
@@ -101,7 +123,28 @@ def load_scenario(path, station=None):
 
     """
     source = os.fspath(path)
-    return scenario_from_dict(load_yaml(source, 'scenario'), source, station)
+    return scenario_from_dict(load_document(source, 'scenario'), source, station)
+
+
+def load_document(path, what):
+    """
+    Read a YAML file whose document is a mapping, the memory of its parse checked first.
+
+    As :func:`~discus_ros.core.yamlio.load_yaml`, for files of events (scenarios,
+    campaigns): their mappings are parsed node by node, about :data:`YAML_BYTES_PER_BYTE`
+    bytes per byte of the file, which is checked against the memory guard before parsing.
+    """
+    source = os.fspath(path)
+    data = read_bytes(source)
+    check_bytes(YAML_BYTES_PER_BYTE * len(data),
+                f'parsing the {what} file ({format_bytes(len(data))})',
+                lambda message: ModelError(message, source),
+                'fewer events (a dense time series is a wrench history file)')
+    doc = parse_yaml(data, source)
+    if not isinstance(doc, dict):
+        raise ModelError(f'expected a mapping at the top level, got {schema.kind(doc)} '
+                         f'(not a {what} file)', source)
+    return doc
 
 
 def scenario_from_dict(data, source='<dict>', station=None):
@@ -112,6 +155,9 @@ def scenario_from_dict(data, source='<dict>', station=None):
     items = data['events']
     if not isinstance(items, list):
         raise where.error('events', f'expected a list, got {schema.kind(items)}')
+    if len(items) > MAX_EVENTS:
+        raise where.error('events', f'{len(items)} events, more than {MAX_EVENTS} (a dense '
+                                    'time series is a wrench history file: wrench.file)')
     base = os.path.dirname(os.path.abspath(source)) if source != '<dict>' else os.getcwd()
     events = [_event(item, i, where.sub(f'events[{i}]'), base) for i, item in enumerate(items)]
     events.sort(key=lambda e: (e.time, e.index))
@@ -195,44 +241,94 @@ def read_history(path):
     """
     Read a wrench history CSV (header ``time,fx,fy,fz,mx,my,mz``); return (times, values).
 
+    The lines are counted and the memory of their rows checked
+    (:func:`~discus_ros.core.memory.check_bytes`) before they are parsed, straight into one
+    array (``numpy.loadtxt``; a line-by-line pass names the line of a problem).
+
     Raises
     ------
     ModelError
-        One line naming the file and the row: a wrong header, a non-number, times not
-        increasing, fewer than 2 rows.
+        One line naming the file and the line: a wrong header, a non-number, times not
+        increasing, fewer than 2 rows, more than :data:`MAX_HISTORY_SAMPLES`, a binary file.
 
     """
-    text = read_bytes(path).decode('utf-8', errors='replace')
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith('#')]
-    if not lines:
-        raise ModelError('empty wrench history', path)
-    header = [c.strip().lower() for c in lines[0].split(',')]
-    if header != _HISTORY_COLUMNS:
-        raise ModelError(f'expected the header {",".join(_HISTORY_COLUMNS)}, got '
-                         f'{lines[0].strip()!r}', path)
-    if len(lines) - 1 > MAX_HISTORY_SAMPLES:
+    data = read_bytes(path)
+    nul = data.find(b'\0')
+    if nul >= 0:
+        raise ModelError(f'not a text file (a NUL byte at offset {nul}: binary data?)', path)
+    lines = data.count(b'\n') + 1
+    check_bytes(HISTORY_BYTES_PER_ROW * min(lines, MAX_HISTORY_SAMPLES + 1),
+                f'a wrench history of {lines} lines', lambda message: ModelError(message, path),
+                'a history with fewer samples (or several shorter ones)')
+    start, number = _history_header(data, path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')     # loadtxt warns of an empty input
+            table = np.loadtxt(io.BytesIO(data[start:]), delimiter=',', comments='#',
+                               ndmin=2, dtype=float)
+        fast = table.shape[1:] == (7,) and bool(np.isfinite(table).all())
+    except ValueError:
+        fast = False
+    if not fast:
+        table = _history_rows(data, start, number, path)[0]
+    if len(table) > MAX_HISTORY_SAMPLES:
         raise ModelError(f'more than {MAX_HISTORY_SAMPLES} samples', path)
-    rows = []
-    for k, line in enumerate(lines[1:], start=2):
-        parts = line.split(',')
+    if len(table) < 2:
+        raise ModelError('a history needs at least 2 samples', path)
+    bad = np.diff(table[:, 0]) <= 0
+    if bad.any() or table[0, 0] < 0:
+        where = _history_rows(data, start, number, path)[1]     # the file line of each row
+        if table[0, 0] < 0:
+            raise ModelError(f'line {where[0]}: times are counted from the event time and '
+                             'must be >= 0', path)
+        raise ModelError(f'line {where[int(np.argmax(bad)) + 1]}: times must increase', path)
+    return table[:, 0].copy(), table[:, 1:].copy()
+
+
+def _history_header(data, path):
+    """Return (offset, line number) after the header line of a history; check the header."""
+    pos, number = 0, 0
+    while pos < len(data):
+        stop = data.find(b'\n', pos)
+        stop = len(data) if stop < 0 else stop
+        line = data[pos:stop].strip()
+        pos, number = stop + 1, number + 1
+        if line and not line.startswith(b'#'):
+            header = [c.strip().lower() for c in line.decode('utf-8', 'replace').split(',')]
+            if header != _HISTORY_COLUMNS:
+                shown = line.decode('utf-8', 'replace')
+                shown = shown if len(shown) <= 80 else shown[:77] + '...'
+                raise ModelError(f'expected the header {",".join(_HISTORY_COLUMNS)}, got '
+                                 f'{shown!r}', path)
+            return pos, number
+    raise ModelError('empty wrench history', path)
+
+
+def _history_rows(data, pos, number, path):
+    """Return (rows (n, 7), file line of each row) of a history's body, line by line."""
+    flat = array.array('d')                     # the rows, one after the other
+    where = array.array('q')
+    while pos < len(data):
+        stop = data.find(b'\n', pos)
+        stop = len(data) if stop < 0 else stop
+        line = data[pos:stop].strip()
+        pos, number = stop + 1, number + 1
+        if not line or line.startswith(b'#'):
+            continue
+        if len(where) == MAX_HISTORY_SAMPLES:
+            raise ModelError(f'more than {MAX_HISTORY_SAMPLES} samples', path)
         try:
-            row = [float(p) for p in parts]
+            row = [float(p) for p in line.split(b',')]
         except ValueError:
-            raise ModelError(f'line {k}: expected 7 numbers, got {line.strip()!r}', path) \
+            shown = line.decode('utf-8', 'replace')
+            shown = shown if len(shown) <= 80 else shown[:77] + '...'
+            raise ModelError(f'line {number}: expected 7 numbers, got {shown!r}', path) \
                 from None
         if len(row) != 7 or not all(math.isfinite(v) for v in row):
-            raise ModelError(f'line {k}: expected 7 finite numbers', path)
-        rows.append(row)
-    data = np.array(rows)
-    if len(data) < 2:
-        raise ModelError('a history needs at least 2 samples', path)
-    if np.any(np.diff(data[:, 0]) <= 0):
-        k = int(np.argmax(np.diff(data[:, 0]) <= 0)) + 3
-        raise ModelError(f'line {k}: times must increase', path)
-    if data[0, 0] < 0:
-        raise ModelError('line 2: times are counted from the event time and must be >= 0',
-                         path)
-    return data[:, 0].copy(), data[:, 1:].copy()
+            raise ModelError(f'line {number}: expected 7 finite numbers', path)
+        flat.extend(row)
+        where.append(number)
+    return np.frombuffer(flat, dtype=float).reshape(-1, 7), where
 
 
 def check_against(scenario, station):
@@ -268,6 +364,54 @@ def check_against(scenario, station):
                               f"(articulated: {', '.join(sorted(articulated)) or 'none'})")
         elif e.action == 'wrench' and e.target not in frames:
             raise where.error('wrench.frame', f"unknown frame '{e.target}'")
+
+
+def run_memory_bytes(scenario, duration, dt=None, bag=False):
+    """
+    Return (bytes, wrench messages): the memory a run of ``scenario`` keeps, and for a bag.
+
+    A run keeps nothing per integration step (samples go to the sink as they are computed):
+    its memory grows with the events (:data:`RUN_BYTES_PER_EVENT`) and the history samples
+    in ``[0, duration]`` (:data:`RUN_BYTES_PER_SAMPLE`). With ``bag``, the messages of the
+    applied wrenches are prepared before the run (:data:`BAG_BYTES_PER_WRENCH` each): one
+    per change of a wrench, a linear history's one per output step ``dt`` it spans.
+    """
+    events = len(scenario.events)
+    samples = messages = 0
+    for e in scenario.events:
+        messages += 2
+        if e.history is None or e.time > duration:
+            continue
+        times = e.history[0]
+        inside = int(np.searchsorted(times, duration - e.time, side='right'))
+        samples += inside
+        messages += inside
+        if dt and e.interpolation == 'linear':
+            end = min(duration, e.time + float(times[-1]), math.inf if e.until is None
+                      else e.until)
+            messages += int(max(0.0, end - e.time) / dt) + 1
+    need = RUN_BYTES_PER_EVENT * events + RUN_BYTES_PER_SAMPLE * samples
+    if bag:
+        need += BAG_BYTES_PER_WRENCH * messages
+    return need, messages
+
+
+def check_run_memory(scenario, duration, dt=None, bag=False, error=None):
+    """
+    Refuse in one line a run of ``scenario`` whose memory (:func:`run_memory_bytes`) is too much.
+
+    The message says what takes the memory and which option or field reduces it.
+    """
+    from .errors import InputError
+    need, messages = run_memory_bytes(scenario, duration, dt, bag)
+    samples = sum(len(e.history[0]) for e in scenario.events if e.history is not None)
+    what = (f'{scenario.source}: a run of {len(scenario.events)} events and {samples} history '
+            'samples' + (f' with {messages} wrench messages for the bag' if bag else ''))
+    hint = 'fewer events or history samples'
+    if bag:
+        hint += ('; for --bag a larger --dt or interpolation: held (a linear history is '
+                 'written at every step)')
+    check_bytes(need, what, error or InputError, hint)
 
 
 def _all_frames(station):

@@ -339,9 +339,16 @@ def read_bulk_grids(path):
     grid_rows = np.nonzero(dof == 1)[0]
     if grid_rows.size == 0:
         raise ModelError('no GRID cards found', source)
-    ids = ids_all[grid_rows].astype(np.int64)
+    try:
+        ids = ids_all[grid_rows].astype(np.int64)
+    except (OverflowError, TypeError, ValueError):
+        raise ModelError('a GRID id is not a 64-bit whole number', source) from None
     xyz = uset.to_numpy()[:, 1:4]
     positions = xyz[grid_rows].astype(float)
+    worst = float(np.max(np.abs(positions))) if positions.size else 0.0
+    if not worst <= MAX_COORDINATE:
+        raise ModelError(f'a GRID coordinate of {worst:g} is beyond {MAX_COORDINATE:g} (FE '
+                         'length units)', source)
     rb = n2p.rbgeom_uset(uset.iloc[np.concatenate([np.arange(r, r + 6) for r in grid_rows])],
                          [0.0, 0.0, 0.0])
     # rbgeom's translation block of grid i maps a basic translation to output axes: T^T.
