@@ -1,7 +1,7 @@
 r"""
 The campaign file: model, dispersions, cases, samples and what to record.
 
-A YAML mapping (read by :func:`~discus_ros.core.yamlio.load_yaml`, checked with the
+A YAML mapping (read by :func:`~discus_ros.core.scenario_file.load_document`, checked with the
 validators of :mod:`discus_ros.core.schema`; docs/campaigns.md has the full description):
 
 .. code-block:: yaml
@@ -45,14 +45,14 @@ from dataclasses import dataclass
 import hashlib
 import itertools
 import json
-import math
 import os
 import re
 
 from ..core import schema
 from ..core.errors import DiscusError, ModelError
+from ..core.memory import check_bytes
+from ..core.scenario_file import load_document
 from ..core.schema import Location
-from ..core.yamlio import load_yaml
 
 FORMAT_VERSION = 1
 #: Distributions of a dispersed scale factor and their numbers (defaults where optional).
@@ -68,6 +68,11 @@ NORMAL_MARGIN = 5.0
 COMPONENTS = ('fx', 'fy', 'fz', 'mx', 'my', 'mz')
 #: Most runs a campaign may hold.
 MAX_RUNS = 10 ** 7
+#: Most cases a campaign may hold (its grids expanded); counted before any grid is expanded.
+MAX_CASES = 10 ** 5
+#: Bytes a case keeps per event and per grid point: its events as data and as a scenario,
+#: and their share of the fingerprint (measured about 1.6 kB).
+CASE_BYTES = 2500
 #: Most integration steps of one run (as ``discus simulate``).
 MAX_STEPS = 10 ** 9
 _TOP_KEYS = {'format_version', 'name', 'model', 'seed', 'samples', 'duration', 'dt', 'damping',
@@ -251,7 +256,7 @@ def load_campaign(path):
 
     """
     source = os.fspath(path)
-    return campaign_from_dict(load_yaml(source, 'campaign'), source)
+    return campaign_from_dict(load_document(source, 'campaign'), source)
 
 
 def campaign_from_dict(data, source='<dict>'):
@@ -271,8 +276,8 @@ def campaign_from_dict(data, source='<dict>'):
     samples = schema.integer(data['samples'], top, 'samples', lo=1)
     duration = schema.number(data['duration'], top, 'duration', positive=True)
     dt = schema.number(data['dt'], top, 'dt', positive=True)
-    steps = int(math.floor(duration / dt + 1e-9))
-    if steps > MAX_STEPS:
+    steps = duration / dt                       # inf for duration 1e308, dt 1e-308
+    if not steps <= MAX_STEPS:
         raise top.error('dt', f'{steps:.3g} steps per run, more than {MAX_STEPS:.0e} (raise dt: '
                               'the integration is exact for any step)')
     damping = data.get('damping')
@@ -295,10 +300,7 @@ def campaign_from_dict(data, source='<dict>'):
     parameters = ()
     if dispersions:
         parameters = _resolve(resolve_parameters, station, dispersions, source)
-    cases = _cases(data['cases'], top, base, station)
-    if samples * len(cases) > MAX_RUNS:
-        raise top.error('samples', f'{samples} samples x {len(cases)} cases is more than '
-                                   f'{MAX_RUNS:.0e} runs')
+    cases = _cases(data['cases'], top, base, station, samples, duration)
     record = _record(data.get('record') or {}, top)
     interfaces, poses = _names(station, cases)
     for k, frame in enumerate(record.pose_deflections):
@@ -380,11 +382,21 @@ def _resolve(resolve_parameters, station, dispersions, source):
     return tuple(out)
 
 
-def _cases(items, top, base, station):
+def _cases(items, top, base, station, samples=1, duration=None):
     from ..core.scenario import scenario_from_dict
+    from ..core.scenario_file import check_run_memory
 
     if not isinstance(items, list) or not items:
         raise top.error('cases', 'expected a non-empty list of cases')
+    counts = [_grid_size(item.get('grid') if isinstance(item, dict) else None,
+                         top.sub(f'cases[{i}]')) for i, item in enumerate(items)]
+    total = sum(counts)             # the cases, counted before any grid is expanded
+    if total > MAX_CASES or samples * total > MAX_RUNS:
+        biggest = max(range(len(counts)), key=counts.__getitem__)
+        where = top.sub(f'cases[{biggest}]') if counts[biggest] > 1 else top
+        raise where.error('grid' if counts[biggest] > 1 else 'cases',
+                          f'{total:.4g} cases (the grids expanded) x {samples} samples: more '
+                          f'than {MAX_CASES:.0e} cases or {MAX_RUNS:.0e} runs')
     out, names = [], set()
     for i, item in enumerate(items):
         where = top.sub(f'cases[{i}]')
@@ -398,12 +410,18 @@ def _cases(items, top, base, station):
             path = _path(schema.text(item['scenario'], where, 'scenario'), base)
             if not os.path.exists(path):
                 raise where.error('scenario', f'no such file: {path}')
-            data, scenario_source = load_yaml(path, 'scenario'), path
+            data, scenario_source = load_document(path, 'scenario'), path
         else:
             data = {'events': item['events']}
             # Errors read "camp.yaml: cases[i]: events[j], field ..."; history files are
             # relative to the campaign file (the directory of this source).
             scenario_source = f'{top.source}: cases[{i}]'
+        events = data.get('events') if isinstance(data, dict) else None
+        size = len(events) if isinstance(events, list) else 0
+        check_bytes(CASE_BYTES * counts[i] * (size + 1),
+                    f'cases[{i}]: {counts[i]} grid points of {size} events',
+                    lambda message: ModelError(message, top.source),
+                    'fewer grid points or events')
         for point in _grid(item.get('grid'), where):
             label = name + ''.join(f'/{k}={_label(v)}' for k, v in point)
             if label in names:
@@ -416,8 +434,26 @@ def _cases(items, top, base, station):
                 if not point:
                     raise
                 raise ModelError(f'{exc} (grid point {label})') from None
+            if duration is not None:
+                check_run_memory(scenario, duration,
+                                 error=lambda message: ModelError(message, top.source))
             out.append(Case(label, scenario, bound.get('events')))
     return tuple(out)
+
+
+def _grid_size(grid, where):
+    """Return the number of points of a case's grid (the product of its lists' lengths)."""
+    if grid is None:
+        return 1
+    if not isinstance(grid, dict) or not grid:
+        raise where.error('grid', 'expected a mapping of names to lists of values')
+    size = 1
+    for key, values in grid.items():
+        schema.name(key, where, 'grid')
+        if not isinstance(values, list) or not values:
+            raise where.error(f'grid.{key}', 'expected a non-empty list of values')
+        size *= len(values)
+    return size
 
 
 def _grid(grid, where):
