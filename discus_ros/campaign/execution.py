@@ -200,7 +200,7 @@ def run_campaign(campaign, directory, workers=None, scheduler=None, serial=False
     log = log or (lambda text: None)
     client = None if serial else _Cluster(workers, scheduler, client)
     try:
-        table = RunTable(directory, campaign, resume)
+        table = RunTable(directory, campaign, resume, log)
         try:
             todo = [r for r in range(campaign.total_runs) if r not in table.done]
             if limit is not None:

@@ -11,7 +11,8 @@ Writes into ``DIR`` (:func:`write_report`):
   sampled factors;
 * ``frequencies.png`` -- histograms of the lowest (up to 6) recorded frequencies;
 * ``envelope_<case>.png`` -- per interface and load component, the largest peak over the
-  case's runs (bars), the upper bound (black ticks) and the mean (dots), forces and torques;
+  case's runs (bars), the upper bound (black ticks) and the mean (dots), forces and torques
+  (``<case>``: the case's name made a safe, short and distinct file name, :func:`file_parts`);
 * ``sensitivity_<case>.png`` -- the rank correlation of every recorded quantity with every
   sampled factor (a heat map, -1 to 1).
 
@@ -46,23 +47,66 @@ def _figure(width, height):
     return fig
 
 
-def _file_part(name):
-    return re.sub(r'[^A-Za-z0-9_.=-]+', '_', name).strip('_') or 'case'
+#: Most characters of a case name in a picture's file name (a longer one is cut, then hashed).
+FILE_PART = 60
+#: Most characters of a case name in a picture's title.
+TITLE_PART = 80
+
+
+def file_parts(cases):
+    """
+    Return case -> the part of its pictures' file names: safe, short and distinct.
+
+    The name's letters, digits and ``_.=-`` (other runs of characters become ``_``), at most
+    :data:`FILE_PART` of them. A name kept as it is has its part; a changed name whose part
+    is taken by another case (``a b`` and ``a_b``), or a cut one, gets the first 8 hex digits
+    of its SHA-256 after a ``-``.
+    """
+    import hashlib
+    out, taken = {}, set()
+    plain = {c: re.sub(r'[^A-Za-z0-9_.=-]+', '_', c).strip('_.') or 'case' for c in cases}
+    order = [c for c in cases if plain[c] == c] + [c for c in cases if plain[c] != c]
+    for case in order:
+        part = plain[case]
+        if part in taken or len(part) > FILE_PART:
+            digest = hashlib.sha256(case.encode('utf-8', 'surrogatepass')).hexdigest()[:8]
+            part = f'{part[:FILE_PART]}-{digest}'
+        base, k = part, 2
+        while part in taken:
+            part, k = f'{base}-{k}', k + 1
+        taken.add(part)
+        out[case] = part
+    return out
+
+
+def _short(text, width=TITLE_PART):
+    """Return ``text`` cut to ``width`` characters (with an ellipsis)."""
+    return text if len(text) <= width else text[:width - 1] + '\u2026'
 
 
 class _Table:
     """The table's columns as arrays (numbers as float, NaN where empty)."""
 
-    def __init__(self, meta, header, rows):
+    def __init__(self, meta, header, rows, source='runs.csv'):
         self.meta = meta
         self.header = header
+        if 'case' not in header:
+            raise DiscusError(f'{source}: no column case (not a campaign table)')
         self.cases = [row[header.index('case')] for row in rows]
         self.values = {}
         for k, name in enumerate(header):
             if name == 'case':
                 continue
-            self.values[name] = np.array([float(r[k]) if r[k] != '' else math.nan
-                                          for r in rows])
+            column = np.empty(len(rows))
+            for i, r in enumerate(rows):
+                cell = r[k]
+                try:
+                    column[i] = float(cell) if cell != '' else math.nan
+                except ValueError:
+                    shown = cell if len(cell) <= 40 else cell[:37] + '...'
+                    raise DiscusError(f'{source}: line {i + 2}, column {_short(name)}: '
+                                      f'{shown!r} is not a number') from None
+            self.values[name] = column
         self.parameters = [p['parameter'] for p in meta.get('parameters', [])]
         self.frequencies = [h for h in header if h.startswith('frequency_hz_')]
         self.peaks = [h for h in header if h.startswith('peak_') and
@@ -84,9 +128,11 @@ def write_report(directory, probability=0.9973, confidence=0.90):
 
     """
     meta, header, rows = read_table(directory)
-    table = _Table(meta, header, rows)
+    table = _Table(meta, header, rows, os.path.join(directory, 'runs.csv'))
     written = []
-    cases = [c for c in meta.get('cases', []) if c in set(table.cases)]
+    present = set(table.cases)
+    cases = [c for c in meta.get('cases', []) if isinstance(c, str) and c in present]
+    parts = file_parts(cases)
     lines = _heading(table, probability, confidence)
     if table.frequencies:
         lines += ['', '## Frequencies (every run; the dispersed model as read)', '']
@@ -98,7 +144,7 @@ def write_report(directory, probability=0.9973, confidence=0.90):
         lines += ['', '![frequencies](frequencies.png)']
     for case in cases:
         mask = table.rows_of(case)
-        part = _file_part(case)
+        part = parts[case]
         lines += ['', f'## Case {case} ({int(mask.sum())} runs)']
         if table.peaks:
             lines += ['', 'Peak interface loads (N, N m), the median time of the peak (s):', '']
@@ -124,9 +170,21 @@ def write_report(directory, probability=0.9973, confidence=0.90):
                 written.append(path)
                 lines += ['', f'![sensitivity](sensitivity_{part}.png)']
     path = os.path.join(directory, 'report.md')
-    with open(path, 'w') as handle:
-        handle.write('\n'.join(lines) + '\n')
+    try:
+        with open(path, 'w') as handle:
+            handle.write('\n'.join(lines) + '\n')
+    except OSError as exc:
+        raise DiscusError(f'{path}: cannot write: {exc.strerror or exc}') from None
     return [path] + written
+
+
+def _save(fig, path):
+    """Lay out and write a picture; one line if it cannot be written."""
+    fig.tight_layout()
+    try:
+        fig.savefig(path)
+    except OSError as exc:
+        raise DiscusError(f'{path}: cannot write: {exc.strerror or exc}') from None
 
 
 def _heading(table, probability, confidence):
@@ -240,8 +298,7 @@ def _histograms(table, path):
         ax.set_title(f'mode {name.rsplit("_", 1)[1]}: mean {np.mean(x):.4g} Hz', fontsize=10)
         ax.set_xlabel('frequency (Hz)')
         ax.set_ylabel('runs')
-    fig.tight_layout()
-    fig.savefig(path)
+    _save(fig, path)
 
 
 def _envelope(table, mask, case, probability, confidence, path):
@@ -274,11 +331,10 @@ def _envelope(table, mask, case, probability, confidence, path):
         ax.set_yscale('symlog', linthresh=1.0)
         ax.legend(fontsize=8, loc='upper right')
         ax.grid(True, axis='y', alpha=0.3)
-    fig.suptitle(f'{case}: peak interface loads over {int(mask.sum())} runs (bars: max, '
+    fig.suptitle(f'{_short(case)}: peak interface loads over {int(mask.sum())} runs (bars: max, '
                  f'ticks: P{100 * probability:.4g}/{100 * confidence:.4g}, dots: mean)',
                  fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
+    _save(fig, path)
     return True
 
 
@@ -291,6 +347,5 @@ def _heat_map(quantities, parameters, rho, case, path):
     ax.set_yticks(np.arange(len(quantities)))
     ax.set_yticklabels(quantities, fontsize=6 if len(quantities) > 30 else 8)
     fig.colorbar(image, ax=ax, label='rank correlation')
-    ax.set_title(f'{case}: sensitivity to the sampled factors', fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
+    ax.set_title(f'{_short(case)}: sensitivity to the sampled factors', fontsize=10)
+    _save(fig, path)
