@@ -376,6 +376,53 @@ class BagWriter:
         self.close()
 
 
+#: Bytes a message read from a bag takes in memory (a WrenchStamped: measured about 250).
+BAG_BYTES_PER_MESSAGE = 400
+#: Size limit of a bag's metadata.yaml (the storage files are not read whole: no limit).
+BAG_METADATA_LIMIT = 64 * 2 ** 20
+
+
+def check_bag_files(path):
+    """
+    Refuse, without opening anything, a bag that is missing or holds a special file.
+
+    A rosbag2 directory must have a regular ``metadata.yaml`` (within
+    :data:`BAG_METADATA_LIMIT`) and nothing in it may be a FIFO, a device or a socket (a
+    FIFO as ``metadata.yaml`` or as a storage file would block the reader for ever); a bag
+    given as a file must be a regular file.
+
+    Raises
+    ------
+    InputError
+        One line naming the bag and the file.
+
+    """
+    from discus_ros.core.errors import ModelError
+    from discus_ros.core.yamlio import check_file
+    name = os.fspath(path)
+    if not os.path.exists(name):
+        raise InputError(f'{name}: no such bag')
+    try:
+        if not os.path.isdir(name):
+            check_file(name, limit=2 ** 62)
+            return
+        check_file(os.path.join(name, 'metadata.yaml'), limit=BAG_METADATA_LIMIT)
+        for entry in sorted(os.listdir(name)):
+            full = os.path.join(name, entry)
+            if not os.path.isdir(full):
+                check_file(full, limit=2 ** 62)
+    except ModelError as exc:
+        raise InputError(f'{name}: cannot read the bag: {exc}') from None
+
+
+def _check_message_memory(name, connections):
+    """Refuse a bag whose messages to read (its index's counts) do not fit in memory."""
+    from discus_ros.core.memory import check_bytes
+    count = sum(int(getattr(c, 'msgcount', 0) or 0) for c in connections)
+    check_bytes(BAG_BYTES_PER_MESSAGE * count, f'{os.fspath(name)}: {count} messages to read',
+                InputError, 'a shorter bag, or fewer topics')
+
+
 def read_bag(path, topics=None):
     """
     Return a bag's messages with rosbags: topic -> list of (log time ns, message).
@@ -404,12 +451,12 @@ def read_bag(path, topics=None):
     except ImportError:
         raise InputError('reading a bag needs the rosbags package: pip install rosbags') \
             from None
-    if not os.path.exists(path):
-        raise InputError(f'{os.fspath(path)}: no such bag')
+    check_bag_files(path)
     out = {}
     try:
         with AnyReader([Path(os.fspath(path))]) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            _check_message_memory(path, conns)
             for conn, stamp, data in reader.messages(connections=conns):
                 out.setdefault(conn.topic, []).append(
                     (stamp, reader.deserialize(data, conn.msgtype)))
@@ -453,8 +500,7 @@ def read_wrenches(path, topic='wrench'):
         raise InputError('reading a bag needs the rosbags package: pip install rosbags') \
             from None
     name = os.fspath(path)
-    if not os.path.exists(name):
-        raise InputError(f'{name}: no such bag')
+    check_bag_files(name)
     names = {topic} if topic.startswith('/') else {topic, '/' + topic}
     out = []
     try:
@@ -468,6 +514,7 @@ def read_wrenches(path, topic='wrench'):
             if wrong:
                 raise InputError(f'{name}: topic {wrong[0].topic} is {wrong[0].msgtype}, '
                                  f'expected {WRENCH_TYPE}')
+            _check_message_memory(name, conns)
             for conn, stamp, data in reader.messages(connections=conns):
                 msg = reader.deserialize(data, conn.msgtype)
                 f, t = msg.wrench.force, msg.wrench.torque
@@ -492,6 +539,10 @@ def replay_plan(messages, start_ns, end_ns, rate=1.0, hold_ns=0):
     receiver that forgets a wrench after a timeout (the response node's
     ``wrench_timeout_s``) keeps it acting as long as it did in the recording.
 
+    The plan is generated as it is consumed (a merge of the recorded messages with one
+    stream of repetitions per frame): its memory does not grow with the bag's span or the
+    number of repetitions, only the frames' index of the recorded messages is kept.
+
     Parameters
     ----------
     messages : sequence of (int, str, array_like)
@@ -505,29 +556,54 @@ def replay_plan(messages, start_ns, end_ns, rate=1.0, hold_ns=0):
 
     Returns
     -------
-    list of (int, str, ndarray)
-        In offset order (the recorded message first at equal offsets).
+    iterable of (int, str, ndarray)
+        In offset order (the recorded message first at equal offsets); each iteration
+        generates the plan again.
 
     """
+    return _Plan(messages, start_ns, end_ns, rate, hold_ns)
+
+
+class _Plan:
+    """A replay plan, generated on each iteration (see :func:`replay_plan`)."""
+
+    def __init__(self, *args):
+        self.args = args
+
+    def __iter__(self):
+        """Generate the plan."""
+        return _generate_plan(*self.args)
+
+
+def _generate_plan(messages, start_ns, end_ns, rate, hold_ns):
+    """Yield the plan of :func:`replay_plan`."""
+    import heapq
+
     def offset(t_ns):
         return int(round((t_ns - start_ns) / rate))
 
-    plan = []
     end = offset(end_ns)
+    values = [np.asarray(value, dtype=float) for _, _, value in messages]
     by_frame = {}
-    for k, (t_ns, frame, value) in enumerate(messages):
-        plan.append((offset(t_ns), 0, k, frame, np.asarray(value, dtype=float)))
-        by_frame.setdefault(frame, []).append((offset(t_ns), k))
+    for k, (_, frame, _) in enumerate(messages):
+        by_frame.setdefault(frame, []).append(k)
+
+    def recorded():
+        for k, (t_ns, frame, _) in enumerate(messages):
+            yield offset(t_ns), 0, k, frame
+
+    def repeats(frame, seq):
+        for j, k in enumerate(seq):
+            if not values[k].any():
+                continue
+            until = offset(messages[seq[j + 1]][0]) if j + 1 < len(seq) else end + 1
+            repeat = offset(messages[k][0]) + hold_ns
+            while repeat < until and repeat <= end:
+                yield repeat, 1, k, frame
+                repeat += hold_ns
+
+    streams = [recorded()]
     if hold_ns > 0:
-        for frame, seq in by_frame.items():
-            for j, (at, k) in enumerate(seq):
-                value = plan[k][4]
-                if not value.any():
-                    continue
-                until = seq[j + 1][0] if j + 1 < len(seq) else end + 1
-                repeat = at + hold_ns
-                while repeat < until and repeat <= end:
-                    plan.append((repeat, 1, k, frame, value))
-                    repeat += hold_ns
-    plan.sort(key=lambda p: p[:3])
-    return [(at, frame, value) for at, _, _, frame, value in plan]
+        streams += [repeats(frame, seq) for frame, seq in by_frame.items()]
+    for at, _, k, frame in heapq.merge(*streams):
+        yield at, frame, values[k]

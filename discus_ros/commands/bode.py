@@ -34,6 +34,13 @@ MARK_SHARE = 0.5
 MAX_PAIRS = 24
 #: Most outputs (panel pairs) in one picture.
 MAX_OUTPUTS = 4
+#: Frequencies a Bode plot may span (Hz): 1 nHz to 1 GHz.
+FREQUENCY_RANGE_HZ = (1e-9, 1e9)
+#: Most log-spaced frequencies (``--points``).
+MAX_POINTS = 10 ** 7
+#: Bytes per frequency and input-output pair: the complex response, magnitude, phase and
+#: their copies (the frequencies themselves and the modal gains of a chunk besides).
+BYTES_PER_POINT_PAIR = 64
 _UNITS = {'load': ('N', 'N m', 'N', 'N m', 'N', 'N m'),
           'pose': ('m', 'm', 'm', 'rad', 'rad', 'rad'),
           'velocity': ('m/s', 'm/s', 'm/s', 'rad/s', 'rad/s', 'rad/s'),
@@ -45,11 +52,14 @@ def add_arguments(parser):
     """Add the arguments of ``discus bode``."""
     add_plant_options(parser)
     parser.add_argument('--fmin', metavar='HZ',
-                        help='lowest frequency (default: a fifth of the lowest elastic mode)')
+                        help='lowest frequency, 1e-9 to 1e9 Hz (default: a fifth of the lowest '
+                             'elastic mode)')
     parser.add_argument('--fmax', metavar='HZ',
-                        help='highest frequency (default: 1.5 x the highest retained mode)')
+                        help='highest frequency, 1e-9 to 1e9 Hz (default: 1.5 x the highest '
+                             'retained mode)')
     parser.add_argument('--points', type=positive_int, default=1500, metavar='N',
-                        help='log-spaced frequencies (default 1500), plus the modes')
+                        help='log-spaced frequencies (default 1500, at most 1e7), plus the '
+                             'modes')
     parser.add_argument('-o', '--output-file', metavar='FILE',
                         help='picture, .png or .svg')
     parser.add_argument('--csv', metavar='FILE', help='write the numbers to FILE')
@@ -231,6 +241,8 @@ def write_csv(response, path):
 
 def run(args):
     """Run ``discus bode``."""
+    import numpy as np
+
     from discus_ros.commands.plot import _size
     from discus_ros.core.errors import InputError
     from discus_ros.plotting import save_figure
@@ -244,9 +256,24 @@ def run(args):
                              f'{suffix or "(none)"!r} (use .png or .svg)')
     fmin = None if args.fmin is None else _number(args.fmin, '--fmin', positive=True)
     fmax = None if args.fmax is None else _number(args.fmax, '--fmax', positive=True)
+    lo, hi = FREQUENCY_RANGE_HZ
+    for option, value in (('--fmin', fmin), ('--fmax', fmax)):
+        if value is not None and not lo <= value <= hi:
+            raise InputError(f'{option} {value:g}: must be from {lo:g} to {hi:g} Hz')
+    if args.points > MAX_POINTS:
+        raise InputError(f'--points {args.points}: at most {MAX_POINTS:.0e}')
     p = build_plant(args)
+    from discus_ros.core.memory import check_bytes
+    pairs = len(p.output_names) * len(p.input_names)
+    check_bytes((args.points + 3 * p.mode_count) * (16 + BYTES_PER_POINT_PAIR * pairs),
+                f'a frequency response of {args.points} points x {pairs} pairs', InputError,
+                'lower --points, or fewer --input/--output')
     grid = frequency_grid(p, fmin, fmax, args.points)
     response = p.frequency_response(grid)
+    if not np.isfinite(response.response).all():
+        bad = response.frequencies_hz[~np.isfinite(response.response).all(axis=(1, 2))]
+        raise InputError(f'the response is not finite at {bad[0]:g} Hz (a zero-frequency mode '
+                         'at 0 Hz?): give another --fmin')
     if args.csv:
         write_csv(response, args.csv)
     marked = marked_modes(p, response)

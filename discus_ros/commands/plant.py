@@ -60,7 +60,7 @@ def add_arguments(parser):
     add_plant_options(parser)
     parser.add_argument('--discrete', metavar='DT',
                         help='export the exact zero-order-hold discrete plant of sample time '
-                             "DT (s), the integrator's own")
+                             "DT (s, at most 1e6), the integrator's own")
     parser.add_argument('-o', '--output-file', required=True, metavar='FILE',
                         help='output file: .npz, .mat (MATLAB) or .json')
 
@@ -151,9 +151,18 @@ def write_plant(p, path):
     return path
 
 
+#: Longest sample time of ``--discrete`` (s): a controller sampling slower than every 11
+#: days is a typo (and the zero-frequency terms of B grow as dt^2, 1e12 here).
+MAX_SAMPLE_TIME_S = 1e6
+
+
 def run(args):
     """Run ``discus plant``."""
+    from discus_ros.core.errors import InputError
     dt = None if args.discrete is None else _number(args.discrete, '--discrete', positive=True)
+    if dt is not None and dt > MAX_SAMPLE_TIME_S:
+        raise InputError(f'--discrete {args.discrete}: a sample time of at most '
+                         f'{MAX_SAMPLE_TIME_S:g} s')
     p = build_plant(args, dt)
     write_plant(p, args.output_file)
     elastic = p.mode_count - p.rigid_body_modes

@@ -33,13 +33,13 @@ def add_arguments(parser):
     parser.add_argument('bag', metavar='BAG', help='rosbag2 directory (discus simulate --bag, '
                                                    'ros2 bag record)')
     parser.add_argument('--rate', type=positive_float, default=1.0, metavar='R',
-                        help='speed factor (default 1: the recorded spacing; 2: twice as '
-                             'fast)')
+                        help='speed factor, 1e-6 to 1e6 (default 1: the recorded spacing; 2: '
+                             'twice as fast)')
     parser.add_argument('--topic', default='wrench', metavar='TOPIC',
                         help='topic of the bag replayed (default: wrench, also /wrench)')
     parser.add_argument('--hold', type=_nonnegative, default=0.1, metavar='S',
-                        help='republish the wrench held at each frame every S s (default '
-                             '0.1; 0: the recorded messages only)')
+                        help='republish the wrench held at each frame every S s, 0.001 to 1e6 '
+                             '(default 0.1; 0: the recorded messages only)')
     parser.add_argument('--wait', type=_nonnegative, default=10.0, metavar='S',
                         help='wait up to S s for a subscriber before starting (default 10)')
     parser.add_argument('--ros-args', nargs=argparse.REMAINDER, default=[], dest='ros_args',
@@ -75,20 +75,47 @@ def publish_plan(node, publisher, plan, stop, end_offset=0, clock_ns=None):
     start = clock_ns()
     count = 0
     for offset, frame, value in plan:
-        delay = (start + offset - clock_ns()) * 1e-9
-        if (delay > 0.0 and stop.wait(delay)) or stop.is_set():
+        if _wait_until(stop, start + offset, clock_ns) or stop.is_set():
             break
         publisher.publish(ros_convert.wrench_message(
             value, frame, ros_convert.nanoseconds_stamp(base + offset)))
         count += 1
-    delay = (start + end_offset - clock_ns()) * 1e-9
-    if delay > 0.0:
-        stop.wait(delay)
+    _wait_until(stop, start + end_offset, clock_ns)
     return count
+
+
+#: Longest single wait (s): a longer one is cut in pieces (a timeout too large overflows).
+WAIT_PIECE_S = 3600.0
+
+
+def _wait_until(stop, deadline_ns, clock_ns):
+    """Wait until ``clock_ns()`` reaches ``deadline_ns``; return True if ``stop`` was set."""
+    while True:
+        delay = (deadline_ns - clock_ns()) * 1e-9
+        if delay <= 0.0:
+            return stop.is_set()
+        if stop.wait(min(delay, WAIT_PIECE_S)):
+            return True
 
 
 #: Seconds the replay waits at its end for its subscribers to acknowledge every message.
 ACK_TIMEOUT_S = 5.0
+#: Speed factors of a replay: a million times slower to a million times faster.
+RATE_RANGE = (1e-6, 1e6)
+#: Republication periods of a held wrench (s), besides 0: 1 ms (1 kHz per frame) to 1e6 s.
+HOLD_RANGE = (1e-3, 1e6)
+
+
+def check_timing(rate, hold):
+    """Refuse in one line a ``--rate`` or a ``--hold`` out of range (the ranges above)."""
+    from discus_ros.core.errors import InputError
+    lo, hi = RATE_RANGE
+    if not lo <= rate <= hi:
+        raise InputError(f'--rate {rate:g}: must be from {lo:g} to {hi:g} (a speed factor)')
+    lo, hi = HOLD_RANGE
+    if hold != 0 and not lo <= hold <= hi:
+        raise InputError(f'--hold {hold:g}: must be 0 (no republication) or from {lo:g} s '
+                         f'(a republication every millisecond per frame) to {hi:g} s')
 
 
 def run(args):
@@ -100,6 +127,7 @@ def run(args):
 
     from discus_ros import recording
 
+    check_timing(args.rate, args.hold)
     messages, start_ns, end_ns = recording.read_wrenches(args.bag, args.topic)
     plan = recording.replay_plan(messages, start_ns, end_ns, args.rate,
                                  int(round(args.hold * 1e9)))

@@ -184,15 +184,20 @@ class Plant:
             raise InputError(f'sample time must be a number of seconds, got {dt!r}') from None
         if not (math.isfinite(h) and h > 0.0):
             raise InputError(f'sample time must be a finite number > 0 s, got {dt!r}')
-        a11, a12, a21, a22, g1, g2 = zoh_discretise(self.omega_rad_s, self.damping, h)
-        n = self.mode_count
-        ad = np.zeros((2 * n, 2 * n))
-        i = np.arange(n)
-        ad[2 * i, 2 * i], ad[2 * i, 2 * i + 1] = a11, a12
-        ad[2 * i + 1, 2 * i], ad[2 * i + 1, 2 * i + 1] = a21, a22
-        bd = np.empty_like(self.B)
-        bd[0::2] = g1[:, None] * self.modal_input
-        bd[1::2] = g2[:, None] * self.modal_input
+        with np.errstate(over='ignore', invalid='ignore'):
+            a11, a12, a21, a22, g1, g2 = zoh_discretise(self.omega_rad_s, self.damping, h)
+            n = self.mode_count
+            ad = np.zeros((2 * n, 2 * n))
+            i = np.arange(n)
+            ad[2 * i, 2 * i], ad[2 * i, 2 * i + 1] = a11, a12
+            ad[2 * i + 1, 2 * i], ad[2 * i + 1, 2 * i + 1] = a21, a22
+            bd = np.empty_like(self.B)
+            bd[0::2] = g1[:, None] * self.modal_input
+            bd[1::2] = g2[:, None] * self.modal_input
+        if not (np.isfinite(ad).all() and np.isfinite(bd).all()):
+            # A zero-frequency mode's hold grows as dt^2 (B) and dt (A): a huge dt overflows.
+            raise InputError(f'sample time {h:g} s: the zero-order-hold plant overflows (not '
+                             'finite); use a shorter sample time')
         return replace(self, A=ad, B=bd, dt=h)
 
     def frequency_response(self, frequencies_hz):
