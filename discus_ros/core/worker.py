@@ -125,7 +125,20 @@ def _padded(size):
 
 
 def serve(conn_in, conn_out):
-    """Serve requests ``(function, args)`` until the input pipe closes (the worker's loop)."""
+    """
+    Serve requests ``(function, args)`` until the caller closes a pipe (the worker's loop).
+
+    The caller may close its ends at any moment (a failed configure, a cleanup, a node's
+    exit): the worker then returns quietly, whether it was waiting for a request or
+    answering one (no BrokenPipeError traceback on the node's stderr).
+    """
+    try:
+        _serve(conn_in, conn_out)
+    except (OSError, EOFError):         # BrokenPipeError, ConnectionResetError among them
+        return
+
+
+def _serve(conn_in, conn_out):
     conn_out.send(('ready', os.getpid()))
     while True:
         try:
