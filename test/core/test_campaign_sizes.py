@@ -76,10 +76,7 @@ def test_a_grid_is_counted_before_it_is_expanded(tmp_path, sizes, samples, refus
     assert '\n' not in text and text.startswith(f'{path}: ')
     assert re.search(r'cases \(the grids expanded\) x \d+ samples: more than 1e\+05 cases or '
                      r'1e\+07 runs', text), text
-    total = 1
-    for n in sizes:
-        total *= n
-    assert peak < 20 * 2 ** 20 + 10 * sum(sizes), peak     # the file and the model, no case
+    assert peak < 20 * 2 ** 20, peak          # the file and the model: no case was made
 
 
 def test_cases_memory_is_checked_before_expansion(tmp_path, monkeypatch):
