@@ -44,7 +44,7 @@ from . import schema
 from .errors import ModelError
 from .memory import check_bytes, format_bytes
 from .schema import Location
-from .yamlio import parse_yaml, read_bytes
+from .yamlio import check_file, max_file_bytes, parse_yaml, read_bytes
 
 _EVENT_ACTIONS = ('wrench', 'dock', 'undock', 'articulate')
 _WRENCH_KEYS = {'frame', 'value', 'file', 'interpolation', 'until'}
@@ -58,6 +58,8 @@ HISTORY_BYTES_PER_ROW = 160
 MAX_EVENTS = 100_000
 #: Peak bytes of parsing a YAML file of events, per byte of the file (measured 54).
 YAML_BYTES_PER_BYTE = 64
+#: Largest file of events (scenario, campaign) parsed: 100,000 events take about 10 MB.
+MAX_EVENT_FILE_BYTES = 32 * 2 ** 20
 #: Bytes a run keeps per event: the event, its log entry, its change time (measured 1 kB).
 RUN_BYTES_PER_EVENT = 1500
 #: Bytes a run keeps per history sample: its change time in the timeline (measured 90).
@@ -131,11 +133,18 @@ def load_document(path, what):
     Read a YAML file whose document is a mapping, the memory of its parse checked first.
 
     As :func:`~discus_ros.core.yamlio.load_yaml`, for files of events (scenarios,
-    campaigns): their mappings are parsed node by node, about :data:`YAML_BYTES_PER_BYTE`
-    bytes per byte of the file, which is checked against the memory guard before parsing.
+    campaigns): at most :data:`MAX_EVENT_FILE_BYTES` (checked before the file is read); their
+    mappings are parsed node by node, about :data:`YAML_BYTES_PER_BYTE` bytes per byte of the
+    file, which is checked against the memory guard before parsing.
     """
     source = os.fspath(path)
-    data = read_bytes(source)
+    check_file(source)
+    size = os.stat(source).st_size
+    if size > MAX_EVENT_FILE_BYTES:
+        raise ModelError(f'{what} file of {format_bytes(size)} is larger than '
+                         f'{format_bytes(MAX_EVENT_FILE_BYTES)} (at most {MAX_EVENTS} events '
+                         'take far less; a dense time series is a wrench history file)', source)
+    data = read_bytes(source, limit=min(max_file_bytes(), MAX_EVENT_FILE_BYTES))
     check_bytes(YAML_BYTES_PER_BYTE * len(data),
                 f'parsing the {what} file ({format_bytes(len(data))})',
                 lambda message: ModelError(message, source),

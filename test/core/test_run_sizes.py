@@ -193,6 +193,22 @@ def test_events_are_capped(monkeypatch):
         scenario_from_dict({'events': events}, 's.yaml')
 
 
+def test_a_scenario_file_larger_than_events_need_is_not_parsed(tmp_path, monkeypatch):
+    path = tmp_path / 's.yaml'
+    path.write_text('events:\n' + ''.join(
+        f'- {{time: {k}, wrench: {{frame: Core, value: [1, 0, 0, 0, 0, 0]}}}}\n'
+        for k in range(3000)))
+    assert len(load_scenario(str(path)).events) == 3000
+    monkeypatch.setattr(scenario_file, 'MAX_EVENT_FILE_BYTES', 100_000)
+    (_, peak) = traced_peak(lambda: pytest.raises(ModelError, load_scenario, str(path)))
+    with pytest.raises(ModelError, match=r'^.*s\.yaml: scenario file of 1\d\d KiB is larger '
+                                         r'than 97.7 KiB \(at most 100000 events take far '
+                                         r'less; a dense time series is a wrench history '
+                                         r'file\)$'):
+        load_scenario(str(path))
+    assert peak < 100_000                       # refused from its size: nothing read
+
+
 def test_the_parse_of_a_scenario_file_is_checked_before_it_runs(tmp_path, monkeypatch):
     path = tmp_path / 's.yaml'
     path.write_text(yaml.safe_dump({'events': [
