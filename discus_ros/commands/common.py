@@ -110,13 +110,14 @@ def configured(station, args, label=False):
     return out
 
 
-def wrote(path, args=None):
+def wrote(path, args=None, detail=None):
     """
-    Print ``wrote PATH`` for a file or directory a command wrote.
+    Print ``wrote PATH`` (``wrote PATH (DETAIL)``) for a file or directory a command wrote.
 
     On stdout, or on stderr when the command prints a JSON document on stdout (``--json``),
     which must stay a document alone.
     """
     import sys
     json_out = bool(getattr(args, 'json', False))
-    print(f'wrote {path}', file=sys.stderr if json_out else sys.stdout, flush=True)
+    text = f'wrote {path}' if detail is None else f'wrote {path} ({detail})'
+    print(text, file=sys.stderr if json_out else sys.stdout, flush=True)

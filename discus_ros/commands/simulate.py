@@ -8,8 +8,6 @@ simulated with them closed (:mod:`discus_ros.core.control`: the exact zero-order
 closed loop, the controller states carried through every configuration change).
 """
 
-import math
-
 from discus_ros.commands.common import add_model_argument, load, wrote
 
 #: Most integration steps one ``discus simulate`` takes (a typo such as --dt 1e-9 is refused
@@ -97,6 +95,7 @@ class _CsvWriter:
         self.handle = handle
         self.every = every
         self.count = 0
+        self.rows = 0
         self.last_time = None
         self.load_col = {c: 8 + 6 * i for i, c in enumerate(interfaces)}
         base = 8 + 6 * len(interfaces)
@@ -122,6 +121,7 @@ class _CsvWriter:
         self.count += n
         for row in rows[keep]:
             self.handle.write(','.join('' if v != v else f'{v:.10g}' for v in row) + '\n')
+        self.rows += int(keep.sum())
         if keep.any():
             self.last_time = rows[keep][-1, 0]
 
@@ -165,9 +165,9 @@ def _run(args):
     modes = None if args.modes is None else _count(args.modes, '--modes')
     every = _count(args.every, '--every')
     step = _number(args.articulation_step, '--articulation-step', positive=True)
-    steps = int(math.floor(duration / dt + 1e-9))
-    if steps > MAX_STEPS:
-        raise InputError(f'--duration {args.duration} / --dt {args.dt}: {steps:.3g} steps, '
+    ratio = duration / dt                       # inf for --duration 1e308 --dt 1e-308
+    if not ratio <= MAX_STEPS:
+        raise InputError(f'--duration {args.duration} / --dt {args.dt}: {ratio:.3g} steps, '
                          f'more than {MAX_STEPS:.0e} (raise --dt: the integration is exact '
                          'for any step)')
     wrenches = {}
@@ -185,6 +185,8 @@ def _run(args):
         if frame in start.frame_names or not args.scenario:
             start.wrench(frame, values)
     scenario = _scenario(args, station, wrenches)
+    from discus_ros.core.scenario_file import check_run_memory
+    check_run_memory(scenario, duration, dt, bag=bool(args.bag))
 
     bag = None
     if args.bag:
@@ -245,7 +247,7 @@ def _run(args):
         if station.control:
             doc['closed_loop'] = closed        # the loops active at the end
         print(json.dumps(doc, indent=2, allow_nan=False))
-        _written(args)
+        _written(args, writer, bag, every)
         return 0
     print(f'{station.name}: {model.mode_count} elastic modes, t = {sim.time:g} s'
           + (f', {result.configuration.describe()}' if result.events and args.scenario
@@ -272,15 +274,21 @@ def _run(args):
     for frame, (p, q) in poses.items():
         print(f'{frame:<24} ' + ' '.join(f'{v:>11.6g}' for v in p) + ' '
               + ' '.join(f'{v:>11.6g}' for v in q))
-    _written(args)
+    _written(args, writer, bag, every)
     return 0
 
 
-def _written(args):
-    """Print a ``wrote`` line for the CSV file and the bag of the run."""
-    for path in (args.csv, args.bag):
-        if path:
-            wrote(path, args)
+def _written(args, writer, bag, every):
+    """
+    Print a ``wrote`` line for the CSV file and the bag of the run.
+
+    The samples went to the files as they were computed: none is kept in memory.
+    """
+    if writer is not None:
+        wrote(args.csv, args, f'{writer.rows} rows, every {every} '
+                              f'step{"s" if every > 1 else ""}, streamed')
+    if bag is not None:
+        wrote(args.bag, args, f'{bag.samples} samples, streamed')
 
 
 def _union_names(station, scenario, vehicles_in_order):

@@ -72,13 +72,20 @@ def _path(base_dir, value):
 
 
 def _grid_ids(value, where, field):
-    """Check a list of grid ids (whole numbers); return it."""
+    """Check a list of grid ids (whole numbers of 64 bits, none twice); return it."""
+    from .readers import MAX_GRID_ID
     if not isinstance(value, list):
         raise where.error(field, f'expected a list of grid ids, got {schema.kind(value)}')
     if len(value) > fe_cache.MAX_SPEC_ITEMS:
         raise where.error(field, f'{len(value)} grid ids, more than {fe_cache.MAX_SPEC_ITEMS}')
+    seen = set()
     for i, g in enumerate(value):
-        schema.integer(g, where, f'{field}[{i}]')
+        schema.integer(g, where, f'{field}[{i}]', lo=-MAX_GRID_ID, hi=MAX_GRID_ID,
+                       what='a grid id')
+        if g in seen:
+            # Two nodes of one grid would be two nodes of the same name.
+            raise where.error(f'{field}[{i}]', f'grid {g} given twice')
+        seen.add(g)
     return value
 
 
@@ -133,6 +140,12 @@ def check_spec(spec, where=None):
     ref = spec.get('reference_point')
     out['reference'] = None if ref is None else schema.vector(ref, 3, where,
                                                               pre + 'reference_point')
+    if ref is not None:
+        from .readers import MAX_COORDINATE
+        worst = float(np.max(np.abs(out['reference'])))
+        if worst > MAX_COORDINATE:
+            raise where.error(pre + 'reference_point', f'coordinate {worst:g} beyond '
+                                                       f'{MAX_COORDINATE:g} (FE length units)')
     count = spec.get('mode_count')
     out['count'] = None if count is None else schema.integer(count, where, pre + 'mode_count',
                                                              lo=1)
@@ -192,9 +205,10 @@ def load_component(spec, base_dir=None, where=None, contents=None):
     data = contents or {}
     units, ref, count, fmax = (checked[k] for k in ('units', 'reference', 'count', 'fmax'))
     if checked['format'] == 'matrices':
-        mass = read_matrix(files['mass'], 'M', data.get('mass'))
-        stiffness = read_matrix(files['stiffness'], 'K', data.get('stiffness'))
+        # The grids first: the matrices' declared sizes are checked against them.
         grids = read_grid_table(files['grids'], data.get('grids'))
+        mass = read_matrix(files['mass'], 'M', data.get('mass'), grids)
+        stiffness = read_matrix(files['stiffness'], 'K', data.get('stiffness'), grids)
         return reduce_matrices(mass, stiffness, grids, checked['boundary'], units, ref, count,
                                fmax, checked['nodes'],
                                {'mass': files['mass'], 'stiffness': files['stiffness']})

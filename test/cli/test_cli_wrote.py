@@ -12,13 +12,15 @@ def test_simulate_csv_and_bag_are_named(tmp_path, capsys):
             '--dt', '0.1', '--csv', str(csv), '--bag', str(bag)]
     assert cli_main(args) == 0
     out = capsys.readouterr().out.strip().split('\n')
-    assert out[-2:] == [f'wrote {csv}', f'wrote {bag}']
+    assert out[-2:] == [f'wrote {csv} (2 rows, every 1 step, streamed)',
+                        f'wrote {bag} (2 samples, streamed)']
     assert csv.is_file() and (bag / 'metadata.yaml').is_file()
     # With --json the document stays alone on stdout; the lines go to stderr.
     assert cli_main(args + ['--json', '--overwrite']) == 0
     captured = capsys.readouterr()
     assert json.loads(captured.out)['time'] == 0.2
-    assert captured.err.strip().split('\n') == [f'wrote {csv}', f'wrote {bag}']
+    assert [line.split(' (')[0] for line in captured.err.strip().split('\n')] == [
+        f'wrote {csv}', f'wrote {bag}']
 
 
 def test_plant_file_is_named(tmp_path, capsys):

@@ -121,7 +121,8 @@ def test_special_file_as_import_option_is_refused_at_once(tmp_path, fmt, key, ki
     """``discus import`` and ``discus check`` read through load_component: the same reader."""
     files = dict(MATRICES if fmt == 'matrices' else OP4)
     files[key], what = special(tmp_path, kind)
-    spec = dict(files, format=fmt, **({'boundary': 1} if fmt == 'matrices' else {}))
+    spec = dict(files, format=fmt, units='mm-kg-s',
+                **({'boundary': 1} if fmt == 'matrices' else {}))
     error = bounded(lambda: load_component(spec), files[key])
     assert isinstance(error, ModelError)
     assert str(error) == f'{files[key]}: not a regular file ({what})'
