@@ -172,22 +172,33 @@ def _main(argv):
     except ImportError:
         pass
     worker.serve(conn_in, conn_out)
-    return 0
+    # The input closed: the node is done with this worker. Nothing is left to write or
+    # flush, so skip the interpreter's teardown (the collector and numpy's and scipy's
+    # modules: half a second of CPU at nice 5 on a busy machine, which the node's stop
+    # waited for).
+    os._exit(0)
 
 
 def _stop(proc, conns):
-    """Close the pipes and end ``proc`` (SIGKILL after 2 s)."""
+    """
+    Close the pipes and end ``proc`` at once (SIGKILL).
+
+    Called with no request in flight: the worker holds nothing the caller has not
+    received. It is killed rather than left to see its input close, because a worker
+    still starting (importing the core, at its lower priority, on a busy machine) or
+    tearing its interpreter down took seconds of the node's stop.
+    """
     for conn in conns:
         try:
             conn.close()
         except OSError:
             pass
     if proc is not None and proc.poll() is None:
+        proc.kill()
         try:
-            proc.wait(timeout=2.0)
+            proc.wait(timeout=10.0)
         except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+            pass        # (reaped by the Popen object later)
 
 
 class ModelWorker:
@@ -296,8 +307,9 @@ class ModelWorker:
         """
         Stop the worker process for good (later requests fail with a one-line error).
 
-        An idle worker exits when its input closes (SIGKILL after 2 s); one serving a
-        request from another thread is killed, and that request fails at once.
+        An idle worker is killed at once (it holds nothing the caller has not received);
+        one serving a request from another thread is killed too, and that request fails
+        at once.
         """
         self._closed = True
         if not self._lock.acquire(timeout=0.1):

@@ -7,12 +7,20 @@ LiveConfiguration change prepared without a worker (the carried state equal
 to round-off). Failures: a bad configuration, an exception of another kind, a
 worker killed during a request and between requests, a timeout: each one line
 (a DiscusError), and the next request is served.
+
+A request held in the worker reads a FIFO whose write end the test opens only once the
+worker has opened the read end (that open is the handshake: the request is in the
+worker) and keeps open without writing: the request never ends by itself.
 """
 
+import errno
 import os
+import pathlib
 import signal
 import threading
 import time
+
+from conftest import wait_for
 
 from discus_ros.core.configuration import ConfigurationCache
 from discus_ros.core.errors import DiscusError
@@ -85,29 +93,60 @@ def test_bad_configuration_and_other_exceptions_are_one_line(skylab, worker):
     assert worker.call(sum, [1, 2, 3]) == 6         # and the worker still serves
 
 
-def sleep_in_worker(worker):
-    """Start a 60 s request in the worker from a thread; return (thread, list of its outcome)."""
+def block_in_worker(worker, fifo):
+    """Start a request that blocks in the worker on ``fifo``; return (thread, its outcome)."""
     outcome = []
 
-    def slow():
+    def blocked():
         try:
-            outcome.append(worker.call(time.sleep, 60.0))
+            outcome.append(worker.call(pathlib.Path.read_text, fifo))
         except DiscusError as exc:
             outcome.append(exc)
-    thread = threading.Thread(target=slow)
+    thread = threading.Thread(target=blocked)
     thread.start()
     return thread, outcome
 
 
-def test_killed_worker_is_an_error_line_and_the_next_request_works(skylab):
+def held_in_worker(fifo, timeout=60.0):
+    """
+    Return the write end of ``fifo`` once the worker has opened its read end.
+
+    A non-blocking open for writing fails (ENXIO) while no reader has the FIFO open:
+    it succeeds once the request is in the worker, which then waits for data.
+    """
+    def opened():
+        try:
+            return os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
+        except OSError as exc:
+            if exc.errno != errno.ENXIO:
+                raise
+            return None
+    fd = wait_for(opened, timeout)
+    assert fd, 'the request did not reach the worker'
+    return fd
+
+
+def gone(pid):
+    """Return whether process ``pid`` no longer exists (reaped)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def test_killed_worker_is_an_error_line_and_the_next_request_works(skylab, tmp_path):
+    fifo = tmp_path / 'held'
+    os.mkfifo(fifo)
     w = ModelWorker(start=True)
+    fd = None
     try:
         assert w.call(os.getpid) == w.pid
-        thread, outcome = sleep_in_worker(w)
+        thread, outcome = block_in_worker(w, fifo)
         pid = w.pid
-        time.sleep(0.3)                 # the request is in the worker
+        fd = held_in_worker(fifo)
         os.kill(pid, signal.SIGKILL)
-        thread.join(20.0)
+        thread.join(60.0)
         assert not thread.is_alive()
         assert isinstance(outcome[0], DiscusError)
         assert str(outcome[0]).startswith('re-synthesis worker died (killed by signal 9)')
@@ -119,12 +158,12 @@ def test_killed_worker_is_an_error_line_and_the_next_request_works(skylab):
         # Killed between requests: replaced before the next one is sent.
         pid = w.pid
         os.kill(pid, signal.SIGKILL)
-        deadline = time.monotonic() + 10.0
-        while w.pid is not None and time.monotonic() < deadline:
-            time.sleep(0.01)            # (the kill is delivered asynchronously)
+        assert wait_for(lambda: w.pid is None, 30.0)    # the kill is delivered asynchronously
         assert w.call(os.getpid) == w.pid != pid
         assert w.restarts == 2 and w.failures == 1
     finally:
+        if fd is not None:
+            os.close(fd)
         w.close()
     assert w.pid is None
 
@@ -136,9 +175,7 @@ def test_a_request_beyond_the_timeout_stops_the_worker():
         with pytest.raises(DiscusError, match='no answer within 0.5 s'):
             w.call(time.sleep, 30.0)
         assert w.pid is None
-        time.sleep(0.2)
-        with pytest.raises(OSError):
-            os.kill(pid, 0)                         # the worker is gone
+        assert wait_for(lambda: gone(pid), 30.0)    # the worker is gone (killed and reaped)
         assert w.call(sum, [2, 3]) == 5
     finally:
         w.close()
@@ -171,21 +208,36 @@ def test_live_change_prepared_in_the_worker_carries_the_same_state(skylab, worke
         np.testing.assert_allclose(there, here, rtol=1e-9, atol=1e-9 * np.abs(here).max())
 
 
-def test_close_during_a_request_ends_it_and_refuses_later_ones():
+def test_close_during_a_request_ends_it_and_refuses_later_ones(tmp_path):
+    fifo = tmp_path / 'held'
+    os.mkfifo(fifo)
     w = ModelWorker(start=True)
     assert w.call(sum, [1]) == 1
-    thread, outcome = sleep_in_worker(w)
-    time.sleep(0.3)
-    pid = w.pid
-    started = time.monotonic()
-    w.close()
-    thread.join(20.0)
-    assert not thread.is_alive() and time.monotonic() - started < 10.0
+    thread, outcome = block_in_worker(w, fifo)
+    fd = held_in_worker(fifo)
+    try:
+        pid = w.pid
+        w.close()
+        thread.join(60.0)       # the request never ends by itself: close ended it
+        assert not thread.is_alive()
+    finally:
+        os.close(fd)
     assert isinstance(outcome[0], DiscusError) and 'died' in str(outcome[0])
     with pytest.raises(DiscusError, match='closed'):
         w.call(sum, [1])
-    with pytest.raises(OSError):
-        os.kill(pid, 0)
+    assert wait_for(lambda: gone(pid), 30.0)
+
+
+def test_close_of_an_idle_worker_ends_it_at_once():
+    """An idle worker is killed by close (not left to notice its input close, or to start)."""
+    for ready in (True, False):
+        w = ModelWorker(start=True)
+        if ready:
+            assert w.call(sum, [1]) == 1
+        proc = w._proc              # (not ready: most likely still importing the core)
+        w.close()
+        assert w.pid is None and gone(proc.pid)         # reaped within close()
+        assert proc.returncode == -signal.SIGKILL       # killed, not waited for
 
 
 def test_the_worker_runs_one_blas_thread(worker):
