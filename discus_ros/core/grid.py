@@ -39,6 +39,18 @@ simulation restarted its /clock), the grid restarts at *now*, the state is
 kept and the held wrenches are forgotten (their times belong to the old
 timeline).
 
+Load samples (:meth:`GridIntegrator.sample_loads`, for the running peaks of
+:mod:`discus_ros.core.peaks`). The integrator can take the interface loads of
+every state it passes, not only of those an output publishes: at every grid time
+:math:`t_{k+1}` the loads :math:`C x(t_{k+1}) + D u_k` with the input held over
+the period that ends there (what ``discus simulate`` takes its peaks from), and,
+where the input sample changes at a grid time, also :math:`C x + D u` with the new
+one; the state at the end of an advance with the input then held is the
+simulator's own outputs (those an output there publishes). Over periods merged
+after a stall only the ends of the merged steps are taken. The samples wait in
+:meth:`GridIntegrator.take_loads` for the caller, which keeps them only once the
+state is found healthy.
+
 Outputs (:class:`OutputSchedule`). Outputs are due at the ideal times
 :math:`s_0 + m\,T` (*T* the output period, :math:`s_0` the grid origin), each
 published at the first grid time at or after it, so a period that does not
@@ -58,11 +70,16 @@ oldest output due to its publication, and it is late when that exceeds *T*
 from dataclasses import dataclass
 import math
 
+import numpy as np
+
 from .errors import InputError
+from .peaks import LoadPeaks
 from .response import AppliedWrench
 
 #: Periods a late :meth:`GridIntegrator.advance` integrates one by one (beyond: merged).
 DEFAULT_MAX_CATCH_UP = 20000
+#: States whose loads wait to be taken together (then folded into peaks; bounded memory).
+LOAD_SAMPLE_CHUNK = 256
 
 
 class GridIntegrator:
@@ -100,6 +117,12 @@ class GridIntegrator:
         self.input_updates = 0
         self._input_key = None
         self._input_value = None
+        self._sampling = False
+        self._states = []       # (time_ns, x, v, input) passed, loads not yet computed
+        self._folded = None     # LoadPeaks of the states folded since the last take
+        self._final_ns = None   # grid time of the state held at the end of the last advance
+        self._held = None       # the input held then
+        self._load_recovery = None
 
     # ------------------------------------------------------------------ grid
 
@@ -193,6 +216,7 @@ class GridIntegrator:
         """
         new = GridIntegrator(simulator, self.period_ns, self.timeout_ns, self.max_catch_up)
         new.ticks, new.merged, new.input_updates = self.ticks, self.merged, self.input_updates
+        new.sample_loads(self._sampling)
         stopped = []
         model = simulator.model
         for frame, events in self._events.items():
@@ -205,7 +229,10 @@ class GridIntegrator:
                 stopped.append(frame)
         if self.origin_ns is not None:
             new.origin_ns, new.index = self.grid_ns, 0
-            simulator.hold_input(new._input(new._sample(new.origin_ns)[0]))
+            new._held = new._input(new._sample(new.origin_ns)[0])
+            simulator.hold_input(new._held)
+            if new._sampling:
+                new._final_ns = new.origin_ns       # the state carried over, on the new model
         else:
             simulator.hold_input(new._input({}))
         return new, stopped
@@ -213,7 +240,8 @@ class GridIntegrator:
     def clear(self):
         """Forget every held and pending wrench (the simulator then holds none)."""
         self._events.clear()
-        self.simulator.hold_input(self._input({}))
+        self._held = self._input({})
+        self.simulator.hold_input(self._held)
 
     def active(self, time_ns=None):
         """Return {frame: wrench} acting at ``time_ns`` (default: the current grid time)."""
@@ -278,6 +306,69 @@ class GridIntegrator:
                     del self._events[frame]
                     self._expired.append(frame)
 
+    # ------------------------------------------------------------------ load samples
+
+    @property
+    def sampling(self):
+        """Return whether the loads of every state passed are taken (:meth:`sample_loads`)."""
+        return self._sampling
+
+    def sample_loads(self, on=True):
+        """Take (or stop taking) the loads of every state passed (module docstring)."""
+        self._sampling = bool(on)
+        if not self._sampling:
+            self._states, self._folded, self._final_ns = [], None, None
+
+    def _keep_state(self, time_ns, u):
+        """Keep the simulator's state at ``time_ns`` with the input ``u`` (sampling on)."""
+        x, v = self.simulator.modal_coordinates()
+        self._states.append((time_ns, x, v, u))
+        if len(self._states) >= LOAD_SAMPLE_CHUNK:
+            self._fold()
+
+    def _loads_of(self, states):
+        """Return the loads (S, C, 6) of kept states (time, x, v, input)."""
+        model = self.simulator.model
+        if self._load_recovery is None:
+            self._load_recovery = model.recovery.select(0, model.n_load_rows)
+        n, rows = model.n_modal, model.n_load_rows
+        loads = self._load_recovery.apply(np.array([s[1] for s in states]),
+                                          np.array([s[2] for s in states]),
+                                          np.array([s[3][n:n + rows] for s in states]))
+        return loads.reshape(len(states), -1, 6)
+
+    def _fold(self):
+        """Fold the states kept into peaks (a long catch-up: memory stays bounded)."""
+        states, self._states = self._states, []
+        if self._folded is None:
+            self._folded = LoadPeaks()
+        self._folded.observe(self.simulator.model.interface_names, [s[0] for s in states],
+                             self._loads_of(states))
+
+    def take_loads(self):
+        """
+        Return the load samples since the last call: (LoadPeaks or None, times, loads).
+
+        The first holds the peaks of states folded during a long catch-up (None: none);
+        ``times`` (S,) and ``loads`` (S, C, 6) are the other states passed, the last one
+        the state held at the end of the last advance (the simulator's outputs, which an
+        output there publishes too), in ``interface_names`` order. Sampling off: (None,
+        empty, empty).
+        """
+        folded, self._folded = self._folded, None
+        states, self._states = self._states, []
+        final, self._final_ns = self._final_ns, None
+        sim = self.simulator
+        blocks = [self._loads_of(states)] if states else []
+        times = [s[0] for s in states]
+        if final is not None:
+            blocks.append(sim.interface_load_array()[None])
+            times.append(final)
+        if not blocks:
+            return folded, np.zeros(0, dtype=np.int64), np.zeros((0, 0, 6))
+        return folded, np.asarray(times, dtype=np.int64), (
+            blocks[0] if len(blocks) == 1 else np.concatenate(blocks))
+
     # ------------------------------------------------------------------ stepping
 
     def advance(self, now_ns):
@@ -292,7 +383,10 @@ class GridIntegrator:
             self.restart()      # the clock jumped back: a new timeline
         if self.origin_ns is None:
             self.origin_ns, self.index = now, 0
-            self.simulator.hold_input(self._input(self._sample(now)[0]))
+            self._held = self._input(self._sample(now)[0])
+            self.simulator.hold_input(self._held)
+            if self._sampling:
+                self._final_ns = now
             return 0
         return self.advance_index(self.index_at(now))
 
@@ -302,8 +396,13 @@ class GridIntegrator:
         if steps <= 0 or self.origin_ns is None:
             return 0
         sim, period = self.simulator, self.period_ns
+        keep = self._sampling
         h = period * 1e-9
         t = self.grid_ns
+        # Load samples (module docstring): each state is kept when the next step starts
+        # (or the advance ends), so that the one held at the end, whose loads the
+        # simulator's outputs give, is not kept twice.
+        u = self._held
         merge = steps - self.max_catch_up
         if merge > 0:
             self.merged += merge
@@ -312,23 +411,44 @@ class GridIntegrator:
                 # a timeout): the same input as period by period, in far fewer steps.
                 self._prune(t)
                 wrenches, change = self._sample(t)
+                new = self._input(wrenches)
+                if keep and new is not u:
+                    self._keep_state(t, new)        # the loads once the input changed
+                u = new
                 n = merge if change == math.inf else min(merge, -((t - change) // period))
-                sim.step_input(n * h, self._input(wrenches))
+                sim.step_input(n * h, u)
                 t += n * period
                 merge -= n
+                if keep:
+                    self._keep_state(t, u)
         wrenches, change = self._sample(t)
-        u = self._input(wrenches)
-        for _ in range(min(steps, self.max_catch_up)):
+        new = self._input(wrenches)
+        if keep and new is not u:
+            # The input changed at the start (a wrench that came while the caller was busy
+            # counts from this grid time): the loads once it acts.
+            self._keep_state(t, new)
+        u = new
+        for i in range(min(steps, self.max_catch_up)):
+            if keep and i:
+                self._keep_state(t, u)      # the end of the previous step, its input held
             if t >= change:
                 self._prune(t)      # keeps the event lists short: a sample looks at the head
                 wrenches, change = self._sample(t)
-                u = self._input(wrenches)
+                new = self._input(wrenches)
+                if keep and new is not u:
+                    self._keep_state(t, new)        # the loads once the input changed
+                u = new
             sim.step_input(h, u)
             t += period
         self.ticks += min(steps, self.max_catch_up)
         self.index = int(target)
         self._prune(t)
-        sim.hold_input(self._input(self._sample(t)[0]))
+        held = self._held = self._input(self._sample(t)[0])
+        sim.hold_input(held)
+        if keep:
+            if held is not u:
+                self._keep_state(t, u)      # the end of the last step: the input changes here
+            self._final_ns = t
         return steps
 
 

@@ -19,6 +19,12 @@ beyond the state limit) is reset to rest with the held wrenches forgotten
 before anything is published, counted, and its reason kept: a poisoned state
 never reaches an output and never outlives the tick that found it.
 
+Load peaks (:attr:`RealtimeResponse.peaks`, a :class:`~discus_ros.core.peaks.LoadPeaks`).
+The loads of every state the integration passes (:meth:`GridIntegrator.sample_loads`),
+across configuration changes, are folded into running peaks once the state is found
+healthy; they start again with a new model and on :meth:`RealtimeResponse.reset_peaks`.
+A peak therefore does not depend on the output rate, nor on outputs late or skipped.
+
 Modules. The concepts live in modules of their own, re-exported here (import them from
 ``discus_ros.core.realtime``): :mod:`~discus_ros.core.grid` (:class:`GridIntegrator`,
 :class:`Output`, :class:`OutputSchedule`), :mod:`~discus_ros.core.admission`
@@ -35,6 +41,7 @@ from .admission import (clipped, Drop, DROP_REASONS, QUOTE_CHARS, SequenceGaps,
                         WrenchAdmission)
 from .grid import DEFAULT_MAX_CATCH_UP, GridIntegrator, Output, OutputSchedule, positive_int
 from .live import Change, CHANGE_DROP_REASONS, LiveConfiguration, Stage
+from .peaks import LoadPeaks
 
 __all__ = ['Change', 'CHANGE_DROP_REASONS', 'clipped', 'DEFAULT_MAX_CATCH_UP', 'Drop',
            'DROP_REASONS', 'GridIntegrator', 'InputLatency', 'LiveConfiguration', 'Output',
@@ -112,6 +119,9 @@ class RealtimeResponse:
     integrator : GridIntegrator
     latency : InputLatency
         Reception to the first output reflecting it, per wrench (wall clock).
+    peaks : LoadPeaks
+        The running peaks of the interface loads over every state integrated (module
+        docstring).
     resets : int
         States found not physical and reset to rest.
     unhealthy : str
@@ -124,6 +134,7 @@ class RealtimeResponse:
         self.admission = WrenchAdmission(timeout_ns, max_lead_ns)
         self.gaps = SequenceGaps()
         self.latency = InputLatency()
+        self.peaks = LoadPeaks()
         self.schedule = OutputSchedule(None, publish_period_ns)
         self.period_ns = positive_int('period_ns', period_ns)
         self.simulator = self.integrator = self.live = None
@@ -148,8 +159,10 @@ class RealtimeResponse:
         self.live = live
         self._ready = None
         self.integrator = GridIntegrator(simulator, self.period_ns, self.admission.timeout_ns)
+        self.integrator.sample_loads()
         self.schedule.follow(self.integrator)
         self.latency.clear()
+        self.peaks.reset()
         self._apply_bounds()
 
     def change_ready(self, change, now_ns):
@@ -183,6 +196,7 @@ class RealtimeResponse:
             # Outputs due before the change: published first, as they would have been.
             self._publish_due(integ.time_of(target) - 1, publish, clock_ns, reasons)
         integ.advance_index(target)
+        self._check_health(reasons)     # (and its load samples taken, on the old model)
         self._ready = None
         self.swap(change)
         self._check_health(reasons)
@@ -197,6 +211,7 @@ class RealtimeResponse:
         called then (the node installs its outputs for the new model).
         """
         sim = self.simulator
+        self._take_loads(sim.health() is None)      # the old model's, before it goes
         model, x, v = self.live.carry(change, *sim.modal_coordinates())
         sim.reconfigure(model, x, v)
         self.integrator, self.stopped_frames = self.integrator.transfer(sim)
@@ -234,10 +249,29 @@ class RealtimeResponse:
             self.simulator.model.max_force_n, self.simulator.model.max_torque_nm = self._bounds
 
     def reset(self):
-        """Put the station at rest and forget the held wrenches."""
+        """Put the station at rest and forget the held wrenches (the peaks are kept)."""
         self.simulator.reset()
         self.integrator.clear()
         self.latency.clear()
+
+    def reset_peaks(self):
+        """Start the load peaks again from the state at the current grid time."""
+        self.integrator.take_loads()        # samples before now: not part of the new peaks
+        start = self.integrator.grid_ns
+        self.peaks.reset(start)
+        if start is not None and self.simulator.health() is None:
+            self.peaks.observe(self.simulator.model.interface_names, start,
+                               self.simulator.interface_load_array())
+
+    def _take_loads(self, healthy):
+        """Fold the integrator's load samples into :attr:`peaks` (dropped if not healthy)."""
+        folded, times, loads = self.integrator.take_loads()
+        if not healthy:
+            return
+        if folded is not None:
+            self.peaks.merge(folded)
+        if len(times):
+            self.peaks.observe(self.simulator.model.interface_names, times, loads)
 
     def receive(self, frame, values, stamp, now_ns, sequence=None, received_ns=None):
         """
@@ -310,6 +344,7 @@ class RealtimeResponse:
 
     def _check_health(self, reasons):
         reason = self.simulator.health()
+        self._take_loads(not reason)
         if reason:
             self.reset()
             self.resets += 1
