@@ -200,6 +200,8 @@ class ResponseNode(ManagedNode):
             self.own(self.create_subscription(msg_type, topic, callback, CHANGE_QOS),
                      self.destroy_subscription)
         self.own(self.create_service(Trigger, 'reset', self.on_reset), self.destroy_service)
+        self.own(self.create_service(Trigger, 'reset_load_peaks', self.on_reset_load_peaks),
+                 self.destroy_service)
         self.get_logger().info(
             f'{self._station_name}: {self.model.mode_count} elastic modes, '
             f'{params["rate_hz"]:g} Hz integration, {1e9 / self._periods_ns()[1]:g} Hz '
@@ -463,6 +465,7 @@ class ResponseNode(ManagedNode):
 
     def _publish(self, output):
         self._outputs.publish(self._run.simulator, output.time_ns)
+        self._outputs.publish_peaks(self._run.peaks, output.time_ns)
 
     def _deformation(self):
         """Return (scene, generalised coordinates) for the markers, a copy under the lock."""
@@ -474,11 +477,29 @@ class ResponseNode(ManagedNode):
 
     @guarded(failed_response)
     def on_reset(self, request, response):
-        """Put the station at rest and forget the held wrenches."""
+        """Put the station at rest, forget the held wrenches, start the load peaks again."""
         with self._lock:
             self._run.reset()
+            self._restart_peaks()
         response.success, response.message = True, 'state reset'
         return response
+
+    @guarded(failed_response)
+    def on_reset_load_peaks(self, request, response):
+        """Start the running load peaks again from the present state (published at once)."""
+        with self._lock:
+            start = self._restart_peaks()
+        response.success = True
+        response.message = ('load peaks reset' if start is None else
+                            f'load peaks reset at {start * 1e-9:.9f} s')
+        return response
+
+    def _restart_peaks(self):
+        """Restart the peaks and publish them (under the lock); return the start (ns)."""
+        self._run.reset_peaks()
+        start = self._run.integrator.grid_ns
+        self._outputs.publish_peaks(self._run.peaks, start or 0, force=True)
+        return start
 
     @guarded(refused)
     def on_set_parameters(self, params):

@@ -26,10 +26,16 @@ fall on different outputs: with N = 10, the loads at outputs 0, 10, 20, ...
 (counted from the node's first output), the poses at 3, 13, ...
 and the state at 6, 16, ... (offsets N // 3 and 2N // 3). The defaults publish
 everything at every output, as before these parameters.
+
+The running peaks of the loads (:meth:`ResponseOutputs.publish_peaks`) go on the latched
+``interface_load_peaks`` (std_msgs/Float64MultiArray, reliable, transient local, depth
+1: a subscriber joining late gets the last; :func:`~discus_ros.ros_convert.load_peaks_message`),
+when they changed, at most at ``load_peaks_rate_hz`` of grid time.
 """
 
 from discus_ros import ros_convert
-from discus_ros.node_params import flag, integer, Param
+from discus_ros.node_common import LATCHED_QOS
+from discus_ros.node_params import flag, integer, Param, rate_hz
 from discus_ros.ros_cdr import SerializedMessage
 from geometry_msgs.msg import PoseArray, WrenchStamped
 import numpy as np
@@ -37,6 +43,8 @@ from std_msgs.msg import Float64MultiArray
 
 #: Topic of the aggregated interface loads (``load_array``).
 LOAD_ARRAY_TOPIC = 'interface_loads_array'
+#: Topic of the running peaks of the interface loads (latched).
+PEAKS_TOPIC = 'interface_load_peaks'
 
 #: The node parameters of what an output publishes (the response node's table includes them).
 OUTPUT_PARAMETERS = (
@@ -49,6 +57,9 @@ OUTPUT_PARAMETERS = (
           integer(note='0: never')),
     Param('state_every', 1, 'Publish modal_state at every N-th output (0: never)',
           integer(note='0: never')),
+    Param('load_peaks_rate_hz', 10.0, 'Most often the running load peaks are published on '
+          'interface_load_peaks when they changed (Hz of grid time, at an output; at most '
+          '10 kHz)', rate_hz(high=1e4)),
 )
 
 
@@ -87,6 +98,9 @@ class ResponseOutputs:
         self._array = None
         self._every = (1, 1, 1)     # loads, poses, state
         self._count = 0             # outputs published
+        self._peaks_pub = self._create(Float64MultiArray, PEAKS_TOPIC, LATCHED_QOS)
+        self._peaks_period_ns = 100000000
+        self._peaks_last_ns = None  # grid time of the last peaks published
 
     def configure(self, values):
         """
@@ -98,6 +112,7 @@ class ResponseOutputs:
         """
         self._every = (int(values['loads_every']), int(values['poses_every']),
                        int(values['state_every']))
+        self._peaks_period_ns = max(1, int(round(1e9 / values['load_peaks_rate_hz'])))
         if values['load_array'] and self._array_pub is None:
             self._array_pub = self._create(Float64MultiArray, LOAD_ARRAY_TOPIC, self._qos)
             self._array = load_array_serialized(self._interfaces)
@@ -177,6 +192,23 @@ class ResponseOutputs:
                                                         values.size, stamped=False)
             state.put(values)
             self._state_pub.publish(state.data())
+
+    def publish_peaks(self, peaks, time_ns, force=False):
+        """
+        Publish ``peaks`` (a LoadPeaks) if they changed, at most once a peaks period.
+
+        ``time_ns`` is the grid time of the output they go with; ``force`` publishes
+        whatever changed and the period.
+        """
+        last = self._peaks_last_ns
+        due = last is None or time_ns < last or time_ns - last >= self._peaks_period_ns
+        if not (force or peaks.changed and due):
+            return False
+        peaks.changed = False
+        self._peaks_last_ns = int(time_ns)
+        self._peaks_pub.publish(ros_convert.load_peaks_message(
+            peaks.children, peaks.values, peaks.times_ns, peaks.start_ns, peaks.through_ns))
+        return True
 
 
 def load_array_serialized(children):

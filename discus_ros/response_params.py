@@ -1,8 +1,8 @@
 """
 The parameters of ``response_node`` (node ``modal_response``): the table, its limits, its QoS.
 
-docs/ros.md lists them; :mod:`discus_ros.node_params` has the checks. Split from
-:mod:`discus_ros.response_node`, which re-exports these names.
+docs/ros.md lists them; :mod:`discus_ros.node_params` has the checks;
+:mod:`discus_ros.response_node` re-exports these names.
 """
 
 from discus_ros.core.configuration import DEFAULT_ARTICULATION_STEP
@@ -20,7 +20,8 @@ MAX_RATE_HZ = 1e6
 #: Largest output rate (Hz): about what one subscriber takes of one topic (docs/performance.md).
 MAX_PUBLISH_RATE_HZ = 1e4
 
-#: Largest output_catch_up: a second of outputs at 1 kHz in one burst at most.
+#: Largest output_catch_up, and its default: a second of outputs at 1 kHz (10 s at the
+#: default 100 Hz) published late rather than skipped after a stall or a configuration change.
 MAX_CATCH_UP = 1000
 
 #: Every parameter of the node: (name, default, description, check).
@@ -73,9 +74,10 @@ PARAMETERS = ParameterTable([
     Param('integration_spin_us', 0, 'Wait the last microseconds before each output by spinning '
           'instead of sleeping (0: sleep only): no wake-up latency, at the cost of that much '
           'CPU per output', integer(0, '0: sleep only', high=1000)),
-    Param('output_catch_up', 1, 'Most outputs published at one wake-up when several are due, '
-          'oldest first, each the state at its own grid time (1: the latest only; the older '
-          'ones are skipped and counted in missed_outputs)',
+    Param('output_catch_up', MAX_CATCH_UP, 'Most outputs published at one wake-up when '
+          'several are due, oldest first, each the state at its own grid time, late rather '
+          'than skipped (default 1000: a second of outputs at 1 kHz; 1: the latest only; '
+          'beyond it the older ones are skipped and counted in missed_outputs)',
           integer(1, high=MAX_CATCH_UP)),
     Param('wrench_input', 'integration_thread', 'Who takes the wrench messages: '
           "'integration_thread' (on the wall clock, the integration thread, before each "

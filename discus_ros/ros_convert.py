@@ -24,6 +24,17 @@ Array layouts (std_msgs/Float64MultiArray, row-major, ``data_offset`` 0):
   ``ResponseModel.interface_names`` order) and ``wrench`` (size 6, stride 6;
   label ``wrench:fx,fy,fz,tx,ty,tz``): ``data[2 + 6 i + j]`` is component j
   of child i's load, the values of ``interface_loads/<child>``.
+* ``interface_load_peaks`` (:func:`load_peaks_message`): the running peaks of every
+  interface load (:mod:`discus_ros.core.peaks`). ``data_offset`` 4: ``data[0]``,
+  ``data[1]`` are the start (``sec``, ``nanosec``: the last reset) and ``data[2]``,
+  ``data[3]`` the grid time of the latest state taken, then two dimensions:
+  ``child`` (size C, stride 16 C; label ``child:<name>,...``, every child met since
+  the start, in the order first met) and ``peak`` (size 16, stride 16; label
+  ``peak:`` and the columns of :data:`PEAK_COLUMNS`): ``data[4 + 16 i + j]``. Columns
+  0-7 are, for child i, the value of largest magnitude of ``fx`` ... ``tz`` (signed,
+  N and N m) and the largest ``force`` and ``torque`` magnitudes; columns 8-15 the
+  time each was first reached, in seconds after the start (exact to the nanosecond
+  for runs shorter than 10^6 s).
 
 Wrenches are ``[Fx, Fy, Fz, Mx, My, Mz]`` (N, N m) in the frame named by
 ``header.frame_id``; quaternions are ``[x, y, z, w]``.
@@ -345,6 +356,80 @@ def load_array_from_message(msg):
     data = np.asarray(msg.data, dtype=np.float64)
     stamp = int(data[0]) * 1000000000 + int(data[1])
     return children, data[2:].reshape(-1, 6), stamp
+
+
+#: Columns of the ``peak`` dimension of ``interface_load_peaks``: 8 values, their 8 times.
+PEAK_COLUMNS = ('fx', 'fy', 'fz', 'tx', 'ty', 'tz', 'force', 'torque',
+                't_fx', 't_fy', 't_fz', 't_tx', 't_ty', 't_tz', 't_force', 't_torque')
+PEAK_LABEL = 'peak:' + ','.join(PEAK_COLUMNS)
+
+
+def load_peaks_message(children, values, times_ns, start_ns, through_ns):
+    """
+    Return the ``interface_load_peaks`` message (module docstring).
+
+    Parameters
+    ----------
+    children : sequence of str
+        The children, one row each.
+    values : array_like (C, 8)
+        Their peaks (``LoadPeaks.values``).
+    times_ns : array_like (C, 8)
+        When each was first reached (integer ns, ``LoadPeaks.times_ns``).
+    start_ns, through_ns : int or None
+        The start and the time of the latest state taken (None: 0).
+
+    Returns
+    -------
+    std_msgs.msg.Float64MultiArray
+
+    """
+    count = len(children)
+    start = int(start_ns or 0)
+    msg = Float64MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label='child:' + ','.join(children), size=count,
+                            stride=len(PEAK_COLUMNS) * count),
+        MultiArrayDimension(label=PEAK_LABEL, size=len(PEAK_COLUMNS),
+                            stride=len(PEAK_COLUMNS))]
+    msg.layout.data_offset = 4
+    table = np.zeros((count, len(PEAK_COLUMNS)))
+    if count:
+        table[:, :8] = np.asarray(values, dtype=np.float64)
+        table[:, 8:] = (np.asarray(times_ns, dtype=np.int64) - start) * 1e-9
+    head = [*divmod(start, 1000000000), *divmod(int(through_ns or 0), 1000000000)]
+    msg.data = [float(v) for v in head] + table.ravel().tolist()
+    return msg
+
+
+def load_peaks_from_message(msg):
+    """
+    Return (children, values (C, 8), times ns (C, 8), start ns, through ns) of the peaks.
+
+    ``times`` are absolute (the start plus each column's seconds, rounded to the
+    nanosecond).
+
+    Raises
+    ------
+    ValueError
+        A layout that is not the one of :func:`load_peaks_message`.
+
+    """
+    dims = msg.layout.dim
+    width = len(PEAK_COLUMNS)
+    if (len(dims) != 2 or not dims[0].label.startswith('child:') or dims[1].label != PEAK_LABEL
+            or msg.layout.data_offset != 4):
+        raise ValueError('not an interface_load_peaks layout')
+    label = dims[0].label[len('child:'):]
+    children = label.split(',') if label else []
+    if len(children) != dims[0].size or len(msg.data) != 4 + width * len(children):
+        raise ValueError('interface_load_peaks: sizes do not match the layout')
+    data = np.asarray(msg.data, dtype=np.float64)
+    start = int(data[0]) * 1000000000 + int(data[1])
+    through = int(data[2]) * 1000000000 + int(data[3])
+    table = data[4:].reshape(-1, width)
+    times = start + np.rint(table[:, 8:] * 1e9).astype(np.int64)
+    return children, table[:, :8], times, start, through
 
 
 def pose_message(position, quaternion):
