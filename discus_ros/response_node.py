@@ -27,7 +27,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros import ros_convert
 from discus_ros.core.configuration import DEFAULT_ARTICULATION_STEP
 from discus_ros.core.errors import InputError
-from discus_ros.core.realtime import clipped, LiveConfiguration, RealtimeResponse
+from discus_ros.core.realtime import clipped, exact_seconds, LiveConfiguration, RealtimeResponse
 from discus_ros.core.worker import ModelWorker
 from discus_ros.managed_node import fresh_qos, lifecycle_status, ManagedNode
 from discus_ros.markers import DeformationMarkers
@@ -153,6 +153,11 @@ class ResponseNode(ManagedNode):
     def change_due_ns(self):
         """Return the clock time a prepared change applies at or after (None: none ready)."""
         return self._run.change_due_ns
+
+    @property
+    def load_peaks(self):
+        """Return the running :class:`~discus_ros.core.peaks.LoadPeaks` (None: no model)."""
+        return None if self._run is None else self._run.peaks
 
     @property
     def counters(self):
@@ -480,8 +485,10 @@ class ResponseNode(ManagedNode):
         """Put the station at rest, forget the held wrenches, start the load peaks again."""
         with self._lock:
             self._run.reset()
-            self._restart_peaks()
-        response.success, response.message = True, 'state reset'
+            start = self._restart_peaks()
+        response.success = True
+        response.message = 'state reset' + ('' if start is None else
+                                            f' at {exact_seconds(start)} s')
         return response
 
     @guarded(failed_response)
@@ -490,8 +497,8 @@ class ResponseNode(ManagedNode):
         with self._lock:
             start = self._restart_peaks()
         response.success = True
-        response.message = ('load peaks reset' if start is None else
-                            f'load peaks reset at {start * 1e-9:.9f} s')
+        response.message = 'load peaks reset' + ('' if start is None else
+                                                 f' at {exact_seconds(start)} s')
         return response
 
     def _restart_peaks(self):

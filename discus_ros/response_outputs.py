@@ -30,7 +30,8 @@ everything at every output, as before these parameters.
 The running peaks of the loads (:meth:`ResponseOutputs.publish_peaks`) go on the latched
 ``interface_load_peaks`` (std_msgs/Float64MultiArray, reliable, transient local, depth
 1: a subscriber joining late gets the last; :func:`~discus_ros.ros_convert.load_peaks_message`),
-when they changed, at most at ``load_peaks_rate_hz`` of grid time.
+when they changed, at most at ``load_peaks_rate_hz`` of grid time, and at least once a
+second of grid time.
 """
 
 from discus_ros import ros_convert
@@ -45,6 +46,8 @@ from std_msgs.msg import Float64MultiArray
 LOAD_ARRAY_TOPIC = 'interface_loads_array'
 #: Topic of the running peaks of the interface loads (latched).
 PEAKS_TOPIC = 'interface_load_peaks'
+#: The peaks are published at least this often (ns of grid time), changed or not.
+PEAKS_HEARTBEAT_NS = 1000000000
 
 #: The node parameters of what an output publishes (the response node's table includes them).
 OUTPUT_PARAMETERS = (
@@ -197,12 +200,14 @@ class ResponseOutputs:
         """
         Publish ``peaks`` (a LoadPeaks) if they changed, at most once a peaks period.
 
-        ``time_ns`` is the grid time of the output they go with; ``force`` publishes
-        whatever changed and the period.
+        ``time_ns`` is the grid time of the output they go with. Unchanged, they are
+        published once a second of grid time all the same (their ``through`` time says
+        how current they are); ``force`` publishes at once.
         """
         last = self._peaks_last_ns
-        due = last is None or time_ns < last or time_ns - last >= self._peaks_period_ns
-        if not (force or peaks.changed and due):
+        since = None if last is None or time_ns < last else time_ns - last
+        if not (force or since is None or since >= PEAKS_HEARTBEAT_NS
+                or peaks.changed and since >= self._peaks_period_ns):
             return False
         peaks.changed = False
         self._peaks_last_ns = int(time_ns)

@@ -7,13 +7,19 @@ on the ROS domain of ``--domain-id``, else of an exported ``ROS_DOMAIN_ID``
 private one (a random ``ROS_DOMAIN_ID`` and localhost discovery),
 asks ``get_modes`` for the modes and prints the first ones, applies a demo
 wrench (by default a docking impulse at the docking port: a force along the
-port frame's x axis held for half a second), prints the peak and final
-interface loads seen on ``interface_loads/<child>``, then, when the model has
-a visiting vehicle (Skylab: the Rescue_CSM), docks it on the ``dock`` topic
-(geometry_msgs/TwistStamped, closing at ``--capture-speed``, 0.03 m/s) and
-prints the capture load peak on ``interface_loads/<vehicle>`` and the
-configuration the response node reports, and stops everything (SIGINT, then
-SIGKILL). Every wait has a timeout; the demo never hangs.
+port frame's x axis held for half a second), prints the peak interface loads
+of the node's running peaks (``interface_load_peaks``, from every integration
+step, reset before the impulse) and the final ones seen on
+``interface_loads/<child>``, then, when the model has a visiting vehicle
+(Skylab: the Rescue_CSM), puts the station at rest (``reset``) and docks it on
+the ``dock`` topic (geometry_msgs/TwistStamped, closing at ``--capture-speed``,
+0.03 m/s, stamped :data:`CAPTURE_LEAD_S` ahead so that the re-synthesis and the
+new topic are ready before the capture) and prints its capture load peak from
+``interface_load_peaks`` (the same number on an idle and a loaded machine: the
+capture from rest on the node's grid, every step counted), the outputs received
+on ``interface_loads/<vehicle>`` and the configuration the response node
+reports, and stops everything (SIGINT, then SIGKILL). Every wait has a timeout;
+the demo never hangs.
 """
 
 import argparse
@@ -29,6 +35,13 @@ DEFAULT_DURATION_S = 0.5
 DEFAULT_CAPTURE_SPEED = 0.03
 #: Seconds the capture loads are watched.
 CAPTURE_OBSERVE_S = 2.0
+#: The docking is stamped this far ahead of the request (s): prepared and matched by then.
+CAPTURE_LEAD_S = 1.0
+#: The peaks read are at most this old (s): the node publishes them once a second at least.
+PEAKS_LAG_S = 1.1
+#: Integration and output rates of the demo's response node (Hz).
+DEMO_RATE_HZ = 200.0
+DEMO_PUBLISH_RATE_HZ = 100.0
 #: Largest ROS domain id: Fast DDS's port formula (7400 + 250 id + ...) must stay below 65536.
 MAX_DOMAIN_ID = 232
 #: Longest time of any phase of the demo (s): it is a demonstration, not a run.
@@ -146,14 +159,15 @@ class _Demo:
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TwistStamped, WrenchStamped
         from rclpy.executors import SingleThreadedExecutor
+        from std_msgs.msg import Float64MultiArray
+        from discus_ros.node_common import LATCHED_QOS
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('discus_demo', namespace=namespace, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.loads = {}
-        self.peak = {c: (0.0, 0.0) for c in children}
-        self.watching = False
+        self.peaks = None           # the last interface_load_peaks, read back
         for child in children:
             self.node.create_subscription(WrenchStamped, f'interface_loads/{child}',
                                           lambda msg, c=child: self._on_load(c, msg), 10)
@@ -163,6 +177,8 @@ class _Demo:
         self.status = {}
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                       10)
+        self.node.create_subscription(Float64MultiArray, 'interface_load_peaks',
+                                      self._on_peaks, LATCHED_QOS)
 
     def watch_capture(self, vehicle):
         """Record ``interface_loads/<vehicle>`` (the topic appears when it docks)."""
@@ -179,13 +195,19 @@ class _Demo:
 
     def _on_load(self, child, msg):
         from discus_ros.ros_convert import wrench_from_message
-        import numpy as np
-        wrench = wrench_from_message(msg)[1]
-        self.loads[child] = wrench
-        if self.watching:
-            f, m = self.peak[child]
-            self.peak[child] = (max(f, float(np.linalg.norm(wrench[:3]))),
-                                max(m, float(np.linalg.norm(wrench[3:]))))
+        self.loads[child] = wrench_from_message(msg)[1]
+
+    def _on_peaks(self, msg):
+        from discus_ros.ros_convert import load_peaks_from_message
+        self.peaks = load_peaks_from_message(msg)
+
+    def peaks_since(self, start_ns, through_ns, timeout, what):
+        """Wait for the peaks since ``start_ns`` up to ``through_ns`` or later; return them."""
+        def fresh():
+            p = self.peaks
+            return p is not None and p[3] == start_ns and p[4] >= through_ns
+        self.spin_until(fresh, timeout, what)
+        return self.peaks
 
     def spin_until(self, predicate, timeout, what):
         """Spin until ``predicate()``; raise SolverError naming ``what`` on timeout."""
@@ -217,10 +239,18 @@ class _Demo:
         self.wrench_pub.publish(wrench_message(
             wrench, frame, self.node.get_clock().now().to_msg()))
 
-    def dock(self, vehicle, velocity):
-        """Publish a docking request (capture now: stamp zero)."""
+    def dock(self, vehicle, velocity, at_ns):
+        """Publish a docking request capturing at ``at_ns`` (node clock, ns)."""
         from discus_ros.ros_convert import nanoseconds_stamp, twist_message
-        self.dock_pub.publish(twist_message(velocity, vehicle, nanoseconds_stamp(0)))
+        self.dock_pub.publish(twist_message(velocity, vehicle, nanoseconds_stamp(at_ns)))
+
+    def reset(self, service, timeout):
+        """Call ``reset`` or ``reset_load_peaks``; return the grid time (ns) the peaks restart."""
+        from discus_ros.core.errors import SolverError
+        answer = self.call_trigger(service, timeout)
+        if not answer.success or ' at ' not in answer.message:
+            raise SolverError(f'demo: {service} failed: {answer.message}')
+        return clock_ns(answer.message.rsplit(' at ', 1)[1].split()[0])
 
     def close(self):
         """Destroy the node and shut the private context down."""
@@ -239,30 +269,51 @@ def print_modes(doc, count):
         print(f'{mode["mode"]:>4}  {mode["frequency_hz"]:>14.4f}  {mode["description"]}')
 
 
+def clock_ns(text):
+    """Return a time printed with its nanoseconds (``'1797.000000005'``) as integer ns."""
+    whole, _, frac = str(text).partition('.')
+    return int(whole) * 1000000000 + int((frac + '000000000')[:9])
+
+
+def peak_row(peaks, child):
+    """Return (values (8,), times ns (8,)) of ``child`` in peaks read back."""
+    children, values, times = peaks[:3]
+    i = children.index(child)
+    return values[i], times[i]
+
+
 def dock_vehicle(demo, vehicle, speed, timeout):
-    """Dock ``vehicle`` at ``speed`` (m/s, closing); print its capture load peak."""
-    import numpy as np
+    """Dock ``vehicle`` at ``speed`` (m/s, closing) from rest; print its capture load peak."""
     demo.spin_until(lambda: demo.dock_pub.get_subscription_count() > 0, timeout,
                     'the nodes to subscribe to dock')
     print()
-    print(f'Docking: {vehicle} captures closing at {speed:g} m/s (dock topic, '
-          'geometry_msgs/TwistStamped)')
-    demo.dock(vehicle, [-speed, 0.0, 0.0, 0.0, 0.0, 0.0])
-    demo.spin_until(lambda: demo.capture, timeout, f'interface_loads/{vehicle}')
-    first = demo.capture[0][0]
-    demo.spin_until(lambda: demo.capture[-1][0] - first >= CAPTURE_OBSERVE_S * 1e9,
-                    timeout, f'{CAPTURE_OBSERVE_S:g} s of interface_loads/{vehicle}')
-    stamps = np.array([t for t, _ in demo.capture], dtype=float)
-    loads = np.array([w for _, w in demo.capture])
-    force = np.linalg.norm(loads[:, :3], axis=1)
-    k = int(np.argmax(force))
-    print(f'Capture load on interface_loads/{vehicle} over {CAPTURE_OBSERVE_S:g} s '
-          f'(the outputs of the node, {len(stamps)} messages): peak |F| {force[k]:.1f} N '
-          f'(Fx {loads[k, 0]:.1f}, Fy {loads[k, 1]:.1f}, Fz {loads[k, 2]:.1f} N) '
-          f'{(stamps[k] - first) * 1e-9:.3f} s after capture, '
-          f'peak |M| {np.linalg.norm(loads[:, 3:], axis=1).max():.1f} N m')
+    # From rest, so that the capture transient is the offline scenario's (every run alike).
+    start = demo.reset('reset', timeout)
+    at = demo.node.get_clock().now().nanoseconds + int(CAPTURE_LEAD_S * 1e9)
+    print(f'Docking: the station put at rest (reset), then {vehicle} captures closing at '
+          f'{speed:g} m/s (dock topic, geometry_msgs/TwistStamped, stamped '
+          f'{CAPTURE_LEAD_S:g} s ahead)')
+    demo.dock(vehicle, [-speed, 0.0, 0.0, 0.0, 0.0, 0.0], at)
     demo.spin_until(lambda: demo.status.get('configuration_changes') == '1', timeout,
-                    'the configuration on /diagnostics')
+                    'the docking on /diagnostics')
+    capture = clock_ns(demo.status['last_change_time_s'])
+    peaks = demo.peaks_since(start, capture + int(CAPTURE_OBSERVE_S * 1e9), timeout,
+                             f'{CAPTURE_OBSERVE_S:g} s of interface_load_peaks')
+    values, times = peak_row(peaks, vehicle)
+    after = (times - capture) * 1e-9
+    print(f'Capture load peak on interface_load_peaks/{vehicle} (every {1e3 / DEMO_RATE_HZ:g} '
+          f'ms integration step): |F| {values[6]:.1f} N {after[6]:.3f} s after capture '
+          f'(largest Fx {values[0]:.1f} N at {after[0]:.3f} s), |M| {values[7]:.1f} N m '
+          f'{after[7]:.3f} s after capture')
+    period = int(round(1e9 / DEMO_PUBLISH_RATE_HZ))
+    got = sorted({t for t, _ in demo.capture if capture <= t <= peaks[4]})
+    # The outputs are every `period` from the first after the capture (a grid time).
+    missing = ((got[-1] - got[0]) // period + 1 - len(got) + (got[0] - capture) // period
+               if got else -1)
+    span = (peaks[4] - capture) * 1e-9
+    print(f'Outputs on interface_loads/{vehicle} from the capture to {span:.2f} s after it: '
+          f'{len(got)} received, {missing} missing '
+          f'(missed_outputs {demo.status.get("missed_outputs", "?")} on /diagnostics)')
     print(f'Response node: configuration {demo.status.get("configuration")!r}, '
           f're-synthesis {float(demo.status.get("last_resynthesis_s") or 0) * 1e3:.1f} ms '
           'off the integration thread')
@@ -288,8 +339,9 @@ def run(args):
     # A namespace of its own too, in case another run picked the same domain id.
     namespace = f'/discus_demo_{os.getpid()}'
     procs = launch.start(launch.default_params_file(),
-                         ['-p', f'model_file:={model_file}', '-p', 'rate_hz:=200.0',
-                          '-p', 'publish_rate_hz:=100.0', '-r', f'__ns:={namespace}'],
+                         ['-p', f'model_file:={model_file}', '-p', f'rate_hz:={DEMO_RATE_HZ}',
+                          '-p', f'publish_rate_hz:={DEMO_PUBLISH_RATE_HZ}',
+                          '-r', f'__ns:={namespace}'],
                          stdout=log, stderr=log)
     demo = None
     try:
@@ -307,7 +359,7 @@ def run(args):
                         'the response node to subscribe to wrench')
         print()
         print(f'Demo wrench: Fx = {args.force:g} N in frame {frame!r} for {args.duration:g} s')
-        demo.watching = True
+        start = demo.reset('reset_load_peaks', args.timeout)
         wrench = [args.force, 0.0, 0.0, 0.0, 0.0, 0.0]
         end = time.monotonic() + args.duration
         while time.monotonic() < end:
@@ -315,15 +367,19 @@ def run(args):
             demo.spin_for(0.02)
         demo.send(frame, [0.0] * 6)
         demo.spin_for(args.observe)
+        # Published when they change (10 Hz at most) and once a second: the latest peaks
+        # cover the impulse and all but the last second of its observation at least.
+        peaks = demo.peaks_since(start, demo.node.get_clock().now().nanoseconds - int(
+            PEAKS_LAG_S * 1e9), args.timeout, 'interface_load_peaks')
         print()
         print(f'Interface loads over {args.duration + args.observe:g} s (parent on child, '
-              f'child frame)')
+              f'child frame; peaks of every integration step, interface_load_peaks)')
         print(f'{"Interface":<24} {"peak |F| (N)":>13} {"peak |M| (N m)":>15} '
               f'{"final Fx, Fy, Fz (N)":>30}')
         for child in children:
-            f_peak, m_peak = demo.peak[child]
+            values = peak_row(peaks, child)[0] if child in peaks[0] else [0.0] * 8
             final = demo.loads[child]
-            print(f'{child:<24} {f_peak:>13.1f} {m_peak:>15.1f} '
+            print(f'{child:<24} {values[6]:>13.1f} {values[7]:>15.1f} '
                   f'{final[0]:>10.1f}{final[1]:>10.1f}{final[2]:>10.1f}')
         if station.vehicles and not args.no_dock:
             dock_vehicle(demo, station.vehicles[0].name, args.capture_speed, args.timeout)

@@ -44,9 +44,16 @@ from .live import Change, CHANGE_DROP_REASONS, LiveConfiguration, Stage
 from .peaks import LoadPeaks
 
 __all__ = ['Change', 'CHANGE_DROP_REASONS', 'clipped', 'DEFAULT_MAX_CATCH_UP', 'Drop',
-           'DROP_REASONS', 'GridIntegrator', 'InputLatency', 'LiveConfiguration', 'Output',
+           'DROP_REASONS', 'exact_seconds', 'GridIntegrator', 'InputLatency',
+           'LiveConfiguration', 'Output',
            'OutputSchedule', 'QUOTE_CHARS', 'RealtimeResponse', 'SequenceGaps', 'Stage',
            'WrenchAdmission']
+
+
+def exact_seconds(time_ns):
+    """Return integer nanoseconds as seconds with all nine decimals, exactly (no float)."""
+    sec, nanosec = divmod(int(time_ns), 1000000000)
+    return f'{sec}.{nanosec:09d}'
 
 
 #: A wrench-to-output latency (p99) this much beyond two output periods is a WARN: the node
@@ -400,7 +407,7 @@ class RealtimeResponse:
                 configuration_pending='' if live.pending is None else live.pending.describe(),
                 last_change='' if last is None else last.describe(),
                 last_change_time_s='' if self.last_swap_ns is None else
-                f'{self.last_swap_ns * 1e-9:.9f}',
+                exact_seconds(self.last_swap_ns),
                 last_resynthesis_s='' if last is None else f'{last.resynthesis_s:.6f}')
             builder = live.cache.builder
             if builder is None or builder.local:

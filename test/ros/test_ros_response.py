@@ -646,8 +646,28 @@ def test_discus_demo_docks_the_rescue_csm():
                           capture_output=True, text=True, timeout=170)
     assert done.returncode == 0, done.stdout + done.stderr
     out = done.stdout
-    line = next(ln for ln in out.splitlines() if ln.startswith('Capture load on '
-                                                               'interface_loads/Rescue_CSM'))
-    peak = float(line.split('peak |F| ')[1].split()[0])
-    assert 12000.0 < peak < 15000.0, line       # 14.6 kN offline (docs/scenarios.md)
+    line = next(ln for ln in out.splitlines() if ln.startswith(
+        'Capture load peak on interface_load_peaks/Rescue_CSM (every 5 ms'))
+    peak = float(line.split('|F| ')[1].split()[0])
+    after = float(line.split(' N ')[1].split()[0])
+    # The same docking from rest offline on the node's 5 ms grid: |F| at every step. The
+    # node's peak is the same to rounding (test_ros_load_peaks), printed to 0.1 N.
+    from discus_ros.core.model import load_model
+    from discus_ros.core.scenario import run_scenario, scenario_from_dict
+    norms = []
+
+    def sink(model, result):
+        if 'Rescue_CSM' in model.interface_names:
+            i = model.interface_names.index('Rescue_CSM')
+            norms.extend(zip(result.times, np.linalg.norm(result.interface_loads[:, i, :3],
+                                                          axis=1)))
+    from repo_paths import SKYLAB
+    run_scenario(load_model(SKYLAB), scenario_from_dict(
+        {'events': [{'time': 1.0, 'dock': 'Rescue_CSM', 'velocity': [-0.03, 0, 0, 0, 0, 0]}]}),
+        3.0, 0.005, sink=sink, poses=False)
+    t_peak, f_peak = max(norms, key=lambda tf: tf[1])
+    assert abs(peak - f_peak) <= 0.05 + 1e-6 * f_peak, (line, f_peak)
+    assert abs(after - (t_peak - 1.0)) < 0.0006, (line, t_peak)
+    outputs = next(ln for ln in out.splitlines() if ln.startswith('Outputs on '))
+    assert ' 0 missing (missed_outputs 0 ' in outputs, outputs
     assert "configuration 'docked: Rescue_CSM" in out and 'Both nodes stopped.' in out
