@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 
+from conftest import wait_for
 from discus_ros.campaign.execution import run_campaign
 from discus_ros.campaign.spec import load_campaign
 from discus_ros.core.yamlio import dump
@@ -187,12 +188,15 @@ def test_campaign_on_an_existing_cluster(short, tmp_path):
             [sys.executable, '-m', 'distributed.cli.dask_scheduler', '--no-dashboard',
              '--host', '127.0.0.1', '--port', '0', '--scheduler-file', str(scheduler_file)],
             stdout=logs[0], stderr=subprocess.STDOUT, cwd=ROOT, env=dict(os.environ)))
-        deadline = time.monotonic() + 60
-        while not scheduler_file.exists() or not scheduler_file.read_text().strip():
-            assert time.monotonic() < deadline and procs[0].poll() is None
-            time.sleep(0.05)
-        time.sleep(0.1)
-        address = json.loads(scheduler_file.read_text())['address']
+
+        def address_written():
+            assert procs[0].poll() is None, 'the scheduler ended'
+            try:        # (written at once or in pieces: poll until it is whole JSON)
+                return json.loads(scheduler_file.read_text()).get('address')
+            except (OSError, ValueError):
+                return None
+        address = wait_for(address_written, 60.0, interval=0.05)
+        assert address, 'no scheduler address within 60 s'
         procs.append(subprocess.Popen(
             [sys.executable, '-m', 'distributed.cli.dask_worker', address, '--nworkers', '1',
              '--nthreads', '1', '--no-dashboard'],

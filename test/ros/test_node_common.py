@@ -11,7 +11,6 @@ import math
 import re
 import subprocess
 import sys
-import time
 
 from conftest import EXAMPLE_MODEL, ROOT
 import pytest
@@ -206,13 +205,20 @@ def test_keyed_warnings_memory_is_bounded_under_unique_keys():
     assert len(node.logger.lines) == 65        # still throttled within its period
 
 
-def test_keyed_warnings_forget_keys_once_their_period_passed():
-    from discus_ros.node_common import KeyedWarnings
+def test_keyed_warnings_forget_keys_once_their_period_passed(monkeypatch):
+    import types
+    from discus_ros import node_common
+    clock = [100.0]         # the module's monotonic clock, moved by hand
+    monkeypatch.setattr(node_common, 'time', types.SimpleNamespace(monotonic=lambda: clock[0]))
     node = _Node()
-    warnings = KeyedWarnings(node, period_s=0.05, max_keys=4)
+    warnings = node_common.KeyedWarnings(node, period_s=0.05, max_keys=4)
     for i in range(4):
         warnings.warn(i, f'w{i}')
-    time.sleep(0.06)
+    clock[0] += 0.049                       # within the period: all four remembered
+    warnings.warn(9, 'w9')
+    assert warnings.keys == 4 and warnings.suppressed == 1
+    assert 'more than 4 distinct sources' in node.logger.lines[-1]
+    clock[0] += 0.002                       # their period has passed: forgotten
     warnings.warn(9, 'w9')
     assert warnings.keys == 1 and node.logger.lines[-1] == 'w9'
 

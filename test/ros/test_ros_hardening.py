@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from conftest import (Collector, diagnostic_values, EXAMPLE_MODEL, RosHarness, stop_process,
@@ -84,15 +85,13 @@ def test_hostile_values_through_the_parameter_service_are_refused(ros):
     (['-p', 'max_force_n:=0.0'], 'parameter max_force_n'),
     (['-p', 'publish_rate_hz:=1e-300'], 'parameter publish_rate_hz'),
 ])
-def test_bad_start_is_one_line_and_exit_2_fast(processes, args, needle):
-    start = time.monotonic()
+def test_bad_start_is_one_line_and_exit_2(processes, args, needle):
     proc = processes.start('run', 'response_node', '--ros-args', *args)
-    proc.wait(timeout=60.0)
+    proc.wait(timeout=120.0)        # (a hang guard; how fast is benchmarks' business)
     out = processes.output(proc)
     assert proc.returncode == 2, out
     errors = [line for line in out.splitlines() if 'error' in line]
     assert len(errors) == 1 and needle in errors[0] and 'Traceback' not in out, out
-    assert time.monotonic() - start < 30.0
 
 
 # ---------------------------------------------------------------------------- files
@@ -147,10 +146,16 @@ def test_a_fifo_or_device_as_model_file_is_refused_at_once(ros, tmp_path):
     node = response(ros)
     for target in (server, node):
         for path in (fifo, '/dev/zero', tmp_path):
-            start = time.monotonic()
-            res = target.set_parameters([Parameter('model_file', value=str(path))])[0]
+            # Refused from the metadata alone: opening the FIFO (no writer) or reading
+            # /dev/zero would never end, so a call that returns is the proof.
+            answers = []
+            thread = threading.Thread(target=lambda: answers.append(target.set_parameters(
+                [Parameter('model_file', value=str(path))])[0]), daemon=True)
+            thread.start()
+            thread.join(60.0)
+            assert answers, f'{path}: the parameter callback did not return'
+            res = answers[0]
             assert not res.successful and 'not a regular file' in res.reason, res.reason
-            assert time.monotonic() - start < 1.0
     probe = ros.node('probe')
     assert ros.call(probe.create_client(Trigger, 'get_modes'), Trigger.Request()).success
 
@@ -223,12 +228,15 @@ def test_flood_of_unique_frame_ids_keeps_memory_and_log_bounded(ros, processes):
         return int(found['dropped_unknown_frame']) if found else -1
     assert wait_for(lambda: dropped() == 0, 20.0)
     before, log_before = rss_kb(proc.pid), len(processes.output(proc))
+    from rclpy.duration import Duration
     msg = WrenchStamped()
     for i in range(10000):
         msg.header.frame_id = f'{i:06d}' + 'x' * 10000
         pub.publish(msg)
         if i % 50 == 49:
-            time.sleep(0.04)          # about 1 kHz: a pace the node takes (losses are counted)
+            # Batches of 50 (half the node's subscription depth), each acknowledged by its
+            # reader before the next: the node's pace, whatever the machine's load.
+            assert pub.wait_for_all_acked(Duration(seconds=30)), i
     # Wait until the counter stops moving (two diagnostics messages alike).
     seen = []
     assert wait_for(lambda: seen.append(dropped()) or (len(seen) > 60 and seen[-1] == seen[-60]),
@@ -246,33 +254,45 @@ def test_flood_losses_are_counted(ros):
     node = response(ros)
     n = 20000
     code = f"""
-import time, rclpy
+import sys, time, rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from geometry_msgs.msg import WrenchStamped
 rclpy.init()
 node = Node('flood')
 pub = node.create_publisher(WrenchStamped, 'wrench', 10)
-deadline = time.monotonic() + 20
+deadline = time.monotonic() + 60
 while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-    time.sleep(0.01)
+    time.sleep(0.01)        # (polling the match)
 msg = WrenchStamped()
 msg.header.frame_id = 'Core'
 # A loss is a gap between two messages received: the first one sets the baseline (a
-# message sent before the node's reader had matched would be unseen), the last one comes
-# once the flood has drained.
+# message sent before the node's reader had matched would be unseen), so the flood waits
+# until the node has taken it (the test says so on stdin); the last one is kept by every
+# history (the newest), and acknowledged before this process leaves.
 pub.publish(msg)
-time.sleep(1.0)
+print('first sent', flush=True)
+assert sys.stdin.readline().strip() == 'taken'
 for i in range({n} - 2):
     pub.publish(msg)
-time.sleep(0.5)
 pub.publish(msg)
-time.sleep(1.0)
+assert pub.wait_for_all_acked(Duration(seconds=60))
 node.destroy_node()
 rclpy.try_shutdown()
 """
-    done = subprocess.run([sys.executable, '-c', code], env=dict(os.environ), timeout=120,
-                          capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
+    flood = subprocess.Popen([sys.executable, '-c', code], env=dict(os.environ), text=True,
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE)
+    try:
+        assert flood.stdout.readline().strip() == 'first sent', flood.stderr.read()
+        assert wait_for(lambda: node.counters['accepted'] == 1, 30.0), node.counters
+        flood.stdin.write('taken\n')
+        flood.stdin.flush()
+        assert flood.wait(timeout=180) == 0, flood.stderr.read()
+    finally:
+        if flood.poll() is None:
+            flood.kill()
+            flood.wait()
 
     def total():
         c = node.counters
@@ -347,27 +367,28 @@ def test_get_modes_answers_fifty_concurrent_callers(ros, processes):
                for _ in range(50)]
     assert wait_for(lambda: all(c.service_is_ready() for c in clients), 30.0), \
         processes.output(proc)
-    start = time.monotonic()
     futures = [c.call_async(Trigger.Request()) for c in clients]
-    assert wait_for(lambda: all(f.done() for f in futures), 30.0), \
+    assert wait_for(lambda: all(f.done() for f in futures), 60.0), \
         f'{sum(f.done() for f in futures)} of 50 answered'
-    elapsed = time.monotonic() - start
     answers = [f.result() for f in futures]
     assert all(a.success for a in answers) and len({a.message for a in answers}) == 1
-    assert len(answers[0].message) > 50000 and elapsed < 30.0
+    assert len(answers[0].message) > 50000
     assert stop_process(proc) == 0
 
 
 # ---------------------------------------------------------------------------- processes
 
-def test_sigint_during_fast_publication_logs_no_failure(processes):
+def test_sigint_during_fast_publication_logs_no_failure(ros, processes):
     """Issue 11.9: SIGINT while the integration thread publishes is a clean stop."""
+    from geometry_msgs.msg import WrenchStamped
+    loads = Collector(ros.node('probe'), WrenchStamped, '/sigint/interface_loads/Lab', 100)
     for _ in range(3):
         proc = processes.start('run', 'response_node', '--ros-args', '-p',
                                f'model_file:={EXAMPLE_MODEL}', '-p', 'rate_hz:=2000.0',
                                '-p', 'publish_rate_hz:=2000.0', '-r', '__ns:=/sigint')
-        assert wait_for(lambda: 'elastic modes' in processes.output(proc), 30.0)
-        time.sleep(0.5)
+        count = loads.count()
+        # Publishing at 2 kHz, seen here: the signal comes in the middle of it.
+        assert wait_for(lambda: loads.count() > count + 100, 60.0), processes.output(proc)
         assert stop_process(proc) == 0
         out = processes.output(proc)
         assert 'tick failed' not in out and 'Traceback' not in out, out

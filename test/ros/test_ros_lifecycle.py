@@ -57,11 +57,19 @@ class Manager:
         return [(e.start_state.label, e.goal_state.label) for e in self.events.received()]
 
 
-def published_while(collector, seconds):
-    """Return how many messages ``collector`` got over ``seconds`` (a bounded wait)."""
-    import time
-    before = collector.count()
-    time.sleep(seconds)
+def published_while(collector, diagnostics, node):
+    """
+    Return how many messages ``collector`` got while the node published two /diagnostics.
+
+    /diagnostics is published in every state, once a second on the node's steady clock:
+    two of them after the first call span at least a second of the node's own time (the
+    output rate is 50 Hz here: 50 outputs if it were publishing), whatever the load of
+    the machine; the node's output counter must not move either.
+    """
+    before, outputs = collector.count(), node.counters['outputs']
+    seen = diagnostics.count()
+    assert wait_for(lambda: diagnostics.count() >= seen + 2, 10.0)
+    assert node.counters['outputs'] == outputs
     return collector.count() - before
 
 
@@ -101,7 +109,7 @@ def test_response_node_every_transition(ros, tmp_path):
     assert manager.state() == 'inactive' and node.model is not None
     assert manager.transitions() == ['activate', 'cleanup', 'shutdown']
     assert wait_for(lambda: manager.node.count_publishers(LOAD_TOPIC) == 1, 10.0)
-    assert published_while(loads, 0.5) == 0             # inactive: nothing published
+    assert published_while(loads, diagnostics, node) == 0      # inactive: nothing published
 
     # Active: outputs at the output rate; a wrench moves the station.
     assert manager.do('activate') and manager.state() == 'active'
@@ -118,7 +126,7 @@ def test_response_node_every_transition(ros, tmp_path):
     assert manager.do('deactivate') and manager.state() == 'inactive'
     kept = node.simulator.modal_state.copy()
     time_kept = node.simulator.time
-    assert published_while(loads, 0.5) == 0
+    assert published_while(loads, diagnostics, node) == 0
     assert np.array_equal(node.simulator.modal_state, kept) and node.simulator.time == time_kept
     wrench.publish(wrench_message([9000.0, 0, 0, 0, 0, 0], 'Core',
                                   manager.node.get_clock().now().to_msg()))

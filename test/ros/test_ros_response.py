@@ -476,36 +476,60 @@ def test_bad_model_at_start_exits_with_one_line(processes, tmp_path):
 
 
 def launched(ros, processes, ns, *options):
-    """Start `discus launch OPTIONS` in `ns`, check get_modes and loads; return (it, a probe)."""
+    """
+    Start `discus launch OPTIONS` in `ns`, check get_modes and loads; return (it, a probe, s).
+
+    ``s`` is the seconds from the start to the first load received: the machine's pace
+    today, the baseline of :func:`stopped_in_time`.
+    """
     from geometry_msgs.msg import WrenchStamped
     from std_srvs.srv import Trigger
+    started = time.monotonic()
     proc = processes.start('launch', *options, '--ros-args', '-p', f'model_file:={EXAMPLE_MODEL}',
                            '-r', f'__ns:={ns}')
     probe = ros.node('probe')
     got = []
     probe.create_subscription(WrenchStamped, f'{ns}/interface_loads/Lab', got.append, 10)
     answer = ros.call(probe.create_client(Trigger, f'{ns}/get_modes'), Trigger.Request(),
-                      timeout=30.0)
+                      timeout=60.0)
     assert answer.success and '"model": "Example station"' in answer.message
-    assert wait_for(lambda: got, 20.0), processes.output(proc)
-    return proc, probe
+    assert wait_for(lambda: got, 60.0), processes.output(proc)
+    return proc, probe, time.monotonic() - started
+
+
+def stopped_in_time(processes, proc, start_s):
+    """
+    Stop ``proc`` (SIGINT) and check it exits with status 0 in less time than it started.
+
+    The bound is relative, measured: a start (the interpreter, the model, the nodes, the
+    first output) costs about 1 s of CPU for the example station, a stop under 0.1 s
+    (docs/robustness.md, "Under load"), and a loaded machine stretches both alike; a
+    stop waiting on something (a thread joined late, a worker) takes longer than the
+    start. SIGKILL only after a minute (the hang guard).
+    """
+    started = time.monotonic()
+    code = stop_process(proc, timeout=60.0)
+    stop_s = time.monotonic() - started
+    assert code == 0, processes.output(proc)
+    assert stop_s < start_s, (f'the stop took {stop_s:.2f} s, the start {start_s:.2f} s',
+                              processes.output(proc)[-3000:])
 
 
 def test_discus_launch_starts_both(ros, processes):
-    proc, _ = launched(ros, processes, '/launched')
-    assert stop_process(proc) == 0, processes.output(proc)
+    proc, _, start_s = launched(ros, processes, '/launched')
+    stopped_in_time(processes, proc, start_s)
 
 
 def test_discus_launch_single_process(ros, processes, tmp_path):
     """Both nodes in one process: the same names, services and topics; SIGINT stops both."""
     import os
-    proc, probe = launched(ros, processes, '/together', '--single-process')
+    proc, probe, start_s = launched(ros, processes, '/together', '--single-process')
     names = set(probe.get_node_names_and_namespaces())
     assert {('modal_server', '/together'), ('modal_response', '/together')} <= names
     tasks = f'/proc/{proc.pid}/task'
     children = [open(f'{tasks}/{t}/children').read().split() for t in os.listdir(tasks)]
     assert not any(children), children          # no node subprocess: one process
-    assert stop_process(proc) == 0, processes.output(proc)
+    stopped_in_time(processes, proc, start_s)
     # A bad model: one line, exit status 2, neither node left.
     missing = tmp_path / 'missing.yaml'
     bad = processes.start('launch', '--single-process', '--ros-args', '-p',

@@ -10,7 +10,6 @@ that fails in the worker (here: beyond a timeout, the worker stopped) is one lin
 
 import os
 import signal
-import time
 
 from conftest import Collector, diagnostic_values, wait_for
 from test_ros_configuration import CAPTURE, SimStation
@@ -77,7 +76,7 @@ def test_failed_resynthesis_is_one_line_and_the_next_docking_works(ros):
 def test_resynthesis_on_the_thread_when_asked(ros):
     st = SimStation(ros, resynthesis_process=False)
     builder = st.node.configuration.cache.builder
-    time.sleep(0.2)
+    # A worker would have been started by configure, in the node's constructor: none is.
     assert builder.local and builder.pid is None
     st.advance_to(1.0)
     st.dock('Rescue_CSM', CAPTURE)
