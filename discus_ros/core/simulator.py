@@ -241,7 +241,7 @@ class ResponseSimulator:
             then unchanged.
 
         """
-        h = _check_dt(dt)
+        h = checked_dt(dt)
         self.step_input(h, self.model.input_vector(self.model.wrenches(wrenches)))
 
     def step_input(self, dt, u):
@@ -327,7 +327,7 @@ class ResponseSimulator:
         RunResult
 
         """
-        h = _check_dt(dt)
+        h = checked_dt(dt)
         steps = int(steps)
         every = max(1, int(every))
         chunk = max(1, int(chunk))
@@ -366,9 +366,10 @@ class ResponseSimulator:
             peak_times[better] = times[best[better]]
             pick = index % every == 0
             if pick.any():
-                rec = _record(m, times[pick], loads[pick],
-                              rest_rec.apply(xs[pick], vs[pick], feed_rest) if poses else None,
-                              (xs[pick], vs[pick]) if poses else None)
+                rec = chunk_result(m, times[pick], loads[pick],
+                                   rest_rec.apply(xs[pick], vs[pick], feed_rest) if poses
+                                   else None,
+                                   (xs[pick], vs[pick]) if poses else None)
                 if sink is not None:
                     sink(rec)
                 else:
@@ -378,7 +379,7 @@ class ResponseSimulator:
         self.time = t0 + h * steps
         self._feed = u
         self._out = None
-        return _concatenate(m, kept, peaks, peak_times, poses)
+        return joined_result(m, kept, peaks, peak_times, poses)
 
 
 def _poses(model, out):
@@ -397,8 +398,12 @@ def _rigid(model, out):
     return d[..., :3].copy(), quat
 
 
-def _record(model, times, loads, rest, states=None):
-    """Return the samples of one chunk (``rest``: the pose and rigid rows, or None)."""
+def chunk_result(model, times, loads, rest, states=None):
+    """
+    Return the samples of one chunk as a RunResult.
+
+    ``rest``: the pose and rigid rows, or None; ``states``: (x, v) of the samples, or None.
+    """
     names = (tuple(model.interface_names), tuple(model.pose_names))
     pos = quat = rpos = rquat = modal = None
     if rest is not None:
@@ -413,7 +418,7 @@ def _record(model, times, loads, rest, states=None):
                      None, None, *names, modal_states=modal)
 
 
-def _concatenate(model, parts, peaks, peak_times, poses):
+def joined_result(model, parts, peaks, peak_times, poses):
     """Return one :class:`RunResult` from the chunks kept and the peaks."""
     def cat(attr, shape):
         if not poses and attr not in ('times', 'interface_loads'):
@@ -431,7 +436,8 @@ def _concatenate(model, parts, peaks, peak_times, poses):
                      modal_states=cat('modal_states', (0, 2 * model.n_modal)))
 
 
-def _check_dt(dt):
+def checked_dt(dt):
+    """Return the step ``dt`` (s) as a float (InputError: not a finite number > 0)."""
     try:
         h = float(dt)
     except (TypeError, ValueError):

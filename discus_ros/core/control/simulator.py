@@ -26,18 +26,15 @@ of the new configuration. With no loop active the steps are the response simulat
 :func:`simulator_for` returns the simulator a model needs.
 """
 
-import math
-
 import numpy as np
 
 from .loop import ClosedLoop
 from ..errors import InputError
-from ..frames import small_rotation_quaternions
-from ..simulator import ResponseSimulator, RunResult, STATE_LIMIT
+from ..simulator import (checked_dt, chunk_result, joined_result, ResponseSimulator,
+                         STATE_LIMIT)
 
 __all__ = ['ClosedLoopSimulator', 'simulator_for']
 
-_IDENTITY = np.array([[0.0, 0.0, 0.0, 1.0]])
 #: Closed loops kept by one simulator (models of the configurations in use).
 _LOOP_CACHE = 8
 
@@ -291,7 +288,7 @@ class ClosedLoopSimulator(ResponseSimulator):
             self._ext = self._feed
             self._adopt(self._x, self._v, self._xc)
             return result
-        h = _checked_dt(dt)
+        h = checked_dt(dt)
         steps, every, chunk = int(steps), max(1, int(every)), max(1, int(chunk))
         m, loop, n = self.model, self.loop, self._n
         u = m.input_vector(m.wrenches(wrenches))
@@ -337,8 +334,8 @@ class ClosedLoopSimulator(ResponseSimulator):
             if pick.any():
                 rest = rest_rec.apply(xs[pick], vs[pick], feeds[pick, n_loads:]) \
                     if poses else None
-                rec = _record(m, times[pick], loads[pick], rest,
-                              (xs[pick], vs[pick]) if poses else None)
+                rec = chunk_result(m, times[pick], loads[pick], rest,
+                                   (xs[pick], vs[pick]) if poses else None)
                 if sink is not None:
                     sink(rec)
                 else:
@@ -347,61 +344,4 @@ class ClosedLoopSimulator(ResponseSimulator):
         self.time = t0 + h * steps
         self._ext = u
         self._set_big(big.copy(), held)
-        return _concatenate(m, kept, peaks, peak_times, poses)
-
-
-def _checked_dt(dt):
-    try:
-        h = float(dt)
-    except (TypeError, ValueError):
-        raise InputError(f'step: dt must be a number of seconds, got {dt!r}') from None
-    if not math.isfinite(h) or h <= 0.0:
-        raise InputError(f'step: dt must be a finite number > 0 s, got {dt!r}')
-    return h
-
-
-def _poses(model, out):
-    start = model.n_load_rows
-    d = out[..., start:start + model.n_pose_rows].reshape(out.shape[:-1] + (-1, 6))
-    return (model.nominal_positions + d[..., :3],
-            small_rotation_quaternions(model.nominal_quaternions, d[..., 3:],
-                                       model.quaternion_left))
-
-
-def _rigid(model, out):
-    d = out[..., model.n_load_rows + model.n_pose_rows:]
-    quat = small_rotation_quaternions(_IDENTITY, d[..., None, 3:])[..., 0, :]
-    return d[..., :3].copy(), quat
-
-
-def _record(model, times, loads, rest, states):
-    """Return the samples of one chunk as a RunResult (``rest``: pose and rigid rows)."""
-    names = (tuple(model.interface_names), tuple(model.pose_names))
-    pos = quat = rpos = rquat = modal = None
-    if rest is not None:
-        full = np.concatenate([loads, rest], axis=1)
-        pos, quat = _poses(model, full)
-        rpos, rquat = _rigid(model, full)
-    if states is not None:
-        n0 = model.rigid_body_modes
-        x, v = states
-        modal = np.concatenate([x[:, :n0], v[:, :n0], x[:, n0:], v[:, n0:]], axis=1)
-    return RunResult(times, loads.reshape(len(times), -1, 6), pos, quat, rpos, rquat,
-                     None, None, *names, modal_states=modal)
-
-
-def _concatenate(model, parts, peaks, peak_times, poses):
-    def cat(attr, shape):
-        if not poses and attr not in ('times', 'interface_loads'):
-            return None
-        if not parts:
-            return np.zeros(shape)
-        return np.concatenate([getattr(p, attr) for p in parts])
-
-    c, p = len(model.interface_names), len(model.pose_names)
-    return RunResult(cat('times', (0,)), cat('interface_loads', (0, c, 6)),
-                     cat('positions', (0, p, 3)), cat('quaternions', (0, p, 4)),
-                     cat('rigid_positions', (0, 3)), cat('rigid_quaternions', (0, 4)),
-                     peaks.reshape(-1, 6), peak_times.reshape(-1, 6),
-                     tuple(model.interface_names), tuple(model.pose_names),
-                     modal_states=cat('modal_states', (0, 2 * model.n_modal)))
+        return joined_result(m, kept, peaks, peak_times, poses)
