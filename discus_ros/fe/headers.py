@@ -296,9 +296,11 @@ def check_npz_matrix(members, which, source, what):
 OP4_COMPLEX_TYPES = (3, 4)
 
 
-def check_op4_matrix(name, size, mtype, source, what):
+def check_op4_matrix(name, size, mtype, source, what, square=True):
     """
     Check one OP4 matrix from the file's directory before it is read (dense, 8 bytes each).
+
+    ``square=False``: a rectangular matrix (a recovery matrix) is accepted.
 
     Raises
     ------
@@ -310,6 +312,7 @@ def check_op4_matrix(name, size, mtype, source, what):
     if mtype in OP4_COMPLEX_TYPES:
         raise _complex(source, label, f'NASTRAN type {mtype}')
     rows, cols = (abs(int(v)) for v in size)
-    if rows != cols or rows == 0:
-        raise ModelError(f'{label} is not square (shape {rows} x {cols})', source)
+    if rows == 0 or cols == 0 or (square and rows != cols):
+        raise ModelError(f'{label} is not square (shape {rows} x {cols})' if square else
+                         f'{label} is empty', source)
     check_fits(rows, cols, rows * cols, source, label, dense=True)

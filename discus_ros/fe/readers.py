@@ -362,6 +362,34 @@ def read_bulk_grids(path, data=None):
     return GridTable(ids, positions, rots, source)
 
 
+def _op4_read(data, source, choose):
+    """
+    Read the matrices of an OP4 file's bytes that ``choose(names, sizes, types)`` names.
+
+    The directory first (names, sizes, types: pyyeti skips the data), so that only the
+    matrices used are read, once ``choose`` has checked their sizes and types. pyyeti opens
+    files by name: it reads a private copy of the bytes checked by :func:`read_bytes`.
+    Returns (matrices by lower-case name, the names read).
+    """
+    op4 = _pyyeti('nastran.op4', source)
+    with tempfile.TemporaryDirectory(prefix='discus-op4-') as tmp:
+        copy = os.path.join(tmp, 'component.op4')
+        with open(copy, 'wb') as fh:
+            fh.write(data)
+        try:
+            names, sizes, _, types = op4.dir(copy, verbose=False)
+        except Exception as exc:  # noqa: B902 - any parser failure is one line naming the file
+            raise ModelError(f'cannot read OP4: {str(exc).splitlines()[0][:200]}',
+                             source) from None
+        chosen = choose([str(n).lower() for n in names], sizes, types)
+        try:
+            mats = op4.read(copy, namelist=chosen)
+        except Exception as exc:  # noqa: B902 - any parser failure is one line naming the file
+            raise ModelError(f'cannot read OP4: {str(exc).splitlines()[0][:200]}',
+                             source) from None
+    return {str(k).lower(): v for k, v in mats.items()}, chosen
+
+
 def read_op4(path, mass_name=None, stiffness_name=None, data=None):
     """
     Read the Craig-Bampton mass and stiffness matrices of an OP4 file (pyyeti).
@@ -377,20 +405,8 @@ def read_op4(path, mass_name=None, stiffness_name=None, data=None):
     """
     source = _name(path)
     data = read_bytes(source) if data is None else data
-    op4 = _pyyeti('nastran.op4', source)
-    # pyyeti opens files by name: hand it a private copy of the bytes checked above.
-    with tempfile.TemporaryDirectory(prefix='discus-op4-') as tmp:
-        copy = os.path.join(tmp, 'component.op4')
-        with open(copy, 'wb') as fh:
-            fh.write(data)
-        try:
-            # The directory first (names, sizes, types: pyyeti skips the data), so that only
-            # the pair used is read, once its sizes and type are checked.
-            names, sizes, _, types = op4.dir(copy, verbose=False)
-        except Exception as exc:  # noqa: B902 - any parser failure is one line naming the file
-            raise ModelError(f'cannot read OP4: {str(exc).splitlines()[0][:200]}',
-                             source) from None
-        names = [str(n).lower() for n in names]
+
+    def choose(names, sizes, types):
         if mass_name or stiffness_name:
             pair = ((mass_name or '').lower(), (stiffness_name or '').lower())
             for name in pair:
@@ -408,12 +424,9 @@ def read_op4(path, mass_name=None, stiffness_name=None, data=None):
         for name, what in zip(pair, ('mass matrix', 'stiffness matrix')):
             at = names.index(name)
             check_op4_matrix(name, sizes[at], types[at], source, what)
-        try:
-            mats = op4.read(copy, namelist=list(pair))
-        except Exception as exc:  # noqa: B902 - any parser failure is one line naming the file
-            raise ModelError(f'cannot read OP4: {str(exc).splitlines()[0][:200]}',
-                             source) from None
-    mats = {str(k).lower(): v for k, v in mats.items()}
+        return list(pair)
+
+    mats, pair = _op4_read(data, source, choose)
     for name in pair:
         if name not in mats:
             raise ModelError(f'cannot read OP4: matrix {name.upper()} not read', source)
@@ -439,20 +452,19 @@ def read_op4_matrix(path, name, data=None):
     """
     source = _name(path)
     data = read_bytes(source) if data is None else data
-    op4 = _pyyeti('nastran.op4', source)
-    with tempfile.TemporaryDirectory(prefix='discus-op4-') as tmp:
-        copy = os.path.join(tmp, 'component.op4')
-        with open(copy, 'wb') as fh:
-            fh.write(data)
-        try:
-            mats = op4.read(copy)
-        except Exception as exc:  # noqa: B902 - any parser failure is one line naming the file
-            raise ModelError(f'cannot read OP4: {str(exc).splitlines()[0][:200]}',
-                             source) from None
-    mats = {k.lower(): v for k, v in mats.items()}
+
+    def choose(names, sizes, types):
+        want = str(name).lower()
+        if want not in names:
+            raise ModelError(f'no matrix {want.upper()} (matrices: '
+                             f'{", ".join(k.upper() for k in names)})', source)
+        at = names.index(want)
+        check_op4_matrix(want, sizes[at], types[at], source, 'recovery matrix', square=False)
+        return [want]
+
+    mats, _ = _op4_read(data, source, choose)
     if str(name).lower() not in mats:
-        raise ModelError(f'no matrix {str(name).upper()} (matrices: '
-                         f'{", ".join(k.upper() for k in mats)})', source)
+        raise ModelError(f'cannot read OP4: matrix {str(name).upper()} not read', source)
     mat = np.asarray(mats[str(name).lower()])
     if np.iscomplexobj(mat):
         raise ModelError(f'{str(name).upper()} is complex (a real recovery matrix is expected)',

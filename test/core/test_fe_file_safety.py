@@ -142,10 +142,10 @@ def limit_memory():
 
 
 @pytest.mark.parametrize('field, value, message', [
-    ('nodes', '*l8', "field 'fe.nodes[0]': expected a whole number, got [[["),
+    ('nodes', '*l8', "field 'fe.nodes[0]': expected a grid id from"),
     ('mode_count', '*l8', "field 'fe.mode_count': expected a whole number >= 1, got [[["),
     ('units', '*l8', "field 'fe.units': expected a non-empty string, got list"),
-    ('boundary', '*l8', "field 'fe.boundary[0]': expected a whole number, got [[["),
+    ('boundary', '*l8', "field 'fe.boundary[0]': expected a grid id from"),
     ('reference_point', '[*l8, *l8, *l8]',
      "field 'fe.reference_point[0]': expected a number, got list [[["),
     ('format', '*l8', "field 'fe.format': expected matrices or op4, got list"),
@@ -183,5 +183,5 @@ def test_random_bytes_as_a_grid_table_are_one_model_error():
         with pytest.raises(ModelError) as info:
             read_grid_table('grids.csv', data)
         assert str(info.value).startswith('grids.csv: ') and '\n' not in str(info.value)
-    with pytest.raises(ModelError, match=r'^grids.csv: grid table: not CSV \('):
+    with pytest.raises(ModelError, match=r'^grids.csv: grid table: not a CSV table \('):
         read_grid_table('grids.csv', b'id,x,y,z\n1,0\r0,0,0\n')

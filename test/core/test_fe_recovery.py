@@ -231,7 +231,16 @@ def test_the_cache_key_follows_the_recovered_grids_file(tmp_path):
     from discus_ros.fe import cache
     blk = tmp_path / 'outboard.blk'
     shutil.copy(BLK, blk)
+    from discus_ros.fe.appendage import check_spec
+    from discus_ros.core.yamlio import read_bytes
     spec = dict(SPEC, dtm_grids='outboard.blk')
-    first = cache.component_key(spec, str(tmp_path), None)
+
+    def key():
+        files = check_spec(spec)['files']
+        contents = {k: read_bytes(v if os.path.isabs(v) else str(tmp_path / v))
+                    for k, v in files.items()}
+        return cache.component_key(spec, contents, None)
+
+    first = key()
     blk.write_text(blk.read_text().replace('600.', '601.', 1))
-    assert first is not None and cache.component_key(spec, str(tmp_path), None) != first
+    assert first is not None and key() != first

@@ -352,7 +352,7 @@ def test_matrix_dimension_checked_against_the_grids_before_its_data(tmp_path):
     (tmp_path / 'M.mtx').write_text(BANNER + '100000000 100000000 1\n1 1 1.0\n')
     spec = {'format': 'matrices', 'mass': str(tmp_path / 'M.mtx'),
             'stiffness': str(tmp_path / 'K.mtx'), 'grids': str(tmp_path / 'g.csv'),
-            'boundary': 1}
+            'boundary': 1, 'units': 'SI'}
     text = refused(lambda: load_component(spec), tmp_path / 'g.csv')
     assert text.endswith('7 grids give 42 DOF (6 per grid) but the matrices have 100000000')
 
