@@ -3,7 +3,8 @@ The ``response_node`` executable (node ``modal_response``): forced response to w
 
 Parameters, topics, timekeeping and counters are documented in docs/ros.md
 ("response_node"), what the node defends against in docs/robustness.md. The
-numerical work is :class:`~discus_ros.core.response.ResponseSimulator`, the
+numerical work is :class:`~discus_ros.core.response.ResponseSimulator` (with the
+model's ``control:`` loops closed, :mod:`discus_ros.core.control`), the
 timekeeping and the wrench admission :mod:`discus_ros.core.realtime`, the
 publications :class:`~discus_ros.response_outputs.ResponseOutputs`, the markers
 :class:`~discus_ros.markers.DeformationMarkers`, model changes
@@ -66,16 +67,18 @@ def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual
     Load a station; return (its name, model, a simulator at rest, its Scene, its configurations).
 
     The model is the one of the file's configuration in a
-    :class:`~discus_ros.core.realtime.LiveConfiguration` of the options.
+    :class:`~discus_ros.core.realtime.LiveConfiguration` of the options; the simulator
+    closes the model's ``control:`` loops (:func:`discus_ros.core.control.simulator_for`).
     """
-    from discus_ros.core.response import ResponseSimulator
+    from discus_ros.core.control import simulator_for
     from discus_ros.scene import Scene
     station = load_station(model_file)
     live = LiveConfiguration(station, model_options(
         damping_ratio, max_modes, max_frequency_hz, residual_correction, pose_reference),
         articulation_step, builder)
     model = live.model
-    return station.name, model, ResponseSimulator(model), Scene(model.system), live
+    # The model's control loops closed at the integration rate (a plain simulator without).
+    return station.name, model, simulator_for(model), Scene(model.system), live
 
 
 def prepare_change(live, change, scene=True):
@@ -83,6 +86,17 @@ def prepare_change(live, change, scene=True):
     from discus_ros.scene import Scene
     live.prepare(change)
     return change, Scene(change.models[-1].system) if scene else None
+
+
+def control_values(sim):
+    """Return the /diagnostics values of the control loops of ``sim`` (docs/ros.md)."""
+    loop = getattr(sim, 'loop', None)
+    if loop is None:
+        return {'control_loops': '', 'control_loops_open': ''}
+    closed = [lp.name for lp in loop.loops]
+    return {'control_loops': ', '.join(closed),
+            'control_loops_open': ', '.join(lp.name for lp in loop.all_loops
+                                            if lp.name not in closed)}
 
 
 def model_key(values):
@@ -559,6 +573,7 @@ class ResponseNode(ManagedNode):
                 ([('WARN', self._ticker.priority_error)] if self._ticker.priority_error else [],
                  {'integration_priority': self._ticker.priority})]
         values['model_file'] = self._loader.in_service[0]
+        values.update(control_values(self._run.simulator))
         for more, more_values in parts:
             problems += more
             values.update(more_values, step_errors=self._step_errors)
