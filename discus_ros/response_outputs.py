@@ -26,13 +26,23 @@ fall on different outputs: with N = 10, the loads at outputs 0, 10, 20, ...
 (counted from the node's first output), the poses at 3, 13, ...
 and the state at 6, 16, ... (offsets N // 3 and 2N // 3). The defaults publish
 everything at every output, as before these parameters.
+
+A model with ``sensors:`` also has, per sensor, ``sensors/<name>`` (sensor_msgs/Imu) and
+``station_odometry`` (nav_msgs/Odometry, the primary's inertial motion), published at every
+``sensors_every``-th output (offset 0: with the loads, what a controller reads at the same
+instant) from :class:`~discus_ros.core.control.SensorMap` of the simulator's state
+(:class:`SensorOutputs`; one map per configuration, built when its topics are prepared). A
+model without sensors has none of these publishers and pays nothing for them.
 """
 
 from discus_ros import ros_convert
+from discus_ros.core.control import SensorMap
 from discus_ros.node_params import flag, integer, Param
 from discus_ros.ros_cdr import SerializedMessage
 from geometry_msgs.msg import PoseArray, WrenchStamped
+from nav_msgs.msg import Odometry
 import numpy as np
+from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
 #: Topic of the aggregated interface loads (``load_array``).
@@ -49,7 +59,15 @@ OUTPUT_PARAMETERS = (
           integer(note='0: never')),
     Param('state_every', 1, 'Publish modal_state at every N-th output (0: never)',
           integer(note='0: never')),
+    Param('sensors_every', 1, 'Publish the sensors/<name> Imu topics and station_odometry at '
+          'every N-th output (0: never; only for a model with sensors)',
+          integer(note='0: never')),
 )
+
+#: Topic of the primary module's inertial motion (nav_msgs/Odometry), with ``sensors:``.
+ODOMETRY_TOPIC = 'station_odometry'
+#: Prefix of the sensor topics (sensor_msgs/Imu), ``sensors/<name>``.
+SENSOR_PREFIX = 'sensors/'
 
 
 class ResponseOutputs:
@@ -87,6 +105,8 @@ class ResponseOutputs:
         self._array = None
         self._every = (1, 1, 1)     # loads, poses, state
         self._count = 0             # outputs published
+        self._sensors = SensorOutputs(node, qos, self._create, self._destroy)
+        self._sensors_every = 1
 
     def configure(self, values):
         """
@@ -98,6 +118,7 @@ class ResponseOutputs:
         """
         self._every = (int(values['loads_every']), int(values['poses_every']),
                        int(values['state_every']))
+        self._sensors_every = int(values['sensors_every'])
         if values['load_array'] and self._array_pub is None:
             self._array_pub = self._create(Float64MultiArray, LOAD_ARRAY_TOPIC, self._qos)
             self._array = load_array_serialized(self._interfaces)
@@ -111,6 +132,7 @@ class ResponseOutputs:
             if child not in self._load_pubs:
                 self._load_pubs[child] = self._create(
                     WrenchStamped, f'interface_loads/{child}', self._qos)
+        self._sensors.prepare(model)
 
     def install(self, model):
         """
@@ -130,12 +152,19 @@ class ResponseOutputs:
         self._interfaces = list(model.interface_names)
         if self._array_pub is not None:
             self._array = load_array_serialized(self._interfaces)
+        self._sensors.install(model)
 
     def release(self, keep=()):
         """Destroy the load publishers of interfaces neither installed nor in ``keep``."""
         wanted = self._children | set(keep)
         for child in set(self._load_pubs) - wanted:
             self._destroy(self._load_pubs.pop(child))
+        self._sensors.release()
+
+    @property
+    def sensors(self):
+        """Return the :class:`SensorOutputs` (the sensor topics of the model in service)."""
+        return self._sensors
 
     @property
     def children(self):
@@ -177,6 +206,98 @@ class ResponseOutputs:
                                                         values.size, stamped=False)
             state.put(values)
             self._state_pub.publish(state.data())
+        sensors_every = self._sensors_every
+        if sensors_every and self._sensors.active and count % sensors_every == 0:
+            self._sensors.publish(sim, ros_convert.nanoseconds_stamp(time_ns))
+
+
+class SensorOutputs:
+    """
+    The ``sensors/<name>`` Imu publishers and ``station_odometry`` of a model with sensors.
+
+    The publishers of a model's sensors are made by :meth:`prepare` (a configuration
+    change's ahead of its swap) and kept while a model in service or prepared has that
+    sensor (:meth:`release`); the :class:`~discus_ros.core.control.SensorMap` of each
+    model is built once, by :meth:`prepare` (the executor, not the integration thread).
+    """
+
+    def __init__(self, node, qos, create, destroy):
+        self._qos, self._create, self._destroy = qos, create, destroy
+        self._pubs = {}             # sensor name -> publisher
+        self._odometry = None
+        self._maps = {}             # id(model) -> (model, SensorMap), the last few
+        self._map = None            # of the model in service (None: no sensors)
+        self._messages = []         # (publisher, Imu) per sensor read, in order
+        self._odometry_msg = None
+        self._prepared = set()      # the sensors of the model prepared last
+
+    @property
+    def active(self):
+        """Return whether the model in service has sensors to publish."""
+        return self._map is not None
+
+    @property
+    def topics(self):
+        """Return the sensor names whose topics exist (sorted)."""
+        return sorted(self._pubs)
+
+    def _sensor_map(self, model):
+        if not model.station.sensors:
+            return None
+        found = self._maps.get(id(model))
+        if found is None or found[0] is not model:
+            if len(self._maps) >= 4:
+                self._maps.pop(next(iter(self._maps)))
+            found = self._maps[id(model)] = (model, SensorMap(model))
+        return found[1]
+
+    def prepare(self, model):
+        """Build the sensor map of ``model`` and create the publishers it needs."""
+        sensors = self._sensor_map(model)
+        if sensors is None:
+            self._prepared = set()
+            return
+        for s in sensors.sensors:
+            if s.name not in self._pubs:
+                self._pubs[s.name] = self._create(Imu, SENSOR_PREFIX + s.name, self._qos)
+        self._prepared = {s.name for s in sensors.sensors}
+        if self._odometry is None:
+            self._odometry = self._create(Odometry, ODOMETRY_TOPIC, self._qos)
+
+    def install(self, model):
+        """Follow ``model``: its sensor map and messages (the publishers made if missing)."""
+        self.prepare(model)
+        self._map = sensors = self._sensor_map(model)
+        if sensors is None:
+            self._messages, self._odometry_msg = [], None
+            return
+        zero = ros_convert.nanoseconds_stamp(0)
+        rest = ([0.0, 0.0, 0.0, 1.0], [0.0] * 3, [0.0] * 3)
+        self._messages = [(self._pubs[s.name], ros_convert.imu_message(s.name, *rest, zero))
+                          for s in sensors.sensors]
+        self._odometry_msg = ros_convert.odometry_message(
+            sensors.primary, [0.0] * 3, [0.0, 0.0, 0.0, 1.0], [0.0] * 3, [0.0] * 3, zero)
+
+    def release(self):
+        """Destroy the publishers of sensors neither in service nor prepared (and odometry)."""
+        wanted = set(self._prepared)
+        if self._map is not None:
+            wanted |= {s.name for s in self._map.sensors}
+        for name in set(self._pubs) - wanted:
+            self._destroy(self._pubs.pop(name))
+        if not wanted and self._map is None and self._odometry is not None:
+            self._destroy(self._odometry)
+            self._odometry = None
+
+    def publish(self, sim, stamp):
+        """Publish what the sensors of the model in service read in ``sim``'s state."""
+        readings, primary = self._map.read_simulator(sim)
+        for (pub, msg), r in zip(self._messages, readings):
+            pub.publish(ros_convert.fill_imu_message(msg, r.orientation, r.rate,
+                                                     r.acceleration, stamp))
+        self._odometry.publish(ros_convert.fill_odometry_message(
+            self._odometry_msg, primary.position, primary.orientation,
+            primary.linear_velocity, primary.angular_velocity, stamp))
 
 
 def load_array_serialized(children):
