@@ -177,3 +177,171 @@ def test_no_sensor_topics_without_sensors(ros, tmp_path):
     topics = [p.topic_name for p in st.node.publishers]
     assert not any('sensors/' in t or t.endswith('station_odometry') for t in topics), topics
     assert not st.node._outputs.sensors.active
+
+
+# ---------------------------------------------------------------------- a controller over ROS
+
+#: PD gains of the controller node (and of ``control:`` in the reference model): a roll mode
+#: near 0.149 Hz, damping ratio about 0.078, well apart from the yaw/pitch modes (0.06 Hz) and
+#: the wing bending (0.50-0.56 Hz).
+PD = {'kp': [6.2e4, 1.0e5, 1.0e5], 'kd': [1.06e4, 2.0e4, 2.0e4]}
+STEP = 0.01                     # s, integration and output period (100 Hz)
+
+
+class PDController:
+    """A GNC controller node: Imu of ``sensors/core_imu`` in, WrenchStamped at the Core out."""
+
+    def __init__(self, node, kp, kd):
+        from geometry_msgs.msg import WrenchStamped
+        from sensor_msgs.msg import Imu
+        self.kp, self.kd = np.asarray(kp), np.asarray(kd)
+        self.readings = {}          # stamp ns -> (theta, omega)
+        self._pub = node.create_publisher(WrenchStamped, 'wrench', 100)
+        node.create_subscription(Imu, 'sensors/core_imu', self.on_imu, 100)
+
+    def on_imu(self, msg):
+        from discus_ros.ros_convert import imu_from_message, nanoseconds_stamp, wrench_message
+        name, quat, rate, _, stamp = imu_from_message(msg)
+        theta = rotation_vector(quat)
+        torque = -(self.kp * theta + self.kd * rate)
+        self.readings[stamp] = (theta, rate)
+        # The torque at the actuator frame (the Core), stamped with the reading it answers.
+        self._pub.publish(wrench_message([0.0, 0.0, 0.0, *torque], 'Core',
+                                         nanoseconds_stamp(stamp)))
+
+
+def matrix_pencil_poles(samples, dt, rank_tol=1e-9):
+    """
+    Return the continuous poles ``log(z) / dt`` of a sum of damped exponentials (noiseless).
+
+    The matrix pencil method: a Hankel matrix of the samples, its rank from the singular
+    values above ``rank_tol`` of the largest, the eigenvalues ``z`` of the shifted pencil.
+    """
+    x = np.asarray(samples, dtype=float)
+    n = x.size
+    cols = n // 3
+    hankel = np.array([x[i:i + cols + 1] for i in range(n - cols)])
+    u, s, vt = np.linalg.svd(hankel, full_matrices=False)
+    rank = int(np.sum(s > rank_tol * s[0]))
+    v = vt[:rank].T
+    z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
+    return np.log(z.astype(complex)) / dt
+
+
+def nearest_pole(poles, frequency_hz):
+    """Return the pole (Im > 0) whose frequency is nearest ``frequency_hz``."""
+    upper = poles[poles.imag > 0]
+    return upper[np.argmin(np.abs(np.abs(upper) / (2 * np.pi) - frequency_hz))]
+
+
+def closed_loop_modes_json(path):
+    """Return ``discus modes PATH --closed-loop --json``'s closed_loop (a subprocess)."""
+    import json
+    import subprocess
+    from conftest import discus_command
+    proc = subprocess.run([*discus_command(), 'modes', path, '--closed-loop', '--json'],
+                          capture_output=True, text=True, timeout=600, env=dict(os.environ))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return json.loads(proc.stdout)['closed_loop']
+
+
+def test_pd_controller_over_ros_gives_the_closed_loop_attitude_mode(ros, tmp_path):
+    from discus_ros.core.control import ClosedLoopSimulator, SensorMap
+    from discus_ros.response_node import build_model
+    plant_dir, loop_dir = tmp_path / 'plant', tmp_path / 'loop'
+    plant_dir.mkdir()
+    loop_dir.mkdir()
+    plant = model_file(plant_dir, control=False)           # the node: open loop + sensors
+    closed = model_file(loop_dir, gains=PD)                 # the reference: PD in control:
+    st = Station(ros, model_file=plant, rate_hz=1.0 / STEP, publish_rate_hz=1.0 / STEP,
+                 loads_every=0, poses_every=0, state_every=0)
+    assert not st.node.configuration.model.station.control
+    pd = PDController(st.probe, PD['kp'], PD['kd'])
+    # The node's wrench subscription now has two publishers (the test's and the controller's).
+    assert wait_for(lambda: st.node.count_publishers('wrench') >= 2, 10.0)
+    assert wait_for(lambda: st.node.count_publishers('sensors/core_imu') == 1
+                    and st.probe.count_subscribers('sensors/core_imu') >= 1, 10.0)
+
+    accepted = [0]
+
+    def step_to(k):
+        """/clock at 1 s + k STEP; wait for the controller's answer to that output."""
+        st.advance_to(1.0 + k * STEP)
+        accepted[0] += 1
+        assert wait_for(lambda: st.node.counters['accepted'] >= accepted[0], 10.0,
+                        interval=0.0005), f'no controller wrench at step {k}'
+
+    impulse = [0.0, 0.0, 0.0, 5.0e3, 0.0, 0.0]      # N m about x at the Lab, one period
+    step_to(0)
+    st.send('Lab', impulse)
+    accepted[0] += 1
+    st.wait_accepted(accepted[0])
+    step_to(1)
+    st.send('Lab', [0.0] * 6)
+    accepted[0] += 1
+    st.wait_accepted(accepted[0])
+    steps = 1600                                    # 16 s: 2.4 periods of the roll mode
+    for k in range(2, steps + 1):
+        step_to(k)
+    stamps = [1000000000 + int(round(k * STEP * 1e9)) for k in range(steps + 1)]
+    assert sorted(pd.readings) == stamps
+    theta = np.array([pd.readings[s][0] for s in stamps])
+    omega = np.array([pd.readings[s][1] for s in stamps])
+
+    # 1. The loop over ROS is a digital controller at the output rate: it equals the core's
+    # sampled closed loop (ClosedLoopSimulator(sampled=True)) of the same gains, step by step
+    # (the same linear recurrence; round-off only, 1e-8 of the largest reading).
+    model = build_model(closed, -1.0, 0, 0.0, True, 'primary')[1]
+    ref = ClosedLoopSimulator(model, sampled=True)
+    sensors = SensorMap(model)
+    ref_theta, ref_omega = [np.zeros(3)], [np.zeros(3)]
+    for k in range(1, steps + 1):
+        ref.step(STEP, {'Lab': impulse} if k == 1 else None)
+        reading = sensors.read_simulator(ref)[0][0]
+        ref_theta.append(reading.attitude)
+        ref_omega.append(reading.rate)
+    ref_theta, ref_omega = np.array(ref_theta), np.array(ref_omega)
+    np.testing.assert_allclose(theta, ref_theta, rtol=0, atol=1e-8 * np.abs(ref_theta).max())
+    np.testing.assert_allclose(omega, ref_omega, rtol=0, atol=1e-8 * np.abs(ref_omega).max())
+
+    # 2. The roll mode's decay, measured from the Imu stream after the impulse (matrix pencil).
+    cl = closed_loop_modes_json(closed)
+    assert cl['stable']
+    roll = [m for m in cl['modes'] if m['description'].startswith('Rigid-body rotation about x')]
+    assert len(roll) == 1, [m['description'] for m in cl['modes']]
+    f_c, zeta_c = roll[0]['frequency_hz'], roll[0]['damping_ratio']
+    assert 0.1 < f_c < 0.2 and 0.05 < zeta_c < 0.1         # the mode chosen
+    pole = nearest_pole(matrix_pencil_poles(theta[2:, 0], STEP), f_c)
+    f_m, zeta_m = abs(pole) / (2 * np.pi), -pole.real / abs(pole)
+    # The exact sampled closed loop: the eigenvalues of the core's sampled step (its one-step
+    # map, column by column), log(z) / h. The pencil finds the roll pole of the Imu stream to
+    # 1e-6 (measured about 1e-11: noiseless samples, the pencil's round-off).
+    columns = []
+    for i in range(ref.modal_state.size):
+        unit = np.zeros(ref.modal_state.size)
+        unit[i] = 1.0
+        ref.reset()
+        ref.set_modal_state(unit)
+        ref.step(STEP)
+        columns.append(ref.modal_state)
+    exact = nearest_pole(np.log(np.linalg.eigvals(np.array(columns).T).astype(complex)) / STEP,
+                         f_c)
+    assert abs(pole - exact) < 1e-6 * abs(exact), (pole, exact)
+    # The sample delay: a zero-order hold at h delays the loop by h / 2 on average, so
+    # I s^2 + (kd s + kp) e^(-s h/2) = 0; to first order in h the damping ratio falls by
+    # omega h / 4 and the frequency rises by the fraction zeta omega h / 2 (here 2.3e-3 in
+    # zeta, 2.9 % of zeta, and 3.6e-4 in frequency). A transport delay d on the wall clock adds
+    # d to h / 2 (docs/ros.md "Flight controller in the loop").
+    omega_c = 2 * np.pi * f_c
+    shift = omega_c * STEP / 4
+    zeta_expected = zeta_c - shift
+    f_expected = f_c * (1 + zeta_c * omega_c * STEP / 2)
+    # The issue's bounds: frequency and damping of the continuous closed loop (discus modes
+    # --closed-loop) within a few per cent (measured 0.03 % and 2.9 %: the delay's shift).
+    assert abs(f_m - f_c) / f_c < 0.01, (f_m, f_c)
+    assert abs(zeta_m - zeta_c) / zeta_c < 0.05, (zeta_m, zeta_c)
+    # The difference is the delay's: the first-order shift explains it to 30 % of itself
+    # (measured 2.9 %: the terms of order omega h and the elastic coupling), the frequency's
+    # to 1e-3 (measured 2e-5).
+    assert abs(zeta_m - zeta_expected) < 0.3 * shift, (zeta_m, zeta_expected, zeta_c)
+    assert abs(f_m - f_expected) / f_c < 1e-3, (f_m, f_expected)
