@@ -345,3 +345,67 @@ def test_pd_controller_over_ros_gives_the_closed_loop_attitude_mode(ros, tmp_pat
     # to 1e-3 (measured 2e-5).
     assert abs(zeta_m - zeta_expected) < 0.3 * shift, (zeta_m, zeta_expected, zeta_c)
     assert abs(f_m - f_expected) / f_c < 1e-3, (f_m, f_expected)
+
+
+# ---------------------------------------------------------------------- configuration changes
+
+def test_loop_stays_closed_through_a_docking_as_the_offline_scenario(ros):
+    """
+    Skylab with its attitude loop (integral states), a torque at the OWS, a docking.
+
+    The node's loads after the capture and its modal and controller states at the end equal
+    ``run_scenario`` of the same events (the core's closed loop, whose carrying of the
+    controller states by name through a change test/core checks against an independent
+    closed loop): the node swaps its simulator's model (``reconfigure``), the loop closed
+    before and after (the /diagnostics values).
+    """
+    from repo_paths import CONFIG
+    from test_ros_configuration import CAPTURE, DT, SimStation
+    from discus_ros.core.model import load_model
+    from discus_ros.core.scenario import run_scenario, scenario_from_dict
+    from discus_ros.response_node import control_values, model_options
+    from discus_ros.ros_convert import seconds_stamp, wrench_message
+    path = os.path.join(CONFIG, 'skylab_control.yaml')
+    st = SimStation(ros, model_file=path, wrench_timeout_s=30.0)
+    assert control_values(st.node.simulator)['control_loops'] == 'attitude'
+    torque = [0.0, 0.0, 0.0, 200.0, -300.0, 400.0]
+    origin, dock_s, steps = 1.0, 1.5, 200
+    st.advance_to(origin)
+    st.wrench_pub.publish(wrench_message(torque, 'OWS', seconds_stamp(origin)))
+    assert wait_for(lambda: st.node.counters['accepted'] >= 1, 10.0)
+    st.dock('Rescue_CSM', CAPTURE, stamp_s=dock_s)
+    assert wait_for(lambda: st.node.change_due_ns == int(dock_s * 1e9), 60.0)
+    assert wait_for(lambda: st.capture_sub.get_publisher_count() > 0, 10.0)
+    for k in range(1, steps + 1):
+        st.advance_to(origin + k * DT)
+    last = st.now_ns
+    assert wait_for(lambda: last in st.loads(), 10.0)
+    assert st.node.configuration.configuration.docked == ('Rescue_CSM',)
+    assert control_values(st.node.simulator)['control_loops'] == 'attitude'
+    rows = {}
+
+    def sink(model, result):
+        if 'Rescue_CSM' in model.interface_names:
+            i = model.interface_names.index('Rescue_CSM')
+            for t, loads in zip(result.times, result.interface_loads):
+                rows[int(round(t / DT))] = loads[i].copy()
+    events = [{'time': 0.0, 'wrench': {'frame': 'OWS', 'value': torque}},
+              {'time': dock_s - origin, 'dock': 'Rescue_CSM', 'velocity': CAPTURE}]
+    result = run_scenario(load_model(path), scenario_from_dict({'events': events}),
+                          steps * DT, DT, model_options(-1.0, 0, 0.0, True, 'primary'),
+                          sink=sink)
+    got = st.loads()
+    peak = max(np.abs(v).max() for v in rows.values())
+    assert peak > 1e3 and len(rows) == 100
+    for index, want in rows.items():
+        stamp = int(round((origin + index * DT) * 1e9))
+        np.testing.assert_allclose(got[stamp], want, rtol=0, atol=3e-9 * peak,
+                                   err_msg=f'{index * DT:.3f} s')
+    # The controller states (the integrals of the attitude) went on through the change.
+    want_xc = result.simulator.controller_state
+    assert np.abs(want_xc).max() > 0.0
+    np.testing.assert_allclose(st.node.simulator.controller_state, want_xc, rtol=1e-8,
+                               atol=1e-8 * np.abs(want_xc).max())
+    want_state = result.simulator.modal_state
+    np.testing.assert_allclose(st.node.simulator.modal_state, want_state, rtol=1e-8,
+                               atol=1e-8 * np.abs(want_state).max())
