@@ -37,6 +37,7 @@ model without sensors has none of these publishers and pays nothing for them.
 
 from discus_ros import ros_convert
 from discus_ros.core.control import SensorMap
+from discus_ros.core.frames import quaternion_left_matrices, small_rotation_quaternions
 from discus_ros.node_params import flag, integer, Param
 from discus_ros.ros_cdr import SerializedMessage
 from geometry_msgs.msg import PoseArray, WrenchStamped
@@ -230,6 +231,7 @@ class SensorOutputs:
         self._messages = []         # (publisher, Imu) per sensor read, in order
         self._odometry_msg = None
         self._prepared = set()      # the sensors of the model prepared last
+        self._base = self._left = None  # identity quaternions and their left matrices
 
     @property
     def active(self):
@@ -291,16 +293,20 @@ class SensorOutputs:
 
     def publish(self, sim, stamp):
         """Publish what the sensors of the model in service read in ``sim``'s state."""
-        readings, primary = self._map.read_simulator(sim)
-        for (pub, msg), r in zip(self._messages, readings):
-            pub.publish(ros_convert.fill_imu_message(msg, r.orientation, r.rate,
-                                                     r.acceleration, stamp))
+        # SensorMap.read's values, its rows applied once and every quaternion in one call
+        # (a tenth of the cost of the per-sensor readings).
+        sensors = self._map
+        x, v = sim.modal_coordinates()
+        out = sensors.values(x, v, sim.held_input)
+        count = len(sensors.sensors)
+        rows = out[:9 * count].reshape(count, 3, 3)     # per sensor: attitude, rate, accel.
+        primary = out[9 * count:]
+        if self._left is None or self._left.shape[0] != count + 1:
+            self._base = np.tile([0.0, 0.0, 0.0, 1.0], (count + 1, 1))
+            self._left = quaternion_left_matrices(self._base)
+        quats = small_rotation_quaternions(
+            self._base, np.concatenate([rows[:, 0], primary[None, 3:6]]), self._left)
+        for (pub, msg), row, quat in zip(self._messages, rows, quats):
+            pub.publish(ros_convert.fill_imu_message(msg, quat, row[1], row[2], stamp))
         self._odometry.publish(ros_convert.fill_odometry_message(
-            self._odometry_msg, primary.position, primary.orientation,
-            primary.linear_velocity, primary.angular_velocity, stamp))
-
-
-def load_array_serialized(children):
-    """Return the serialized ``interface_loads_array`` message of ``children`` (loads zero)."""
-    msg = ros_convert.load_array_message(children, ros_convert.nanoseconds_stamp(0))
-    return SerializedMessage(msg, len(msg.data), stamped=False)
+            self._odometry_msg, primary[0:3], quats[count], primary[6:9], primary[9:12], stamp))
