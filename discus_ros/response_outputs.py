@@ -310,3 +310,9 @@ class SensorOutputs:
             pub.publish(ros_convert.fill_imu_message(msg, quat, row[1], row[2], stamp))
         self._odometry.publish(ros_convert.fill_odometry_message(
             self._odometry_msg, primary[0:3], quats[count], primary[6:9], primary[9:12], stamp))
+
+
+def load_array_serialized(children):
+    """Return the serialized ``interface_loads_array`` message of ``children`` (loads zero)."""
+    msg = ros_convert.load_array_message(children, ros_convert.nanoseconds_stamp(0))
+    return SerializedMessage(msg, len(msg.data), stamped=False)
