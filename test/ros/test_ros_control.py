@@ -170,6 +170,28 @@ def test_imu_and_odometry_equal_the_core_sensor_map(ros, tmp_path):
     assert checked == steps // 2
 
 
+def test_imu_and_odometry_conversions_round_trip():
+    from discus_ros.ros_convert import (imu_from_message, imu_message, nanoseconds_stamp,
+                                        odometry_from_message, odometry_message)
+    q = np.array([0.1, -0.2, 0.3, 0.0])
+    q[3] = np.sqrt(1.0 - q[:3] @ q[:3])
+    stamp = 1234567890123456789
+    msg = imu_message('ows_imu', q, [1e-3, 2e-3, -3e-3], [0.5, -0.25, 9.0],
+                      nanoseconds_stamp(stamp))
+    assert msg.header.frame_id == 'ows_imu' and list(msg.orientation_covariance) == [0.0] * 9
+    name, quat, rate, acc, ns = imu_from_message(msg)
+    assert (name, ns) == ('ows_imu', stamp)
+    np.testing.assert_array_equal(quat, q)
+    np.testing.assert_array_equal(rate, [1e-3, 2e-3, -3e-3])
+    np.testing.assert_array_equal(acc, [0.5, -0.25, 9.0])
+    odo = odometry_message('OWS', [1.0, 2.0, 3.0], q, [4.0, 5.0, 6.0], [7.0, 8.0, 9.0],
+                           nanoseconds_stamp(stamp))
+    frame, child, pos, quat, lin, ang, ns = odometry_from_message(odo)
+    assert (frame, child, ns) == ('OWS/inertial', 'OWS', stamp)
+    for got, want in ((pos, [1, 2, 3]), (quat, q), (lin, [4, 5, 6]), (ang, [7, 8, 9])):
+        np.testing.assert_array_equal(got, want)
+
+
 def test_no_sensor_topics_without_sensors(ros, tmp_path):
     st = Station(ros, model_file=model_file(tmp_path, sensors=False), rate_hz=200.0)
     st.advance_to(1.0)
