@@ -32,14 +32,25 @@ The running peaks of the loads (:meth:`ResponseOutputs.publish_peaks`) go on the
 1: a subscriber joining late gets the last; :func:`~discus_ros.ros_convert.load_peaks_message`),
 when they changed, at most at ``load_peaks_rate_hz`` of grid time, and at least once a
 second of grid time.
+
+A model with ``sensors:`` also has, per sensor, ``sensors/<name>`` (sensor_msgs/Imu) and
+``station_odometry`` (nav_msgs/Odometry, the primary's inertial motion), published at every
+``sensors_every``-th output (offset 0: with the loads, what a controller reads at the same
+instant) from :class:`~discus_ros.core.control.SensorMap` of the simulator's state
+(:class:`SensorOutputs`; one map per configuration, built when its topics are prepared). A
+model without sensors has none of these publishers and pays nothing for them.
 """
 
 from discus_ros import ros_convert
+from discus_ros.core.control import SensorMap
+from discus_ros.core.frames import quaternion_left_matrices, small_rotation_quaternions
 from discus_ros.node_common import LATCHED_QOS
 from discus_ros.node_params import flag, integer, Param, rate_hz
 from discus_ros.ros_cdr import SerializedMessage
 from geometry_msgs.msg import PoseArray, WrenchStamped
+from nav_msgs.msg import Odometry
 import numpy as np
+from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray
 
 #: Topic of the aggregated interface loads (``load_array``).
@@ -63,7 +74,15 @@ OUTPUT_PARAMETERS = (
     Param('load_peaks_rate_hz', 10.0, 'Most often the running load peaks are published on '
           'interface_load_peaks when they changed (Hz of grid time, at an output; at most '
           '10 kHz)', rate_hz(high=1e4)),
+    Param('sensors_every', 1, 'Publish the sensors/<name> Imu topics and station_odometry at '
+          'every N-th output (0: never; only for a model with sensors)',
+          integer(note='0: never')),
 )
+
+#: Topic of the primary module's inertial motion (nav_msgs/Odometry), with ``sensors:``.
+ODOMETRY_TOPIC = 'station_odometry'
+#: Prefix of the sensor topics (sensor_msgs/Imu), ``sensors/<name>``.
+SENSOR_PREFIX = 'sensors/'
 
 
 class ResponseOutputs:
@@ -104,6 +123,8 @@ class ResponseOutputs:
         self._peaks_pub = self._create(Float64MultiArray, PEAKS_TOPIC, LATCHED_QOS)
         self._peaks_period_ns = 100000000
         self._peaks_last_ns = None  # grid time of the last peaks published
+        self._sensors = SensorOutputs(node, qos, self._create, self._destroy)
+        self._sensors_every = 1
 
     def configure(self, values):
         """
@@ -116,6 +137,7 @@ class ResponseOutputs:
         self._every = (int(values['loads_every']), int(values['poses_every']),
                        int(values['state_every']))
         self._peaks_period_ns = max(1, int(round(1e9 / values['load_peaks_rate_hz'])))
+        self._sensors_every = int(values['sensors_every'])
         if values['load_array'] and self._array_pub is None:
             self._array_pub = self._create(Float64MultiArray, LOAD_ARRAY_TOPIC, self._qos)
             self._array = load_array_serialized(self._interfaces)
@@ -129,6 +151,7 @@ class ResponseOutputs:
             if child not in self._load_pubs:
                 self._load_pubs[child] = self._create(
                     WrenchStamped, f'interface_loads/{child}', self._qos)
+        self._sensors.prepare(model)
 
     def install(self, model):
         """
@@ -148,12 +171,19 @@ class ResponseOutputs:
         self._interfaces = list(model.interface_names)
         if self._array_pub is not None:
             self._array = load_array_serialized(self._interfaces)
+        self._sensors.install(model)
 
     def release(self, keep=()):
         """Destroy the load publishers of interfaces neither installed nor in ``keep``."""
         wanted = self._children | set(keep)
         for child in set(self._load_pubs) - wanted:
             self._destroy(self._load_pubs.pop(child))
+        self._sensors.release()
+
+    @property
+    def sensors(self):
+        """Return the :class:`SensorOutputs` (the sensor topics of the model in service)."""
+        return self._sensors
 
     @property
     def children(self):
@@ -195,6 +225,9 @@ class ResponseOutputs:
                                                         values.size, stamped=False)
             state.put(values)
             self._state_pub.publish(state.data())
+        sensors_every = self._sensors_every
+        if sensors_every and self._sensors.active and count % sensors_every == 0:
+            self._sensors.publish(sim, ros_convert.nanoseconds_stamp(time_ns))
 
     def publish_peaks(self, peaks, time_ns, force=False):
         """
@@ -214,6 +247,106 @@ class ResponseOutputs:
         self._peaks_pub.publish(ros_convert.load_peaks_message(
             peaks.children, peaks.values, peaks.times_ns, peaks.start_ns, peaks.through_ns))
         return True
+
+
+class SensorOutputs:
+    """
+    The ``sensors/<name>`` Imu publishers and ``station_odometry`` of a model with sensors.
+
+    The publishers of a model's sensors are made by :meth:`prepare` (a configuration
+    change's ahead of its swap) and kept while a model in service or prepared has that
+    sensor (:meth:`release`); the :class:`~discus_ros.core.control.SensorMap` of each
+    model is built once, by :meth:`prepare` (the executor, not the integration thread).
+    """
+
+    def __init__(self, node, qos, create, destroy):
+        self._qos, self._create, self._destroy = qos, create, destroy
+        self._pubs = {}             # sensor name -> publisher
+        self._odometry = None
+        self._maps = {}             # id(model) -> (model, SensorMap), the last few
+        self._map = None            # of the model in service (None: no sensors)
+        self._messages = []         # (publisher, Imu) per sensor read, in order
+        self._odometry_msg = None
+        self._prepared = set()      # the sensors of the model prepared last
+        self._base = self._left = None  # identity quaternions and their left matrices
+
+    @property
+    def active(self):
+        """Return whether the model in service has sensors to publish."""
+        return self._map is not None
+
+    @property
+    def topics(self):
+        """Return the sensor names whose topics exist (sorted)."""
+        return sorted(self._pubs)
+
+    def _sensor_map(self, model):
+        if not model.station.sensors:
+            return None
+        found = self._maps.get(id(model))
+        if found is None or found[0] is not model:
+            if len(self._maps) >= 4:
+                self._maps.pop(next(iter(self._maps)))
+            found = self._maps[id(model)] = (model, SensorMap(model))
+        return found[1]
+
+    def prepare(self, model):
+        """Build the sensor map of ``model`` and create the publishers it needs."""
+        sensors = self._sensor_map(model)
+        if sensors is None:
+            self._prepared = set()
+            return
+        for s in sensors.sensors:
+            if s.name not in self._pubs:
+                self._pubs[s.name] = self._create(Imu, SENSOR_PREFIX + s.name, self._qos)
+        self._prepared = {s.name for s in sensors.sensors}
+        if self._odometry is None:
+            self._odometry = self._create(Odometry, ODOMETRY_TOPIC, self._qos)
+
+    def install(self, model):
+        """Follow ``model``: its sensor map and messages (the publishers made if missing)."""
+        self.prepare(model)
+        self._map = sensors = self._sensor_map(model)
+        if sensors is None:
+            self._messages, self._odometry_msg = [], None
+            return
+        zero = ros_convert.nanoseconds_stamp(0)
+        rest = ([0.0, 0.0, 0.0, 1.0], [0.0] * 3, [0.0] * 3)
+        self._messages = [(self._pubs[s.name], ros_convert.imu_message(s.name, *rest, zero))
+                          for s in sensors.sensors]
+        self._odometry_msg = ros_convert.odometry_message(
+            sensors.primary, [0.0] * 3, [0.0, 0.0, 0.0, 1.0], [0.0] * 3, [0.0] * 3, zero)
+
+    def release(self):
+        """Destroy the publishers of sensors neither in service nor prepared (and odometry)."""
+        wanted = set(self._prepared)
+        if self._map is not None:
+            wanted |= {s.name for s in self._map.sensors}
+        for name in set(self._pubs) - wanted:
+            self._destroy(self._pubs.pop(name))
+        if not wanted and self._map is None and self._odometry is not None:
+            self._destroy(self._odometry)
+            self._odometry = None
+
+    def publish(self, sim, stamp):
+        """Publish what the sensors of the model in service read in ``sim``'s state."""
+        # SensorMap.read's values, its rows applied once and every quaternion in one call
+        # (a tenth of the cost of the per-sensor readings).
+        sensors = self._map
+        x, v = sim.modal_coordinates()
+        out = sensors.values(x, v, sim.held_input)
+        count = len(sensors.sensors)
+        rows = out[:9 * count].reshape(count, 3, 3)     # per sensor: attitude, rate, accel.
+        primary = out[9 * count:]
+        if self._left is None or self._left.shape[0] != count + 1:
+            self._base = np.tile([0.0, 0.0, 0.0, 1.0], (count + 1, 1))
+            self._left = quaternion_left_matrices(self._base)
+        quats = small_rotation_quaternions(
+            self._base, np.concatenate([rows[:, 0], primary[None, 3:6]]), self._left)
+        for (pub, msg), row, quat in zip(self._messages, rows, quats):
+            pub.publish(ros_convert.fill_imu_message(msg, quat, row[1], row[2], stamp))
+        self._odometry.publish(ros_convert.fill_odometry_message(
+            self._odometry_msg, primary[0:3], quats[count], primary[6:9], primary[9:12], stamp))
 
 
 def load_array_serialized(children):
