@@ -1,12 +1,72 @@
 """
 The integration clock of ``response_node``: a thread sleeping to each output, or a ROS timer.
 
-Split from :mod:`discus_ros.node_common`: one concept, the ticker.
+:class:`Ticker` calls the node's tick; :class:`FairLock` is the lock the integration
+thread shares with the executor's callbacks, handed over in arrival order so that a
+burst of late outputs (published a few at a time, the lock released in between) never
+keeps a service or a parameter change waiting for the whole burst.
 """
 
+from collections import deque
 import os
 import threading
 import time
+
+
+class FairLock:
+    """
+    A reentrant lock handed to its waiters in the order they came (``with lock:``).
+
+    ``threading.RLock`` is not fair: a thread releasing it and taking it again at once
+    (the integration thread between two outputs of a burst) gets it back before a
+    waiting thread even wakes, and a burst of a second of late outputs kept the
+    executor's callbacks (``reset``, a parameter change) out for all of it. Here a
+    release while others wait hands the lock to the one waiting longest, and a thread
+    asking again queues behind it. Taking it uncontended costs about a microsecond.
+    """
+
+    def __init__(self):
+        self._mutex = threading.Lock()
+        self._owner = None
+        self._depth = 0
+        self._waiters = deque()     # (thread ident, a lock held until the hand-over)
+
+    def acquire(self):
+        """Take the lock (reentrant), after the threads already waiting for it."""
+        me = threading.get_ident()
+        with self._mutex:
+            if self._owner == me:
+                self._depth += 1
+                return True
+            if self._owner is None and not self._waiters:
+                self._owner, self._depth = me, 1
+                return True
+            gate = threading.Lock()
+            gate.acquire()
+            self._waiters.append((me, gate))
+        gate.acquire()              # released by the thread handing the lock over
+        return True
+
+    def release(self):
+        """Release once; the last release hands the lock to the longest waiting thread."""
+        with self._mutex:
+            if self._owner != threading.get_ident():
+                raise RuntimeError('cannot release a FairLock this thread does not hold')
+            self._depth -= 1
+            if self._depth:
+                return
+            if self._waiters:
+                self._owner, gate = self._waiters.popleft()
+                self._depth = 1
+                gate.release()
+            else:
+                self._owner = None
+
+    def __enter__(self):
+        return self.acquire()
+
+    def __exit__(self, *exc):
+        self.release()
 
 
 class Ticker:

@@ -20,7 +20,6 @@ timer at ``rate_hz``).
 
 import functools
 import sys
-import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -36,7 +35,7 @@ from discus_ros.node_common import (at_start, BackgroundLoader, error_line, fail
                                     refused, run_node, summarise)
 from discus_ros.node_input import TakenInput
 from discus_ros.node_params import nanoseconds
-from discus_ros.node_ticker import Ticker
+from discus_ros.node_ticker import FairLock, Ticker
 from discus_ros.node_watch import GraphWatch
 from discus_ros.response_outputs import OUTPUT_PARAMETERS, ResponseOutputs
 # The parameter table and its limits, where callers have imported them from (re-exported).
@@ -50,6 +49,10 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+
+
+#: Outputs published under one hold of the node's lock when several are due (see _tick).
+BURST_OUTPUTS = 10
 
 
 def model_options(damping_ratio, max_modes, max_frequency_hz, residual_correction,
@@ -96,7 +99,8 @@ class ResponseNode(ManagedNode):
     def __init__(self, **kwargs):
         super().__init__('modal_response', PARAMETERS, **kwargs)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
-        self._lock = threading.RLock()      # the response, held wrenches, schedule, params
+        # The response, held wrenches, schedule, params; fair: see _tick.
+        self._lock = FairLock()
         self._warnings = KeyedWarnings(self, period_s=1.0)   # per (reason, frame)
         self._last_tick_ns, self._step_errors, self._is_active = None, 0, False
         self._ignored_inactive = 0          # wrenches received while not active
@@ -438,29 +442,42 @@ class ResponseNode(ManagedNode):
             return self._run.schedule.next_output_ns()
 
     def _tick(self, now_ns):
-        """Integrate to the node clock time ``now_ns``, publishing the output due by then."""
-        with self._lock:
-            if self._run is None:
-                return
-            try:
-                if self.get_clock().ros_time_is_active != self._sim_time:
-                    return      # use_sim_time is changing; the clock follows after this callback
-                self._last_tick_ns = now_ns
-                if now_ns == 0:
-                    return      # use_sim_time before the first /clock message
-                self._take_wrenches(now_ns)
-                # On the wall clock the node clock is the system clock: time.time_ns.
-                for reason in self._run.tick(now_ns, self._publish,
-                                             None if self._sim_time else time.time_ns):
-                    self.get_logger().error(f'state reset to rest: {reason} (held wrenches '
-                                            'forgotten)', throttle_duration_sec=1.0)
-            except Exception as exc:  # noqa: B902 - nothing may escape into spin
-                if not self.context.ok():
-                    return      # SIGINT while publishing: shutting down, not a failure
-                self._step_errors += 1
-                self._warnings.warn('tick', f'tick failed: {error_line(exc)}')
-            for frame in self._run.integrator.pop_expired():
-                self.get_logger().info(f'wrench at {frame!r} timed out')
+        """Integrate to the node clock time ``now_ns``, publishing the outputs due by then."""
+        # A burst of late outputs (after a stall: up to output_catch_up of them) goes out
+        # BURST_OUTPUTS at a time, the lock released in between: a callback waiting for it
+        # (a service, a parameter change) gets it then (FairLock), not after the burst.
+        behind = True
+        while behind:
+            with self._lock:
+                behind = self._tick_part(now_ns)
+
+    def _tick_part(self, now_ns):
+        """Publish up to BURST_OUTPUTS of the outputs due (under the lock); return if more."""
+        if self._run is None:
+            return False
+        behind = False
+        try:
+            if self.get_clock().ros_time_is_active != self._sim_time:
+                return False    # use_sim_time is changing; the clock follows after this callback
+            self._last_tick_ns = now_ns
+            if now_ns == 0:
+                return False    # use_sim_time before the first /clock message
+            self._take_wrenches(now_ns)
+            # On the wall clock the node clock is the system clock: time.time_ns.
+            for reason in self._run.tick(now_ns, self._publish,
+                                         None if self._sim_time else time.time_ns,
+                                         limit=BURST_OUTPUTS):
+                self.get_logger().error(f'state reset to rest: {reason} (held wrenches '
+                                        'forgotten)', throttle_duration_sec=1.0)
+            behind = self._run.behind
+        except Exception as exc:  # noqa: B902 - nothing may escape into spin
+            if not self.context.ok():
+                return False    # SIGINT while publishing: shutting down, not a failure
+            self._step_errors += 1
+            self._warnings.warn('tick', f'tick failed: {error_line(exc)}')
+        for frame in self._run.integrator.pop_expired():
+            self.get_logger().info(f'wrench at {frame!r} timed out')
+        return behind
 
     def _take_wrenches(self, now_ns):
         """Take the wrenches waiting, at their reception times (integration thread, node_input)."""

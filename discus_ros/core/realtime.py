@@ -146,6 +146,9 @@ class RealtimeResponse:
         self.period_ns = positive_int('period_ns', period_ns)
         self.simulator = self.integrator = self.live = None
         self._ready = None
+        #: Whether the last :meth:`tick` left outputs due for the next call (its ``limit``).
+        self.behind = False
+        self._budget = None
         self.resets, self.unhealthy = 0, ''
         #: Configuration changes applied, the grid time of the last (ns), its stopped frames.
         self.swaps, self.last_swap_ns, self.stopped_frames = 0, None, []
@@ -188,25 +191,31 @@ class RealtimeResponse:
         return None if self._ready is None else self._ready[1]
 
     def _apply_change(self, now_ns, publish, clock_ns, reasons):
-        """Integrate to the grid time of the change ready, if due by ``now_ns``, and swap."""
+        """
+        Integrate to the grid time of the change ready, if due by ``now_ns``, and swap.
+
+        Returns whether outputs due before it are left for the next call (a budget).
+        """
         if self._ready is None:
-            return
+            return False
         change, due = self._ready
         integ = self.integrator
         if not integ.started or due > int(now_ns):
-            return
+            return False
         target = max(integ.index_at_or_after(due), integ.index)
         if integ.time_of(target) > int(now_ns):
-            return
+            return False
         upcoming = self.schedule.next_output_ns()
         if upcoming is not None and upcoming < integ.time_of(target):
             # Outputs due before the change: published first, as they would have been.
-            self._publish_due(integ.time_of(target) - 1, publish, clock_ns, reasons)
+            if self._publish_due(integ.time_of(target) - 1, publish, clock_ns, reasons):
+                return True
         integ.advance_index(target)
         self._check_health(reasons)     # (and its load samples taken, on the old model)
         self._ready = None
         self.swap(change)
         self._check_health(reasons)
+        return False
 
     def swap(self, change):
         """
@@ -298,7 +307,7 @@ class RealtimeResponse:
         self.latency.accepted(now_ns, now_ns if received_ns is None else received_ns)
         return None
 
-    def tick(self, now_ns, publish, clock_ns=None):
+    def tick(self, now_ns, publish, clock_ns=None, limit=None):
         """
         Integrate to the outputs due by ``now_ns`` and ``publish(output)`` each, oldest first.
 
@@ -314,6 +323,12 @@ class RealtimeResponse:
         clock_ns : callable, optional
             The clock after publishing, for the lateness counters (wall clock). None
             (simulated time): the state then follows the clock up to ``now_ns``.
+        limit : int, optional
+            On the wall clock, publish at most this many outputs in this call (a caller
+            holding a lock over it releases the lock between calls, so that a burst of
+            late outputs does not keep everyone else out); :attr:`behind` then says
+            whether to call again with the same ``now_ns`` for the rest (the result is
+            that of one call without a limit). None: every output due.
 
         Returns
         -------
@@ -322,23 +337,37 @@ class RealtimeResponse:
 
         """
         reasons = []
+        self.behind = False
+        self._budget = None if clock_ns is None else limit
         if not self.integrator.started:
             self.integrator.advance(now_ns)         # the grid's origin
-        self._apply_change(now_ns, publish, clock_ns, reasons)
-        self._publish_due(now_ns, publish, clock_ns, reasons)
+        if self._apply_change(now_ns, publish, clock_ns, reasons):
+            return reasons                          # outputs before the change still due
+        if self._publish_due(now_ns, publish, clock_ns, reasons):
+            return reasons
         if clock_ns is None:
             self.integrator.advance(now_ns)
             self._check_health(reasons)
         return reasons
 
     def _publish_due(self, now_ns, publish, clock_ns, reasons):
-        """Publish the outputs due by ``now_ns``, oldest first, at most ``schedule.catch_up``."""
+        """
+        Publish the outputs due by ``now_ns``, oldest first, at most ``schedule.catch_up``.
+
+        Returns whether the call's budget of outputs ran out first (:attr:`behind`).
+        """
         for _ in range(self.schedule.catch_up):
+            if self._budget is not None:
+                if self._budget <= 0:
+                    self.behind = True
+                    return True
+                self._budget -= 1
             output = self.schedule.advance(now_ns)
             if output is None:
-                return      # nothing integrated
+                return False    # nothing integrated
             self._check_health(reasons)
             self._publish(output, publish, clock_ns)
+        return False
 
     def _publish(self, output, publish, clock_ns):
         publish(output)

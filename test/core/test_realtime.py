@@ -716,3 +716,36 @@ def test_split_modules_are_re_exported_from_realtime():
     for module in (admission, grid, live, realtime):
         with open(module.__file__) as f:
             assert len(f.readlines()) < 600, module.__name__
+
+
+def test_a_tick_in_parts_publishes_what_one_tick_does():
+    """tick(limit=k), called again while behind, equals one tick (outputs, states, swap)."""
+    from discus_ros.core.realtime import RealtimeResponse
+    live_runs = []
+    for limit in (None, 3):
+        live = _skylab_live()
+        run = RealtimeResponse(5 * MS, 10 * MS, 10 ** 9, 10 ** 9)
+        run.install(ResponseSimulator(live.model), live)
+        run.schedule.catch_up = 1000            # the node's default: every output, late
+        out = []
+
+        def publish(output):
+            out.append((output.time_ns, output.skipped, run.simulator.interface_load_array()))
+        run.tick(ORIGIN, publish, clock_ns=lambda: ORIGIN)
+        change = live.dock('Rescue_CSM', [-0.03, 0, 0, 0, 0, 0], ORIGIN + 120 * MS)
+        live.prepare(change)
+        run.change_ready(change, ORIGIN)
+        calls = 0
+        for now in (ORIGIN + 97 * MS, ORIGIN + 300 * MS):      # late: bursts of outputs
+            run.tick(now, publish, clock_ns=lambda: now, limit=limit)
+            calls += 1
+            while run.behind:
+                run.tick(now, publish, clock_ns=lambda: now, limit=limit)
+                calls += 1
+        live_runs.append((out, calls, run.last_swap_ns, run.schedule.missed))
+    (whole, one_each, swap, missed), (parts, calls, swap_parts, missed_parts) = live_runs
+    assert one_each == 2 and calls > 10 and swap == swap_parts == ORIGIN + 120 * MS
+    assert missed == missed_parts == 0 and len(whole) == len(parts) == 31     # 0 to 300 ms
+    for (t, s, loads), (t2, s2, loads2) in zip(whole, parts):
+        assert t == t2 and s == s2
+        np.testing.assert_array_equal(loads, loads2)

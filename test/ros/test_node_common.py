@@ -12,7 +12,7 @@ import re
 import subprocess
 import sys
 
-from conftest import EXAMPLE_MODEL, ROOT
+from conftest import EXAMPLE_MODEL, ROOT, wait_for
 import pytest
 
 
@@ -263,3 +263,27 @@ def test_summarise_orders_by_level():
     assert summarise([], 'running') == (OK, 'running')
     assert summarise([('WARN', 'w'), ('ERROR', 'e'), ('OK', 'o')], 'running') == (
         ERROR, 'e; w; o')
+
+
+def test_fair_lock_hands_over_in_arrival_order_and_is_reentrant():
+    """A thread releasing and taking it again queues behind those waiting (RLock would not)."""
+    import threading
+    from discus_ros.node_ticker import FairLock
+    lock, order = FairLock(), []
+    with lock:
+        with lock:                          # reentrant
+            pass
+        threads = [threading.Thread(target=lambda k=k: (lock.acquire(), order.append(k),
+                                                       lock.release()))
+                   for k in range(3)]
+        for k, thread in enumerate(threads):
+            thread.start()
+            assert wait_for(lambda: len(lock._waiters) == k + 1, 10.0)   # queued in turn
+    # Released: the waiters in order, and this thread, asking again at once, after them.
+    with lock:
+        order.append('again')
+    for thread in threads:
+        thread.join(10.0)
+    assert order == [0, 1, 2, 'again']
+    with pytest.raises(RuntimeError, match='does not hold'):
+        lock.release()
