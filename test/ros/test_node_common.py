@@ -273,9 +273,11 @@ def test_fair_lock_hands_over_in_arrival_order_and_is_reentrant():
     with lock:
         with lock:                          # reentrant
             pass
-        threads = [threading.Thread(target=lambda k=k: (lock.acquire(), order.append(k),
-                                                       lock.release()))
-                   for k in range(3)]
+        def take(k):
+            lock.acquire()
+            order.append(k)
+            lock.release()
+        threads = [threading.Thread(target=take, args=(k,)) for k in range(3)]
         for k, thread in enumerate(threads):
             thread.start()
             assert wait_for(lambda: len(lock._waiters) == k + 1, 10.0)   # queued in turn
