@@ -39,8 +39,9 @@ from discus_ros.node_ticker import FairLock, Ticker
 from discus_ros.node_watch import GraphWatch
 from discus_ros.response_outputs import OUTPUT_PARAMETERS, ResponseOutputs
 # The parameter table and its limits, where callers have imported them from (re-exported).
-from discus_ros.response_params import (CHANGE_QOS, MAX_PUBLISH_RATE_HZ,  # noqa: F401
-                                        MAX_RATE_HZ, MODEL_PARAMETERS, PARAMETERS, WRENCH_QOS)
+from discus_ros.response_params import (catch_up_count, CHANGE_QOS,  # noqa: F401
+                                        MAX_PUBLISH_RATE_HZ, MAX_RATE_HZ, MODEL_PARAMETERS,
+                                        PARAMETERS, WRENCH_QOS)
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -279,7 +280,8 @@ class ResponseNode(ManagedNode):
         """Start or re-time the integration: a ROS timer on sim time, else a thread."""
         with self._lock:
             self._run.retime(*self._periods_ns())
-            self._run.schedule.catch_up = self._params['output_catch_up']
+            self._run.schedule.catch_up = catch_up_count(self._params['output_catch_up'],
+                                                         self._periods_ns()[1])
         self._ticker.spin_ns = 1000 * self._params['integration_spin_us']
         if self._ticker.priority != self._params['integration_priority']:
             self._ticker.stop()     # a new thread takes the new priority

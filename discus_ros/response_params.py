@@ -20,9 +20,19 @@ MAX_RATE_HZ = 1e6
 #: Largest output rate (Hz): about what one subscriber takes of one topic (docs/performance.md).
 MAX_PUBLISH_RATE_HZ = 1e4
 
-#: Largest output_catch_up, and its default: a second of outputs at 1 kHz (10 s at the
-#: default 100 Hz) published late rather than skipped after a stall or a configuration change.
+#: Largest output_catch_up: a second of outputs at 1 kHz in one burst at most.
 MAX_CATCH_UP = 1000
+#: The default output_catch_up (0) keeps the outputs of this last stretch of time (s): late
+#: rather than skipped after a stall or a configuration change, never further behind.
+CATCH_UP_S = 1.0
+
+
+def catch_up_count(value, publish_period_ns):
+    """Return the output catch-up in use: ``value``, or for 0 the outputs of CATCH_UP_S."""
+    if value:
+        return int(value)
+    return max(1, min(MAX_CATCH_UP, int(CATCH_UP_S * 1e9 // publish_period_ns)))
+
 
 #: Every parameter of the node: (name, default, description, check).
 PARAMETERS = ParameterTable([
@@ -74,11 +84,11 @@ PARAMETERS = ParameterTable([
     Param('integration_spin_us', 0, 'Wait the last microseconds before each output by spinning '
           'instead of sleeping (0: sleep only): no wake-up latency, at the cost of that much '
           'CPU per output', integer(0, '0: sleep only', high=1000)),
-    Param('output_catch_up', MAX_CATCH_UP, 'Most outputs published at one wake-up when '
-          'several are due, oldest first, each the state at its own grid time, late rather '
-          'than skipped (default 1000: a second of outputs at 1 kHz; 1: the latest only; '
+    Param('output_catch_up', 0, 'Most outputs published at one wake-up when several are '
+          'due, oldest first, each the state at its own grid time, late rather than skipped '
+          '(0, the default: those of the last second, at most 1000; 1: the latest only; '
           'beyond it the older ones are skipped and counted in missed_outputs)',
-          integer(1, high=MAX_CATCH_UP)),
+          integer(0, '0: the outputs of the last second', high=MAX_CATCH_UP)),
     Param('wrench_input', 'integration_thread', 'Who takes the wrench messages: '
           "'integration_thread' (on the wall clock, the integration thread, before each "
           'output and at least every 10 ms, each at its reception time: no executor wake-up '

@@ -347,27 +347,22 @@ class GridIntegrator:
 
     def take_loads(self):
         """
-        Return the load samples since the last call: (LoadPeaks or None, times, loads).
+        Return the load samples since the last call: (LoadPeaks, times, loads, final).
 
-        The first holds the peaks of states folded during a long catch-up (None: none);
-        ``times`` (S,) and ``loads`` (S, C, 6) are the other states passed, the last one
-        the state held at the end of the last advance (the simulator's outputs, which an
-        output there publishes too), in ``interface_names`` order. Sampling off: (None,
-        empty, empty).
+        The first (or None) holds the peaks of states folded during a long catch-up;
+        ``times`` (S,) and ``loads`` (S, C, 6) are the other states passed (S may be 0);
+        ``final`` is ``(time_ns, loads (C, 6))`` of the state held at the end of the last
+        advance (the simulator's outputs, which an output there publishes too), or None.
+        Loads in ``interface_names`` order. Sampling off: (None, empty, empty, None).
         """
         folded, self._folded = self._folded, None
         states, self._states = self._states, []
         final, self._final_ns = self._final_ns, None
-        sim = self.simulator
-        blocks = [self._loads_of(states)] if states else []
-        times = [s[0] for s in states]
         if final is not None:
-            blocks.append(sim.interface_load_array()[None])
-            times.append(final)
-        if not blocks:
-            return folded, np.zeros(0, dtype=np.int64), np.zeros((0, 0, 6))
-        return folded, np.asarray(times, dtype=np.int64), (
-            blocks[0] if len(blocks) == 1 else np.concatenate(blocks))
+            final = (final, self.simulator.interface_load_array())
+        if not states:
+            return folded, (), None, final
+        return folded, [s[0] for s in states], self._loads_of(states), final
 
     # ------------------------------------------------------------------ stepping
 

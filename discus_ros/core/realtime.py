@@ -281,13 +281,16 @@ class RealtimeResponse:
 
     def _take_loads(self, healthy):
         """Fold the integrator's load samples into :attr:`peaks` (dropped if not healthy)."""
-        folded, times, loads = self.integrator.take_loads()
+        folded, times, loads, final = self.integrator.take_loads()
         if not healthy:
             return
+        names = self.simulator.model.interface_names
         if folded is not None:
             self.peaks.merge(folded)
-        if len(times):
-            self.peaks.observe(self.simulator.model.interface_names, times, loads)
+        if times:
+            self.peaks.observe(names, times, loads)
+        if final is not None:
+            self.peaks.observe_one(names, *final)
 
     def receive(self, frame, values, stamp, now_ns, sequence=None, received_ns=None):
         """

@@ -121,17 +121,26 @@ def stall(node, from_ns, seconds):
     ids=['demo-rates-idle', 'demo-rates-stalled-at-the-capture', '10-Hz-outputs-on-1-kHz'])
 def test_docking_peaks_equal_the_offline_run_on_the_same_grid(ros, tmp_path, rate_hz,
                                                               publish_hz, stalled):
-    st = WallStation(ros, rate_hz=rate_hz, publish_rate_hz=publish_hz)
-    start = seconds_ns(st.trigger('reset'))
-    # Stamped 2 s ahead: prepared (re-synthesised, the topic advertised) before it captures.
-    due = time.time_ns() + 2000000000
     from discus_ros.ros_convert import nanoseconds_stamp, twist_message
+    from std_msgs.msg import String
+    st = WallStation(ros, rate_hz=rate_hz, publish_rate_hz=publish_hz)
+    # A first docking and its undocking build both configurations' models (seconds on a
+    # loaded machine; the node keeps them), so that the one measured is ready at once.
+    undock = st.probe.create_publisher(String, 'undock', 10)
+    assert wait_for(lambda: undock.get_subscription_count() > 0, 10.0)
+    st.dock_pub.publish(twist_message(CAPTURE, 'Rescue_CSM', nanoseconds_stamp(0)))
+    assert wait_for(lambda: st.status('configuration_changes') == '1', 120.0)
+    undock.publish(String(data='Rescue_CSM'))
+    assert wait_for(lambda: st.status('configuration_changes') == '2', 120.0)
+    start = seconds_ns(st.trigger('reset'))             # at rest, the peaks from now
+    # Stamped 2 s ahead: prepared (the models cached, the topic advertised) before it.
+    due = time.time_ns() + 2000000000
     st.dock_pub.publish(twist_message(CAPTURE, 'Rescue_CSM', nanoseconds_stamp(due)))
     assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)
     assert wait_for(lambda: st.loads_sub.get_publisher_count() > 0, 10.0)
     assert time.time_ns() < due         # matched before the capture: its first output counts
     holder = stall(st.node, due - 50000000, 0.3) if stalled else None
-    assert wait_for(lambda: st.status('configuration_changes') == '1', 60.0)
+    assert wait_for(lambda: st.status('configuration_changes') == '3', 60.0)
     capture = seconds_ns(' at ' + st.status('last_change_time_s'))
     assert capture >= due
     peaks = st.peaks_through(start, capture + WINDOW_NS)
@@ -196,13 +205,23 @@ def test_peaks_since_a_reset_are_those_of_every_output_when_every_step_is_one(ro
                                nanoseconds_stamp(time.time_ns())))
     got_children, values, times, _, through = st.peaks_through(start, start + 2000000000)
     assert got_children == children
+
+    def received_through(child):
+        return any(stamp_nanoseconds(m.header.stamp) >= through
+                   for m in outputs[child].received()[-200:])
+    # The outputs up to `through` were published before these peaks, but their callbacks
+    # here may come later (another subscription, a busy executor): wait for the last.
+    assert wait_for(lambda: all(received_through(c) for c in children), 30.0)
     top = np.abs(values).max()
     assert top > 100.0
     for i, child in enumerate(children):
         published = [(stamp_nanoseconds(m.header.stamp), wrench_from_message(m)[1])
                      for m in outputs[child].received()]
         published = [(t, w) for t, w in published if start <= t <= through]
-        assert len(published) == (through - start) // 10000000 + 1, child   # none missing
+        stamps = {t for t, _ in published}
+        gaps = [k for k in range((through - start) // 10000000 + 1)
+                if start + k * 10000000 not in stamps]
+        assert not gaps, (child, gaps[:3], len(gaps), st.node.counters)     # none missing
         rows = np.array([np.concatenate([w, [np.linalg.norm(w[:3]), np.linalg.norm(w[3:])]])
                          for _, w in published])
         best = np.abs(rows).argmax(axis=0)

@@ -174,8 +174,13 @@ def test_output_catch_up_publishes_every_output_due_at_its_own_state(ros, catch_
 def test_output_catch_up_checked_and_applied_at_run_time(ros):
     from rclpy.parameter import Parameter
     st = Station(ros, rate_hz=200.0)
-    for bad in (0, -2, 1001):
+    for bad in (-2, 1001):
         result = st.node.set_parameters([Parameter('output_catch_up', value=bad)])[0]
         assert not result.successful and 'output_catch_up' in result.reason
     assert st.node.set_parameters([Parameter('output_catch_up', value=8)])[0].successful
     assert st.node._run.schedule.catch_up == 8
+    # 0 (the default): the outputs of the last second, at the output rate (here 200 Hz).
+    assert st.node.set_parameters([Parameter('output_catch_up', value=0)])[0].successful
+    assert st.node._run.schedule.catch_up == 200
+    assert st.node.set_parameters([Parameter('publish_rate_hz', value=50.0)])[0].successful
+    assert st.node._run.schedule.catch_up == 50

@@ -145,6 +145,31 @@ class LoadPeaks:
             value, when = values[best, grid[0], grid[1]], times[best]
         return self._set(rows, better, top, value, when)
 
+    def observe_one(self, children, time_ns, loads):
+        """
+        Take one sample, the loads (C, 6) of ``children`` at ``time_ns``; return if one changed.
+
+        The same as :meth:`observe` of one sample, in fewer array operations (the node
+        takes one at every output).
+        """
+        loads = np.asarray(loads, dtype=float)
+        c = loads.shape[0]
+        if c == 0:
+            return False
+        values = np.empty((c, _WIDTH))
+        values[:, :6] = loads
+        np.sqrt((loads * loads).reshape(c, 2, 3).sum(axis=2), out=values[:, 6:])
+        mags = np.abs(values)
+        if not mags.max() <= STATE_LIMIT:               # NaN compares false
+            return False
+        rows = self._rows_of(children)
+        time_ns = int(time_ns)
+        self._span(time_ns, time_ns)
+        better = mags > self._mag[rows]
+        if not better.any():
+            return False
+        return self._set(rows, better, mags, values, time_ns)
+
     def merge(self, other):
         """Take the peaks of ``other`` (a LoadPeaks) as samples; return whether one changed."""
         if not other._children:
