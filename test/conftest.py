@@ -2,9 +2,9 @@
 Test isolation and ROS fixtures.
 
 At import (before any test creates a ROS context) every test run gets its own
-random ``ROS_DOMAIN_ID`` (``DISCUS_TEST_DOMAIN_ID`` pins it), localhost-only discovery and a private
-``ROS_LOG_DIR``, inherited by the node subprocesses, so parallel runs on one
-machine never see each other's nodes.
+random ``ROS_DOMAIN_ID`` (``DISCUS_TEST_DOMAIN_ID`` pins it), localhost-only discovery
+and a private ``ROS_LOG_DIR``, inherited by the node subprocesses, so parallel runs on
+one machine never see each other's nodes.
 """
 
 import os

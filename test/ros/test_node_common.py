@@ -273,6 +273,7 @@ def test_fair_lock_hands_over_in_arrival_order_and_is_reentrant():
     with lock:
         with lock:                          # reentrant
             pass
+
         def take(k):
             lock.acquire()
             order.append(k)
