@@ -40,8 +40,9 @@ kept and the held wrenches are forgotten (their times belong to the old
 timeline).
 
 Load samples (:meth:`GridIntegrator.sample_loads`, for the running peaks of
-:mod:`discus_ros.core.peaks`). The integrator can take the interface loads of
-every state it passes, not only of those an output publishes: at every grid time
+:mod:`discus_ros.core.peaks`; the bookkeeping is
+:class:`~discus_ros.core.peaks.LoadSampler`'s). The integrator can take the interface
+loads of every state it passes, not only of those an output publishes: at every grid time
 :math:`t_{k+1}` the loads :math:`C x(t_{k+1}) + D u_k` with the input held over
 the period that ends there (what ``discus simulate`` takes its peaks from), and,
 where the input sample changes at a grid time, also :math:`C x + D u` with the new
@@ -70,16 +71,12 @@ oldest output due to its publication, and it is late when that exceeds *T*
 from dataclasses import dataclass
 import math
 
-import numpy as np
-
 from .errors import InputError
-from .peaks import LoadPeaks
+from .peaks import LoadSampler
 from .response import AppliedWrench
 
 #: Periods a late :meth:`GridIntegrator.advance` integrates one by one (beyond: merged).
 DEFAULT_MAX_CATCH_UP = 20000
-#: States whose loads wait to be taken together (then folded into peaks; bounded memory).
-LOAD_SAMPLE_CHUNK = 256
 
 
 class GridIntegrator:
@@ -117,12 +114,9 @@ class GridIntegrator:
         self.input_updates = 0
         self._input_key = None
         self._input_value = None
-        self._sampling = False
-        self._states = []       # (time_ns, x, v, input) passed, loads not yet computed
-        self._folded = None     # LoadPeaks of the states folded since the last take
-        self._final_ns = None   # grid time of the state held at the end of the last advance
-        self._held = None       # the input held then
-        self._load_recovery = None
+        #: The loads of every state passed (:meth:`sample_loads`; None: not taken).
+        self.sampler = None
+        self._held = None       # the input held at the end of the last advance
 
     # ------------------------------------------------------------------ grid
 
@@ -163,6 +157,8 @@ class GridIntegrator:
             self.origin_ns = self.grid_ns
             self.index = 0
         self.period_ns = period_ns
+        if self.sampler is not None:
+            self.sampler.period_ns = period_ns
 
     # ------------------------------------------------------------------ wrenches
 
@@ -216,7 +212,7 @@ class GridIntegrator:
         """
         new = GridIntegrator(simulator, self.period_ns, self.timeout_ns, self.max_catch_up)
         new.ticks, new.merged, new.input_updates = self.ticks, self.merged, self.input_updates
-        new.sample_loads(self._sampling)
+        new.sample_loads(self.sampler is not None)
         stopped = []
         model = simulator.model
         for frame, events in self._events.items():
@@ -231,8 +227,8 @@ class GridIntegrator:
             new.origin_ns, new.index = self.grid_ns, 0
             new._held = new._input(new._sample(new.origin_ns)[0])
             simulator.hold_input(new._held)
-            if new._sampling:
-                new._final_ns = new.origin_ns       # the state carried over, on the new model
+            if new.sampler is not None:
+                new.sampler.final(new.origin_ns)    # the state carried over, on the new model
         else:
             simulator.hold_input(new._input({}))
         return new, stopped
@@ -311,58 +307,17 @@ class GridIntegrator:
     @property
     def sampling(self):
         """Return whether the loads of every state passed are taken (:meth:`sample_loads`)."""
-        return self._sampling
+        return self.sampler is not None
 
     def sample_loads(self, on=True):
         """Take (or stop taking) the loads of every state passed (module docstring)."""
-        self._sampling = bool(on)
-        if not self._sampling:
-            self._states, self._folded, self._final_ns = [], None, None
-
-    def _keep_state(self, time_ns, u):
-        """Keep the simulator's state at ``time_ns`` with the input ``u`` (sampling on)."""
-        x, v = self.simulator.modal_coordinates()
-        self._states.append((time_ns, x, v, u))
-        if len(self._states) >= LOAD_SAMPLE_CHUNK:
-            self._fold()
-
-    def _loads_of(self, states):
-        """Return the loads (S, C, 6) of kept states (time, x, v, input)."""
-        model = self.simulator.model
-        if self._load_recovery is None:
-            self._load_recovery = model.recovery.select(0, model.n_load_rows)
-        n, rows = model.n_modal, model.n_load_rows
-        loads = self._load_recovery.apply(np.array([s[1] for s in states]),
-                                          np.array([s[2] for s in states]),
-                                          np.array([s[3][n:n + rows] for s in states]))
-        return loads.reshape(len(states), -1, 6)
-
-    def _fold(self):
-        """Fold the states kept into peaks (a long catch-up: memory stays bounded)."""
-        states, self._states = self._states, []
-        if self._folded is None:
-            self._folded = LoadPeaks()
-        self._folded.observe(self.simulator.model.interface_names, [s[0] for s in states],
-                             self._loads_of(states))
+        self.sampler = LoadSampler(self.simulator, self.period_ns) if on else None
 
     def take_loads(self):
-        """
-        Return the load samples since the last call: (LoadPeaks, times, loads, final).
-
-        The first (or None) holds the peaks of states folded during a long catch-up;
-        ``times`` (S,) and ``loads`` (S, C, 6) are the other states passed (S may be 0);
-        ``final`` is ``(time_ns, loads (C, 6))`` of the state held at the end of the last
-        advance (the simulator's outputs, which an output there publishes too), or None.
-        Loads in ``interface_names`` order. Sampling off: (None, empty, empty, None).
-        """
-        folded, self._folded = self._folded, None
-        states, self._states = self._states, []
-        final, self._final_ns = self._final_ns, None
-        if final is not None:
-            final = (final, self.simulator.interface_load_array())
-        if not states:
-            return folded, (), None, final
-        return folded, [s[0] for s in states], self._loads_of(states), final
+        """Return the load samples since the last call (:meth:`LoadSampler.take`)."""
+        if self.sampler is None:
+            return None, [], None
+        return self.sampler.take()
 
     # ------------------------------------------------------------------ stepping
 
@@ -380,8 +335,8 @@ class GridIntegrator:
             self.origin_ns, self.index = now, 0
             self._held = self._input(self._sample(now)[0])
             self.simulator.hold_input(self._held)
-            if self._sampling:
-                self._final_ns = now
+            if self.sampler is not None:
+                self.sampler.final(now)
             return 0
         return self.advance_index(self.index_at(now))
 
@@ -391,13 +346,12 @@ class GridIntegrator:
         if steps <= 0 or self.origin_ns is None:
             return 0
         sim, period = self.simulator, self.period_ns
-        keep = self._sampling
+        keep = self.sampler
         h = period * 1e-9
         t = self.grid_ns
-        # Load samples (module docstring): each state is kept when the next step starts
-        # (or the advance ends), so that the one held at the end, whose loads the
-        # simulator's outputs give, is not kept twice.
         u = self._held
+        if keep:
+            keep.settle(u)
         merge = steps - self.max_catch_up
         if merge > 0:
             self.merged += merge
@@ -408,30 +362,28 @@ class GridIntegrator:
                 wrenches, change = self._sample(t)
                 new = self._input(wrenches)
                 if keep and new is not u:
-                    self._keep_state(t, new)        # the loads once the input changed
+                    keep.state(t, new)              # the loads once the input changed
                 u = new
                 n = merge if change == math.inf else min(merge, -((t - change) // period))
                 sim.step_input(n * h, u)
                 t += n * period
                 merge -= n
                 if keep:
-                    self._keep_state(t, u)
+                    keep.state(t, u)
         wrenches, change = self._sample(t)
         new = self._input(wrenches)
-        if keep and new is not u:
-            # The input changed at the start (a wrench that came while the caller was busy
-            # counts from this grid time): the loads once it acts.
-            self._keep_state(t, new)
+        # (An input changed at the start, as a wrench that came while the caller was busy
+        # counts from this grid time: the loads there once it acts are a sample.)
+        segment = keep.start(t, new, new is not u) if keep else None
         u = new
-        for i in range(min(steps, self.max_catch_up)):
-            if keep and i:
-                self._keep_state(t, u)      # the end of the previous step, its input held
+        for _ in range(min(steps, self.max_catch_up)):
             if t >= change:
                 self._prune(t)      # keeps the event lists short: a sample looks at the head
                 wrenches, change = self._sample(t)
                 new = self._input(wrenches)
                 if keep and new is not u:
-                    self._keep_state(t, new)        # the loads once the input changed
+                    keep.close(segment, t)
+                    segment = keep.start(t, new, True)
                 u = new
             sim.step_input(h, u)
             t += period
@@ -441,9 +393,10 @@ class GridIntegrator:
         held = self._held = self._input(self._sample(t)[0])
         sim.hold_input(held)
         if keep:
-            if held is not u:
-                self._keep_state(t, u)      # the end of the last step: the input changes here
-            self._final_ns = t
+            # Up to the end of the last period; that one is the final sample (the
+            # simulator's outputs) unless the input changes here.
+            keep.close(segment, t, final=held is u)
+            keep.final(t)
         return steps
 
 

@@ -281,13 +281,13 @@ class RealtimeResponse:
 
     def _take_loads(self, healthy):
         """Fold the integrator's load samples into :attr:`peaks` (dropped if not healthy)."""
-        folded, times, loads, final = self.integrator.take_loads()
+        folded, samples, final = self.integrator.take_loads()
         if not healthy:
             return
         names = self.simulator.model.interface_names
         if folded is not None:
             self.peaks.merge(folded)
-        if times:
+        for times, loads in samples:
             self.peaks.observe(names, times, loads)
         if final is not None:
             self.peaks.observe_one(names, *final)

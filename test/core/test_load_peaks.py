@@ -225,3 +225,65 @@ def test_a_wrench_taken_late_counts_its_loads_from_the_grid_time_it_acts_at():
     assert_peaks_equal(run.peaks, expected, rtol=1e-12, atol=1e-12 * top)
     # The feed-through at 5 ms is the largest of some component (else this proves nothing).
     assert any((t == ORIGIN + 5 * MS).any() for _, t in expected.values())
+
+
+def integrator_peaks(integ):
+    """Return a LoadPeaks of everything ``integ`` sampled (taken once, after its advances)."""
+    peaks = LoadPeaks()
+    folded, samples, final = integ.take_loads()
+    names = integ.simulator.model.interface_names
+    if folded is not None:
+        peaks.merge(folded)
+    for times, loads in samples:
+        peaks.observe(names, times, loads)
+    if final is not None:
+        peaks.observe_one(names, *final)
+    return peaks
+
+
+def test_an_input_changing_every_period_and_a_merged_stall_are_sampled(example):
+    """More runs of periods than are kept at once (folded on the way), and merged periods."""
+    from discus_ros.core.realtime import GridIntegrator
+    names = example.interface_names
+    # A wrench that changes at every one of 300 periods, taken in one advance.
+    sim = ResponseSimulator(example)
+    integ = GridIntegrator(sim, MS)
+    integ.sample_loads()
+    integ.advance(ORIGIN)
+    wrench = [[100.0 * np.sin(0.1 * k), 20.0, 0.0, 0.0, 5.0 * np.cos(0.3 * k), 0.0]
+              for k in range(300)]
+    for k, w in enumerate(wrench):
+        integ.hold(example.wrench('docking_port', w), ORIGIN + k * MS)
+    integ.advance(ORIGIN + 300 * MS)
+    ref = ResponseSimulator(example)
+    samples = [(ORIGIN, dict(zip(names, ref.interface_load_array())))]
+    for k, w in enumerate(wrench):
+        ref.set_wrenches({'docking_port': w})
+        samples.append((ORIGIN + k * MS, dict(zip(names, ref.interface_load_array()))))
+        ref.step(1e-3, {'docking_port': w})
+        samples.append((ORIGIN + (k + 1) * MS, dict(zip(names, ref.interface_load_array()))))
+    expected = brute_force(samples)
+    top = max(np.abs(v).max() for v, _ in expected.values())
+    assert_peaks_equal(integrator_peaks(integ), expected, rtol=1e-10, atol=1e-10 * top)
+    # A stall beyond the cap: 80 periods merged into one exact step, 20 one by one; the
+    # merged stretch is sampled at its end only.
+    sim = ResponseSimulator(example)
+    integ = GridIntegrator(sim, MS, max_catch_up=20)
+    integ.sample_loads()
+    integ.advance(ORIGIN)
+    w = [300.0, -40.0, 80.0, 0.0, 12.0, -5.0]
+    integ.hold(example.wrench('docking_port', w), ORIGIN)
+    integ.advance(ORIGIN + 100 * MS)
+    assert integ.merged == 80
+    ref = ResponseSimulator(example)
+    samples = [(ORIGIN, dict(zip(names, ref.interface_load_array())))]
+    ref.set_wrenches({'docking_port': w})
+    samples.append((ORIGIN, dict(zip(names, ref.interface_load_array()))))
+    ref.step(80e-3, {'docking_port': w})
+    samples.append((ORIGIN + 80 * MS, dict(zip(names, ref.interface_load_array()))))
+    for k in range(81, 101):
+        ref.step(1e-3, {'docking_port': w})
+        samples.append((ORIGIN + k * MS, dict(zip(names, ref.interface_load_array()))))
+    expected = brute_force(samples)
+    top = max(np.abs(v).max() for v, _ in expected.values())
+    assert_peaks_equal(integrator_peaks(integ), expected, rtol=1e-10, atol=1e-10 * top)
