@@ -461,8 +461,8 @@ class ResponseNode(ManagedNode):
         try:
             if self.get_clock().ros_time_is_active != self._sim_time:
                 return False    # use_sim_time is changing; the clock follows after this callback
-            self._last_tick_ns = now_ns
             if now_ns == 0:
+                self._last_tick_ns = now_ns
                 return False    # use_sim_time before the first /clock message
             self._take_wrenches(now_ns)
             # On the wall clock the node clock is the system clock: time.time_ns.
@@ -479,6 +479,8 @@ class ResponseNode(ManagedNode):
             self._warnings.warn('tick', f'tick failed: {error_line(exc)}')
         for frame in self._run.integrator.pop_expired():
             self.get_logger().info(f'wrench at {frame!r} timed out')
+        # Once the tick's work is done: a reader that saw it finds the state it left.
+        self._last_tick_ns = now_ns
         return behind
 
     def _take_wrenches(self, now_ns):

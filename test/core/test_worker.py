@@ -229,15 +229,24 @@ def test_close_during_a_request_ends_it_and_refuses_later_ones(tmp_path):
 
 
 def test_close_of_an_idle_worker_ends_it_at_once():
-    """An idle worker is killed by close (not left to notice its input close, or to start)."""
-    for ready in (True, False):
+    """
+    An idle worker ends at close: killed, not left to start or to notice its input close.
+
+    One still starting (closed right after its start: it is importing the core) is killed;
+    one ready exits at once when its input closes (``os._exit``) or is killed, whichever
+    comes first. Either is reaped within ``close``.
+    """
+    for ready in (False, True):
         w = ModelWorker(start=True)
         if ready:
             assert w.call(sum, [1]) == 1
-        proc = w._proc              # (not ready: most likely still importing the core)
+        proc = w._proc
         w.close()
         assert w.pid is None and gone(proc.pid)         # reaped within close()
-        assert proc.returncode == -signal.SIGKILL       # killed, not waited for
+        if ready:
+            assert proc.returncode in (0, -signal.SIGKILL)
+        else:
+            assert proc.returncode == -signal.SIGKILL   # not waited for through its start
 
 
 def test_the_worker_runs_one_blas_thread(worker):
