@@ -178,9 +178,12 @@ def test_huge_wrench_and_poisoned_state_never_reach_a_topic(ros):
     assert wait_for(lambda: node.counters['dropped_out_of_bounds'] == 1, 10.0)
     assert node.counters['accepted'] == 0
     # A state beyond any physical one (as an overflow would leave it): reset at the next tick.
-    state = node.simulator.modal_state
-    state[:] = 1e200
-    node.simulator.set_modal_state(state)
+    # Set between two ticks (under the node's lock), as an overflow of the integration would
+    # leave it; set in the middle of one, after its health check, it would be published.
+    with node._lock:
+        state = node.simulator.modal_state
+        state[:] = 1e200
+        node.simulator.set_modal_state(state)
     assert wait_for(lambda: node.counters['state_resets'] >= 1, 10.0)
     status = status_of(diagnostics, 'modal_response', lambda s: s.level == b'\x02')
     assert status and 'state reset to rest' in status.message, status
