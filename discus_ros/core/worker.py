@@ -201,13 +201,15 @@ def _stop(proc, conns):
     still starting (importing the core, at its lower priority, on a busy machine) or
     tearing its interpreter down took seconds of the node's stop.
     """
+    killed = proc is not None and proc.poll() is None
+    if killed:
+        proc.kill()         # before the pipes close: a worker seeing them close would exit
     for conn in conns:
         try:
             conn.close()
         except OSError:
             pass
-    if proc is not None and proc.poll() is None:
-        proc.kill()
+    if killed:
         try:
             proc.wait(timeout=10.0)
         except subprocess.TimeoutExpired:

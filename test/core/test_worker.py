@@ -232,9 +232,9 @@ def test_close_of_an_idle_worker_ends_it_at_once():
     """
     An idle worker ends at close: killed, not left to start or to notice its input close.
 
-    One still starting (closed right after its start: it is importing the core) is killed;
-    one ready exits at once when its input closes (``os._exit``) or is killed, whichever
-    comes first. Either is reaped within ``close``.
+    One still starting (closed right after its start: it is importing the core) and one
+    ready are both killed before their pipes close (a ready one seeing its input close
+    would exit by itself, at a time of its choosing), and reaped within ``close``.
     """
     for ready in (False, True):
         w = ModelWorker(start=True)
@@ -243,10 +243,7 @@ def test_close_of_an_idle_worker_ends_it_at_once():
         proc = w._proc
         w.close()
         assert w.pid is None and gone(proc.pid)         # reaped within close()
-        if ready:
-            assert proc.returncode in (0, -signal.SIGKILL)
-        else:
-            assert proc.returncode == -signal.SIGKILL   # not waited for through its start
+        assert proc.returncode == -signal.SIGKILL, ready
 
 
 def test_the_worker_runs_one_blas_thread(worker):
