@@ -38,8 +38,8 @@ setup(
     entry_points={
         'console_scripts': [
             'discus = discus_ros.cli:main',
-            'modal_server = discus_ros.modal_server:main',
-            'response_node = discus_ros.response_node:main',
+            'modal_server = discus_ros.nodes.modal_server:main',
+            'response_node = discus_ros.nodes.response_node:main',
         ],
     },
 )

@@ -39,7 +39,7 @@ from bench_response import machine  # noqa: E402
 from discus_ros.campaign.execution import run_campaign  # noqa: E402
 from discus_ros.campaign.runner import run_batch  # noqa: E402
 from discus_ros.campaign.spec import load_campaign  # noqa: E402
-from discus_ros.core.yamlio import dump  # noqa: E402
+from discus_ros.core.inputs import dump  # noqa: E402
 
 DISPERSIONS = [
     {'parameter': 'stiffness:CSM', 'distribution': 'log-normal', 'sigma': 0.15},

@@ -37,7 +37,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(HERE))
 
-from discus_ros.core.yamlio import dump  # noqa: E402
+from discus_ros.core.inputs import dump  # noqa: E402
 from synthetic import clustered_station, synthetic_station  # noqa: E402
 
 #: The commit before issue 16 (the single-shift Lanczos path, the general YAML loader).
@@ -47,7 +47,7 @@ BASELINE = '7b7a52b'
 PHASES = r"""
 import io, json, os, sys, time
 t0 = time.perf_counter()
-from discus_ros.core.assembly import assemble
+from discus_ros.core.modes.assembly import assemble
 from discus_ros.core.model import load_model
 from discus_ros.core.modes import solve_modes
 t1 = time.perf_counter()

@@ -8,11 +8,12 @@ response model of the new configuration (modes, damping, load and pose maps: wha
 costs), and the time to carry the state over (``carry_state`` + ``reconfigure``: every change).
 Best of 3, in one run.
 
-With the re-synthesis in a worker process (:class:`~discus_ros.core.worker.ModelWorker`, what
-the response node does by default), a second table: the wall time of a docking request
-(build in the worker + transfer), the CPU time of the calling thread (the pipe reads and the
-unpickling: an upper bound of the GIL it holds, in pieces), the model's size (its arrays out of
-band, the rest in the pickle stream) and the unpickling time.
+With the re-synthesis in a worker process
+(:class:`~discus_ros.core.realtime.resynthesis_worker.ModelWorker`, what the response node does
+by default), a second table: the wall time of a docking request (build in the worker +
+transfer), the CPU time of the calling thread (the pipe reads and the unpickling: an upper
+bound of the GIL it holds, in pieces), the model's size (its arrays out of band, the rest in
+the pickle stream) and the unpickling time.
 
 Run: ``. .venv/bin/activate && python benchmarks/bench_configuration.py``.
 """
@@ -28,10 +29,10 @@ sys.path.insert(0, ROOT)
 sys.path.insert(0, HERE)
 
 from bench_response import machine  # noqa: E402
-from discus_ros.core.configuration import carry_state, ConfigurationCache  # noqa: E402
 from discus_ros.core.model import load_model, model_from_dict  # noqa: E402
+from discus_ros.core.realtime import ModelWorker  # noqa: E402
+from discus_ros.core.response import carry_state, ConfigurationCache  # noqa: E402
 from discus_ros.core.response import ResponseSimulator  # noqa: E402
-from discus_ros.core.worker import ModelWorker  # noqa: E402
 from synthetic import synthetic_station  # noqa: E402
 
 

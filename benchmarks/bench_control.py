@@ -29,8 +29,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
 
-from discus_ros.core.control import (closed_loop_modes, ClosedLoop,  # noqa: E402
-                                     ClosedLoopSimulator, gain_sweep, parse_factors)
+from discus_ros.core.control import (  # noqa: E402
+    closed_loop_modes, ClosedLoop, ClosedLoopSimulator, gain_sweep, parse_factors)
 from discus_ros.core.model import load_model  # noqa: E402
 from discus_ros.core.response import ResponseModel, ResponseSimulator  # noqa: E402
 import numpy as np  # noqa: E402

@@ -19,8 +19,7 @@ import sys
 import tempfile
 import time
 
-from discus_ros.fe.appendage import load_component
-from discus_ros.fe.checks import component_checks
+from discus_ros.core.fe import component_checks, load_component
 import numpy as np
 import scipy.sparse as sp
 
@@ -99,7 +98,7 @@ def main():
     print(f'Modes 1-5 (Hz): {", ".join(f"{f:.4f}" for f in model.frequencies_hz[:5])}; '
           f'mode 50: {model.frequencies_hz[-1]:.4f} Hz; labels {", ".join(model.labels[:4])}')
     print('Model file with this component as an fe: source, load_model (s), alternately with '
-          'an empty cache and with the entry of the previous load (discus_ros.fe.cache):')
+          'an empty cache and with the entry of the previous load (discus_ros.core.fe.cache):')
     for kind, times in loads.items():
         print(f'  {kind}: best {min(times):.3f}, median {sorted(times)[len(times) // 2]:.3f} '
               f'({len(times)} runs)')

@@ -46,7 +46,7 @@ def measure(client, way, ns, samples_wanted):
     """Return (latencies s, get_modes round trips s, time to the first output s)."""
     from geometry_msgs.msg import WrenchStamped
     from std_srvs.srv import Trigger
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.ros.convert import wrench_message
     child, primary = first_child(SKYLAB)
     state = {'last': None, 't': None, 'arrival': None}
 

@@ -19,10 +19,9 @@ import sys
 import tempfile
 import time
 
-from discus_ros.core.assembly import assemble
+from discus_ros.core.inputs import config_file
 from discus_ros.core.model import load_model
-from discus_ros.core.modes import solve_modes
-from discus_ros.core.resources import config_file
+from discus_ros.core.modes import assemble, solve_modes
 import numpy as np
 import yaml
 

@@ -28,8 +28,8 @@ sys.path.insert(0, HERE)
 from bench_response import machine  # noqa: E402
 from discus_ros.core.model import load_model  # noqa: E402
 from discus_ros.core.plant import plant  # noqa: E402
-from discus_ros.core.vibration import (history_response, psd_from_points,  # noqa: E402
-                                       random_response, simulate_outputs)
+from discus_ros.core.vibration import (  # noqa: E402
+    history_response, psd_from_points, random_response, simulate_outputs)
 import numpy as np  # noqa: E402
 
 SKYLAB = os.path.join(ROOT, 'config', 'skylab.yaml')

@@ -34,8 +34,8 @@ sys.path.insert(0, ROOT)
 from discus_ros.core.frames import rigid_mass_matrix  # noqa: E402
 from discus_ros.core.model import load_model, model_from_dict  # noqa: E402
 from discus_ros.core.modes import solve_modes  # noqa: E402
-from discus_ros.core.response import (FLOAT64_RECOVERY_LIMIT, ResponseModel,  # noqa: E402
-                                      ResponseSimulator)
+from discus_ros.core.response import (  # noqa: E402
+    FLOAT64_RECOVERY_LIMIT, ResponseModel, ResponseSimulator)
 import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 sys.path.insert(0, HERE)

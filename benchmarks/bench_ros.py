@@ -112,7 +112,7 @@ def bench_get_modes(client, model, calls):
 
 def bench_floor(client, seconds):
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.ros_convert import stamp_nanoseconds
+    from discus_ros.ros.convert import stamp_nanoseconds
     samples = []
 
     def on_msg(msg):
@@ -289,7 +289,7 @@ def main():
     os.environ['ROS_DOMAIN_ID'] = str(random.randint(1, 100))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='bench-ros-log-'))
-    from discus_ros.core.resources import default_model_path
+    from discus_ros.core.inputs import default_model_path
     from synthetic import synthetic_station
     skylab = str(default_model_path())
     tmp = tempfile.mkdtemp(prefix='bench-ros-')

@@ -80,7 +80,7 @@ def bench_latency(client, model, rate_hz, publish_rate_hz, samples_wanted, param
     """
     from std_srvs.srv import Trigger
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.ros.convert import wrench_message
     child, primary = first_child(model)
     ns = f'/lat{int(publish_rate_hz)}{"a" if array else ""}{len(params)}'
     proc = start_response(model, rate_hz, publish_rate_hz, ns, params=params)
@@ -168,8 +168,7 @@ class Changes:
 
     def run(self):
         """Publish for ``seconds``: joint states every 0.1 s, the docking half-way."""
-        from discus_ros.ros_convert import (joint_state_message, nanoseconds_stamp,
-                                            twist_message)
+        from discus_ros.ros.convert import joint_state_message, nanoseconds_stamp, twist_message
         t0 = time.monotonic()
         docked = False
         while True:
@@ -203,7 +202,7 @@ def bench_rate(client, model, rate_hz, publish_rate_hz, seconds, tag, max_modes=
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.ros_convert import stamp_nanoseconds, wrench_message
+    from discus_ros.ros.convert import stamp_nanoseconds, wrench_message
     child, primary = first_child(model)
     ns = f'/rate{tag}'
     proc = start_response(model, rate_hz, publish_rate_hz, ns, max_modes, marker_rate_hz,

@@ -100,10 +100,10 @@ def beam_appendage(mode_count=32, length=12.0, seed=2):
     """
     Return the explicit fields of a beam appendage (mass, inertia, ``modes``) with its modes.
 
-    A uniform cantilever (:func:`discus_ros.core.beam.expand_beam`) with different bending
+    A uniform cantilever (:func:`discus_ros.core.model.beam.expand_beam`) with different bending
     stiffnesses in and out of plane, torsion and axial stiffness, ``mode_count`` modes.
     """
-    from discus_ros.core.beam import expand_beam
+    from discus_ros.core.model import expand_beam
     rng = np.random.default_rng(seed)
     beam = {'length': length, 'mass_per_length': float(rng.uniform(5.0, 15.0)),
             'EI_out_of_plane': float(rng.uniform(2e4, 5e4)),

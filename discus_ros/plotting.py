@@ -289,7 +289,7 @@ def mode_figure(result, mode, scale=None, size=DEFAULT_SIZE, scene=None):
     The title gives the mode number, frequency and description, as the
     paper's figures do; ``scene`` may be passed to reuse one across modes.
     """
-    from .scene.visibility import visibility
+    from .scene import visibility
     q = mode_vector(result, mode)
     scene = scene or Scene(result.system)
     d = result.descriptions()[mode - 1]

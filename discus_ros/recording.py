@@ -6,7 +6,7 @@ Rosbag2 recordings of offline runs: the response node's topics in simulated time
 rosbag2 directory (``metadata.yaml`` and one MCAP file, serialisation CDR, ROS 2 Jazzy
 message definitions embedded) that Foxglove, PlotJuggler and ``ros2 bag`` open. The
 messages are the ones ``response_node`` publishes, with the layouts of
-:mod:`discus_ros.ros_convert` (docs/ros.md), under the names the node has in the root
+:mod:`discus_ros.ros.convert` (docs/ros.md), under the names the node has in the root
 namespace:
 
 * ``/interface_loads/<child>``: geometry_msgs/msg/WrenchStamped, ``frame_id`` ``<child>``,
@@ -398,7 +398,7 @@ def check_bag_files(path):
 
     """
     from discus_ros.core.errors import ModelError
-    from discus_ros.core.yamlio import check_file
+    from discus_ros.core.inputs import check_file
     name = os.fspath(path)
     if not os.path.exists(name):
         raise InputError(f'{name}: no such bag')
@@ -417,7 +417,7 @@ def check_bag_files(path):
 
 def _check_message_memory(name, connections):
     """Refuse a bag whose messages to read (its index's counts) do not fit in memory."""
-    from discus_ros.core.memory import check_bytes
+    from discus_ros.core.inputs import check_bytes
     count = sum(int(getattr(c, 'msgcount', 0) or 0) for c in connections)
     check_bytes(BAG_BYTES_PER_MESSAGE * count, f'{os.fspath(name)}: {count} messages to read',
                 InputError, 'a shorter bag, or fewer topics')

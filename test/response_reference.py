@@ -8,10 +8,10 @@ piecewise-constant wrenches, with loads and poses recovered from *q* by their de
 a wrench schedule.
 """
 
-from discus_ros.core.assembly import assemble
 from discus_ros.core.frames import (matrix_to_quaternion, motion_transform,
                                     rotation_vector_to_matrix)
 from discus_ros.core.model import load_model, model_from_dict
+from discus_ros.core.modes import assemble
 import numpy as np
 from repo_paths import EXAMPLE
 from scipy.integrate import solve_ivp

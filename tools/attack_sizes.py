@@ -536,7 +536,7 @@ def worker_attacks(a):
     def start():
         to_child, child_in = os.pipe()[::-1]
         child_out, from_child = os.pipe()[::-1]
-        proc = subprocess.Popen([sys.executable, '-m', 'discus_ros.core.worker',
+        proc = subprocess.Popen([sys.executable, '-m', 'discus_ros.core.realtime.resynthesis_worker',
                                  str(child_in), str(child_out), '0'],
                                 pass_fds=(child_in, child_out), stderr=subprocess.PIPE,
                                 cwd=ROOT)
@@ -569,7 +569,7 @@ def worker_attacks(a):
         recv.close()
         send.close()
         record(name, proc)
-    proc = subprocess.Popen([sys.executable, '-c', 'from discus_ros.core.worker import '
+    proc = subprocess.Popen([sys.executable, '-c', 'from discus_ros.core.realtime.resynthesis_worker import '
                              'ModelWorker\nw = ModelWorker(start=True)\nw.close()\n'],
                             stderr=subprocess.PIPE, cwd=ROOT)
     record('ModelWorker started and closed at once', proc)

@@ -164,7 +164,7 @@ class Watchdog:
 
 def attack_articulation(tally, rng, joints=400, scenarios=60):
     from discus_ros.core.errors import DiscusError
-    from discus_ros.core.live import LiveConfiguration
+    from discus_ros.core.realtime import LiveConfiguration
     from discus_ros.core.scenario import run_scenario, scenario_from_dict
     from test_configuration import body_and_array
     station = body_and_array(20.0)

@@ -10,7 +10,7 @@ It writes
 
 * ``docs/skylab_initial.yaml`` -- the model before calibration, built from the
   paper's data (``config/skylab_paper.yaml``, read with
-  :mod:`discus_ros.core.skylab_paper`) and the assumptions typed here and listed
+  :mod:`discus_ros.core.calibration.skylab_paper`) and the assumptions typed here and listed
   in docs/skylab.md;
 * ``docs/skylab_targets.yaml`` -- Table 2 of the paper as calibration targets,
   with the parameters to fit and their bounds;
@@ -43,8 +43,8 @@ PAPER_FILE = os.path.join(ROOT, 'config', 'skylab_paper.yaml')
 
 
 def paper():
-    """Return the paper's data (discus_ros.core.skylab_paper, read from the source tree)."""
-    from discus_ros.core.skylab_paper import load_paper
+    """Return the paper's data (discus_ros.core.calibration.skylab_paper, read from the source tree)."""
+    from discus_ros.core.calibration import load_paper
     return load_paper(PAPER_FILE)
 
 
@@ -199,7 +199,7 @@ def initial_scales(beam, targets_by_kind, extra_hz=None):
     in frequency order, the values ``targets_by_kind[kind]``; modes beyond the list are
     kept at or above ``extra_hz`` (their own value if higher).
     """
-    from discus_ros.core.beam import expand_beam
+    from discus_ros.core.model import expand_beam
     from discus_ros.core.errors import ModelError
     plain = {k: v for k, v in beam.items() if k != 'labels'}
     data = expand_beam({'name': 'x', 'beam': dict(plain, frequency_scale=1.0)},

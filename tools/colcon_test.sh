@@ -25,7 +25,7 @@ for f in lib/discus_ros/modal_server lib/discus_ros/response_node \
 done
 # The packaged default model is found in the colcon layout.
 AMENT_PREFIX_PATH="$prefix:$VIRTUAL_ENV" python -c \
-  'from discus_ros.core.resources import default_model_path as d; p = str(d()); print("default model:", p); assert "/install/" in p, p'
+  'from discus_ros.core.inputs.resources import default_model_path as d; p = str(d()); print("default model:", p); assert "/install/" in p, p'
 pytest_args=()
 if [ $# -gt 0 ]; then
   pytest_args=(--pytest-args "$@")

@@ -5,7 +5,7 @@ Write the generated parts of docs/skylab.md and README.md from config/skylab.yam
 Run from anywhere: ``python tools/skylab_report.py`` (tools/build_skylab.py runs it
 after the calibration). The text between ``<!-- BEGIN GENERATED: name -->`` and
 ``<!-- END GENERATED: name -->`` is replaced; everything else is left alone. The
-paper's tables come from config/skylab_paper.yaml (discus_ros.core.skylab_paper),
+paper's tables come from config/skylab_paper.yaml (discus_ros.core.calibration.skylab_paper),
 as for tools/build_skylab.py and test/core/test_skylab.py.
 """
 
@@ -22,7 +22,7 @@ sys.path.insert(0, ROOT)
 
 def paper(root):
     """Return the paper's Skylab data, read from ``root``'s config/skylab_paper.yaml."""
-    from discus_ros.core.skylab_paper import load_paper
+    from discus_ros.core.calibration import load_paper
     return load_paper(os.path.join(root, 'config', 'skylab_paper.yaml'))
 
 
@@ -30,7 +30,7 @@ def comparison(root):
     """Return the comparison rows (ComparisonRow) and the modal result of the model."""
     from discus_ros.core.model import load_model
     from discus_ros.core.modes import solve_modes
-    from discus_ros.core.skylab_paper import compare_table2
+    from discus_ros.core.calibration import compare_table2
     station = load_model(os.path.join(root, 'config', 'skylab.yaml'))
     table2 = paper(root).table2
     result = solve_modes(station, count=len(table2))
@@ -51,7 +51,7 @@ def table_markdown(rows):
 
 def summary_markdown(rows):
     """Return the summary bullet list of the comparison."""
-    from discus_ros.core.skylab_paper import summarise, WITHIN_PERCENT
+    from discus_ros.core.calibration import summarise, WITHIN_PERCENT
     stats = summarise(rows)
     diffs = [r.difference_percent for r in rows]
     largest = max(range(len(rows)), key=lambda k: abs(diffs[k]))
@@ -98,7 +98,7 @@ def model_facts(root):
 def checks_markdown(root):
     """Return the numerical checks quoted in the discussion of docs/skylab.md."""
     import scipy.linalg as sla
-    from discus_ros.core.assembly import assemble
+    from discus_ros.core.modes import assemble
     from discus_ros.core.model import load_model
     station = load_model(os.path.join(root, 'config', 'skylab.yaml'))
     system = assemble(station)

@@ -4,7 +4,7 @@ One run of a campaign: disperse the model, solve its frequencies, run the case's
 Run *i* (:mod:`~discus_ros.campaign.sampling` for its seed and factors):
 
 1. the scale factors are applied to the model data by
-   :func:`~discus_ros.core.model_parameters.apply_parameters` (the model of ``discus calibrate``'s
+   :func:`~discus_ros.core.model.parameters.apply_parameters` (the model of ``discus calibrate``'s
    parameters) and the model rebuilt (:func:`~discus_ros.core.model.model_from_dict`); with no
    dispersions the model as read is used;
 2. the lowest ``record.frequencies`` elastic frequencies of that model as read (nothing docked,
@@ -36,8 +36,7 @@ def dispersed_station(campaign, factors):
     """Return the campaign's model with the scale factors ``factors`` applied."""
     if not campaign.parameters:
         return campaign.station
-    from ..core.model_parameters import apply_parameters
-    from ..core.model import model_from_dict
+    from ..core.model import apply_parameters, model_from_dict
     for par, s in zip(campaign.parameters, factors):
         if not s > 0.0:
             raise InputError(f'{par.name}: sampled scale factor {s:g} is not > 0')

@@ -1,8 +1,8 @@
 r"""
 The campaign file: model, dispersions, cases, samples and what to record.
 
-A YAML mapping (read by :func:`~discus_ros.core.scenario_file.load_document`, checked with the
-validators of :mod:`discus_ros.core.schema`; docs/campaigns.md has the full description):
+A YAML mapping (read by :func:`~discus_ros.core.scenario.file.load_document`, checked with the
+validators of :mod:`discus_ros.core.inputs.schema`; docs/campaigns.md has the full description):
 
 .. code-block:: yaml
 
@@ -25,9 +25,9 @@ validators of :mod:`discus_ros.core.schema`; docs/campaigns.md has the full desc
           - {time: 10.0, dock: Rescue_CSM, velocity: ['-${speed}', '${lateral}', 0, 0, 0, 0]}
     record: {frequencies: 10, interface_loads: true, pose_deflections: [OWS_SA_1/tip]}
 
-A parameter is any name :func:`~discus_ros.core.model_parameters.resolve_parameters` accepts; its
+A parameter is any name :func:`~discus_ros.core.model.parameters.resolve_parameters` accepts; its
 sampled value is the scale factor applied by
-:func:`~discus_ros.core.model_parameters.apply_parameters` (1: the model as given). A case's
+:func:`~discus_ros.core.model.parameters.apply_parameters` (1: the model as given). A case's
 ``grid`` expands it into one case per point of the product of its lists (in the order of the
 keys), named ``name/key=value/...``; ``${key}`` in any string of the case's events (inline or
 read from its scenario file) is replaced by the point's value: a string that is exactly
@@ -48,11 +48,9 @@ import json
 import os
 import re
 
-from ..core import schema
 from ..core.errors import DiscusError, ModelError
-from ..core.memory import check_bytes
-from ..core.scenario_file import load_document
-from ..core.schema import Location
+from ..core.inputs import check_bytes, Location, schema
+from ..core.scenario import load_document
 
 FORMAT_VERSION = 1
 #: Distributions of a dispersed scale factor and their numbers (defaults where optional).
@@ -267,8 +265,8 @@ def load_campaign(path):
 
 def campaign_from_dict(data, source='<dict>'):
     """Build a :class:`Campaign` from parsed data (see :func:`load_campaign`)."""
-    from ..core.model_parameters import resolve_parameters
-    from ..core.memory import check_memory
+    from ..core.model import resolve_parameters
+    from ..core.modes import check_memory
     from ..core.model import load_model
 
     top = Location(source)
@@ -292,7 +290,7 @@ def campaign_from_dict(data, source='<dict>'):
     modes = data.get('modes')
     if modes is not None:
         modes = schema.integer(modes, top, 'modes', lo=1)
-    from ..core.configuration import DEFAULT_ARTICULATION_STEP
+    from ..core.response import DEFAULT_ARTICULATION_STEP
     step = schema.number(data.get('articulation_step', DEFAULT_ARTICULATION_STEP), top,
                          'articulation_step', positive=True)
     batch = data.get('batch')
@@ -393,8 +391,7 @@ def _resolve(resolve_parameters, station, dispersions, source):
 
 
 def _cases(items, top, base, station, samples=1, duration=None):
-    from ..core.scenario import scenario_from_dict
-    from ..core.scenario_file import check_run_memory
+    from ..core.scenario import check_run_memory, scenario_from_dict
 
     if not isinstance(items, list) or not items:
         raise top.error('cases', 'expected a non-empty list of cases')
@@ -504,7 +501,7 @@ def _substitute(value, point, where):
     if whole:
         return point[whole.group(1)]
     text = _PLACEHOLDER.sub(lambda m: _text(point[m.group(1)]), value)
-    from ..core.yamlio import parse_yaml
+    from ..core.inputs import parse_yaml
     try:
         return parse_yaml(text)
     except DiscusError:
@@ -545,8 +542,7 @@ def _frame(value, top, field):
 
 def _names(station, cases):
     """Return (interface children, pose frames) of every configuration some case reaches."""
-    from ..core.configuration import (Configuration, configured_station,
-                                      initial_configuration)
+    from ..core.response import Configuration, configured_station, initial_configuration
     from ..core.scenario import vehicles_in_order
 
     angles = initial_configuration(station).angles

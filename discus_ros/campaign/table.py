@@ -18,7 +18,7 @@ gives that run, and its quantities are finite numbers or empty. A row that fails
 line cut short by an interruption, an edited or garbled row) is taken out of the table, its
 line appended to ``runs.rejected.csv`` beside it, the reason logged (one line per row, at
 most :data:`MAX_PROBLEM_LINES`, then a count), and its run is run again. The files are read
-with :func:`discus_ros.core.yamlio.read_bytes` (a regular file within a size limit: a FIFO
+with :func:`discus_ros.core.inputs.yamlio.read_bytes` (a regular file within a size limit: a FIFO
 as ``runs.csv`` is refused, never waited on); the limit of ``runs.csv`` is what the campaign's
 rows can take (:func:`table_limit`).
 """
@@ -30,8 +30,7 @@ import math
 import os
 
 from ..core.errors import InputError, ModelError
-from ..core.memory import check_bytes
-from ..core.yamlio import max_file_bytes, read_bytes
+from ..core.inputs import check_bytes, max_file_bytes, read_bytes
 
 RUNS = 'runs.csv'
 META = 'campaign.json'
@@ -207,7 +206,7 @@ def read_rows(path, limit=None):
     """
     Return (header, rows) of a table (rows: lists of cell texts).
 
-    Read by :func:`~discus_ros.core.yamlio.read_bytes` (a regular file, within ``limit``).
+    Read by :func:`~discus_ros.core.inputs.yamlio.read_bytes` (a regular file, within ``limit``).
 
     Raises
     ------
@@ -247,7 +246,7 @@ def table_limit(campaign):
 
     A row is at most its run number, its case name (quoted), its seed and one number cell
     (:data:`NUMBER_CELL` characters) per other column, with the separators; never below the
-    default file limit (:func:`~discus_ros.core.yamlio.max_file_bytes`).
+    default file limit (:func:`~discus_ros.core.inputs.yamlio.max_file_bytes`).
     """
     columns = campaign.columns
     header = sum(2 * len(c) + 3 for c in columns)

@@ -21,7 +21,7 @@ worst one-third-octave band) and ``worst_band_hz_<signal>`` (its nominal centre)
 from dataclasses import dataclass
 import os
 
-from ..core import schema
+from ..core.inputs import schema
 
 _KEYS = {'inputs', 'outputs', 'limit'}
 

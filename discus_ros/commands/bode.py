@@ -25,8 +25,8 @@ modes with the same description (within 3 % in frequency) share one label
 
 import os
 
-from discus_ros.commands.common import positive_int
-from discus_ros.commands.plant import _number, add_plant_options, build_plant
+from discus_ros.commands.common import number, positive_int
+from discus_ros.commands.plant import add_plant_options, build_plant
 
 #: Share of the response at its frequency above which a mode is marked.
 MARK_SHARE = 0.5
@@ -265,19 +265,19 @@ def run(args):
     """Run ``discus bode``."""
     import numpy as np
 
-    from discus_ros.commands.plot import _size
+    from discus_ros.commands.common import figure_size
     from discus_ros.core.errors import InputError
     from discus_ros.plotting import save_figure
     if not args.output_file and not args.csv:
         raise InputError('give -o FILE.png|.svg, --csv FILE, or both')
-    size = _size(args.size)
+    size = figure_size(args.size)
     if args.output_file:
         suffix = os.path.splitext(args.output_file)[1].lower()
         if suffix not in ('.png', '.svg'):
             raise InputError(f'{args.output_file}: unsupported picture format '
                              f'{suffix or "(none)"!r} (use .png or .svg)')
-    fmin = None if args.fmin is None else _number(args.fmin, '--fmin', positive=True)
-    fmax = None if args.fmax is None else _number(args.fmax, '--fmax', positive=True)
+    fmin = None if args.fmin is None else number(args.fmin, '--fmin', positive=True)
+    fmax = None if args.fmax is None else number(args.fmax, '--fmax', positive=True)
     lo, hi = FREQUENCY_RANGE_HZ
     for option, value in (('--fmin', fmin), ('--fmax', fmax)):
         if value is not None and not lo <= value <= hi:
@@ -285,7 +285,7 @@ def run(args):
     if args.points > MAX_POINTS:
         raise InputError(f'--points {args.points}: at most {MAX_POINTS:.0e}')
     p = build_plant(args)
-    from discus_ros.core.memory import check_bytes
+    from discus_ros.core.inputs import check_bytes
     pairs = len(p.output_names) * len(p.input_names)
     check_bytes((args.points + 3 * p.mode_count) * (16 + BYTES_PER_POINT_PAIR * pairs),
                 f'a frequency response of {args.points} points x {pairs} pairs', InputError,

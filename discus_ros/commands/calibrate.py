@@ -26,7 +26,7 @@ def run(args):
     import dataclasses
     import os
 
-    from discus_ros.core.calibrate import calibrate, format_report, load_targets, write_model
+    from discus_ros.core.calibration import calibrate, format_report, load_targets, write_model
     from discus_ros.core.errors import CalibrationError
 
     if os.path.abspath(args.output) == os.path.abspath(args.model):

@@ -12,8 +12,8 @@ the mount and about the centre of mass, modal mass, boundary-modal coupling,
 residual stiffness of the rigid tie, effective masses, residual mass, and the
 checks of pyYeti's cbcheck on its Craig-Bampton form); a model file per
 appendage, interface and vehicle, with the station's mass summary and its
-effective-mass table (:mod:`discus_ros.fe.checks`). Both warn of lengths,
-inertias or frequencies implausible for the mass (:mod:`discus_ros.fe.plausibility`).
+effective-mass table (:mod:`discus_ros.core.fe.checks`). Both warn of lengths,
+inertias or frequencies implausible for the mass (:mod:`discus_ros.core.fe.plausibility`).
 Exit status 0 when every check passes (warnings included, unless
 ``--strict``), 1 when one fails, 2 on an input error.
 """
@@ -38,10 +38,10 @@ def run(args):
     import json
 
     from discus_ros.core.errors import InputError
-    from discus_ros.fe.checks import component_checks, format_model, model_checks
+    from discus_ros.core.fe import component_checks, format_model, model_checks
 
     if args.source in SOURCES:
-        from discus_ros.fe.appendage import load_component
+        from discus_ros.core.fe import load_component
         report = component_checks(load_component(fe_spec(args, args.source, args.file)))
         print(report_text(report, args.json))
         return _exit_status(report, args.strict)

@@ -14,10 +14,10 @@ def load_station(path):
     Load the station model file ``path`` for solving it on this machine.
 
     Validation (:func:`~discus_ros.core.model.load_model`), then the memory
-    guard (:func:`~discus_ros.core.memory.check_memory`): a model too large
+    guard (:func:`~discus_ros.core.modes.memory.check_memory`): a model too large
     for this host's memory is refused with one ModelError line.
     """
-    from discus_ros.core.memory import check_memory
+    from discus_ros.core.modes import check_memory
     from discus_ros.core.model import load_model
     station = load_model(path)
     check_memory(station)
@@ -26,26 +26,76 @@ def load_station(path):
 
 def load(args):
     """Load the model named by ``args.model`` (or the packaged default), memory-checked."""
-    from discus_ros.core.resources import default_model_path
+    from discus_ros.core.inputs import default_model_path
     return load_station(args.model if args.model else default_model_path())
 
 
 def _argument():
     """Location of argparse type values: errors are argparse's (usage line, exit status 2)."""
-    from discus_ros.core.schema import CommandLine
+    from discus_ros.core.inputs import CommandLine
     return CommandLine(argparse.ArgumentTypeError)
 
 
 def positive_int(text):
     """Argparse type: an integer >= 1."""
-    from discus_ros.core.schema import parse_count
+    from discus_ros.core.inputs import parse_count
     return parse_count(text, _argument())
 
 
 def positive_float(text):
     """Argparse type: a finite number > 0."""
-    from discus_ros.core.schema import parse_number
+    from discus_ros.core.inputs import parse_number
     return parse_number(text, _argument(), positive=True, must='a finite number > 0')
+
+
+def number(text, option, positive=False, nonnegative=False):
+    """Return the number ``text`` of ``option`` (None stays None); InputError naming it."""
+    if text is None:
+        return None
+    from discus_ros.core.inputs import CommandLine, parse_number
+    return parse_number(text, CommandLine(), option, positive=positive, nonnegative=nonnegative)
+
+
+def count(text, option, lo=1):
+    """Return the integer ``text`` of ``option``, at least ``lo``; InputError naming it."""
+    from discus_ros.core.inputs import CommandLine, parse_count
+    return parse_count(text, CommandLine(), option, lo=lo)
+
+
+def figure_size(text):
+    """Return ``--size WIDTHxHEIGHT`` (pixels) as checked by the plotting module."""
+    from discus_ros.core.errors import InputError
+    parts = str(text).lower().split('x')
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise InputError(f'--size: expected WIDTHxHEIGHT in pixels (e.g. 1200x900), '
+                         f'got {text!r}')
+    from discus_ros.plotting import check_size
+    return check_size((int(parts[0]), int(parts[1])))
+
+
+def add_response_model_options(parser, plant=False):
+    """
+    Add ``--damping``, ``--modes``, ``--no-residual``, ``--pose-reference``: the response model.
+
+    The options of :class:`~discus_ros.core.response.ResponseModel` that ``discus simulate``
+    and the plant commands share; ``plant`` words them for a state-space plant (``--modes
+    0`` keeps the rigid-body modes only, the poses are those of ``--flex-only``).
+    """
+    parser.add_argument('--damping', metavar='Z',
+                        help='modal damping ratio of every elastic mode (default: the damping '
+                             'given in the model file, else 0.005)')
+    parser.add_argument('--modes', metavar='N',
+                        help='retained elastic modes (default: all; 0: rigid-body modes only, '
+                             'the static correction in D)' if plant else
+                        'retained elastic modes (default: all)')
+    parser.add_argument('--no-residual', action='store_true',
+                        help='no static correction of the truncated modes'
+                             + (' in D' if plant else ''))
+    parser.add_argument('--pose-reference', choices=('primary', 'mean_axes'), default='primary',
+                        help=("flex-only poses relative to the primary module's body (default) "
+                              "or in the station's mean axes") if plant else
+                        ("poses relative to the primary module's body (default), or in the "
+                         "station's mean axes (frame <primary>/mean_axes)"))
 
 
 def add_configuration_options(parser, what='the modes', scenario_state=True):
@@ -79,7 +129,7 @@ def configured(station, args, label=False):
     OWS_SA_1 0.3 rad)``): it then names the plant file, the pictures' titles.
     """
     from discus_ros.core.errors import InputError
-    from discus_ros.core.schema import CommandLine, parse_number
+    from discus_ros.core.inputs import CommandLine, parse_number
     docked, angles = list(args.dock), list(args.angle)
     scenario_file = getattr(args, 'state_scenario', None)
     at = getattr(args, 'state_time', None)
@@ -89,7 +139,7 @@ def configured(station, args, label=False):
         return station
     from dataclasses import replace
 
-    from discus_ros.core.configuration import configured_station, initial_configuration
+    from discus_ros.core.response import configured_station, initial_configuration
     if scenario_file is not None:
         from discus_ros.core.scenario import configuration_at, load_scenario
         time = parse_number(at, CommandLine(), '--at', nonnegative=True)

@@ -10,8 +10,8 @@ margins broken at each wrench component of its actuator (python-control). ``-o F
 the damping ratios and the root locus (matplotlib); ``--json`` prints it all as JSON.
 """
 
-from discus_ros.commands.common import (add_configuration_options, add_model_argument,
-                                        configured, load, positive_int)
+from discus_ros.commands.common import (add_configuration_options, add_model_argument, configured,
+                                        load, positive_int)
 
 
 def add_arguments(parser):
@@ -43,8 +43,7 @@ def run(args):
 
     import numpy as np
 
-    from discus_ros.core.control import ClosedLoop
-    from discus_ros.core.control.sweep import gain_sweep, loop_margins, parse_factors
+    from discus_ros.core.control import ClosedLoop, gain_sweep, loop_margins, parse_factors
     from discus_ros.core.errors import InputError
     from discus_ros.core.response import ResponseModel
     factors = parse_factors(args.gain_factor)

@@ -160,7 +160,7 @@ class _Demo:
         from geometry_msgs.msg import TwistStamped, WrenchStamped
         from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import Float64MultiArray
-        from discus_ros.node_common import LATCHED_QOS
+        from discus_ros.ros.qos import LATCHED_QOS
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('discus_demo', namespace=namespace, context=self.context)
@@ -183,7 +183,7 @@ class _Demo:
     def watch_capture(self, vehicle):
         """Record ``interface_loads/<vehicle>`` (the topic appears when it docks)."""
         from geometry_msgs.msg import WrenchStamped
-        from discus_ros.ros_convert import stamp_nanoseconds, wrench_from_message
+        from discus_ros.ros.convert import stamp_nanoseconds, wrench_from_message
         self.node.create_subscription(
             WrenchStamped, f'interface_loads/{vehicle}', lambda msg: self.capture.append(
                 (stamp_nanoseconds(msg.header.stamp), wrench_from_message(msg)[1])), 100)
@@ -194,11 +194,11 @@ class _Demo:
                 self.status = {kv.key: kv.value for kv in status.values}
 
     def _on_load(self, child, msg):
-        from discus_ros.ros_convert import wrench_from_message
+        from discus_ros.ros.convert import wrench_from_message
         self.loads[child] = wrench_from_message(msg)[1]
 
     def _on_peaks(self, msg):
-        from discus_ros.ros_convert import load_peaks_from_message
+        from discus_ros.ros.convert import load_peaks_from_message
         self.peaks = load_peaks_from_message(msg)
 
     def peaks_since(self, start_ns, through_ns, timeout, what):
@@ -235,13 +235,13 @@ class _Demo:
 
     def send(self, frame, wrench):
         """Publish a wrench at ``frame`` stamped now."""
-        from discus_ros.ros_convert import wrench_message
+        from discus_ros.ros.convert import wrench_message
         self.wrench_pub.publish(wrench_message(
             wrench, frame, self.node.get_clock().now().to_msg()))
 
     def dock(self, vehicle, velocity, at_ns):
         """Publish a docking request capturing at ``at_ns`` (node clock, ns)."""
-        from discus_ros.ros_convert import nanoseconds_stamp, twist_message
+        from discus_ros.ros.convert import nanoseconds_stamp, twist_message
         self.dock_pub.publish(twist_message(velocity, vehicle, nanoseconds_stamp(at_ns)))
 
     def reset(self, service, timeout):
@@ -324,7 +324,7 @@ def run(args):
     from discus_ros.commands import launch
     from discus_ros.commands.common import load_station
     from discus_ros.core.errors import SolverError
-    from discus_ros.core.resources import default_model_path
+    from discus_ros.core.inputs import default_model_path
     model_file = os.path.abspath(args.model) if args.model else str(default_model_path())
     station = load_station(model_file)
     frame = choose_frame(station, args.frame)

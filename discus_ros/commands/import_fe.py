@@ -8,7 +8,7 @@ Two sources (docs/fe-import.md; each command on one line)::
     discus import op4 outboard.op4 --boundary-grids outboard.asm --units mm-kg-s
         --name outboard --parent hub -o outboard.yaml
 
-The component checks (:mod:`discus_ros.fe.checks`) are printed (on stdout
+The component checks (:mod:`discus_ros.core.fe.checks`) are printed (on stdout
 with ``-o``, else on stderr beside the YAML on stdout); a failed check stops
 the import with one line and exit status 2 unless ``--accept-failed-checks``.
 """
@@ -23,7 +23,7 @@ SOURCES = ('matrices', 'op4')
 def _argument():
     import argparse
 
-    from discus_ros.core.schema import CommandLine
+    from discus_ros.core.inputs import CommandLine
     return CommandLine(argparse.ArgumentTypeError)
 
 
@@ -42,7 +42,7 @@ def id_list(text):
 def numbers(count_ok):
     """Return an argparse type: comma-separated numbers, as many as one of ``count_ok``."""
     def parse(text):
-        from discus_ros.core.schema import parse_number
+        from discus_ros.core.inputs import parse_number
         values = [parse_number(p, _argument()) for p in text.split(',')]
         if len(values) not in count_ok:
             raise _argument().error(None, f'expected {" or ".join(map(str, count_ok))} '
@@ -91,7 +91,7 @@ def add_fe_arguments(parser):
 def _check_options(args):
     """Refuse grid ids beyond 64 bits, a node given twice, a mount point beyond the bound."""
     from discus_ros.core.errors import InputError
-    from discus_ros.fe.readers import MAX_COORDINATE, MAX_GRID_ID
+    from discus_ros.core.fe import MAX_COORDINATE, MAX_GRID_ID
     for option, ids in (('--boundary', args.boundary), ('--nodes', args.nodes)):
         seen = set()
         for gid in ids or ():
@@ -111,7 +111,7 @@ def _check_options(args):
 def fe_spec(args, source, file=None):
     """Return the ``fe:`` mapping of the command-line options (see fe.appendage)."""
     from discus_ros.core.errors import InputError
-    from discus_ros.fe.units import MISSING
+    from discus_ros.core.fe import MISSING
     _check_options(args)
     spec = {'format': source, 'units': args.units}
     if source == 'matrices':
@@ -171,7 +171,7 @@ def add_arguments(parser):
 
 def check_names(args):
     """Check the appendage names and values given on the command line."""
-    from discus_ros.core import schema
+    from discus_ros.core.inputs import schema
     where = schema.CommandLine()
     schema.name(args.name, where, '--name')
     schema.name(args.parent, where, '--parent')
@@ -185,7 +185,7 @@ def report_text(report, as_json):
     """Return the check report as text or JSON."""
     import json
 
-    from discus_ros.fe.checks import format_component
+    from discus_ros.core.fe import format_component
     return json.dumps(report, indent=2, allow_nan=False) if as_json else \
         format_component(report)
 
@@ -194,10 +194,9 @@ def run(args):
     """Run ``discus import``."""
     import os
 
-    from discus_ros.core import yamlio
+    from discus_ros.core.inputs import yamlio
     from discus_ros.core.errors import ModelError
-    from discus_ros.fe.appendage import appendage_entry, load_component
-    from discus_ros.fe.checks import component_checks
+    from discus_ros.core.fe import appendage_entry, component_checks, load_component
 
     check_names(args)
     if args.source == 'matrices' and args.file:

@@ -43,7 +43,7 @@ def add_arguments(parser):
 
 def default_params_file():
     """Return the packaged config/discus.yaml."""
-    from discus_ros.core.resources import config_file
+    from discus_ros.core.inputs import config_file
     return str(config_file('discus.yaml'))
 
 
@@ -63,8 +63,8 @@ def node_command(executable, params_file, ros_args=()):
 
 def make_both():
     """Build both nodes in this process (after ``rclpy.init``); none is left on a failure."""
-    from discus_ros.modal_server import ModalServer
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.modal_server import ModalServer
+    from discus_ros.nodes.response_node import ResponseNode
     nodes = []
     try:
         for make in (ModalServer, ResponseNode):
@@ -78,7 +78,7 @@ def make_both():
 
 def run_single_process(params_file, ros_args=()):
     """Run both nodes in this process until SIGINT/SIGTERM; return the exit status."""
-    from discus_ros.node_common import run_node
+    from discus_ros.ros.main import run_node
     from rclpy.executors import MultiThreadedExecutor
     # Three threads as modal_server has (get_modes answers while reload_model waits), one
     # more for the response node's callbacks (its integration runs on a thread of its own).
@@ -143,7 +143,7 @@ def start(params_file, ros_args=(), env=None, **popen_kwargs):
 
 def run(args):
     """Run ``discus launch`` until a signal or until a node exits."""
-    from discus_ros.core.yamlio import check_file
+    from discus_ros.core.inputs import check_file
     params_file = args.params_file or default_params_file()
     check_file(params_file)     # a regular file within the limit: rcl's parser reads it
     if getattr(args, 'single_process', False):

@@ -6,8 +6,8 @@
 the open-loop mode each continues, with a stability verdict.
 """
 
-from discus_ros.commands.common import (add_configuration_options, add_model_argument,
-                                        configured, load, positive_float, positive_int)
+from discus_ros.commands.common import (add_configuration_options, add_model_argument, configured,
+                                        load, positive_float, positive_int)
 
 
 def add_arguments(parser):
@@ -53,7 +53,7 @@ def run(args):
     """Run ``discus modes``."""
     import sys
 
-    from discus_ros.core.yamlio import collection_paused
+    from discus_ros.core.inputs import collection_paused
     with collection_paused():
         # (Imports and the model: new objects, no garbage; the collector would walk them.)
         from discus_ros.core.modes import solve_modes

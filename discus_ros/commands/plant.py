@@ -28,7 +28,8 @@ equations: :mod:`discus_ros.core.plant` and docs/plant.md.
 import os
 
 from discus_ros.commands.common import (add_configuration_options, add_model_argument,
-                                        configured, load, wrote)
+                                        add_response_model_options, configured,
+                                        count, load, number, wrote)
 
 #: Output file formats by suffix.
 FORMATS = ('.npz', '.mat', '.json')
@@ -49,22 +50,12 @@ def add_plant_options(parser, scenario_state=True):
                         metavar='KIND:NAME[:COMPONENTS]',
                         help='output (repeatable): load:CHILD (fx..mz), pose:FRAME (x,y,z,rx,'
                              'ry,rz), velocity:FRAME (vx..wz), acceleration:FRAME (ax..alpha_z)')
-    parser.add_argument('--modes', metavar='N',
-                        help='retained elastic modes (default: all; 0: rigid-body modes only, '
-                             'the static correction in D)')
+    add_response_model_options(parser, plant=True)
     parser.add_argument('--max-frequency', metavar='HZ',
                         help='retain only elastic modes up to this frequency (Hz)')
-    parser.add_argument('--damping', metavar='Z',
-                        help='modal damping ratio of every elastic mode (default: the damping '
-                             'given in the model file, else 0.005)')
     parser.add_argument('--flex-only', action='store_true',
                         help='remove the 6 rigid-body modes (poses then relative to '
                              '--pose-reference); default: kept, poses inertial')
-    parser.add_argument('--pose-reference', choices=('primary', 'mean_axes'), default='primary',
-                        help="flex-only poses relative to the primary module's body (default) "
-                             "or in the station's mean axes")
-    parser.add_argument('--no-residual', action='store_true',
-                        help='no static correction of the truncated modes in D')
     add_configuration_options(parser, 'the plant', scenario_state=scenario_state)
 
 
@@ -81,16 +72,6 @@ def add_arguments(parser):
                              '(docs/control.md)')
 
 
-def _number(text, option, positive=False, nonnegative=False):
-    from discus_ros.core.schema import CommandLine, parse_number
-    return parse_number(text, CommandLine(), option, positive=positive, nonnegative=nonnegative)
-
-
-def _count(text, option, lo=1):
-    from discus_ros.core.schema import CommandLine, parse_count
-    return parse_count(text, CommandLine(), option, lo=lo)
-
-
 def build_plant(args, dt=None):
     """Return the :class:`~discus_ros.core.plant.Plant` the options of ``args`` ask for."""
     from discus_ros.core.errors import InputError
@@ -100,10 +81,10 @@ def build_plant(args, dt=None):
     if not args.output:
         raise InputError('give at least one --output KIND:NAME[:COMPONENTS]')
     options = {
-        'max_modes': None if args.modes is None else _count(args.modes, '--modes', lo=0),
-        'max_frequency_hz': None if args.max_frequency is None else _number(
+        'max_modes': None if args.modes is None else count(args.modes, '--modes', lo=0),
+        'max_frequency_hz': None if args.max_frequency is None else number(
             args.max_frequency, '--max-frequency', positive=True),
-        'damping_ratio': None if args.damping is None else _number(
+        'damping_ratio': None if args.damping is None else number(
             args.damping, '--damping', nonnegative=True),
     }
     station = configured(load(args), args, label=True)
@@ -202,7 +183,7 @@ MAX_SAMPLE_TIME_S = 1e6
 def run(args):
     """Run ``discus plant``."""
     from discus_ros.core.errors import InputError
-    dt = None if args.discrete is None else _number(args.discrete, '--discrete', positive=True)
+    dt = None if args.discrete is None else number(args.discrete, '--discrete', positive=True)
     if dt is not None and dt > MAX_SAMPLE_TIME_S:
         raise InputError(f'--discrete {args.discrete}: a sample time of at most '
                          f'{MAX_SAMPLE_TIME_S:g} s')

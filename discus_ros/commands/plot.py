@@ -12,8 +12,8 @@ display).
 
 import os
 
-from discus_ros.commands.common import (add_configuration_options, add_model_argument,
-                                        configured, load, positive_int, wrote)
+from discus_ros.commands.common import (add_configuration_options, add_model_argument, configured,
+                                        figure_size, load, positive_int, wrote)
 
 
 def add_arguments(parser):
@@ -48,16 +48,6 @@ def add_arguments(parser):
                         help='columns of --energy (default: component)')
     add_configuration_options(parser, 'the modes drawn')
     add_history_options(parser)
-
-
-def _size(text):
-    from discus_ros.core.errors import InputError
-    parts = str(text).lower().split('x')
-    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
-        raise InputError(f'--size: expected WIDTHxHEIGHT in pixels (e.g. 1200x900), '
-                         f'got {text!r}')
-    from discus_ros.plotting import check_size
-    return check_size((int(parts[0]), int(parts[1])))
 
 
 def _scale(text):
@@ -114,7 +104,7 @@ def run(args):
         output = _output(args.output, f'{args.model}.png')
         draw = (plot_history.run_history if args.model == 'history'
                 else plot_history.run_scenario_picture)
-        draw(args, _size(args.size), output)
+        draw(args, figure_size(args.size), output)
         return 0
     if args.files:
         raise InputError(f'plot: unexpected arguments {" ".join(args.files)} (a model file, '
@@ -126,7 +116,7 @@ def run(args):
     if len(chosen) != 1:
         raise InputError('choose exactly one of --mode N, --all DIR, --spectrum, --energy'
                          + (f' (got {", ".join(chosen)})' if chosen else ''))
-    size = _size(args.size)
+    size = figure_size(args.size)
     scale = _scale(args.scale)
     mode = _mode_number(args.mode) if args.mode is not None else None
     if args.all is not None:

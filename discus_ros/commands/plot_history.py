@@ -13,6 +13,8 @@ Without ``--series``, the largest interface loads. Series and readers:
 
 import os
 
+from discus_ros.commands.common import number
+
 #: Seconds a scenario runs after its last event or drive end, when --duration is not given.
 AFTER_LAST_EVENT_S = 10.0
 
@@ -34,19 +36,12 @@ def add_history_options(parser):
     group.add_argument('--title', help='picture title')
 
 
-def _number(text, option, positive=False, nonnegative=False):
-    if text is None:
-        return None
-    from discus_ros.core.schema import CommandLine, parse_number
-    return parse_number(text, CommandLine(), option, positive=positive, nonnegative=nonnegative)
-
-
 def _draw(history, args, size, output):
     """Select, draw and write; return the path written."""
     from discus_ros.commands.common import wrote
     from discus_ros.history import default_series, history_figure, parse_series, select
     from discus_ros.plotting import save_figure
-    start, end = _number(args.start, '--from'), _number(args.end, '--to')
+    start, end = number(args.start, '--from'), number(args.end, '--to')
     names = parse_series(args.series) if args.series is not None else default_series(history)
     if not names:
         from discus_ros.core.errors import InputError
@@ -76,7 +71,7 @@ def run_scenario_picture(args, size, output):
     """Run ``discus plot scenario SCENARIO [MODEL]``."""
     from discus_ros.commands.common import load_station
     from discus_ros.core.errors import InputError
-    from discus_ros.core.resources import default_model_path
+    from discus_ros.core.inputs import default_model_path
     from discus_ros.core.scenario import load_scenario, run_scenario
     from discus_ros.history import Collector, marks_of_events
     if not args.files or len(args.files) > 2:
@@ -85,8 +80,8 @@ def run_scenario_picture(args, size, output):
     scenario_file = args.files[0]
     station = load_station(args.files[1] if len(args.files) > 1 else default_model_path())
     scenario = load_scenario(scenario_file, station)
-    dt = _number(args.dt, '--dt', positive=True)
-    duration = _number(args.duration, '--duration', positive=True)
+    dt = number(args.dt, '--dt', positive=True)
+    duration = number(args.duration, '--duration', positive=True)
     if duration is None:
         ends = [e.until if e.until is not None else e.time for e in scenario.events]
         duration = max(ends, default=0.0) + AFTER_LAST_EVENT_S

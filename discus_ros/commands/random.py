@@ -23,8 +23,8 @@ with the signal names of ``discus plant`` (``acceleration:Canister/center.ax``).
 import math
 import os
 
-from discus_ros.commands.common import positive_int
-from discus_ros.commands.plant import _number, add_plant_options
+from discus_ros.commands.common import number, positive_int
+from discus_ros.commands.plant import add_plant_options
 
 #: Display units of a translational acceleration: name -> (factor from m/s^2, label).
 DISPLAY_UNITS = {'si': (1.0, 'm/s^2'), 'g': (1.0 / 9.80665, 'g'),
@@ -75,12 +75,12 @@ def add_arguments(parser):
 # ---------------------------------------------------------------------------- options
 
 def _plant_options(args):
-    from discus_ros.commands.plant import _count
+    from discus_ros.commands.common import count
     return {
-        'max_modes': None if args.modes is None else _count(args.modes, '--modes', lo=0),
-        'max_frequency_hz': None if args.max_frequency is None else _number(
+        'max_modes': None if args.modes is None else count(args.modes, '--modes', lo=0),
+        'max_frequency_hz': None if args.max_frequency is None else number(
             args.max_frequency, '--max-frequency', positive=True),
-        'damping_ratio': None if args.damping is None else _number(
+        'damping_ratio': None if args.damping is None else number(
             args.damping, '--damping', nonnegative=True),
         'rigid_body': not args.flex_only, 'pose_reference': args.pose_reference,
         'residual_correction': not args.no_residual,
@@ -109,8 +109,8 @@ def parse_coherence(texts, input_names):
                                  + ', '.join(input_names) + ', or 1..'
                                  + f'{len(input_names)})')
             ij.append(k - 1)
-        gamma = _number(parts[2], f'--coherence {text}', nonnegative=True)
-        phase = _number(parts[3], f'--coherence {text}') if len(parts) == 4 else 0.0
+        gamma = number(parts[2], f'--coherence {text}', nonnegative=True)
+        phase = number(parts[3], f'--coherence {text}') if len(parts) == 4 else 0.0
         out.append((ij[0], ij[1], gamma, phase))
     return out
 
@@ -165,9 +165,9 @@ def scenario_route(args, station):
         raise InputError('--scenario needs --duration T (s)')
     if not args.output:
         raise InputError('give at least one --output KIND:NAME[:COMPONENTS]')
-    duration = _number(args.duration, '--duration', positive=True)
-    dt = _number(args.dt, '--dt', positive=True)
-    window = None if args.window is None else _number(args.window, '--window', positive=True)
+    duration = number(args.duration, '--duration', positive=True)
+    dt = number(args.dt, '--dt', positive=True)
+    window = None if args.window is None else number(args.window, '--window', positive=True)
     steps = duration / dt
     if steps > 1e8:
         raise InputError(f'--duration {args.duration} / --dt {args.dt}: {steps:.3g} steps, more '
@@ -399,10 +399,10 @@ def run(args):
     import numpy as np
 
     from discus_ros.commands.common import configured, load
-    from discus_ros.commands.plot import _size
+    from discus_ros.commands.common import figure_size
     from discus_ros.core.vibration import band_margins, read_limit
     _figure_paths(args)
-    size = _size(args.size)
+    size = figure_size(args.size)
     limit = None
     if args.limit:
         limit = read_limit(args.limit)

@@ -23,7 +23,7 @@ from discus_ros.commands.common import positive_float
 
 def _nonnegative(text):
     """Argparse type: a finite number >= 0."""
-    from discus_ros.core.schema import CommandLine, parse_number
+    from discus_ros.core.inputs import CommandLine, parse_number
     return parse_number(text, CommandLine(argparse.ArgumentTypeError), nonnegative=True,
                         must='a finite number >= 0')
 
@@ -69,7 +69,7 @@ def publish_plan(node, publisher, plan, stop, end_offset=0, clock_ns=None):
     """
     import time
 
-    from discus_ros import ros_convert
+    from discus_ros.ros import convert as ros_convert
     clock_ns = clock_ns or time.monotonic_ns
     base = node.get_clock().now().nanoseconds
     start = clock_ns()

@@ -3,7 +3,7 @@
 
 The type comes from the graph (any topic whose interface package is installed: the nodes'
 std_msgs, geometry_msgs, diagnostic_msgs, visualization_msgs, ... messages); each message is
-printed as YAML (``ros_convert.message_text``: fields in order, arrays as lists) followed by
+printed as YAML (``introspection.message_text``: fields in order, arrays as lists) followed by
 ``---``. The subscription's QoS matches the publishers': transient local when every
 publisher is (so a latched topic such as ``mode_frequencies`` delivers its last message to
 this late joiner), best effort when one is, else reliable and volatile; depth 10. ``--once``
@@ -49,7 +49,7 @@ def run(args):
     import sys
     import time
 
-    from discus_ros import ros_convert
+    from discus_ros.ros import introspection
     from discus_ros.commands.ros_tools import domain, NotThere, report, Session
     from discus_ros.core.errors import InputError
     if args.once and args.count:
@@ -64,7 +64,7 @@ def run(args):
                                f'{domain()}: is the node running, in this namespace?)')
             if len(types) > 1:
                 raise InputError(f'{name}: published with several types ({", ".join(types)})')
-            msg_type = ros_convert.message_class(types[0])
+            msg_type = introspection.message_class(types[0])
             # The publishers' QoS (discovered with the topic, or soon after).
             session.wait(lambda: session.node.get_publishers_info_by_topic(name), 1.0)
             qos = matching_qos(session.node.get_publishers_info_by_topic(name))
@@ -79,7 +79,7 @@ def run(args):
                     session.spin(0.05)
                     continue
                 msg = received.pop(0)
-                sys.stdout.write(ros_convert.message_text(msg) + '---\n')
+                sys.stdout.write(introspection.message_text(msg) + '---\n')
                 sys.stdout.flush()
                 printed += 1
     except NotThere as exc:

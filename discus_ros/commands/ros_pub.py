@@ -45,7 +45,7 @@ def add_arguments(parser):
 def parse_values(frame, text):
     """Return the 6 numbers of ``fx,fy,fz,tx,ty,tz`` (InputError naming the frame)."""
     from discus_ros.core.errors import InputError
-    from discus_ros.core.schema import CommandLine, parse_number
+    from discus_ros.core.inputs import CommandLine, parse_number
     if not frame.strip():
         raise InputError('pub wrench: FRAME must not be empty')
     parts = str(text).split(',')
@@ -73,7 +73,7 @@ def run(args):
             from rclpy.duration import Duration
             from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-            from discus_ros import ros_convert
+            from discus_ros.ros import convert as ros_convert
             name = session.topic(args.topic)
             pub = session.node.create_publisher(
                 WrenchStamped, name, QoSProfile(depth=100,

@@ -10,8 +10,8 @@ import argparse
 
 #: Executable name -> module defining ``main(args)``: the console scripts of setup.py.
 NODES = {
-    'modal_server': 'discus_ros.modal_server',
-    'response_node': 'discus_ros.response_node',
+    'modal_server': 'discus_ros.nodes.modal_server',
+    'response_node': 'discus_ros.nodes.response_node',
 }
 
 

@@ -8,7 +8,8 @@ simulated with them closed (:mod:`discus_ros.core.control`: the exact zero-order
 closed loop, the controller states carried through every configuration change).
 """
 
-from discus_ros.commands.common import add_model_argument, load, wrote
+from discus_ros.commands.common import (add_model_argument, add_response_model_options, count,
+                                        load, number, wrote)
 
 #: Most integration steps one ``discus simulate`` takes (a typo such as --dt 1e-9 is refused
 #: with the count instead of running for days).
@@ -25,15 +26,7 @@ def add_arguments(parser):
     parser.add_argument('--dt', default='0.01', metavar='DT',
                         help='output step (s); the integration is exact for any step '
                              '(default: 0.01)')
-    parser.add_argument('--damping', metavar='Z',
-                        help='modal damping ratio of every elastic mode (default: the damping '
-                             'given in the model file, else 0.005)')
-    parser.add_argument('--modes', metavar='N', help='retained elastic modes (default: all)')
-    parser.add_argument('--no-residual', action='store_true',
-                        help='no static correction for the truncated modes')
-    parser.add_argument('--pose-reference', choices=('primary', 'mean_axes'), default='primary',
-                        help="poses relative to the primary module's body (default), or in "
-                             "the station's mean axes (frame <primary>/mean_axes)")
+    add_response_model_options(parser)
     parser.add_argument('--scenario', metavar='FILE',
                         help='a timeline of wrenches, dockings and articulations (YAML, '
                              'docs/scenarios.md)')
@@ -53,16 +46,6 @@ def add_arguments(parser):
                         help='replace an existing bag at --bag DIR')
 
 
-def _number(text, option, positive=False, nonnegative=False):
-    from discus_ros.core.schema import CommandLine, parse_number
-    return parse_number(text, CommandLine(), option, positive=positive, nonnegative=nonnegative)
-
-
-def _count(text, option):
-    from discus_ros.core.schema import CommandLine, parse_count
-    return parse_count(text, CommandLine(), option)
-
-
 def parse_wrench(text):
     """Parse ``FRAME=fx,fy,fz,tx,ty,tz``; return (frame, list of 6 floats)."""
     from discus_ros.core.errors import InputError
@@ -74,7 +57,7 @@ def parse_wrench(text):
     if len(parts) != 6:
         raise InputError(f'--wrench {frame}: expected 6 comma-separated numbers, '
                          f'got {len(parts)}')
-    out = [_number(p, f'--wrench {frame}') for p in parts]
+    out = [number(p, f'--wrench {frame}') for p in parts]
     return frame, out
 
 
@@ -150,21 +133,34 @@ def run(args):
 
 
 def _run(args):
-    import json
-
-    import numpy as np
-
+    """Validate the options, run the response (to the files as it goes), print the result."""
     from discus_ros.core.errors import InputError
-    from discus_ros.core.response import ResponseModel
-    from discus_ros.core.scenario import run_scenario
+    duration, dt, options, step, every, wrenches = _options(args)
+    station = load(args)
+    scenario = _checked_scenario(args, station, options, wrenches, duration, dt)
+    result, writer, bag = _simulate(args, station, scenario, duration, dt, options, step, every)
+    unhealthy = result.simulator.health()
+    if unhealthy:
+        raise InputError(f'the response overflowed ({unhealthy}): shorten --duration or '
+                         'reduce the wrenches')
+    if args.json:
+        _print_json(station, result)
+    else:
+        _print_table(args, station, result)
+    _written(args, writer, bag, every)
+    return 0
 
-    duration = _number(args.duration, '--duration', positive=True)
-    dt = _number(args.dt, '--dt', positive=True)
-    damping = None if args.damping is None else _number(args.damping, '--damping',
-                                                        nonnegative=True)
-    modes = None if args.modes is None else _count(args.modes, '--modes')
-    every = _count(args.every, '--every')
-    step = _number(args.articulation_step, '--articulation-step', positive=True)
+
+def _options(args):
+    """Return the checked numbers and wrenches of the command line (InputError naming one)."""
+    from discus_ros.core.errors import InputError
+    duration = number(args.duration, '--duration', positive=True)
+    dt = number(args.dt, '--dt', positive=True)
+    damping = None if args.damping is None else number(args.damping, '--damping',
+                                                       nonnegative=True)
+    modes = None if args.modes is None else count(args.modes, '--modes')
+    every = count(args.every, '--every')
+    step = number(args.articulation_step, '--articulation-step', positive=True)
     ratio = duration / dt                       # inf for --duration 1e308 --dt 1e-308
     if not ratio <= MAX_STEPS:
         raise InputError(f'--duration {args.duration} / --dt {args.dt}: {ratio:.3g} steps, '
@@ -176,18 +172,28 @@ def _run(args):
         if frame in wrenches:
             raise InputError(f'--wrench {frame}: given twice')
         wrenches[frame] = values
-    station = load(args)
     options = {'damping_ratio': damping, 'max_modes': modes,
                'residual_correction': not args.no_residual,
                'pose_reference': args.pose_reference}
+    return duration, dt, options, step, every, wrenches
+
+
+def _checked_scenario(args, station, options, wrenches, duration, dt):
+    """Return the run's scenario, its wrenches and its memory checked before any output."""
+    from discus_ros.core.response import ResponseModel
+    from discus_ros.core.scenario import check_run_memory
     start = ResponseModel(station, **options)
     for frame, values in wrenches.items():     # checked before any output is written
         if frame in start.frame_names or not args.scenario:
             start.wrench(frame, values)
     scenario = _scenario(args, station, wrenches)
-    from discus_ros.core.scenario_file import check_run_memory
     check_run_memory(scenario, duration, dt, bag=bool(args.bag))
+    return scenario
 
+
+def _simulate(args, station, scenario, duration, dt, options, step, every):
+    """Run the scenario, every sample to the CSV file and the bag as it comes; return them."""
+    from discus_ros.core.scenario import run_scenario
     bag = None
     if args.bag:
         from discus_ros import recording
@@ -218,37 +224,52 @@ def _run(args):
             csv_file.close()
         if bag is not None:
             bag.close()
-    unhealthy = sim.health()
-    if unhealthy:
-        raise InputError(f'the response overflowed ({unhealthy}): shorten --duration or '
-                         'reduce the wrenches')
-    model = sim.model
-    closed = [lp.name for lp in getattr(getattr(sim, 'loop', None), 'loops', ())]
-    loads = sim.interface_loads()
-    poses = sim.poses()
-    rpos, rquat = sim.rigid_body()
+    return result, writer, bag
+
+
+def _final(result):
+    """Return the final loads, poses, rigid-body pose and the peaks of a run."""
+    import numpy as np
+    sim = result.simulator
     peaks = {c: result.load_peaks.get(c, (np.zeros(6), np.zeros(6)))
              for c in result.interface_names}
-    if args.json:
-        doc = {
-            'time': sim.time,
-            'interface_loads': {c: {'force': w[:3].tolist(), 'torque': w[3:].tolist()}
-                                for c, w in loads.items()},
-            'poses': {f: {'position': p.tolist(), 'orientation': q.tolist()}
-                      for f, (p, q) in poses.items()},
-            'rigid_body': {'position': rpos.tolist(), 'orientation': rquat.tolist()},
-            'pose_frame': model.pose_frame_id,
-            'interface_load_peaks': {c: {'force': pk[:3].tolist(), 'torque': pk[3:].tolist(),
-                                         'time_s': tm.tolist()}
-                                     for c, (pk, tm) in peaks.items()},
-            'events': [_plain(e) for e in result.events],
-            'configuration': result.configuration.describe(),
-        }
-        if station.control:
-            doc['closed_loop'] = closed        # the loops active at the end
-        print(json.dumps(doc, indent=2, allow_nan=False))
-        _written(args, writer, bag, every)
-        return 0
+    return sim.interface_loads(), sim.poses(), sim.rigid_body(), peaks
+
+
+def _closed_loops(sim):
+    return [lp.name for lp in getattr(getattr(sim, 'loop', None), 'loops', ())]
+
+
+def _print_json(station, result):
+    """Print the final state of the run as a JSON document (``--json``)."""
+    import json
+    sim = result.simulator
+    loads, poses, (rpos, rquat), peaks = _final(result)
+    doc = {
+        'time': sim.time,
+        'interface_loads': {c: {'force': w[:3].tolist(), 'torque': w[3:].tolist()}
+                            for c, w in loads.items()},
+        'poses': {f: {'position': p.tolist(), 'orientation': q.tolist()}
+                  for f, (p, q) in poses.items()},
+        'rigid_body': {'position': rpos.tolist(), 'orientation': rquat.tolist()},
+        'pose_frame': sim.model.pose_frame_id,
+        'interface_load_peaks': {c: {'force': pk[:3].tolist(), 'torque': pk[3:].tolist(),
+                                     'time_s': tm.tolist()}
+                                 for c, (pk, tm) in peaks.items()},
+        'events': [_plain(e) for e in result.events],
+        'configuration': result.configuration.describe(),
+    }
+    if station.control:
+        doc['closed_loop'] = _closed_loops(sim)        # the loops active at the end
+    print(json.dumps(doc, indent=2, allow_nan=False))
+
+
+def _print_table(args, station, result):
+    """Print the final state of the run as text: events, the primary, loads, poses."""
+    sim = result.simulator
+    model = sim.model
+    closed = _closed_loops(sim)
+    loads, poses, (rpos, rquat), peaks = _final(result)
     print(f'{station.name}: {model.mode_count} elastic modes, t = {sim.time:g} s'
           + (f', {result.configuration.describe()}' if result.events and args.scenario
              else '') + (f', loops closed: {", ".join(closed)}' if closed else ''))
@@ -274,8 +295,6 @@ def _run(args):
     for frame, (p, q) in poses.items():
         print(f'{frame:<24} ' + ' '.join(f'{v:>11.6g}' for v in p) + ' '
               + ' '.join(f'{v:>11.6g}' for v in q))
-    _written(args, writer, bag, every)
-    return 0
 
 
 def _written(args, writer, bag, every):
@@ -293,8 +312,7 @@ def _written(args, writer, bag, every):
 
 def _union_names(station, scenario, vehicles_in_order):
     """Return (children, pose frames) of every configuration the run goes through."""
-    from discus_ros.core.configuration import (Configuration, configured_station,
-                                               initial_configuration)
+    from discus_ros.core.response import Configuration, configured_station, initial_configuration
     conf = initial_configuration(station)
     union = configured_station(station, Configuration(tuple(vehicles_in_order(scenario)),
                                                       conf.angles))

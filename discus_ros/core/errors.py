@@ -79,3 +79,15 @@ class InputError(DiscusError, ValueError):
 
 class CalibrationError(DiscusError):
     """A calibration that cannot be set up, did not converge or cannot be written."""
+
+
+#: Characters of a peer's text (a frame id) quoted in a message or used as a key.
+QUOTE_CHARS = 80
+
+
+def clipped(text, limit=QUOTE_CHARS):
+    """Return ``text`` cut to ``limit`` characters, saying how long it was when cut."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    return f'{text[:limit]}... ({len(text)} characters)'

@@ -12,9 +12,9 @@ Time histories of runs: the recorded signals and configuration changes, and thei
 """
 
 from .figure import history_figure
-from .records import (available_text, Collector, default_series, History, Mark,
-                      marks_of_events, parse_series, read_bag, read_csv, read_history,
-                      read_json_events, select, unit_of)
+from .records import (available_text, Collector, default_series, History, Mark, marks_of_events,
+                      parse_series, read_bag, read_csv, read_history, read_json_events, select,
+                      unit_of)
 
 __all__ = ['Collector', 'History', 'Mark', 'available_text', 'default_series',
            'history_figure', 'marks_of_events', 'parse_series', 'read_bag', 'read_csv',

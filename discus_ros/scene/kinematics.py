@@ -13,11 +13,11 @@ something hangs from it (children's interface points, appendage mounts, load
 points); an appendage as a line from its mount through its nodes (or, without
 nodes, to twice its centre of mass). A local point *x* of module *i* is drawn
 at :math:`p_i + R_i x`, of appendage *j* at :math:`p_j + R_j x`, with the poses
-of :meth:`System.module_pose <discus_ros.core.assembly.System.module_pose>` and
-:meth:`System.appendage_pose <discus_ros.core.assembly.System.appendage_pose>`.
+of :meth:`System.module_pose <discus_ros.core.modes.assembly.System.module_pose>` and
+:meth:`System.appendage_pose <discus_ros.core.modes.assembly.System.appendage_pose>`.
 
 Deformation. For generalised coordinates ``q`` (paper coordinates, see
-:mod:`discus_ros.core.assembly`) and a factor ``scale``, every point moves by
+:mod:`discus_ros.core.modes.assembly`) and a factor ``scale``, every point moves by
 ``scale * u``, with ``u`` linear in ``q`` (the small-motion theory of the
 whole package):
 
@@ -44,9 +44,9 @@ import numpy as np
 from .colors import group_color
 from .meshes import add_primitive, Mesh, primitives
 from .spine import Spine
-from ..core.assembly import System
 from ..core.errors import InputError
 from ..core.frames import rotation_vector_to_matrix
+from ..core.modes import System
 
 
 @dataclass(frozen=True)

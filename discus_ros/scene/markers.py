@@ -12,7 +12,7 @@ pose's z), and whose scale is its size. A triangle list holds the points of its
 triangles in triples, a line list the two ends of every polyline segment.
 Namespaces are ``<prefix>/<component>`` and ``<prefix>/frames``; ids count
 from 0 within each, in the same order on every call, so that a deformed state
-replaces the previous one. :mod:`discus_ros.ros_convert` turns the specs into
+replaces the previous one. :mod:`discus_ros.ros.convert` turns the specs into
 messages.
 """
 

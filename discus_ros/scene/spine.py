@@ -13,7 +13,7 @@ shapes give the root's motion.
 
 Along a segment from node *a* to node *b*, of length *L* and direction *e*,
 with :math:`\xi \in [0, 1]` the position along it, the displacement is the cubic
-Hermite interpolation (:func:`discus_ros.core.beam.hermite_basis`)
+Hermite interpolation (:func:`discus_ros.core.model.beam.hermite_basis`)
 
 .. math::
 
@@ -34,7 +34,7 @@ sits at the mount.
 
 import numpy as np
 
-from ..core.beam import hermite_basis
+from ..core.model import hermite_basis
 
 
 class Spine:

@@ -8,7 +8,7 @@ as, a module turning about its stick, the elastic motion of an appendage without
 an undeformed station.
 
 For a component *c* of mass :math:`m_c` with kinetic-energy measure
-:math:`T_c = q^T M_c q` (:meth:`~discus_ros.core.assembly.System.component_energies`), the
+:math:`T_c = q^T M_c q` (:meth:`~discus_ros.core.modes.assembly.System.component_energies`), the
 mass-weighted r.m.s. motion of its material is
 
 .. math:: u_c = \sqrt{T_c / m_c}

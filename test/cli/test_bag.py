@@ -17,19 +17,17 @@ import sys
 import types
 
 from discus_ros.cli import main as cli_main
-from discus_ros.core.configuration import Configuration, configured_station, \
-    initial_configuration
 from discus_ros.core.model import load_model
-from discus_ros.core.response import ResponseModel
+from discus_ros.core.response import (Configuration, configured_station, initial_configuration,
+                                      ResponseModel)
 from discus_ros.core.scenario import run_scenario, scenario_from_dict
 from discus_ros.recording import applied_wrenches, read_bag
+import mcap_ros2.decoder  # noqa: F401,I100 - the bag extras are installed by the tests
 import numpy as np
 import pytest
 from repo_paths import EXAMPLE, ROOT, SKYLAB
-import yaml
-
-import mcap_ros2.decoder  # noqa: F401,I100 - the bag extras are installed by the tests
 import rosbags  # noqa: F401,I100 - (never skipped)
+import yaml
 
 LAB_FORCE = [120.0, -40.0, 300.0, 0.0, 5.0, 0.0]      # N, N m at docking_port
 CORE_TORQUE = [0.0, 0.0, 0.0, 10.0, 0.0, -25.0]       # N m at Core

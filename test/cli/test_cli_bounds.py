@@ -244,7 +244,7 @@ def test_bode_range_and_points_in_one_line(tmp_path, args, message):
 
 
 def test_bode_points_memory_is_checked(tmp_path, capsys, monkeypatch):
-    from discus_ros.core import memory
+    from discus_ros.core.inputs import memory
     monkeypatch.setattr(memory, 'available_memory_bytes', lambda: 2 ** 20)
     rc = cli_main(['bode', EXAMPLE, '--input', 'Core', '--output', 'load:Lab:fx', '--points',
                    '100000', '--csv', str(tmp_path / 'b.csv')])

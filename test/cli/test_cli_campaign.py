@@ -20,7 +20,7 @@ import time
 from conftest import wait_for
 from discus_ros.campaign.execution import run_campaign
 from discus_ros.campaign.spec import load_campaign
-from discus_ros.core.yamlio import dump
+from discus_ros.core.inputs import dump
 import distributed  # the campaign extra: installed by the test command, never skipped
 import psutil
 import pytest

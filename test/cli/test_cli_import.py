@@ -12,8 +12,8 @@ import os
 import subprocess
 import sys
 
+from discus_ros.core.inputs import parse_yaml
 from discus_ros.core.model import load_model, model_from_dict
-from discus_ros.core.yamlio import parse_yaml
 from fe_reference import beam_matrices, Cantilever
 import numpy as np
 import pytest

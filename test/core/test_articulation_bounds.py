@@ -12,11 +12,11 @@ of the array's angle (conservation of angular momentum), whatever the sub-steps.
 
 import math
 
-from discus_ros.core.configuration import (angle_difference, MAX_ARTICULATION_RATE,
-                                           MAX_ARTICULATION_SUBSTEPS, MAX_JOINT_POSITION,
-                                           substep_count, wrap_angle)
 from discus_ros.core.errors import InputError, ModelError
-from discus_ros.core.live import LiveConfiguration
+from discus_ros.core.realtime import LiveConfiguration
+from discus_ros.core.response import (angle_difference, MAX_ARTICULATION_RATE,
+                                      MAX_ARTICULATION_SUBSTEPS, MAX_JOINT_POSITION,
+                                      substep_count, wrap_angle)
 from discus_ros.core.scenario import run_scenario, scenario_from_dict
 import numpy as np
 import pytest

@@ -13,9 +13,10 @@ import subprocess
 import sys
 
 from discus_ros import cli
-from discus_ros.core import memory as memory_module
 from discus_ros.core.errors import DiscusError, ModelError
-from discus_ros.core.model import check_memory, load_model, model_from_dict
+from discus_ros.core.inputs import memory as memory_module
+from discus_ros.core.model import load_model, model_from_dict
+from discus_ros.core.modes import check_memory
 import pytest
 import yaml
 

@@ -2,9 +2,8 @@
 
 import math
 
-from discus_ros.core.beam import expand_beam
 from discus_ros.core.errors import ModelError
-from discus_ros.core.model import model_from_dict
+from discus_ros.core.model import expand_beam, model_from_dict
 from discus_ros.core.modes import solve_modes
 import numpy as np
 import pytest

@@ -4,9 +4,8 @@ import copy
 import os
 
 from discus_ros.cli import main
-from discus_ros.core.calibrate import (calibrate, CalibrationError, load_targets,
-                                       targets_from_dict)
-from discus_ros.core.errors import ModelError
+from discus_ros.core.calibration import calibrate, load_targets, targets_from_dict
+from discus_ros.core.errors import CalibrationError, ModelError
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
 import numpy as np

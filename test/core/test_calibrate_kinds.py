@@ -10,12 +10,11 @@ import copy
 import math
 import os
 
-from discus_ros.core.calibrate import (apply_parameters, calibrate, CalibrationError,
-                                       coupling_interval, resolve_parameters,
-                                       targets_from_dict)
-from discus_ros.core.errors import ModelError
+from discus_ros.core.calibration import calibrate, targets_from_dict
+from discus_ros.core.errors import CalibrationError, ModelError
 from discus_ros.core.frames import rigid_mass_matrix
-from discus_ros.core.model import load_model, model_from_dict
+from discus_ros.core.model import (apply_parameters, coupling_interval, load_model,
+                                   model_from_dict, resolve_parameters)
 from discus_ros.core.modes import solve_modes
 import numpy as np
 import pytest

@@ -10,12 +10,12 @@ import copy
 import os
 
 from discus_ros.cli import main
-from discus_ros.core.calibrate import (calibrate, mac_matrix, measured_map, pair_by_mac,
-                                       Target, targets_from_dict)
+from discus_ros.core.calibration import (calibrate, mac_matrix, measured_map, pair_by_mac, Target,
+                                         targets_from_dict)
 from discus_ros.core.errors import ModelError
+from discus_ros.core.inputs import dump
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import solve_modes
-from discus_ros.core.yamlio import dump
 import numpy as np
 import pytest
 from test_calibrate import _base, _truth, TRUE

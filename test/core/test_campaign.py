@@ -20,12 +20,11 @@ from discus_ros.campaign.execution import plan_tasks, run_campaign
 from discus_ros.campaign.runner import run_one
 from discus_ros.campaign.sampling import run_seed, sample_factors
 from discus_ros.campaign.spec import campaign_from_dict, load_campaign
-from discus_ros.campaign.stats import (bound_rank, rank_correlation, samples_needed,
-                                       summarise)
+from discus_ros.campaign.stats import bound_rank, rank_correlation, samples_needed, summarise
 from discus_ros.campaign.table import read_rows
 from discus_ros.cli import main as cli_main
 from discus_ros.core.errors import InputError, ModelError
-from discus_ros.core.yamlio import dump
+from discus_ros.core.inputs import dump
 import numpy as np
 import pytest
 from repo_paths import CONFIG, EXAMPLE
@@ -165,7 +164,7 @@ def test_bad_campaign_file_is_one_line_naming_file_and_field(tmp_path, change, m
 
 
 def load_yaml_dict(path):
-    from discus_ros.core.yamlio import load_yaml
+    from discus_ros.core.inputs import load_yaml
     return load_yaml(path)
 
 

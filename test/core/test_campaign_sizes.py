@@ -24,7 +24,7 @@ from discus_ros.campaign.report import FILE_PART, file_parts, write_report
 from discus_ros.campaign.spec import load_campaign, MAX_CASES
 from discus_ros.campaign.table import MAX_PROBLEM_LINES, REJECTED
 from discus_ros.core.errors import DiscusError, InputError, ModelError
-from discus_ros.core.yamlio import dump
+from discus_ros.core.inputs import dump
 import pytest
 from repo_paths import EXAMPLE
 
@@ -80,14 +80,15 @@ def test_a_grid_is_counted_before_it_is_expanded(tmp_path, sizes, samples, refus
 
 
 def test_cases_memory_is_checked_before_expansion(tmp_path, monkeypatch):
-    from discus_ros.core import memory
+    from discus_ros.core import modes
+    from discus_ros.core.inputs import memory
     cases = [{'name': 'g', 'grid': {'k': list(range(50))},
               'events': [{'time': 0.0, 'wrench': {'frame': 'docking_port',
                                                   'value': ['${k}', 0, 0, 0, 0, 0]}}]}]
     path = small_campaign(tmp_path, cases=cases)
     real = memory.available_memory_bytes
     # Enough for the model (its guard) but not for 50 points of 1 event (50 x 2 x 2500 B).
-    monkeypatch.setattr(memory, 'check_memory', lambda station, limit_bytes=None: None)
+    monkeypatch.setattr(modes, 'check_memory', lambda station, limit_bytes=None: None)
     monkeypatch.setattr(memory, 'available_memory_bytes', lambda: 200_000)
     with pytest.raises(ModelError, match=r'cases\[0\]: 50 grid points of 1 events needs about '
                                          r'.* of memory.*; fewer grid points or events'):

@@ -10,7 +10,7 @@ import subprocess
 import sys
 
 from discus_ros import cli
-from discus_ros.core.resources import config_file
+from discus_ros.core.inputs import config_file
 import pytest
 
 ARGV = [

@@ -2,9 +2,8 @@
 
 from pathlib import Path
 
-from discus_ros.core.assembly import assemble
 from discus_ros.core.model import load_model
-from discus_ros.core.modes import count_below, solve_modes
+from discus_ros.core.modes import assemble, count_below, solve_modes
 import numpy as np
 import pytest
 

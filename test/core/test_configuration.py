@@ -18,15 +18,13 @@ Closed forms and independent references:
 
 import copy
 
-from discus_ros.core.assembly import assemble
-from discus_ros.core.configuration import (articulation_coupling, carry_state,
-                                           ConfigurationCache, configured_station,
-                                           initial_configuration, slew_impulse)
 from discus_ros.core.errors import InputError, ModelError
 from discus_ros.core.frames import matrix_to_rpy, rotation_vector_to_matrix
 from discus_ros.core.model import load_model, model_from_dict
-from discus_ros.core.modes import solve_modes
-from discus_ros.core.response import ResponseSimulator
+from discus_ros.core.modes import assemble, solve_modes
+from discus_ros.core.response import (articulation_coupling, carry_state, ConfigurationCache,
+                                      configured_station, initial_configuration,
+                                      ResponseSimulator, slew_impulse)
 import numpy as np
 import pytest
 from response_reference import EXAMPLE, example_with_visitor

@@ -18,11 +18,10 @@ from discus_ros.campaign.sampling import run_seed, sample_factors
 from discus_ros.campaign.spec import load_campaign
 from discus_ros.core.control import closed_loop_modes
 from discus_ros.core.errors import ModelError
-from discus_ros.core.model import model_from_dict
-from discus_ros.core.model_parameters import apply_parameters, resolve_parameters
+from discus_ros.core.inputs import dump
+from discus_ros.core.model import apply_parameters, model_from_dict, resolve_parameters
 from discus_ros.core.response import ResponseModel
 from discus_ros.core.scenario import run_scenario
-from discus_ros.core.yamlio import dump
 import numpy as np
 import pytest
 

@@ -20,7 +20,7 @@ import os
 
 from control_reference import ClosedLoopReference, CONTROL_STATION
 from discus_ros import cli
-from discus_ros.core.control.sweep import gain_sweep, loop_margins, parse_factors
+from discus_ros.core.control import gain_sweep, loop_margins, parse_factors
 from discus_ros.core.errors import InputError
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.response import ResponseModel

@@ -86,7 +86,7 @@ def test_sensor_on_a_vehicle_is_missing_until_docked():
     sensors = SensorMap(ResponseModel(st))
     assert [s.name for s in sensors.sensors] == ['lab_imu']
     assert [s.name for s in sensors.missing] == ['visitor_imu']
-    from discus_ros.core.configuration import Configuration, configured_station
+    from discus_ros.core.response import Configuration, configured_station
     docked = configured_station(st, Configuration(('Visitor',), ()))
     assert [s.name for s in SensorMap(ResponseModel(docked)).sensors] == ['visitor_imu',
                                                                           'lab_imu']

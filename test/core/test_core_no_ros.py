@@ -14,8 +14,13 @@ import discus_ros.core
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-CORE_MODULES = sorted(f'discus_ros.core.{m.name}'
-                      for m in pkgutil.iter_modules(discus_ros.core.__path__))
+#: Every module of the core, its sub-packages walked (a moved module cannot escape).
+CORE_MODULES = sorted(m.name for m in pkgutil.walk_packages(discus_ros.core.__path__,
+                                                            'discus_ros.core.'))
+#: The core's packages and ground modules, each with its modules: one interpreter each.
+CORE_UNITS = {}
+for _name in CORE_MODULES:
+    CORE_UNITS.setdefault('.'.join(_name.split('.')[:3]), []).append(_name)
 ROS_PREFIXES = ('rclpy', 'rosidl', 'rcl_interfaces', 'geometry_msgs', 'std_msgs',
                 'std_srvs', 'builtin_interfaces', 'diagnostic_msgs', 'visualization_msgs',
                 'ament_index_python', 'launch', 'rmw')
@@ -40,13 +45,16 @@ def imported_ros_modules(*modules, run=None):
 
 
 def test_core_module_list_is_complete():
-    for name in ('errors', 'frames', 'model', 'assembly', 'modes', 'resources'):
+    for name in ('errors', 'frames', 'model.parse', 'modes.assembly', 'modes.solve',
+                 'inputs.resources', 'fe.readers', 'realtime.resynthesis_worker',
+                 'control.loop', 'vibration.response', 'peaks.sampling'):
         assert f'discus_ros.core.{name}' in CORE_MODULES
+    assert len(CORE_MODULES) > 70
 
 
-@pytest.mark.parametrize('module', CORE_MODULES)
-def test_core_module_imports_no_ros(module):
-    assert imported_ros_modules(module) == []
+@pytest.mark.parametrize('unit', sorted(CORE_UNITS))
+def test_core_module_imports_no_ros(unit):
+    assert imported_ros_modules(*CORE_UNITS[unit]) == []
 
 
 def test_all_core_cli_and_modes_command_together_import_no_ros():

@@ -1,5 +1,5 @@
 """
-The cache of reduced FE components (discus_ros.fe.cache).
+The cache of reduced FE components (discus_ros.core.fe.cache).
 
 A model file with an ``fe:`` source loads from the cache the second time: the
 reduction is not run (it is made to fail), and the appendage is exactly the
@@ -8,9 +8,8 @@ changed option, a corrupt entry, the cache turned off and a cache directory
 that cannot be written are each handled.
 """
 
+from discus_ros.core.fe import appendage as fe_appendage, cache as fe_cache
 from discus_ros.core.model import load_model
-from discus_ros.fe import appendage as fe_appendage
-from discus_ros.fe import cache as fe_cache
 from fe_reference import Cantilever
 import numpy as np
 import pytest

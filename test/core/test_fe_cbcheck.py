@@ -27,8 +27,7 @@ import io
 import os
 import re
 
-from discus_ros.fe.appendage import load_component
-from discus_ros.fe.checks import component_checks, format_component
+from discus_ros.core.fe import component_checks, format_component, load_component
 from fe_reference import beam_matrices, generalized_eigh
 import numpy as np
 import pytest
@@ -391,7 +390,7 @@ def test_full_model_craig_bampton_form_against_its_free_free_modes(tmp_path):
 
 def test_a_boundary_too_large_for_constraint_modes_is_checked_tied_to_the_mount(
         tmp_path, monkeypatch):
-    from discus_ros.fe import reduction
+    from discus_ros.core.fe import reduction
     pts = np.outer(np.linspace(0.0, 3.0, 13), [1.0, 0.0, 0.0])
     k, m = beam_matrices(pts, [0.0, 1.0, 0.0], PROPS)
     (tmp_path / 'g.csv').write_text('id,x,y,z\n' + ''.join(

@@ -9,8 +9,7 @@ command line) whose message names the file and what is wrong.
 """
 
 from discus_ros.core.errors import InputError, ModelError
-from discus_ros.fe.appendage import load_component
-from discus_ros.fe.eigen import DENSE_MAX
+from discus_ros.core.fe import DENSE_MAX, load_component
 from fe_reference import beam_matrices
 import numpy as np
 import pytest

@@ -16,8 +16,8 @@ import sys
 import threading
 
 from discus_ros.core.errors import ModelError
+from discus_ros.core.fe import load_component
 from discus_ros.core.model import load_model
-from discus_ros.fe.appendage import load_component
 import pytest
 from repo_paths import ROOT
 
@@ -176,7 +176,7 @@ def test_alias_bomb_in_an_fe_key_is_refused_by_its_field(tmp_path, field, value,
 def test_random_bytes_as_a_grid_table_are_one_model_error():
     """Random bytes (a line break inside a field made csv raise its own error) are refused."""
     import random
-    from discus_ros.fe.readers import read_grid_table
+    from discus_ros.core.fe import read_grid_table
     rng = random.Random(2412)
     for case in range(300):
         data = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 2048)))

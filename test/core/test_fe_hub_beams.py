@@ -275,7 +275,7 @@ def beam_fe(length, rho_a, ei_out, ei_in, ea, tip_mass, tip_inertia, elements):
 
 
 def test_beam_key_matches_the_fe_cantilever():
-    # The package's `beam:` idealisation (discus_ros.core.beam) against this FE code: same
+    # The package's `beam:` idealisation (discus_ros.core.model.beam) against this FE code: same
     # elements, so the same numbers to rounding. Torsion is left rigid (no GJ) there.
     length, rho_a, ei_out, ei_in, ea = 6.0, 3.0, 4.0e4, 9.0e4, 3.0e7
     tip_mass, tip_inertia = 7.0, [0.02, 0.03, 0.04]

@@ -9,10 +9,9 @@ same matrices, and the textbook roots and effective-mass fractions
 imported beams is then compared with the full FE of the assembled structure.
 """
 
+from discus_ros.core.fe import appendage_entry, component_checks, load_component
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
-from discus_ros.fe.appendage import appendage_entry, load_component
-from discus_ros.fe.checks import component_checks
 from fe_reference import (beam_matrices, body_mass_matrix, Cantilever, generalized_eigh,
                           inertia_matrix, point_rigid_map, rpy_matrix)
 import numpy as np
@@ -231,7 +230,7 @@ def test_four_point_boundary_tied_to_the_mount(tmp_path):
 
 @pytest.mark.parametrize('units', ['mm-kg-s', 'tonne-mm-s', 'in-lbf-s'])
 def test_units_convert_to_the_same_si_model(tmp_path, units):
-    from discus_ros.fe.units import unit_system
+    from discus_ros.core.fe import unit_system
     k, m, pts = straight_beam(3.0, 10, direction=(0.6, 0.8, 0.0), y_ref=(0.0, 0.0, 1.0))
     si = load_component(dict(write_component(tmp_path, k, m, pts, tag='si'), mode_count=6))
     u = unit_system(units)

@@ -15,8 +15,7 @@ import io
 import os
 
 from discus_ros.core.errors import ModelError
-from discus_ros.fe.appendage import load_component
-from discus_ros.fe.checks import component_checks
+from discus_ros.core.fe import component_checks, load_component
 import numpy as np
 import pytest
 

@@ -15,11 +15,10 @@ import subprocess
 import sys
 
 from discus_ros.core.errors import ModelError
+from discus_ros.core.fe import (component_checks, format_component, load_component, model_checks,
+                                part_warnings)
+from discus_ros.core.inputs import load_yaml
 from discus_ros.core.model import load_model, model_from_dict
-from discus_ros.core.yamlio import load_yaml
-from discus_ros.fe.appendage import load_component
-from discus_ros.fe.checks import component_checks, format_component, model_checks
-from discus_ros.fe.plausibility import part_warnings
 import numpy as np
 import pytest
 

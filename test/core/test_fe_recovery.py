@@ -27,11 +27,9 @@ References, none of them discus_ros code:
 import os
 
 from discus_ros.core.errors import ModelError
+from discus_ros.core.fe import component_checks, load_component
 from discus_ros.core.model import load_model
-from discus_ros.core.response import ResponseModel
-from discus_ros.core.simulator import ResponseSimulator
-from discus_ros.fe.appendage import load_component
-from discus_ros.fe.checks import component_checks
+from discus_ros.core.response import ResponseModel, ResponseSimulator
 import numpy as np
 import pytest
 
@@ -209,7 +207,7 @@ def test_recovered_displacements_of_a_run_match_pyyeti_cla(tmp_path):
 def test_the_entry_written_by_import_carries_the_nodes(tmp_path):
     import subprocess
     import sys
-    from discus_ros.core.yamlio import parse_yaml
+    from discus_ros.core.inputs import parse_yaml
     out = tmp_path / 'ob.yaml'
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     proc = subprocess.run([sys.executable, '-m', 'discus_ros.cli', 'import', 'op4', OP4,
@@ -228,11 +226,11 @@ def test_the_entry_written_by_import_carries_the_nodes(tmp_path):
 
 def test_the_cache_key_follows_the_recovered_grids_file(tmp_path):
     import shutil
-    from discus_ros.fe import cache
+    from discus_ros.core.fe import cache
     blk = tmp_path / 'outboard.blk'
     shutil.copy(BLK, blk)
-    from discus_ros.fe.appendage import check_spec
-    from discus_ros.core.yamlio import read_bytes
+    from discus_ros.core.fe import check_spec
+    from discus_ros.core.inputs import read_bytes
     spec = dict(SPEC, dtm_grids='outboard.blk')
 
     def key():

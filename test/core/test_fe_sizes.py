@@ -18,12 +18,11 @@ import sys
 import tracemalloc
 import zipfile
 
-from discus_ros.core import memory
 from discus_ros.core.errors import ModelError
+from discus_ros.core.fe import (load_component, read_bytes_estimate, read_grid_table, read_matrix,
+                                read_op4)
 from discus_ros.core.frames import rpy_to_matrix
-from discus_ros.fe.appendage import load_component
-from discus_ros.fe.headers import read_bytes_estimate
-from discus_ros.fe.readers import read_grid_table, read_matrix, read_op4
+from discus_ros.core.inputs import memory
 from fe_reference import beam_matrices
 import numpy as np
 import pytest

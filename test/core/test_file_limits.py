@@ -11,8 +11,8 @@ import sys
 import threading
 
 from discus_ros.core.errors import ModelError
+from discus_ros.core.inputs import DEFAULT_MAX_FILE_BYTES, load_yaml, max_file_bytes, read_bytes
 from discus_ros.core.model import load_model
-from discus_ros.core.yamlio import DEFAULT_MAX_FILE_BYTES, load_yaml, max_file_bytes, read_bytes
 import pytest
 from response_reference import EXAMPLE
 
@@ -74,7 +74,7 @@ def test_cli_refuses_in_one_line_fast(path, tmp_path):
 
 
 def test_check_file_without_opening(tmp_path):
-    from discus_ros.core.yamlio import check_file
+    from discus_ros.core.inputs import check_file
     check_file(EXAMPLE)
     fifo = tmp_path / 'pipe.yaml'
     os.mkfifo(fifo)

@@ -11,8 +11,7 @@ import json
 from discus_ros.cli import main as cli_main
 from discus_ros.core.errors import InputError
 from discus_ros.core.model import load_model
-from discus_ros.core.response import (MAX_FORCE_N, MAX_TORQUE_NM, ResponseModel,
-                                      ResponseSimulator)
+from discus_ros.core.response import MAX_FORCE_N, MAX_TORQUE_NM, ResponseModel, ResponseSimulator
 import numpy as np
 import pytest
 from response_reference import EXAMPLE

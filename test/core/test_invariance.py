@@ -11,9 +11,9 @@ Properties every free station must have, whatever its description.
 
 import copy
 
+from discus_ros.core.inputs import config_file, default_model_path
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
-from discus_ros.core.resources import config_file, default_model_path
 from fe_reference import (AbsoluteStation, inertia_components, inertia_matrix, matrix_rpy,
                           random_station, rpy_matrix)
 import numpy as np

@@ -10,10 +10,9 @@ component is wrong too, with the same message.
 
 import copy
 
-from discus_ros.core import model
 from discus_ros.core.errors import ModelError
 from discus_ros.core.frames import rigid_mass_matrix
-from discus_ros.core.model import model_from_dict
+from discus_ros.core.model import model_from_dict, parse as model
 import numpy as np
 import pytest
 

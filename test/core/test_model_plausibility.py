@@ -9,9 +9,9 @@ import copy
 
 from discus_ros.cli import main as cli_main
 from discus_ros.core.errors import ModelError
+from discus_ros.core.inputs import dump
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
-from discus_ros.core.yamlio import dump
 import numpy as np
 import pytest
 from response_reference import EXAMPLE

@@ -24,9 +24,9 @@ import subprocess
 import sys
 
 from discus_ros.core.errors import InputError
-from discus_ros.core.frames import (inertia_about_com, motion_transform, quaternion_left_matrices)
+from discus_ros.core.frames import inertia_about_com, motion_transform, quaternion_left_matrices
 from discus_ros.core.model import load_model
-from discus_ros.core.plant import (OUTPUT_KINDS, parse_input, parse_output, plant)
+from discus_ros.core.plant import OUTPUT_KINDS, parse_input, parse_output, plant
 from discus_ros.core.response import ResponseModel, ResponseSimulator
 import numpy as np
 import pytest

@@ -16,10 +16,10 @@ checks) are checked in integer nanoseconds against times written out by hand.
 import math
 import re
 
-from discus_ros.core.errors import InputError
+from discus_ros.core.errors import clipped, InputError
 from discus_ros.core.model import load_model
-from discus_ros.core.realtime import (clipped, Drop, GridIntegrator, OutputSchedule,
-                                      SequenceGaps, WrenchAdmission)
+from discus_ros.core.realtime import (Drop, GridIntegrator, OutputSchedule, SequenceGaps,
+                                      WrenchAdmission)
 from discus_ros.core.response import ResponseModel, ResponseSimulator
 import numpy as np
 import pytest
@@ -666,7 +666,7 @@ def test_live_configuration_requests_merge_and_refuse():
 
 def test_live_configuration_step_and_drive_keep_the_momentum():
     """A slew step moves the station by -M^-1 m dtheta (rigid part); a drive keeps p."""
-    from discus_ros.core.configuration import articulation_coupling
+    from discus_ros.core.response import articulation_coupling
     live = _skylab_live(articulation_step=0.05)
     n = live.model.n_modal
     change, _ = live.joints(['OWS_SA_1'], [0.1], [], 0)
@@ -707,7 +707,9 @@ def test_transfer_keeps_wrenches_and_stops_those_of_frames_gone():
 
 
 def test_split_modules_are_re_exported_from_realtime():
-    from discus_ros.core import admission, grid, live, realtime
+    from discus_ros.core.realtime import (wrench_admission as admission, time_grid as grid,
+                                          live_configuration as live,
+                                          realtime_response as realtime)
     for name in realtime.__all__:
         assert getattr(realtime, name) is not None
     assert realtime.GridIntegrator is grid.GridIntegrator

@@ -14,12 +14,13 @@ import re
 import tracemalloc
 
 from discus_ros.cli import main as cli_main
-from discus_ros.core import memory, scenario_file
 from discus_ros.core.errors import DiscusError, InputError, ModelError
+from discus_ros.core.inputs import memory
 from discus_ros.core.model import load_model
-from discus_ros.core.scenario import _grid_times, run_scenario, scenario_from_dict
-from discus_ros.core.scenario_file import (check_run_memory, load_scenario, read_history,
-                                           run_memory_bytes)
+from discus_ros.core.scenario import (check_run_memory, file as scenario_file, load_scenario,
+                                      read_history, run_memory_bytes, run_scenario,
+                                      scenario_from_dict)
+from discus_ros.core.scenario.run import _grid_times
 import numpy as np
 import pytest
 from response_reference import EXAMPLE

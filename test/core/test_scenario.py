@@ -3,19 +3,18 @@ Scenarios: timelines of wrenches and configuration changes, offline (``discus si
 
 References: the docking closed form (two rigid bodies, axial spring *k*, closing speed *v*:
 peak :math:`v\sqrt{k\mu}` a quarter period after capture); the same changes stepped by hand
-with :func:`~discus_ros.core.configuration.carry_state`; a direct integration of the full
+with :func:`~discus_ros.core.response.configuration.carry_state`; a direct integration of the full
 M, C, K (:class:`response_reference.Reference`) for histories and pulses.
 """
 
 import json
 
 from discus_ros.cli import main as cli_main
-from discus_ros.core.configuration import carry_state, ConfigurationCache
 from discus_ros.core.errors import InputError, ModelError
+from discus_ros.core.inputs import dump
 from discus_ros.core.model import load_model
-from discus_ros.core.response import ResponseSimulator
+from discus_ros.core.response import carry_state, ConfigurationCache, ResponseSimulator
 from discus_ros.core.scenario import load_scenario, run_scenario, scenario_from_dict
-from discus_ros.core.yamlio import dump
 import numpy as np
 import pytest
 from response_reference import EXAMPLE, Reference, rel

@@ -5,9 +5,9 @@ import copy
 import math
 
 from discus_ros import cli
-from discus_ros.core import memory, model, schema
 from discus_ros.core.errors import DiscusError, InputError, ModelError
-from discus_ros.core.schema import CommandLine, Location
+from discus_ros.core.inputs import CommandLine, Location, memory, schema
+from discus_ros.core.model import parse as model
 import numpy as np
 import pytest
 import yaml
@@ -202,14 +202,14 @@ STATION = {
 
 
 def test_the_memory_guard_has_its_own_module():
-    assert model.check_memory is memory.check_memory        # old name kept for the nodes
+    from discus_ros.core.modes import memory as solve_memory
     station = model.model_from_dict(copy.deepcopy(STATION), 'two.yaml')
-    assert memory.estimate_memory_bytes(station) > 0
-    memory.check_memory(station, limit_bytes=10 ** 9)
+    assert solve_memory.estimate_memory_bytes(station) > 0
+    solve_memory.check_memory(station, limit_bytes=10 ** 9)
     with pytest.raises(ModelError, match=r"^two.yaml: field 'modules': model too large for "
                                          r'memory: about .* GiB needed to assemble and solve '
                                          r'12 DOF, .* GiB available$'):
-        memory.check_memory(station, limit_bytes=1000)
+        solve_memory.check_memory(station, limit_bytes=1000)
 
 
 def test_validation_does_not_depend_on_the_host(tmp_path, monkeypatch):
@@ -219,8 +219,9 @@ def test_validation_does_not_depend_on_the_host(tmp_path, monkeypatch):
     path = tmp_path / 'two.yaml'
     path.write_text(yaml.safe_dump(STATION))
     assert model.load_model(path).dof == 12
+    from discus_ros.core.modes import check_memory
     with pytest.raises(ModelError, match='too large for memory'):
-        memory.check_memory(station)
+        check_memory(station)
 
 
 @pytest.mark.parametrize('argv', [

@@ -2,15 +2,14 @@
 The packaged Skylab model against the paper's Table 1 and Table 2.
 
 The paper's tables are read from config/skylab_paper.yaml
-(:mod:`discus_ros.core.skylab_paper`), as tools/build_skylab.py and
+(:mod:`discus_ros.core.calibration.skylab_paper`), as tools/build_skylab.py and
 tools/skylab_report.py read them.
 """
 
-from discus_ros.core.assembly import assemble
+from discus_ros.core.calibration import compare_table2, G0, load_paper, summarise
+from discus_ros.core.inputs import default_model_path
 from discus_ros.core.model import load_model
-from discus_ros.core.modes import solve_modes
-from discus_ros.core.resources import default_model_path
-from discus_ros.core.skylab_paper import compare_table2, G0, load_paper, summarise
+from discus_ros.core.modes import assemble, solve_modes
 import numpy as np
 import pytest
 

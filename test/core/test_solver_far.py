@@ -17,10 +17,9 @@ against references that do not use it:
 
 import copy
 
-from discus_ros.core import modes_arrowhead, modes_lanczos, modes_sliced
-from discus_ros.core.assembly import assemble
 from discus_ros.core.model import model_from_dict
-from discus_ros.core.modes import count_below, solve_modes
+from discus_ros.core.modes import (arrowhead as modes_arrowhead, assemble, count_below,
+                                   lanczos as modes_lanczos, slicing as modes_sliced, solve_modes)
 import numpy as np
 import pytest
 import scipy.linalg as sla

@@ -14,11 +14,10 @@ import io
 import json
 
 from discus_ros.commands.modes import write_json
-from discus_ros.core import yamlio
 from discus_ros.core.errors import ModelError
+from discus_ros.core.inputs import config_file, yamlio
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
-from discus_ros.core.resources import config_file
 import numpy as np
 import pytest
 import yaml

@@ -16,10 +16,10 @@ single-shift Lanczos path (``method='lanczos'``, the sparse path before issue 16
 import copy
 import types
 
-from discus_ros.core import modes_arrowhead, modes_sliced
 from discus_ros.core.errors import SolverError
 from discus_ros.core.model import model_from_dict
-from discus_ros.core.modes import count_below, RESIDUAL_LIMIT, solve_modes
+from discus_ros.core.modes import (arrowhead as modes_arrowhead, count_below, RESIDUAL_LIMIT,
+                                   slicing as modes_sliced, solve_modes)
 import numpy as np
 import pytest
 import scipy.linalg as sla

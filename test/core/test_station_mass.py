@@ -23,9 +23,9 @@ import os
 import subprocess
 import sys
 
-from discus_ros.core.assembly import System
+from discus_ros.core.fe import format_model, model_checks
 from discus_ros.core.model import load_model, model_from_dict
-from discus_ros.fe.checks import format_model, model_checks
+from discus_ros.core.modes import System
 from fe_reference import (block_rotation, body_mass_matrix, cross_matrix, inertia_matrix,
                           point_rigid_map, rpy_matrix)
 import numpy as np

@@ -14,10 +14,8 @@ is no drift at the high end.
 
 import copy
 
-from discus_ros.core.assembly import assemble
 from discus_ros.core.model import load_model, model_from_dict
-from discus_ros.core.modes import solve_modes, stiffness_warnings
-from discus_ros.core.modes_dense import SPREAD_LIMIT
+from discus_ros.core.modes import assemble, solve_modes, SPREAD_LIMIT, stiffness_warnings
 import numpy as np
 import pytest
 from response_reference import EXAMPLE

@@ -4,12 +4,11 @@ Trees of rigid modules with rotated interfaces and full 6x6 stiffness.
 The reference is :class:`fe_reference.AbsoluteStation`, an assembly written
 from first principles in inertial coordinates (each body 6 DOF in inertial
 axes, each spring B^T K B between the two bodies' motions at the interface
-point), independent of discus_ros.core.assembly.
+point), independent of discus_ros.core.modes.assembly.
 """
 
-from discus_ros.core.assembly import assemble
 from discus_ros.core.model import model_from_dict
-from discus_ros.core.modes import solve_modes
+from discus_ros.core.modes import assemble, solve_modes
 from fe_reference import (AbsoluteStation, block_rotation, point_rigid_map, random_body,
                           random_spd)
 import numpy as np

@@ -21,12 +21,10 @@ import threading
 import time
 
 from conftest import wait_for
-
-from discus_ros.core.configuration import ConfigurationCache
 from discus_ros.core.errors import DiscusError
 from discus_ros.core.model import load_model
-from discus_ros.core.realtime import LiveConfiguration
-from discus_ros.core.worker import build_model, error_line, ModelWorker
+from discus_ros.core.realtime import build_model, error_line, LiveConfiguration, ModelWorker
+from discus_ros.core.response import ConfigurationCache
 import numpy as np
 import pytest
 from repo_paths import SKYLAB

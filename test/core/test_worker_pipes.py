@@ -2,11 +2,11 @@
 The re-synthesis worker when its caller goes away: it ends quietly, never with a traceback.
 
 A node that fails its configure, or cleans up, closes the worker's pipes at any moment: before
-the worker has sent its ready message, while it waits for a request, while it computes or
-sends an answer. The worker used to print a ``BrokenPipeError`` traceback on the node's
-stderr. Each moment is tried here on a worker process whose stderr is captured (the same
-command line :class:`~discus_ros.core.worker.ModelWorker` starts), and through ModelWorker
-itself in a separate interpreter (whose stderr the worker inherits).
+the worker has sent its ready message, while it waits for a request, while it computes or sends
+an answer. The worker used to print a ``BrokenPipeError`` traceback on the node's stderr. Each
+moment is tried here on a worker process whose stderr is captured (the same command line
+:class:`~discus_ros.core.realtime.resynthesis_worker.ModelWorker` starts), and through
+ModelWorker itself in a separate interpreter (whose stderr the worker inherits).
 """
 
 from multiprocessing.connection import Connection
@@ -21,11 +21,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 
 def start_worker():
-    """Start ``python -m discus_ros.core.worker``; return (process, send, receive)."""
+    """Start the worker (``python -m ...resynthesis_worker``); return (process, send, receive)."""
     to_child, child_in = os.pipe()[::-1]
     child_out, from_child = os.pipe()[::-1]
     proc = subprocess.Popen(
-        [sys.executable, '-m', 'discus_ros.core.worker', str(child_in), str(child_out), '0'],
+        [sys.executable, '-m', 'discus_ros.core.realtime.resynthesis_worker', str(child_in),
+         str(child_out), '0'],
         pass_fds=(child_in, child_out), stdin=subprocess.DEVNULL, stderr=subprocess.PIPE,
         cwd=ROOT)
     os.close(child_in)
@@ -67,7 +68,7 @@ def test_caller_gone_while_the_worker_answers(answer):
 
 def test_model_worker_closed_at_once_prints_nothing():
     # A node whose configure fails right after starting its worker: start, then close.
-    code = ('from discus_ros.core.worker import ModelWorker\n'
+    code = ('from discus_ros.core.realtime.resynthesis_worker import ModelWorker\n'
             'w = ModelWorker(start=True)\n'
             'w.close()\n')
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

@@ -4,11 +4,11 @@ import os
 import re
 
 from discus_ros.cli import main
-from discus_ros.core.calibrate import load_targets
+from discus_ros.core.calibration import load_targets
 from discus_ros.core.errors import ModelError
+from discus_ros.core.inputs import dump, load_yaml, parse_yaml
 from discus_ros.core.model import load_model
 from discus_ros.core.modes import solve_modes
-from discus_ros.core.yamlio import dump, load_yaml, parse_yaml
 import pytest
 import yaml
 

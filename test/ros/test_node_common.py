@@ -34,7 +34,7 @@ import pytest
     (('choice', ('a', 'b')), 'c', "'a', 'b'"),
 ], ids=lambda v: repr(v) if not isinstance(v, tuple) else v[0])
 def test_checks_refuse_with_a_reason(check, value, match):
-    from discus_ros import node_params
+    from discus_ros.ros import parameters as node_params
     factory, args = check
     fn = getattr(node_params, factory)
     made = fn(*args) if isinstance(args, tuple) else fn(**args)
@@ -50,7 +50,7 @@ def test_checks_refuse_with_a_reason(check, value, match):
     (('choice', ('a', 'b')), 'b'),
 ])
 def test_checks_accept_representable_values(check, value):
-    from discus_ros import node_params
+    from discus_ros.ros import parameters as node_params
     factory, args = check
     fn = getattr(node_params, factory)
     made = fn(*args) if isinstance(args, tuple) else fn(**args)
@@ -59,7 +59,7 @@ def test_checks_accept_representable_values(check, value):
 
 def response_node(ros, **params):
     from rclpy.parameter import Parameter
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.response_node import ResponseNode
     params.setdefault('model_file', EXAMPLE_MODEL)
     return ros.add(ResponseNode(context=ros.context, parameter_overrides=[
         Parameter(k, value=v) for k, v in params.items()]))
@@ -106,7 +106,7 @@ def test_response_node_refuses_at_run_time_with_the_same_reason(ros):
 def test_modal_server_refuses_unrepresentable_animation_times(ros):
     from rclpy.parameter import Parameter
     from discus_ros.core.errors import DiscusError
-    from discus_ros.modal_server import ModalServer
+    from discus_ros.nodes.modal_server import ModalServer
     with pytest.raises(DiscusError, match='parameter animation_rate_hz: .*not representable'):
         ModalServer(context=ros.context, parameter_overrides=[
             Parameter('model_file', value=EXAMPLE_MODEL),
@@ -133,10 +133,11 @@ def test_no_node_imports_the_other():
     code = ('import sys, importlib; importlib.import_module(sys.argv[1]); '
             'print(sorted(m for m in sys.modules if m.startswith("discus_ros.")))')
     for node, other in (('response_node', 'modal_server'), ('modal_server', 'response_node')):
-        done = subprocess.run([sys.executable, '-c', code, f'discus_ros.{node}'], cwd=ROOT,
-                              capture_output=True, text=True, timeout=60)
+        done = subprocess.run([sys.executable, '-c', code, f'discus_ros.nodes.{node}'],
+                              cwd=ROOT, capture_output=True, text=True, timeout=60)
         assert done.returncode == 0, done.stderr
-        assert f'discus_ros.{other}' not in done.stdout and 'discus_ros.node_common' in done.stdout
+        assert f'discus_ros.nodes.{other}' not in done.stdout
+        assert 'discus_ros.ros.loader' in done.stdout
 
 
 def test_run_node_limits_blas_threads_and_sets_the_switch_interval():
@@ -146,7 +147,7 @@ import sys
 import numpy, scipy.linalg
 from rclpy.node import Node
 from threadpoolctl import threadpool_info
-from discus_ros.node_common import run_node
+from discus_ros.ros.main import run_node
 
 
 class Probe:
@@ -188,7 +189,7 @@ class _Node:
 
 def test_keyed_warnings_memory_is_bounded_under_unique_keys():
     import tracemalloc
-    from discus_ros.node_common import KeyedWarnings
+    from discus_ros.ros.diagnostics import KeyedWarnings
     node = _Node()
     warnings = KeyedWarnings(node, period_s=60.0, max_keys=64)
     tracemalloc.start()
@@ -207,11 +208,11 @@ def test_keyed_warnings_memory_is_bounded_under_unique_keys():
 
 def test_keyed_warnings_forget_keys_once_their_period_passed(monkeypatch):
     import types
-    from discus_ros import node_common
+    from discus_ros.ros import diagnostics
     clock = [100.0]         # the module's monotonic clock, moved by hand
-    monkeypatch.setattr(node_common, 'time', types.SimpleNamespace(monotonic=lambda: clock[0]))
+    monkeypatch.setattr(diagnostics, 'time', types.SimpleNamespace(monotonic=lambda: clock[0]))
     node = _Node()
-    warnings = node_common.KeyedWarnings(node, period_s=0.05, max_keys=4)
+    warnings = diagnostics.KeyedWarnings(node, period_s=0.05, max_keys=4)
     for i in range(4):
         warnings.warn(i, f'w{i}')
     clock[0] += 0.049                       # within the period: all four remembered
@@ -225,7 +226,7 @@ def test_keyed_warnings_forget_keys_once_their_period_passed(monkeypatch):
 
 def test_background_loader_installs_the_latest_request_only(ros):
     import threading
-    from discus_ros.node_common import BackgroundLoader
+    from discus_ros.ros.loader import BackgroundLoader
     node = ros.node('loader_probe')
     installed, gate = [], threading.Event()
     loader = BackgroundLoader(node, lambda key, model, error: installed.append((key, model,
@@ -258,8 +259,8 @@ def test_background_loader_installs_the_latest_request_only(ros):
 
 
 def test_summarise_orders_by_level():
-    from discus_ros.node_common import summarise
-    from discus_ros.ros_convert import ERROR, OK
+    from discus_ros.ros.diagnostics import summarise
+    from discus_ros.ros.convert import ERROR, OK
     assert summarise([], 'running') == (OK, 'running')
     assert summarise([('WARN', 'w'), ('ERROR', 'e'), ('OK', 'o')], 'running') == (
         ERROR, 'e; w; o')
@@ -268,7 +269,7 @@ def test_summarise_orders_by_level():
 def test_fair_lock_hands_over_in_arrival_order_and_is_reentrant():
     """A thread releasing and taking it again queues behind those waiting (RLock would not)."""
     import threading
-    from discus_ros.node_ticker import FairLock
+    from discus_ros.ros.ticker import FairLock
     lock, order = FairLock(), []
     with lock:
         with lock:                          # reentrant

@@ -7,7 +7,7 @@ interface loads must settle to the final loads of the offline run that recorded 
 (heavy damping, so that the transient has died out well within the run). Every wait is
 on a condition with a timeout. The plan (spacing, rate, republication of held wrenches)
 is checked without ROS, and the recorded modal_state's layout against
-:func:`discus_ros.ros_convert.state_message`.
+:func:`discus_ros.ros.convert.state_message`.
 """
 
 import glob
@@ -50,7 +50,7 @@ def test_plan_keeps_the_recorded_spacing_and_holds_wrenches():
 def test_recorded_modal_state_has_the_layout_of_ros_convert(tmp_path, capsys):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
-    from discus_ros import ros_convert
+    from discus_ros.ros import convert as ros_convert
     bag, _ = record(tmp_path, capsys, '--wrench', 'Core=0,0,0,0,0,3', '--duration', '0.1')
     with open(glob.glob(os.path.join(bag, '*.mcap'))[0], 'rb') as f:
         states = [d for _, ch, _, d in make_reader(
@@ -77,7 +77,7 @@ class Loads:
                                       lambda msg, c=child: self._store(c, msg), 10)
 
     def _store(self, child, msg):
-        from discus_ros.ros_convert import wrench_from_message
+        from discus_ros.ros.convert import wrench_from_message
         with self._lock:
             self.latest[child] = wrench_from_message(msg)[1]
 
@@ -90,7 +90,7 @@ class Loads:
 def test_replayed_bag_drives_the_node_to_the_offline_loads(ros, processes, tmp_path, capsys):
     from rclpy.parameter import Parameter
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.response_node import ResponseNode
     bag, doc = record(tmp_path, capsys, '--wrench', 'docking_port=' + ','.join(map(str, FORCE)),
                       '--duration', '6', '--dt', '0.05', '--damping', DAMPING)
     offline = {c: np.array(w['force'] + w['torque']) for c, w in doc['interface_loads'].items()}

@@ -39,7 +39,7 @@ def test_joint_states_out_of_range_keep_the_node_publishing(ros, processes, tmp_
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState
-    from discus_ros.ros_convert import joint_state_message
+    from discus_ros.ros.convert import joint_state_message
     model = tmp_path / 'model.yaml'
     model.write_text(MODEL)
     proc = processes.start('run', 'response_node', '--ros-args', '-p', f'model_file:={model}',
@@ -91,8 +91,8 @@ def test_modal_server_follows_joints_as_angles_and_drops_out_of_range(ros, tmp_p
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
-    from discus_ros.modal_server import ModalServer
-    from discus_ros.ros_convert import joint_state_message
+    from discus_ros.nodes.modal_server import ModalServer
+    from discus_ros.ros.convert import joint_state_message
     model = tmp_path / 'model.yaml'
     model.write_text(MODEL)
     server = ros.add(ModalServer(context=ros.context, parameter_overrides=[

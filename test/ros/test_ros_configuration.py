@@ -31,7 +31,7 @@ class SimStation:
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
-        from discus_ros.response_node import ResponseNode
+        from discus_ros.nodes.response_node import ResponseNode
         params.setdefault('model_file', SKYLAB)
         params.setdefault('use_sim_time', True)
         params.setdefault('rate_hz', 1.0 / DT)
@@ -53,7 +53,7 @@ class SimStation:
             assert wait_for(lambda: pub.get_subscription_count() > 0, 10.0), pub.topic_name
 
     def _store(self, msg):
-        from discus_ros.ros_convert import stamp_nanoseconds, wrench_from_message
+        from discus_ros.ros.convert import stamp_nanoseconds, wrench_from_message
         with self._lock:
             self.captured.append((stamp_nanoseconds(msg.header.stamp),
                                   wrench_from_message(msg)[1]))
@@ -66,31 +66,32 @@ class SimStation:
     def advance_to(self, seconds):
         """Publish /clock = ``seconds`` and wait until the node has ticked at that time."""
         from rosgraph_msgs.msg import Clock
-        from discus_ros.ros_convert import seconds_stamp
+        from discus_ros.ros.convert import seconds_stamp
         self.now_ns = int(round(seconds * 1e9))
         self.clock_pub.publish(Clock(clock=seconds_stamp(seconds)))
         assert wait_for(lambda: self.node.last_tick_ns == self.now_ns, 10.0), \
             f'no tick at t = {seconds} s'
 
     def dock(self, vehicle, velocity, stamp_s=0.0):
-        from discus_ros.ros_convert import seconds_stamp, twist_message
+        from discus_ros.ros.convert import seconds_stamp, twist_message
         self.dock_pub.publish(twist_message(velocity, vehicle, seconds_stamp(stamp_s)))
 
     def joints(self, names, positions, velocities=()):
-        from discus_ros.ros_convert import joint_state_message
+        from discus_ros.ros.convert import joint_state_message
         self.joint_pub.publish(joint_state_message(names, positions, velocities))
 
     def settled(self):
         """Wait until no change is pending nor prepared (each applied or refused)."""
-        live = self.node.configuration
-        assert wait_for(lambda: live.pending is None and self.node.change_due_ns is None, 60.0)
+        live = self.node.response.live
+        run = self.node.response
+        assert wait_for(lambda: live.pending is None and run.change_due_ns is None, 60.0)
 
 
 def scenario_loads(events, duration):
     """Return {grid index: (6,)} of Rescue_CSM's loads in run_scenario (default options)."""
     from discus_ros.core.model import load_model
     from discus_ros.core.scenario import run_scenario, scenario_from_dict
-    from discus_ros.response_node import model_options
+    from discus_ros.nodes.response_node import model_options
     rows = {}
 
     def sink(model, result):
@@ -112,7 +113,7 @@ def test_docking_transient_equals_the_offline_scenario(ros):
     dock_s = 2.0                               # the capture, 1 s (200 periods) into the grid
     st.dock('Rescue_CSM', CAPTURE, stamp_s=dock_s)
     # Prepared ahead of its time, off the integration path; the topic is advertised then.
-    assert wait_for(lambda: st.node.change_due_ns == int(dock_s * 1e9), 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns == int(dock_s * 1e9), 60.0)
     assert wait_for(lambda: st.capture_sub.get_publisher_count() > 0, 10.0)
     assert 'Rescue_CSM' not in st.node.model.interface_names
     steps = 200
@@ -122,7 +123,7 @@ def test_docking_transient_equals_the_offline_scenario(ros):
     assert wait_for(lambda: last in st.loads(), 10.0)
     got = st.loads()
     assert min(got) == int(dock_s * 1e9)       # the first message is the swap's grid time
-    assert st.node.configuration.configuration.docked == ('Rescue_CSM',)
+    assert st.node.response.live.configuration.docked == ('Rescue_CSM',)
     offline = scenario_loads([{'time': dock_s - origin, 'dock': 'Rescue_CSM',
                                'velocity': CAPTURE}], 1.5 + steps * DT - origin)
     peak = max(np.abs(v).max() for v in offline.values())
@@ -139,7 +140,7 @@ def test_docking_transient_equals_the_offline_scenario(ros):
 
 
 def test_joint_states_drive_step_and_bad_messages(ros):
-    from discus_ros.core.configuration import articulation_coupling
+    from discus_ros.core.response import articulation_coupling
     st = SimStation(ros, articulation_step=0.05)
     st.advance_to(1.0)
     st.advance_to(1.0 + DT)
@@ -152,20 +153,20 @@ def test_joint_states_drive_step_and_bad_messages(ros):
     # A small position change (within the step, no velocity): nothing to re-synthesise.
     st.joints(['OWS_SA_1'], [0.04])
     st.advance_to(1.0 + 2 * DT)
-    assert st.node.configuration.pending is None and st.node.counters[
+    assert st.node.response.live.pending is None and st.node.counters[
         'configuration_changes'] == 0
     # A velocity drives the appendage: the model at the middle of the first sub-interval,
     # the momentum p = M q' + m theta' kept (zero: the station was at rest).
     rate = 0.002
     st.joints(['OWS_SA_1'], [0.0], [rate])
-    assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns is not None, 60.0)
     st.advance_to(1.0 + 3 * DT)
     st.settled()
-    live = st.node.configuration
+    live = st.node.response.live
     assert live.configuration.angle('OWS_SA_1') == pytest.approx(0.025, abs=1e-15)
     assert live.rates == {'OWS_SA_1': rate}
     model = live.model
-    _, v = st.node.simulator.modal_coordinates()
+    _, v = st.node.response.simulator.modal_coordinates()
     m_j = articulation_coupling(model, 'OWS_SA_1')
     # The rigid-body part (the station's linear and angular momentum, drive included) is
     # conserved by the integration since (the elastic part is not: the arrays ring).
@@ -175,7 +176,7 @@ def test_joint_states_drive_step_and_bad_messages(ros):
     assert np.abs(v).max() > 0.0               # the station counter-rotates
     # A position step without velocity (OWS_SA_2 to 0.12 rad): a fast slew in sub-steps.
     st.joints(['OWS_SA_2'], [0.12])
-    assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns is not None, 60.0)
     st.advance_to(1.0 + 4 * DT)
     st.settled()
     assert live.configuration.angle('OWS_SA_2') == 0.12
@@ -184,7 +185,7 @@ def test_joint_states_drive_step_and_bad_messages(ros):
     assert st.node.counters['configuration_changes'] == 2
     # The drive stops: rate 0 at its position, the momentum kept.
     st.joints(['OWS_SA_1'], [0.01], [0.0])
-    assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns is not None, 60.0)
     st.advance_to(1.0 + 5 * DT)
     st.settled()
     assert live.rates == {} and live.configuration.angle('OWS_SA_1') == 0.01
@@ -193,7 +194,7 @@ def test_joint_states_drive_step_and_bad_messages(ros):
 def test_undock_stops_its_wrenches_and_its_topic(ros):
     from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import String
-    from discus_ros.ros_convert import seconds_stamp, wrench_message
+    from discus_ros.ros.convert import seconds_stamp, wrench_message
     st = SimStation(ros)
     diagnostics = Collector(st.probe, DiagnosticArray, '/diagnostics')
     st.advance_to(1.0)
@@ -201,10 +202,10 @@ def test_undock_stops_its_wrenches_and_its_topic(ros):
     st.dock('Rescue_CSM', [math.nan] + CAPTURE[1:])             # refused: not finite
     assert wait_for(lambda: st.node.counters['dropped_refused_change'] == 2, 10.0)
     st.dock('Rescue_CSM', CAPTURE)                              # stamp 0: at once
-    assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns is not None, 60.0)
     st.advance_to(1.0 + DT)
     st.settled()
-    assert st.node.configuration.configuration.docked == ('Rescue_CSM',)
+    assert st.node.response.live.configuration.docked == ('Rescue_CSM',)
     assert 'Rescue_CSM' in st.node.model.frame_names
     st.dock('Rescue_CSM', CAPTURE)                              # refused: already docked
     assert wait_for(lambda: st.node.counters['dropped_refused_change'] == 3, 10.0)
@@ -213,14 +214,14 @@ def test_undock_stops_its_wrenches_and_its_topic(ros):
     assert wait_for(lambda: st.node.counters['accepted'] == 1, 10.0)
     st.advance_to(1.0 + 2 * DT)
     st.undock_pub.publish(String(data='Rescue_CSM'))
-    assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)   # cached: at once
+    assert wait_for(lambda: st.node.response.change_due_ns is not None, 60.0)   # cached: at once
     st.advance_to(1.0 + 3 * DT)
     st.settled()
-    assert st.node.configuration.configuration.docked == ()
+    assert st.node.response.live.configuration.docked == ()
     assert 'Rescue_CSM' not in st.node.model.interface_names
     assert wait_for(lambda: st.capture_sub.get_publisher_count() == 0, 10.0)   # topic gone
     st.advance_to(1.0 + 4 * DT)
-    assert np.all(np.isfinite(st.node.simulator.modal_state))
+    assert np.all(np.isfinite(st.node.response.simulator.modal_state))
 
     def reported():
         for msg in diagnostics.received():
@@ -243,12 +244,12 @@ def test_modal_server_follows_and_names_configurations(ros):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import Trigger
-    from discus_ros.core.configuration import configured_station, initial_configuration
+    from discus_ros.core.response import configured_station, initial_configuration
     from discus_ros.core.model import load_model
     from discus_ros.core.modes import solve_modes
-    from discus_ros.modal_server import ModalServer
-    from discus_ros.node_common import LATCHED_QOS
-    from discus_ros.ros_convert import joint_state_message, twist_message
+    from discus_ros.nodes.modal_server import ModalServer
+    from discus_ros.ros.qos import LATCHED_QOS
+    from discus_ros.ros.convert import joint_state_message, twist_message
     server = ros.add(ModalServer(context=ros.context, parameter_overrides=[
         Parameter('model_file', value=SKYLAB)]))
     probe = ros.node('probe')

@@ -47,10 +47,10 @@ def test_loop_closed_in_the_node_equals_the_offline_closed_loop(ros, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from discus_ros.core.control import ClosedLoopSimulator
     from discus_ros.core.response import ResponseSimulator
-    from discus_ros.ros_convert import load_array_from_message
+    from discus_ros.ros.convert import load_array_from_message
     st = Station(ros, model_file=model_file(tmp_path, sensors=False), rate_hz=200.0,
                  publish_rate_hz=200.0, load_array=True)
-    sim = st.node.simulator
+    sim = st.node.response.simulator
     assert isinstance(sim, ClosedLoopSimulator) and not sim.loop.is_open
     model = st.node.model
     arrays = Recorder(st.probe, Float64MultiArray, 'interface_loads_array', array_stamp)
@@ -106,7 +106,7 @@ def test_imu_and_odometry_equal_the_core_sensor_map(ros, tmp_path):
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import Imu
     from discus_ros.core.control import ClosedLoopSimulator, SensorMap
-    from discus_ros.ros_convert import imu_from_message, odometry_from_message
+    from discus_ros.ros.convert import imu_from_message, odometry_from_message
     st = Station(ros, model_file=model_file(tmp_path), rate_hz=200.0, publish_rate_hz=200.0,
                  sensors_every=2)
     model = st.node.model
@@ -171,7 +171,7 @@ def test_imu_and_odometry_equal_the_core_sensor_map(ros, tmp_path):
 
 
 def test_imu_and_odometry_conversions_round_trip():
-    from discus_ros.ros_convert import (imu_from_message, imu_message, nanoseconds_stamp,
+    from discus_ros.ros.convert import (imu_from_message, imu_message, nanoseconds_stamp,
                                         odometry_from_message, odometry_message)
     q = np.array([0.1, -0.2, 0.3, 0.0])
     q[3] = np.sqrt(1.0 - q[:3] @ q[:3])
@@ -222,7 +222,7 @@ class PDController:
         node.create_subscription(Imu, 'sensors/core_imu', self.on_imu, 100)
 
     def on_imu(self, msg):
-        from discus_ros.ros_convert import imu_from_message, nanoseconds_stamp, wrench_message
+        from discus_ros.ros.convert import imu_from_message, nanoseconds_stamp, wrench_message
         name, quat, rate, _, stamp = imu_from_message(msg)
         theta = rotation_vector(quat)
         torque = -(self.kp * theta + self.kd * rate)
@@ -269,7 +269,7 @@ def closed_loop_modes_json(path):
 
 def test_pd_controller_over_ros_gives_the_closed_loop_attitude_mode(ros, tmp_path):
     from discus_ros.core.control import ClosedLoopSimulator, SensorMap
-    from discus_ros.response_node import build_model
+    from discus_ros.nodes.response_params import build_model
     plant_dir, loop_dir = tmp_path / 'plant', tmp_path / 'loop'
     plant_dir.mkdir()
     loop_dir.mkdir()
@@ -277,7 +277,7 @@ def test_pd_controller_over_ros_gives_the_closed_loop_attitude_mode(ros, tmp_pat
     closed = model_file(loop_dir, gains=PD)                 # the reference: PD in control:
     st = Station(ros, model_file=plant, rate_hz=1.0 / STEP, publish_rate_hz=1.0 / STEP,
                  loads_every=0, poses_every=0, state_every=0)
-    assert not st.node.configuration.model.station.control
+    assert not st.node.response.live.model.station.control
     pd = PDController(st.probe, PD['kp'], PD['kd'])
     # The node's wrench subscription now has two publishers (the test's and the controller's).
     assert wait_for(lambda: st.node.count_publishers('wrench') >= 2, 10.0)
@@ -385,25 +385,25 @@ def test_loop_stays_closed_through_a_docking_as_the_offline_scenario(ros):
     from test_ros_configuration import CAPTURE, DT, SimStation
     from discus_ros.core.model import load_model
     from discus_ros.core.scenario import run_scenario, scenario_from_dict
-    from discus_ros.response_node import control_values, model_options
-    from discus_ros.ros_convert import seconds_stamp, wrench_message
+    from discus_ros.nodes.response_params import control_values, model_options
+    from discus_ros.ros.convert import seconds_stamp, wrench_message
     path = os.path.join(CONFIG, 'skylab_control.yaml')
     st = SimStation(ros, model_file=path, wrench_timeout_s=30.0)
-    assert control_values(st.node.simulator)['control_loops'] == 'attitude'
+    assert control_values(st.node.response.simulator)['control_loops'] == 'attitude'
     torque = [0.0, 0.0, 0.0, 200.0, -300.0, 400.0]
     origin, dock_s, steps = 1.0, 1.5, 200
     st.advance_to(origin)
     st.wrench_pub.publish(wrench_message(torque, 'OWS', seconds_stamp(origin)))
     assert wait_for(lambda: st.node.counters['accepted'] >= 1, 10.0)
     st.dock('Rescue_CSM', CAPTURE, stamp_s=dock_s)
-    assert wait_for(lambda: st.node.change_due_ns == int(dock_s * 1e9), 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns == int(dock_s * 1e9), 60.0)
     assert wait_for(lambda: st.capture_sub.get_publisher_count() > 0, 10.0)
     for k in range(1, steps + 1):
         st.advance_to(origin + k * DT)
     last = st.now_ns
     assert wait_for(lambda: last in st.loads(), 10.0)
-    assert st.node.configuration.configuration.docked == ('Rescue_CSM',)
-    assert control_values(st.node.simulator)['control_loops'] == 'attitude'
+    assert st.node.response.live.configuration.docked == ('Rescue_CSM',)
+    assert control_values(st.node.response.simulator)['control_loops'] == 'attitude'
     rows = {}
 
     def sink(model, result):
@@ -426,8 +426,8 @@ def test_loop_stays_closed_through_a_docking_as_the_offline_scenario(ros):
     # The controller states (the integrals of the attitude) went on through the change.
     want_xc = result.simulator.controller_state
     assert np.abs(want_xc).max() > 0.0
-    np.testing.assert_allclose(st.node.simulator.controller_state, want_xc, rtol=1e-8,
+    np.testing.assert_allclose(st.node.response.simulator.controller_state, want_xc, rtol=1e-8,
                                atol=1e-8 * np.abs(want_xc).max())
     want_state = result.simulator.modal_state
-    np.testing.assert_allclose(st.node.simulator.modal_state, want_state, rtol=1e-8,
+    np.testing.assert_allclose(st.node.response.simulator.modal_state, want_state, rtol=1e-8,
                                atol=1e-8 * np.abs(want_state).max())

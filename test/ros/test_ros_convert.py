@@ -1,6 +1,6 @@
 """ros_convert: message fields written and read back exactly (no ROS context needed)."""
 
-from discus_ros import ros_convert
+from discus_ros.ros import cdr, convert as ros_convert
 import numpy as np
 
 
@@ -31,23 +31,23 @@ def test_wrench_from_cdr_reads_what_rclpy_serializes():
             stamp = ros_convert.nanoseconds_stamp(stamp_ns)
             msg = ros_convert.wrench_message(values, frame, stamp)
             data = serialize_message(msg)
-            got = ros_convert.wrench_from_cdr(data)
+            got = cdr.wrench_from_cdr(data)
             assert got[0] == frame and got[1] == tuple(values)
             assert got[2] == (msg.header.stamp.sec, msg.header.stamp.nanosec)
             assert math.copysign(1.0, got[1][1]) == -1.0          # -0.0 kept, bit for bit
     nan = serialize_message(ros_convert.wrench_message([math.nan] * 6, 'Core',
                                                        ros_convert.nanoseconds_stamp(5)))
-    assert all(math.isnan(v) for v in ros_convert.wrench_from_cdr(nan)[1])
+    assert all(math.isnan(v) for v in cdr.wrench_from_cdr(nan)[1])
     # Another encapsulation (big-endian CDR here, written by hand) goes through rclpy.
     import struct
     big = (b'\x00\x00\x00\x00' + struct.pack('>iII', 7, 9, 5) + b'Core\x00' + b'\x00' * 7
            + struct.pack('>6d', 1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
-    assert ros_convert.wrench_from_cdr(big) == ('Core', (1.0, 2.0, 3.0, 4.0, 5.0, 6.0), (7, 9))
+    assert cdr.wrench_from_cdr(big) == ('Core', (1.0, 2.0, 3.0, 4.0, 5.0, 6.0), (7, 9))
     good = serialize_message(ros_convert.wrench_message(values, 'Core',
                                                         ros_convert.nanoseconds_stamp(5)))
     for bad in (good[:20], good[:-1], good[:12] + b'\xff\x00\x00\x00' + good[16:]):
         with pytest.raises(ValueError, match='not a WrenchStamped|bad frame_id'):
-            ros_convert.wrench_from_cdr(bad)
+            cdr.wrench_from_cdr(bad)
 
 
 def test_serialized_messages_read_back_as_the_messages_filled_alike():
@@ -61,8 +61,8 @@ def test_serialized_messages_read_back_as_the_messages_filled_alike():
     import math
     from rclpy.serialization import deserialize_message, serialize_message
     import pytest
-    from discus_ros.response_outputs import load_array_serialized
-    from discus_ros.ros_cdr import SerializedMessage
+    from discus_ros.nodes.response_outputs import load_array_serialized
+    from discus_ros.ros.cdr import SerializedMessage
     from geometry_msgs.msg import PoseArray, WrenchStamped
     from std_msgs.msg import Float64MultiArray
     rng = np.random.default_rng(7)

@@ -74,8 +74,8 @@ def test_special_fe_file_at_start_is_one_line_and_exit_2(processes, tmp_path, ex
 
 def _node(ros, executable):
     from rclpy.parameter import Parameter
-    from discus_ros.modal_server import ModalServer
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.modal_server import ModalServer
+    from discus_ros.nodes.response_node import ResponseNode
     make = ModalServer if executable == 'modal_server' else ResponseNode
     return ros.add(make(context=ros.context, parameter_overrides=[
         Parameter('model_file', value=EXAMPLE_MODEL)]))

@@ -22,7 +22,7 @@ import pytest
 
 def response(ros, **params):
     from rclpy.parameter import Parameter
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.response_node import ResponseNode
     params.setdefault('model_file', EXAMPLE_MODEL)
     return ros.add(ResponseNode(context=ros.context, parameter_overrides=[
         Parameter(k, value=v) for k, v in params.items()]))
@@ -54,7 +54,7 @@ def test_hostile_values_through_the_parameter_service_are_refused(ros):
     """Issue 11.1: values that pass a naive check and overflowed a conversion."""
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
-    from discus_ros.modal_server import ModalServer
+    from discus_ros.nodes.modal_server import ModalServer
     node = response(ros, rate_hz=50.0)
     ros.add(ModalServer(context=ros.context, parameter_overrides=[
         Parameter('model_file', value=EXAMPLE_MODEL)]))
@@ -100,7 +100,7 @@ def test_a_huge_model_file_loads_off_the_executor_thread(ros, tmp_path):
     """Issue 11.2: while a large file is read and parsed, the node serves and integrates."""
     from rclpy.parameter import Parameter
     from std_srvs.srv import Trigger
-    from discus_ros.core.yamlio import max_file_bytes
+    from discus_ros.core.inputs import max_file_bytes
     big = tmp_path / 'big.yaml'
     with open(EXAMPLE_MODEL) as f:
         text = f.read()
@@ -138,7 +138,7 @@ def test_a_huge_model_file_loads_off_the_executor_thread(ros, tmp_path):
 def test_a_fifo_or_device_as_model_file_is_refused_at_once(ros, tmp_path):
     from rclpy.parameter import Parameter
     from std_srvs.srv import Trigger
-    from discus_ros.modal_server import ModalServer
+    from discus_ros.nodes.modal_server import ModalServer
     fifo = tmp_path / 'model.yaml'
     os.mkfifo(fifo)
     server = ros.add(ModalServer(context=ros.context, parameter_overrides=[
@@ -166,7 +166,7 @@ def test_huge_wrench_and_poisoned_state_never_reach_a_topic(ros):
     """Issue 11.3: a finite but absurd wrench is dropped; a state gone bad is reset, with ERROR."""
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseArray, WrenchStamped
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.ros.convert import wrench_message
     node = response(ros, rate_hz=200.0, publish_rate_hz=50.0)
     probe = ros.node('probe')
     poses = Collector(probe, PoseArray, 'module_poses')
@@ -181,9 +181,9 @@ def test_huge_wrench_and_poisoned_state_never_reach_a_topic(ros):
     # Set between two ticks (under the node's lock), as an overflow of the integration would
     # leave it; set in the middle of one, after its health check, it would be published.
     with node._lock:
-        state = node.simulator.modal_state
+        state = node.response.simulator.modal_state
         state[:] = 1e200
-        node.simulator.set_modal_state(state)
+        node.response.simulator.set_modal_state(state)
     assert wait_for(lambda: node.counters['state_resets'] >= 1, 10.0)
     status = status_of(diagnostics, 'modal_response', lambda s: s.level == b'\x02')
     assert status and 'state reset to rest' in status.message, status
@@ -194,7 +194,7 @@ def test_huge_wrench_and_poisoned_state_never_reach_a_topic(ros):
         for pose in msg.poses:
             q = pose.orientation
             assert all(math.isfinite(v) for v in (q.x, q.y, q.z, q.w, pose.position.x))
-    assert np.all(np.abs(node.simulator.modal_state) < 1.0)
+    assert np.all(np.abs(node.response.simulator.modal_state) < 1.0)
     # The next message is OK again.
     assert status_of(diagnostics, 'modal_response', lambda s: s.level == b'\x00')
 
@@ -203,7 +203,7 @@ def test_invalid_stamp_is_counted_as_invalid(ros):
     """Issue 11.9: nanosec >= 1e9 is not a time (it was counted as a future stamp)."""
     from builtin_interfaces.msg import Time
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.ros.convert import wrench_message
     node = response(ros)
     probe = ros.node('probe')
     pub = probe.create_publisher(WrenchStamped, 'wrench', 10)
@@ -341,7 +341,7 @@ def test_sim_time_without_clock_says_waiting(ros):
     """Issue 11.9: use_sim_time and no /clock: WARN 'waiting for /clock', not 'running'."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
-    from discus_ros.ros_convert import seconds_stamp
+    from discus_ros.ros.convert import seconds_stamp
     response(ros, use_sim_time=True)
     probe = ros.node('probe')
     diagnostics = Collector(probe, DiagnosticArray, '/diagnostics')
@@ -363,7 +363,7 @@ def test_get_modes_answers_fifty_concurrent_callers(ros, processes):
     least their number (the default 10 loses answers beyond about 10 in flight).
     """
     from std_srvs.srv import Trigger
-    from discus_ros.modal_server import GET_MODES_QOS
+    from discus_ros.nodes.modal_server import GET_MODES_QOS
     proc = processes.start('run', 'modal_server', '--ros-args', '-r', '__ns:=/fleet')
     fleet = ros.node('fleet')
     clients = [fleet.create_client(Trigger, '/fleet/get_modes', qos_profile=GET_MODES_QOS)

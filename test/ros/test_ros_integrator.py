@@ -28,7 +28,7 @@ def test_integrator_session(ros, processes):
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import Trigger
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.ros.convert import wrench_message
     launch = processes.start('launch', '--ros-args', '-p', 'autostart:=false', '-p',
                              f'model_file:={EXAMPLE_MODEL}', '-p', 'publish_rate_hz:=20.0',
                              '-r', f'__ns:={NS}')

@@ -76,8 +76,8 @@ def published_while(collector, diagnostics, node):
 def test_response_node_every_transition(ros, tmp_path):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.parameter import Parameter
-    from discus_ros.response_node import ResponseNode
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.nodes.response_node import ResponseNode
+    from discus_ros.ros.convert import wrench_message
     from diagnostic_msgs.msg import DiagnosticArray
     missing = tmp_path / 'missing.yaml'
     node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
@@ -119,15 +119,16 @@ def test_response_node_every_transition(ros, tmp_path):
     def moved():
         wrench.publish(wrench_message([4000.0, 0, 0, 0, 0, 0], 'Core',
                                       manager.node.get_clock().now().to_msg()))
-        return np.any(node.simulator.modal_state)
+        return np.any(node.response.simulator.modal_state)
     assert wait_for(moved, 10.0, interval=0.05)
 
     # Deactivate: nothing published, nothing integrated, the state kept.
     assert manager.do('deactivate') and manager.state() == 'inactive'
-    kept = node.simulator.modal_state.copy()
-    time_kept = node.simulator.time
+    kept = node.response.simulator.modal_state.copy()
+    time_kept = node.response.simulator.time
     assert published_while(loads, diagnostics, node) == 0
-    assert np.array_equal(node.simulator.modal_state, kept) and node.simulator.time == time_kept
+    sim = node.response.simulator
+    assert np.array_equal(sim.modal_state, kept) and sim.time == time_kept
     wrench.publish(wrench_message([9000.0, 0, 0, 0, 0, 0], 'Core',
                                   manager.node.get_clock().now().to_msg()))
 
@@ -141,7 +142,7 @@ def test_response_node_every_transition(ros, tmp_path):
     count = loads.count()
     assert manager.do('activate')
     assert wait_for(lambda: loads.count() > count + 2, 10.0)
-    assert node.simulator.time > time_kept and np.any(node.simulator.modal_state)
+    assert node.response.simulator.time > time_kept and np.any(node.response.simulator.modal_state)
 
     # Cleanup drops the model and the topics; configure brings them back, no restart.
     assert manager.do('deactivate') and manager.do('cleanup')
@@ -150,7 +151,7 @@ def test_response_node_every_transition(ros, tmp_path):
     assert manager.do('configure') and manager.do('activate')
     count = loads.count()
     assert wait_for(lambda: loads.count() > count + 2, 10.0)
-    assert not np.any(node.simulator.modal_state)        # a fresh model starts at rest
+    assert not np.any(node.response.simulator.modal_state)        # a fresh model starts at rest
 
     # Shutdown from active: finalized, the integration stopped.
     assert manager.do('shutdown') and manager.state() == 'finalized'
@@ -177,7 +178,8 @@ def test_modal_server_every_transition(ros):
     from std_srvs.srv import Trigger
     from discus_ros.core.model import load_model
     from discus_ros.core.modes import solve_modes
-    from discus_ros.modal_server import LATCHED_QOS, ModalServer
+    from discus_ros.ros.qos import LATCHED_QOS
+    from discus_ros.nodes.modal_server import ModalServer
     expected = solve_modes(load_model(EXAMPLE_MODEL)).frequencies_hz
     node = ros.add(ModalServer(context=ros.context, parameter_overrides=[
         Parameter('autostart', value=False), Parameter('model_file', value=EXAMPLE_MODEL),
@@ -222,7 +224,7 @@ def test_modal_server_every_transition(ros):
 
 def test_shutdown_from_inactive(ros):
     from rclpy.parameter import Parameter
-    from discus_ros.modal_server import ModalServer
+    from discus_ros.nodes.modal_server import ModalServer
     ros.add(ModalServer(context=ros.context, parameter_overrides=[
         Parameter('autostart', value=False), Parameter('model_file', value=EXAMPLE_MODEL)]))
     manager = Manager(ros, 'modal_server')
@@ -256,7 +258,7 @@ def test_failed_load_restores_parameters_even_when_it_fails_at_once(ros, tmp_pat
     overwrote the restore (seen as an intermittent test failure).
     """
     from rclpy.parameter import Parameter
-    from discus_ros import modal_server, response_node
+    from discus_ros.nodes import modal_server, response_node
     bad = tmp_path / 'bad.yaml'
     bad.write_text('format_version: 1\nname: Bad\nmodules: []\n')
 
@@ -282,7 +284,7 @@ def test_integration_priority(ros, monkeypatch):
     import threading
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.parameter import Parameter
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.response_node import ResponseNode
 
     def policy():
         thread = next(t for t in threading.enumerate() if t.name == 'integration')

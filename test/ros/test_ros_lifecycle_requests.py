@@ -83,7 +83,7 @@ def managed(ros, make):
 def test_every_transition_id_from_every_state(ros, executable):
     """From each state every id but its own is refused, the state kept; its own succeed."""
     from lifecycle_msgs.msg import TransitionEvent
-    from discus_ros import modal_server, response_node
+    from discus_ros.nodes import modal_server, response_node
     make = {'response_node': response_node.ResponseNode,
             'modal_server': modal_server.ModalServer}[executable]
     node = managed(ros, make)

@@ -46,8 +46,8 @@ class WallStation:
         from geometry_msgs.msg import TwistStamped, WrenchStamped
         from rclpy.parameter import Parameter
         from std_msgs.msg import Float64MultiArray
-        from discus_ros.node_common import LATCHED_QOS
-        from discus_ros.response_node import ResponseNode
+        from discus_ros.ros.qos import LATCHED_QOS
+        from discus_ros.nodes.response_node import ResponseNode
         params.setdefault('model_file', SKYLAB)
         self.node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()]))
@@ -70,7 +70,7 @@ class WallStation:
 
     def peaks_through(self, start_ns, through_ns, timeout=30.0):
         """Return the first peaks message read back since ``start_ns`` up to ``through_ns``."""
-        from discus_ros.ros_convert import load_peaks_from_message
+        from discus_ros.ros.convert import load_peaks_from_message
 
         def found():
             for msg in self.peaks.received():
@@ -121,7 +121,7 @@ def stall(node, from_ns, seconds):
     ids=['demo-rates-idle', 'demo-rates-stalled-at-the-capture', '10-Hz-outputs-on-1-kHz'])
 def test_docking_peaks_equal_the_offline_run_on_the_same_grid(ros, tmp_path, rate_hz,
                                                               publish_hz, stalled):
-    from discus_ros.ros_convert import nanoseconds_stamp, twist_message
+    from discus_ros.ros.convert import nanoseconds_stamp, twist_message
     from std_msgs.msg import String
     st = WallStation(ros, rate_hz=rate_hz, publish_rate_hz=publish_hz)
     # A first docking and its undocking build both configurations' models (seconds on a
@@ -136,7 +136,7 @@ def test_docking_peaks_equal_the_offline_run_on_the_same_grid(ros, tmp_path, rat
     # Stamped 2 s ahead: prepared (the models cached, the topic advertised) before it.
     due = time.time_ns() + 2000000000
     st.dock_pub.publish(twist_message(CAPTURE, 'Rescue_CSM', nanoseconds_stamp(due)))
-    assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns is not None, 60.0)
     assert wait_for(lambda: st.loads_sub.get_publisher_count() > 0, 10.0)
     assert time.time_ns() < due         # matched before the capture: its first output counts
     holder = stall(st.node, due - 50000000, 0.3) if stalled else None
@@ -166,7 +166,7 @@ def test_docking_peaks_equal_the_offline_run_on_the_same_grid(ros, tmp_path, rat
         assert abs(values[children.index('Rescue_CSM'), 0] - 14616.4) < 0.1
     # Every output from the capture on was published (late, when the node was stalled).
     period = int(round(1e9 / publish_hz))
-    from discus_ros.ros_convert import stamp_nanoseconds
+    from discus_ros.ros.convert import stamp_nanoseconds
     stamps = sorted(stamp_nanoseconds(m.header.stamp) for m in st.loads.received())
     stamps = [t for t in stamps if capture <= t <= through]
     assert stamps and stamps[0] - capture < period
@@ -189,8 +189,8 @@ def test_peaks_since_a_reset_are_those_of_every_output_when_every_step_is_one(ro
     """
     from geometry_msgs.msg import WrenchStamped
     from std_msgs.msg import Float64MultiArray
-    from discus_ros.node_common import LATCHED_QOS
-    from discus_ros.ros_convert import (load_peaks_from_message, nanoseconds_stamp,
+    from discus_ros.ros.qos import LATCHED_QOS
+    from discus_ros.ros.convert import (load_peaks_from_message, nanoseconds_stamp,
                                         stamp_nanoseconds, wrench_from_message, wrench_message)
     st = WallStation(ros, rate_hz=100.0, publish_rate_hz=100.0, wrench_timeout_s=10.0)
     children = list(st.node.model.interface_names)
@@ -235,7 +235,7 @@ def test_peaks_since_a_reset_are_those_of_every_output_when_every_step_is_one(ro
     # reset: the station at rest, the peaks from its time.
     again = seconds_ns(st.trigger('reset'))
     assert again > start and st.peaks_through(again, again)[3] == again
-    assert st.node.load_peaks.start_ns == again
+    assert st.node.response.peaks.start_ns == again
 
 
 def seconds_ns(message):

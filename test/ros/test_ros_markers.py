@@ -85,7 +85,7 @@ def check_valid(msg, frame, prefix):
 
 def make_server(ros, **params):
     from rclpy.parameter import Parameter
-    from discus_ros.modal_server import ModalServer
+    from discus_ros.nodes.modal_server import ModalServer
     params.setdefault('model_file', EXAMPLE_MODEL)
     overrides = [Parameter(k, value=v) for k, v in params.items()]
     return ros.add(ModalServer(context=ros.context, parameter_overrides=overrides))
@@ -94,7 +94,7 @@ def make_server(ros, **params):
 def test_station_markers_latched_valid_and_placed(ros, tmp_path):
     from rclpy.parameter import Parameter
     from visualization_msgs.msg import Marker, MarkerArray
-    from discus_ros.node_common import LATCHED_QOS
+    from discus_ros.ros.qos import LATCHED_QOS
     path = geometry_model(tmp_path)
     data = model_data(path)
     primary = data['modules'][0]['name']
@@ -142,8 +142,8 @@ def test_animated_mode_moves_where_the_mode_moves(ros):
     from visualization_msgs.msg import Marker, MarkerArray
     from discus_ros.core.model import load_model
     from discus_ros.core.modes import solve_modes
-    from discus_ros.markers import ANIMATION_QOS
-    from discus_ros.node_common import LATCHED_QOS
+    from discus_ros.ros.marker_publishers import ANIMATION_QOS
+    from discus_ros.ros.qos import LATCHED_QOS
     from discus_ros.scene import Scene
     scale = 50.0
     server = make_server(ros, animation_rate_hz=50.0, animation_period_s=0.5,
@@ -270,7 +270,7 @@ def test_deformation_markers_follow_the_response(ros):
     st.wait_accepted(1)
     for i in range(1, 11):
         st.advance_to(1.0 + 0.1 * i)
-    assert np.any(st.node.simulator.coordinates())
+    assert np.any(st.node.response.simulator.coordinates())
     n0 = got.count()
     assert wait_for(lambda: got.count() > n0 + 2, 10.0)
     moved = check_valid(got.last(), primary, 'deformed')
@@ -309,7 +309,7 @@ def test_deformation_markers_on_the_wall_clock(ros):
     """Without sim time the integration thread draws them in the slack after its ticks."""
     from rclpy.parameter import Parameter
     from visualization_msgs.msg import MarkerArray
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.response_node import ResponseNode
     node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
         Parameter('model_file', value=EXAMPLE_MODEL), Parameter('rate_hz', value=50.0),
         Parameter('marker_rate_hz', value=20.0), Parameter('marker_surfaces', value=True)]))

@@ -29,7 +29,7 @@ def renamed_model(tmp_path, name, stiffness_scale=1.0):
 
 def make_server(ros, **params):
     from rclpy.parameter import Parameter
-    from discus_ros.modal_server import ModalServer
+    from discus_ros.nodes.modal_server import ModalServer
     overrides = [Parameter(k, value=v) for k, v in params.items()]
     return ros.add(ModalServer(context=ros.context, parameter_overrides=overrides))
 
@@ -43,7 +43,7 @@ def trigger(ros, node, name):
 def latched(ros, node, topic):
     """Subscribe with the latched QoS and return the list receiving messages."""
     from std_msgs.msg import Float64MultiArray
-    from discus_ros.node_common import LATCHED_QOS
+    from discus_ros.ros.qos import LATCHED_QOS
     got = []
     node.create_subscription(Float64MultiArray, topic, got.append, LATCHED_QOS)
     return got
@@ -52,7 +52,7 @@ def latched(ros, node, topic):
 def test_get_modes_and_latched_topics_match_core(ros):
     from discus_ros.core.model import load_model
     from discus_ros.core.modes import solve_modes
-    from discus_ros.ros_convert import multiarray_to_array
+    from discus_ros.ros.convert import multiarray_to_array
     make_server(ros, model_file=EXAMPLE_MODEL)
     client = ros.node('client')
     answer = trigger(ros, client, 'get_modes')

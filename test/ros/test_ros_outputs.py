@@ -39,12 +39,12 @@ class Recorder:
 
 
 def header_stamp(msg):
-    from discus_ros.ros_convert import stamp_nanoseconds
+    from discus_ros.ros.convert import stamp_nanoseconds
     return stamp_nanoseconds(msg.header.stamp)
 
 
 def array_stamp(msg):
-    from discus_ros.ros_convert import load_array_from_message
+    from discus_ros.ros.convert import load_array_from_message
     return load_array_from_message(msg)[2]
 
 
@@ -60,7 +60,7 @@ def test_load_array_equals_the_wrench_topics_and_the_core_and_decimation(ros):
     from geometry_msgs.msg import PoseArray, WrenchStamped
     from std_msgs.msg import Float64MultiArray
     from discus_ros.core.response import ResponseSimulator
-    from discus_ros.ros_convert import load_array_from_message, wrench_from_message
+    from discus_ros.ros.convert import load_array_from_message, wrench_from_message
     st = Station(ros, rate_hz=200.0, publish_rate_hz=200.0, load_array=True, loads_every=2,
                  poses_every=0, state_every=3)
     model = st.node.model
@@ -147,7 +147,7 @@ def test_output_catch_up_publishes_every_output_due_at_its_own_state(ros, catch_
     """/clock jumps three output periods at a time: a catch-up of 3 publishes all of them."""
     from std_msgs.msg import Float64MultiArray
     from discus_ros.core.response import ResponseSimulator
-    from discus_ros.ros_convert import load_array_from_message
+    from discus_ros.ros.convert import load_array_from_message
     st = Station(ros, rate_hz=200.0, publish_rate_hz=200.0, load_array=True,
                  output_catch_up=catch_up)
     arrays = Recorder(st.probe, Float64MultiArray, 'interface_loads_array', array_stamp)

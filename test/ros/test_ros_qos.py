@@ -19,7 +19,7 @@ def reliability(node, topic, publishers=True):
 
 def response(ros, autostart=True, **overrides):
     from rclpy.parameter import Parameter
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.response_node import ResponseNode
     params = [Parameter('model_file', value=EXAMPLE_MODEL),
               Parameter('autostart', value=autostart)]
     params += [Parameter(f'qos_overrides.{k}', value=v) for k, v in overrides.items()]
@@ -38,7 +38,7 @@ def test_defaults_are_reliable(ros):
 def test_overrides_change_the_qos_in_use(ros):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.qos import qos_profile_sensor_data
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.ros.convert import wrench_message
     node = response(ros, **{'/wrench.subscription.reliability': 'best_effort',
                             '/interface_loads/Lab.publisher.reliability': 'best_effort',
                             '/module_poses.publisher.depth': 3})

@@ -109,7 +109,7 @@ class Station:
         from rclpy.qos import QoSProfile
         from geometry_msgs.msg import PoseArray, WrenchStamped
         from rosgraph_msgs.msg import Clock
-        from discus_ros.response_node import ResponseNode
+        from discus_ros.nodes.response_node import ResponseNode
         params.setdefault('model_file', EXAMPLE_MODEL)
         params.setdefault('use_sim_time', True)
         self.ros = ros
@@ -135,7 +135,7 @@ class Station:
 
     def load(self, child):
         """Return the last interface load of ``child`` as (stamp ns, (6,))."""
-        from discus_ros.ros_convert import stamp_nanoseconds, wrench_from_message
+        from discus_ros.ros.convert import stamp_nanoseconds, wrench_from_message
         with self._lock:
             msg = self.loads[child]
         return stamp_nanoseconds(msg.header.stamp), wrench_from_message(msg)[1]
@@ -143,7 +143,7 @@ class Station:
     def advance_to(self, seconds):
         """Publish /clock = ``seconds`` and wait until the node has ticked at that time."""
         from rosgraph_msgs.msg import Clock
-        from discus_ros.ros_convert import seconds_stamp
+        from discus_ros.ros.convert import seconds_stamp
         self.now_ns = int(round(seconds * 1e9))
         self.clock_pub.publish(Clock(clock=seconds_stamp(seconds)))
         assert wait_for(lambda: self.node.last_tick_ns == self.now_ns, 10.0), \
@@ -151,7 +151,7 @@ class Station:
 
     def send(self, frame, wrench, stamp_s=None):
         """Publish a wrench (stamped with the current simulated time unless told)."""
-        from discus_ros.ros_convert import seconds_stamp, wrench_message
+        from discus_ros.ros.convert import seconds_stamp, wrench_message
         stamp = seconds_stamp(self.now_ns * 1e-9 if stamp_s is None else stamp_s)
         self.wrench_pub.publish(wrench_message(wrench, frame, stamp))
 
@@ -162,7 +162,7 @@ class Station:
 def record_stamps(probe, topic):
     """Subscribe ``probe`` to a WrenchStamped topic; return the list its stamps (ns) go to."""
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.ros_convert import stamp_nanoseconds
+    from discus_ros.ros.convert import stamp_nanoseconds
     stamps = []
     probe.create_subscription(WrenchStamped, topic,
                               lambda msg: stamps.append(stamp_nanoseconds(msg.header.stamp)), 100)
@@ -172,7 +172,7 @@ def record_stamps(probe, topic):
 def wall_clock_node(ros, **params):
     """Return an in-process response node on the system clock (example model)."""
     from rclpy.parameter import Parameter
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.response_node import ResponseNode
     params.setdefault('model_file', EXAMPLE_MODEL)
     return ros.add(ResponseNode(context=ros.context, parameter_overrides=[
         Parameter(k, value=v) for k, v in params.items()]))
@@ -190,7 +190,7 @@ def test_constant_wrench_through_com_gives_inertial_loads(ros):
     diagnostics = Collector(st.probe, DiagnosticArray, '/diagnostics')
     assert wait_for(lambda: diagnostics.count() >= 2, 10.0)
     assert diagnostic_values(diagnostics.last(), 'modal_response')['sim_time_s'] == '0.000000'
-    assert st.node.simulator.time == 0.0
+    assert st.node.response.simulator.time == 0.0
     t = 1.0
     for i in range(120):                      # 12 s of simulated time, wrench renewed each 1 s
         if i % 10 == 0:
@@ -199,7 +199,7 @@ def test_constant_wrench_through_com_gives_inertial_loads(ros):
         t = 1.0 + 0.1 * (i + 1)
         st.advance_to(t)
     # use_sim_time: the integration followed the simulated clock, not the wall clock.
-    assert st.node.simulator.time == pytest.approx(t - 1.0, abs=1e-9)
+    assert st.node.response.simulator.time == pytest.approx(t - 1.0, abs=1e-9)
     assert wait_for(lambda: all(c in st.loads and st.load(c)[0] == st.now_ns
                                 for c in expected), 10.0)
     scale = np.linalg.norm(FORCE)
@@ -272,7 +272,8 @@ def test_pulses_shorter_than_an_output_period_are_integrated_per_period(ros):
     assert np.linalg.norm(rigid_velocity) == pytest.approx(
         np.linalg.norm(impulse) / math.sqrt(mass), rel=1e-9)
     drift = FORCE / mass * (0.003 * (1.1 - 1.0015) + 2.0 * 0.004 * (1.1 - 1.044))
-    np.testing.assert_allclose(st.node.simulator.rigid_body()[0], drift, rtol=1e-9, atol=0)
+    sim = st.node.response.simulator
+    np.testing.assert_allclose(sim.rigid_body()[0], drift, rtol=1e-9, atol=0)
     assert st.node.counters['ticks'] == 100 and st.node.counters['missed_ticks'] == 0
 
 
@@ -303,7 +304,7 @@ def test_wall_clock_outputs_are_the_state_at_their_grid_time(ros):
 def test_use_sim_time_can_be_switched_at_run_time(ros):
     from rclpy.parameter import Parameter
     from rosgraph_msgs.msg import Clock
-    from discus_ros.ros_convert import seconds_stamp
+    from discus_ros.ros.convert import seconds_stamp
     node = wall_clock_node(ros, rate_hz=200.0, publish_rate_hz=50.0)
     probe = ros.node('probe')
     stamps = record_stamps(probe, 'interface_loads/Lab')
@@ -322,7 +323,7 @@ def test_use_sim_time_can_be_switched_at_run_time(ros):
         assert wait_for(lambda: node.get_clock().now().nanoseconds == t_ns, 10.0), t
         if t > 5.1:
             assert wait_for(lambda: node.last_tick_ns == t_ns, 10.0), t
-            sim_times.append(node.simulator.time)
+            sim_times.append(node.response.simulator.time)
     assert wait_for(lambda: stamps[-1] == 5300000000, 10.0)         # /clock stamps
     assert sim_times[1] - sim_times[0] == pytest.approx(0.1, abs=1e-9)   # follows /clock
     assert node.set_parameters([Parameter('use_sim_time', value=False)])[0].successful
@@ -331,7 +332,7 @@ def test_use_sim_time_can_be_switched_at_run_time(ros):
     assert node.wall_clock_thread_running
     # Each switch started a new grid: no period of one timeline was stepped on the other.
     assert node.counters['missed_ticks'] == 0
-    assert np.all(np.abs(node.simulator.modal_state) < 1e-3)
+    assert np.all(np.abs(node.response.simulator.modal_state) < 1e-3)
     res = node.set_parameters([Parameter('use_sim_time', value=3)])[0]
     assert not res.successful
 
@@ -359,7 +360,7 @@ def test_bad_wrenches_dropped_counted_and_harmless(ros):
     assert counters['dropped_future_stamp'] == 1
     assert counters['accepted'] == 0
     st.advance_to(10.2)
-    assert not np.any(st.node.simulator.modal_state)      # state untouched
+    assert not np.any(st.node.response.simulator.modal_state)      # state untouched
     # Counted on /diagnostics too.
 
     def reported():
@@ -375,7 +376,7 @@ def test_bad_wrenches_dropped_counted_and_harmless(ros):
     st.send('WingA/tip', [0.0, 0.0, 50.0, 0.0, 0.0, 0.0])
     st.wait_accepted(1)
     st.advance_to(10.3)
-    assert np.any(st.node.simulator.modal_state)
+    assert np.any(st.node.response.simulator.modal_state)
 
 
 def test_reset_and_parameters(ros, tmp_path):
@@ -386,12 +387,13 @@ def test_reset_and_parameters(ros, tmp_path):
     st.send('docking_port', [-2000.0, 0, 0, 0, 0, 0])
     st.wait_accepted(1)
     st.advance_to(1.5)
-    assert np.any(st.node.simulator.modal_state)
+    assert np.any(st.node.response.simulator.modal_state)
     answer = ros.call(st.probe.create_client(Trigger, 'reset'), Trigger.Request())
     assert answer.success
-    assert not np.any(st.node.simulator.modal_state) and st.node.simulator.time == 0.0
+    sim = st.node.response.simulator
+    assert not np.any(sim.modal_state) and sim.time == 0.0
     st.advance_to(2.0)
-    assert not np.any(st.node.simulator.modal_state)      # the held wrench was cleared
+    assert not np.any(st.node.response.simulator.modal_state)      # the held wrench was cleared
     # Invalid parameter values are rejected with a reason; the model stays.
     for name, value in [('rate_hz', 0.0), ('publish_rate_hz', 500.0), ('wrench_timeout_s', -1.0),
                         ('max_modes', -3), ('damping_ratio', math.nan)]:
@@ -443,7 +445,7 @@ def test_pose_reference_names_the_frame_of_module_poses(ros):
 def test_discus_run_subprocess_latency_path(ros, processes):
     """A wrench published here reaches the subprocess node and shows in its loads."""
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.ros.convert import wrench_message
     proc = processes.start('run', 'response_node', '--ros-args', '-p',
                            f'model_file:={EXAMPLE_MODEL}', '-p', 'rate_hz:=200.0',
                            '-p', 'publish_rate_hz:=50.0', '-r', '__ns:=/skylab')
@@ -545,8 +547,8 @@ def test_launch_file_and_parameter_file_agree_with_nodes(ros):
     import os
     from conftest import ROOT
     from discus_ros.commands import launch as launch_command
-    from discus_ros.modal_server import ModalServer
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.modal_server import ModalServer
+    from discus_ros.nodes.response_node import ResponseNode
     spec = importlib.util.spec_from_file_location(
         'discus_launch', os.path.join(ROOT, 'launch', 'discus.launch.py'))
     module = importlib.util.module_from_spec(spec)
@@ -580,7 +582,7 @@ def test_1khz_parameter_file_is_accepted_by_the_node(ros):
     import os
     from rclpy.parameter import Parameter
     from conftest import ROOT
-    from discus_ros.response_node import ResponseNode
+    from discus_ros.nodes.response_node import ResponseNode
     with open(os.path.join(ROOT, 'config', 'response_1khz.yaml')) as f:
         (key, section), = yaml.safe_load(f).items()
     assert key == '/**/modal_response'

@@ -100,7 +100,7 @@ def test_pub_wrench_moves_the_interface_loads(ros, processes):
     """A force through the centre of mass at the Core: the loads are the outboard inertia."""
     from geometry_msgs.msg import WrenchStamped
 
-    from discus_ros.ros_convert import stamp_nanoseconds, wrench_from_message
+    from discus_ros.ros.convert import stamp_nanoseconds, wrench_from_message
     applied, expected, _ = closed_form_loads(EXAMPLE_MODEL, FORCE)
     node = processes.start('run', 'response_node', '--ros-args', '-p',
                            f'model_file:={EXAMPLE_MODEL}', '-p', 'damping_ratio:=0.5', '-p',

@@ -16,7 +16,7 @@ from test_ros_configuration import CAPTURE, SimStation
 
 
 def docked(st):
-    return 'Rescue_CSM' in st.node.configuration.configuration.docked
+    return 'Rescue_CSM' in st.node.response.live.configuration.docked
 
 
 def diagnostics(st):
@@ -35,14 +35,14 @@ def diagnostics(st):
 
 def test_killed_worker_is_replaced_and_the_docking_applied(ros):
     st = SimStation(ros)
-    builder = st.node.configuration.cache.builder
+    builder = st.node.response.live.cache.builder
     assert not builder.local and wait_for(lambda: builder.pid is not None, 10.0)
     pid = builder.pid
     os.kill(pid, signal.SIGKILL)
     assert wait_for(lambda: builder.pid is None, 10.0)
     st.advance_to(1.0)
     st.dock('Rescue_CSM', CAPTURE)
-    assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns is not None, 60.0)
     st.advance_to(1.0 + 0.005)
     st.settled()
     assert docked(st) and 'Rescue_CSM' in st.node.model.interface_names
@@ -55,7 +55,7 @@ def test_killed_worker_is_replaced_and_the_docking_applied(ros):
 
 def test_failed_resynthesis_is_one_line_and_the_next_docking_works(ros):
     st = SimStation(ros)
-    builder = st.node.configuration.cache.builder
+    builder = st.node.response.live.cache.builder
     builder.timeout_s = 1e-6               # no build answers that fast: the worker is stopped
     st.advance_to(1.0)
     latest = diagnostics(st)
@@ -63,11 +63,11 @@ def test_failed_resynthesis_is_one_line_and_the_next_docking_works(ros):
     assert wait_for(lambda: (latest() or {}).get('failed_changes') == '1', 60.0)
     error = latest()['last_change_error']
     assert error.startswith('re-synthesis worker: no answer within') and '\n' not in error
-    assert not docked(st) and st.node.configuration.pending is None
+    assert not docked(st) and st.node.response.live.pending is None
     st.advance_to(1.005)                   # the station integrates on
     builder.timeout_s = None
     st.dock('Rescue_CSM', CAPTURE)
-    assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns is not None, 60.0)
     st.advance_to(1.010)
     st.settled()
     assert docked(st) and builder.restarts == 1
@@ -75,12 +75,12 @@ def test_failed_resynthesis_is_one_line_and_the_next_docking_works(ros):
 
 def test_resynthesis_on_the_thread_when_asked(ros):
     st = SimStation(ros, resynthesis_process=False)
-    builder = st.node.configuration.cache.builder
+    builder = st.node.response.live.cache.builder
     # A worker would have been started by configure, in the node's constructor: none is.
     assert builder.local and builder.pid is None
     st.advance_to(1.0)
     st.dock('Rescue_CSM', CAPTURE)
-    assert wait_for(lambda: st.node.change_due_ns is not None, 60.0)
+    assert wait_for(lambda: st.node.response.change_due_ns is not None, 60.0)
     st.advance_to(1.005)
     st.settled()
     assert docked(st) and builder.pid is None

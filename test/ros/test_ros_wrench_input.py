@@ -1,5 +1,5 @@
 """
-Who takes the wrench messages (``wrench_input``, :mod:`discus_ros.node_input`).
+Who takes the wrench messages (``wrench_input``, :mod:`discus_ros.ros.taken_input`).
 
 On the wall clock the integration thread takes them itself (the default): the executor
 never runs the subscription, and does not spin while a message waits for the thread (Fast
@@ -22,7 +22,7 @@ WRENCH = [100.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 def send(ros, node, count):
     """Publish ``count`` wrenches at 'Core' from a probe node, each once the last is taken."""
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.ros_convert import wrench_message
+    from discus_ros.ros.convert import wrench_message
     probe = ros.node(f'probe_{time.monotonic_ns()}')
     pub = probe.create_publisher(WrenchStamped, 'wrench', 100)
     assert wait_for(lambda: pub.get_subscription_count() > 0, 10.0)
@@ -101,9 +101,9 @@ def test_the_executor_does_not_spin_while_a_wrench_waits_for_the_thread():
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from geometry_msgs.msg import WrenchStamped
-    from discus_ros.node_input import TakenInput
-    from discus_ros.node_watch import GraphWatch
-    from discus_ros.response_node import WRENCH_QOS
+    from discus_ros.ros.taken_input import TakenInput
+    from discus_ros.ros.graph_watch import GraphWatch
+    from discus_ros.nodes.response_params import WRENCH_QOS
     context = rclpy.Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -141,7 +141,8 @@ def test_the_executor_does_not_spin_while_a_wrench_waits_for_the_thread():
         assert arrival == info['received_timestamp'] <= time.time_ns()
         assert group.take(lambda *a: got.append(a), 10, time.time_ns()) == 0
         # A raw take gives the serialized message, read by ros_convert.wrench_from_cdr.
-        from discus_ros.ros_convert import wrench_from_cdr, wrench_message
+        from discus_ros.ros.cdr import wrench_from_cdr
+        from discus_ros.ros.convert import wrench_message
         pub.publish(wrench_message(WRENCH, 'Core', node.get_clock().now().to_msg()))
         group._raw = True
         raw = []

@@ -13,9 +13,9 @@ import subprocess
 import sys
 
 from discus_ros.core.errors import InputError, ModelError
+from discus_ros.core.inputs import load_yaml
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import solve_modes
-from discus_ros.core.yamlio import load_yaml
 from discus_ros.scene import marker_data, mode_vector, Scene, Spine
 import numpy as np
 import pytest

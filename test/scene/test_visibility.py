@@ -32,8 +32,7 @@ def _share(result, mode, names):
 
 
 def test_twisting_wings_cannot_be_shown_and_the_message_says_why(example):
-    from discus_ros.scene import mode_vector
-    from discus_ros.scene.visibility import visibility
+    from discus_ros.scene import mode_vector, visibility
     result, scene = example
     d = result.descriptions()[4]
     assert d.description == 'Solar Wing Twisting'
@@ -57,8 +56,7 @@ def test_twisting_wings_cannot_be_shown_and_the_message_says_why(example):
 
 
 def test_partly_drawn_and_fully_drawn_modes(example):
-    from discus_ros.scene import mode_vector
-    from discus_ros.scene.visibility import visibility
+    from discus_ros.scene import mode_vector, visibility
     result, scene = example
     # Mode 1: both wings bend; WingB (no nodes) is not drawn: about half, said as partial.
     seen = visibility(scene, mode_vector(result, 1))
@@ -76,8 +74,7 @@ def test_the_advised_fix_shows_the_twist(tmp_path):
     """Give the wings a panel and WingB a node (the message's advice): mode 5 is drawn."""
     from discus_ros.core.model import load_model
     from discus_ros.core.modes import solve_modes
-    from discus_ros.scene import mode_vector, Scene
-    from discus_ros.scene.visibility import visibility
+    from discus_ros.scene import mode_vector, Scene, visibility
     with open(EXAMPLE_MODEL) as fh:
         doc = yaml.safe_load(fh)
     panel = {'type': 'panel', 'outline': [[0.0, -1.0, 0.0], [10.0, -1.0, 0.0],
@@ -172,9 +169,8 @@ def test_skylab_drawn_with_geometry_shows_every_mode():
     """The packaged model has geometry for every part: no mode is reported hidden."""
     from discus_ros.core.model import load_model
     from discus_ros.core.modes import solve_modes
-    from discus_ros.core.resources import default_model_path
-    from discus_ros.scene import mode_vector, Scene
-    from discus_ros.scene.visibility import visibility
+    from discus_ros.core.inputs import default_model_path
+    from discus_ros.scene import mode_vector, Scene, visibility
     result = solve_modes(load_model(default_model_path()))
     scene = Scene(result.system)
     hidden = [m for m in range(1, result.count + 1)

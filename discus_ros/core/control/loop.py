@@ -47,8 +47,7 @@ import numpy as np
 
 from .spec import AttitudeLaw
 from ..errors import InputError
-from ..plant import input_feedthrough, plant
-from ..plant_signals import OUTPUT_KINDS, WRENCH_COMPONENTS
+from ..plant import input_feedthrough, OUTPUT_KINDS, plant, WRENCH_COMPONENTS
 
 __all__ = ['ClosedLoop', 'ClosedLoopPlant', 'Controller', 'GAIN_SCALES', 'close_loop',
            'closed_loop_plant', 'controller_of', 'frame_rotation', 'loop_active']
@@ -502,7 +501,7 @@ def closed_loop_plant(rm, inputs, outputs, factors=None, scale='gain', dt=None, 
         A bad signal, or no loop active in this configuration.
 
     """
-    from ..plant_signals import parse_input, parse_output
+    from ..plant import parse_input, parse_output
     loop = ClosedLoop(rm, loops, factors, scale)
     if loop.is_open:
         raise InputError('--closed-loop: the model has no control loop active in this '

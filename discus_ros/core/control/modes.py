@@ -18,7 +18,7 @@ the open-loop mode it continues (the largest :math:`e_m`; :attr:`ClosedLoopMode.
 share, the mass-weighted modal assurance criterion of the two shapes). A mode continuing the
 rigid-body motion is named by the primary's motion (``Rigid-body rotation about x``); one
 continuing an elastic mode by the paper's energy naming of its elastic shape
-(:func:`~discus_ros.core.modes_names.describe_modes` of the phase-aligned real shape).
+(:func:`~discus_ros.core.modes.naming.describe_modes` of the phase-aligned real shape).
 
 Stability: every eigenvalue has :math:`\Re\lambda \le` a tolerance of rounding
 (:data:`STABILITY_RTOL` of :math:`|\lambda|`, plus :data:`STABILITY_ATOL` of the largest
@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .loop import ClosedLoop
-from ..modes_names import describe_modes
+from ..modes import describe_modes
 
 __all__ = ['ClosedLoopMode', 'ClosedLoopModes', 'STABILITY_ATOL', 'STABILITY_RTOL',
            'closed_loop_modes', 'free_rigid_directions']

@@ -4,7 +4,7 @@ What a GNC stack's sensors read: attitude, rate and acceleration at named frames
 For each sensor of the model's ``sensors:`` list (a frame, :class:`~.spec.Sensor`) and the
 state of a response (modal displacements *y*, velocities :math:`\dot y`, the input vector
 acting *u*, :attr:`ResponseSimulator.held_input
-<discus_ros.core.simulator.ResponseSimulator.held_input>`), :class:`SensorMap` gives, in
+<discus_ros.core.response.simulator.ResponseSimulator.held_input>`), :class:`SensorMap` gives, in
 the sensor frame's own axes, rigid-body and elastic motion together (inertial, small-motion
 theory):
 

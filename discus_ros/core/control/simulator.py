@@ -1,9 +1,9 @@
 r"""
 The response with the loops closed: a response simulator whose step is the closed loop's.
 
-:class:`ClosedLoopSimulator` (a :class:`~discus_ros.core.simulator.ResponseSimulator`) keeps
-the modal state *(y, y')* of its response model and the controller states :math:`x_c`, and
-advances them with the closed loop of :class:`~discus_ros.core.control.loop.ClosedLoop`:
+:class:`ClosedLoopSimulator` (a :class:`~discus_ros.core.response.simulator.ResponseSimulator`)
+keeps the modal state *(y, y')* of its response model and the controller states :math:`x_c`,
+and advances them with the closed loop of :class:`~discus_ros.core.control.loop.ClosedLoop`:
 
 * ``exact`` (default): the exact zero-order hold of the continuous closed loop,
   :math:`X^+ = \Phi X + \Gamma r` (:meth:`ClosedLoop.discretise
@@ -30,8 +30,7 @@ import numpy as np
 
 from .loop import ClosedLoop
 from ..errors import InputError
-from ..simulator import (checked_dt, chunk_result, joined_result, ResponseSimulator,
-                         STATE_LIMIT)
+from ..response import checked_dt, chunk_result, joined_result, ResponseSimulator, STATE_LIMIT
 
 __all__ = ['ClosedLoopSimulator', 'simulator_for']
 

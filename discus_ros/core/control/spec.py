@@ -40,9 +40,9 @@ import os
 
 import numpy as np
 
-from .. import schema
 from ..errors import DiscusError, ModelError
-from ..plant_signals import OUTPUT_KINDS, WRENCH_COMPONENTS
+from ..inputs import schema
+from ..plant import OUTPUT_KINDS, WRENCH_COMPONENTS
 
 __all__ = ['AttitudeLaw', 'LinearController', 'MAX_CONTROLLER_STATES', 'Sensor',
            'parse_control', 'parse_sensors', 'StationFrameNames']
@@ -264,7 +264,7 @@ def _signals(value, ctx, field, check, frames):
 
 def _controller_file(value, ctx, base_dir):
     """Return (path as given, arrays A, B, C, D) of a controller file (.npz)."""
-    from ..yamlio import read_bytes
+    from ..inputs import read_bytes
     text = schema.text(value, ctx, 'controller')
     path = text if os.path.isabs(text) or not base_dir else os.path.join(base_dir, text)
     if os.path.splitext(text)[1].lower() != '.npz':

@@ -12,13 +12,13 @@ Per child (an interface of the station: the module or appendage the load acts on
 
 each with the time (integer nanoseconds of the caller's clock) it was first reached
 (:data:`COLUMNS`). A sample with a value that is not finite or beyond
-:data:`~discus_ros.core.simulator.STATE_LIMIT` is left out (a state that is not
+:data:`~discus_ros.core.response.simulator.STATE_LIMIT` is left out (a state that is not
 physical; the node resets it).
 """
 
 import numpy as np
 
-from ..simulator import STATE_LIMIT
+from ..response import STATE_LIMIT
 
 #: The peak columns of a child (values, then the same order for their times).
 COLUMNS = ('fx', 'fy', 'fz', 'tx', 'ty', 'tz', 'force', 'torque')

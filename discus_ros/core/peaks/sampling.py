@@ -1,24 +1,24 @@
 r"""
-The loads of every state a :class:`~discus_ros.core.grid.GridIntegrator` passes.
+The loads of every state a :class:`~discus_ros.core.realtime.time_grid.GridIntegrator` passes.
 
-The integrator steps period by period; a :class:`LoadSampler` beside it keeps, for each
-run of periods under one input (a *segment*), only its first state, the input and how
-many periods it lasted: the states of its periods are rebuilt when the samples are taken,
-in one vectorised step with the exact discretisation of 1 to :data:`CHUNK` periods
-(:func:`~discus_ros.core.discretisation.step_table`), and their loads with the model's
-load recovery. So the per-period loop of the integration costs nothing more; an advance
-costs one copy of the state and, at the take, a few array operations per segment (and
-the samples equal the stepped states to rounding: the table composes the same exact
-steps). Which samples (the rules in :mod:`discus_ros.core.grid`): the end of every period
-with the input held over it, the start of a segment whose input changed there, the ends
-of merged steps after a stall, and the state held at the end of an advance (its loads
-are the simulator's own outputs, computed once for an output there too).
+The integrator steps period by period; a :class:`LoadSampler` beside it keeps, for each run of
+periods under one input (a *segment*), only its first state, the input and how many periods it
+lasted: the states of its periods are rebuilt when the samples are taken, in one vectorised
+step with the exact discretisation of 1 to :data:`CHUNK` periods
+(:func:`~discus_ros.core.response.discretisation.step_table`), and their loads with the model's
+load recovery. So the per-period loop of the integration costs nothing more; an advance costs
+one copy of the state and, at the take, a few array operations per segment (and the samples
+equal the stepped states to rounding: the table composes the same exact steps). Which samples
+(the rules in :mod:`discus_ros.core.realtime.time_grid`): the end of every period with the
+input held over it, the start of a segment whose input changed there, the ends of merged steps
+after a stall, and the state held at the end of an advance (its loads are the simulator's own
+outputs, computed once for an output there too).
 """
 
 import numpy as np
 
 from .running import LoadPeaks
-from ..discretisation import step_table
+from ..response import step_table
 
 #: Segments or states kept before they are folded into peaks (memory stays bounded), and
 #: the rows of the table of exact steps.

@@ -22,8 +22,8 @@ No ROS import; docs/random-vibration.md has the conventions and a Skylab example
 
 from .bands import (band_mean_squares, band_number, Bands, bands_covering, match_band,
                     nominal_center, NOMINAL_DECADE)
-from .history import (history_response, scenario_frames, scenario_response,
-                      simulate_outputs, wrench_steps)
+from .history import (history_response, scenario_frames, scenario_response, simulate_outputs,
+                      wrench_steps)
 from .limits import band_margins, BandMargins, check_applies
 from .response import (coherence_matrix, DEFAULT_POINTS, graded_mesh, poles_hz, Quadrature,
                        random_response, RandomResponse, response_psd)

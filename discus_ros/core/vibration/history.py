@@ -4,7 +4,7 @@ Band spectra of time histories, and of the exact simulated response to a scenari
 **The response.** A scenario's wrench events (docs/scenarios.md: constant wrenches, pulses,
 histories from CSV files; a wrench at a frame replaces the one acting there) drive the
 plant's outputs through the integrator's exact zero-order hold
-(:func:`~discus_ros.core.discretisation.zoh_discretise`, the step of
+(:func:`~discus_ros.core.response.discretisation.zoh_discretise`, the step of
 :class:`~discus_ros.core.response.ResponseSimulator`): over each step ``[k dt, (k+1) dt]``
 the input is held at the wrench's exact mean over the step (for a linear history whose
 samples lie on the grid, its value at the middle of the step; for a held one, its value at
@@ -185,7 +185,7 @@ def simulate_outputs(plant, wrenches, dt):
     """
     from scipy.signal import lfilter
 
-    from ..discretisation import zoh_discretise
+    from ..response import zoh_discretise
     w = np.asarray(wrenches, dtype=float)
     a11, a12, a21, a22, g1, g2 = zoh_discretise(plant.omega_rad_s, plant.damping, float(dt))
     u = w @ plant.modal_input.T                                  # modal forces (K, N)
@@ -227,7 +227,7 @@ def scenario_response(station, scenario, outputs, duration, dt, window=None, **o
 
     """
     from ..plant import plant as build_plant
-    from ..scenario_file import check_against
+    from ..scenario import check_against
     check_against(scenario, station)
     frames = scenario_frames(scenario)
     if not (math.isfinite(dt) and dt > 0 and math.isfinite(duration) and duration >= dt):

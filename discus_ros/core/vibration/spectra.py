@@ -17,7 +17,7 @@ dB/octave of load and vibration specifications),
 and zero outside the table. A segment with a zero end is zero (no power law reaches 0).
 
 Files (:func:`read_psd`, :func:`read_limit`) are CSV, read through the package's safe reader
-(:func:`~discus_ros.core.yamlio.read_bytes`): a header line, then one row per point; ``#``
+(:func:`~discus_ros.core.inputs.yamlio.read_bytes`): a header line, then one row per point; ``#``
 comments and blank lines are skipped. A bad file is one :class:`ModelError` line naming the
 file, the row (its line number) and the field.
 """
@@ -29,7 +29,7 @@ import os
 import numpy as np
 
 from ..errors import ModelError
-from ..yamlio import read_bytes
+from ..inputs import read_bytes
 
 #: Standard gravity (m/s^2), for limits in g and micro-g.
 STANDARD_GRAVITY = 9.80665
