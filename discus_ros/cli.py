@@ -44,6 +44,7 @@ COMMANDS = {
     'echo': ('discus_ros.commands.ros_echo', "print a topic's messages, as ros2 topic echo"),
     'pub': ('discus_ros.commands.ros_pub', 'publish a wrench, as ros2 topic pub'),
     'topics': ('discus_ros.commands.ros_topics', 'list topics and types, as ros2 topic list -t'),
+    'view': ('discus_ros.commands.view', 'the station in 3D: modes and a run, one HTML page'),
 }
 
 

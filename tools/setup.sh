@@ -4,6 +4,9 @@
 # at the exact versions of requirements-lock.txt (pip constraints: the versions the suite was
 # verified with, transitive dependencies included). Sourced by tools/main.sh and tools/test.sh;
 # safe to run again: it reinstalls when requirements*.txt, the lock or setup.py change.
+# Debian's chromium (the headless browser test/cli/test_cli_view.py opens `discus view`'s page
+# in) is installed with apt-get when it is missing: as root directly, else through a sudo that
+# needs no password; without either it says so on stderr and goes on (that test then fails).
 # With DISCUS_LATEST=1 (tools/test.sh --latest) it sets up .venv-latest instead, without the
 # lock, upgraded to the newest versions the requirements allow every time.
 set -euo pipefail
@@ -56,6 +59,23 @@ if bad:
     sys.exit(1)
 EOF
     echo "$want" > "$stamp"
+  fi
+fi
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ]; then
+    apt=(env DEBIAN_FRONTEND=noninteractive apt-get)
+  elif command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then
+    apt=(sudo -n env DEBIAN_FRONTEND=noninteractive apt-get)
+  else
+    apt=()
+  fi
+  if [ "${#apt[@]}" -gt 0 ]; then
+    echo "setup: installing chromium (apt-get; the browser of test/cli/test_cli_view.py)" >&2
+    { "${apt[@]}" update -qq && "${apt[@]}" install -y -qq --no-install-recommends chromium; } \
+      >/dev/null 2>&1 || echo "setup: apt-get could not install chromium" >&2
+  else
+    echo "setup: chromium is missing and this is not root (no sudo): apt-get install" \
+      "chromium as root, or test/cli/test_cli_view.py fails" >&2
   fi
 fi
 export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
