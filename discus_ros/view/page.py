@@ -154,7 +154,7 @@ _SCRIPT = r"""
     o.textContent = 'Mode ' + m.mode + ': ' + m.frequency_label + ' Hz, ' + m.description;
     select.appendChild(o);
   });
-  var shapes = {}, replay = data.replay, samples = null, perSample = 3 * (P.length / 3);
+  var shapes = {}, replay = data.replay, samples = null, perSample = P.length;
   var state = {what: data.modes.length ? 'mode' : (replay ? 'replay' : 'none'),
                mode: data.modes.length ? data.modes[0].mode : 0, tick: 0, playing: true};
   var info = document.getElementById('discus-info');
@@ -328,9 +328,12 @@ def read_page_data(source):
     """
     import html.parser
     text = source
-    if os.path.exists(source) if len(source) < 4096 else False:
-        with open(source, encoding='utf-8') as fh:
-            text = fh.read()
+    if len(source) < 4096 and '<' not in source:
+        try:
+            with open(source, encoding='utf-8') as fh:
+                text = fh.read()
+        except OSError as exc:
+            raise InputError(f'{source}: cannot read: {exc.strerror or exc}') from None
 
     class _Finder(html.parser.HTMLParser):
         def __init__(self):
