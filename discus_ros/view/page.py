@@ -16,7 +16,6 @@ Plotly is imported when a page is made, never at import.
 """
 
 import json
-import os
 
 import numpy as np
 
