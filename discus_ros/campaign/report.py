@@ -4,17 +4,23 @@
 Writes into ``DIR`` (:func:`write_report`):
 
 * ``report.md`` -- the campaign (runs, cases, the sampled factors), then per recorded quantity
-  the count, mean, standard deviation, largest value and the distribution-free upper bound of
-  the *p*-quantile at confidence *c* (:mod:`~discus_ros.campaign.stats`; P99.73/90 by
-  default), the frequencies over every run, the peak loads and deflections per case (with the
+  the count, mean, standard deviation, largest value, the distribution-free upper bound of
+  the *p*-quantile at confidence *c* and the normal tolerance bound beside it
+  (:mod:`~discus_ros.campaign.stats`; P99.73/90 by default), the modes over every run (tracked
+  against the nominal modes by MAC, named after them; the runs whose MAC is below the
+  threshold counted and named, left out), the peak loads and deflections per case (with the
   median time of each peak), and the strongest rank correlations of the quantities with the
   sampled factors;
-* ``frequencies.png`` -- histograms of the lowest (up to 6) recorded frequencies;
+* ``frequencies.png`` -- histograms of the lowest (up to 6) tracked modes (a table of an
+  earlier version, without them: of the sorted frequencies, said so);
 * ``envelope_<case>.png`` -- per interface and load component, the largest peak over the
-  case's runs (bars), the upper bound (black ticks) and the mean (dots), forces and torques
-  (``<case>``: the case's name made a safe, short and distinct file name, :func:`file_parts`);
+  case's runs (bars), the order-statistics bound (black ticks; where there is none, "no
+  bound: needs N samples"), the normal tolerance bound (crosses) and the mean (dots), forces
+  and torques (``<case>``: the case's name made a safe, short and distinct file name,
+  :func:`file_parts`);
 * ``sensitivity_<case>.png`` -- the rank correlation of every recorded quantity with every
-  sampled factor (a heat map, -1 to 1).
+  sampled factor (a heat map, -1 to 1; a row per quantity, at least :data:`ROW_PIXELS` high,
+  its label at most :data:`LABEL_CHARS` characters).
 
 matplotlib is imported here only (the Agg canvas, no pyplot, no display).
 """
@@ -26,13 +32,19 @@ import re
 import numpy as np
 
 from .spec import COMPONENTS
-from .stats import bound_rank, rank_correlation, samples_needed, summarise
-from .table import read_table
+from .stats import MAC_THRESHOLD, bound_rank, rank_correlation, samples_needed, summarise
+from .table import read_table, safe_columns
 from ..core.errors import DiscusError
 
 _DPI = 100
 #: Most rows of the sensitivity table per case (the strongest correlations).
 TOP_CORRELATIONS = 12
+#: Height of a row of the sensitivity heat map (pixels: an 8-point label is 11 pixels high).
+ROW_PIXELS = 18
+#: Most characters of a label in a picture (longer ones keep their start and end).
+LABEL_CHARS = 40
+#: Font size of the labels of the pictures (points).
+LABEL_FONT = 8
 
 
 def _figure(width, height):
@@ -57,14 +69,15 @@ def file_parts(cases):
     """
     Return case -> the part of its pictures' file names: safe, short and distinct.
 
-    The name's letters, digits and ``_.=-`` (other runs of characters become ``_``), at most
-    :data:`FILE_PART` of them. A name kept as it is has its part; a changed name whose part
+    The name's letters, digits and ``_.-`` (other runs of characters, ``/`` and ``=`` of a
+    grid point among them, become ``_``), at most :data:`FILE_PART` of them. A name kept as
+    it is has its part; a changed name whose part
     is taken by another case (``a b`` and ``a_b``), or a cut one, gets the first 8 hex digits
     of its SHA-256 after a ``-``.
     """
     import hashlib
     out, taken = {}, set()
-    plain = {c: re.sub(r'[^A-Za-z0-9_.=-]+', '_', c).strip('_.') or 'case' for c in cases}
+    plain = {c: re.sub(r'[^A-Za-z0-9_.-]+', '_', c).strip('_.') or 'case' for c in cases}
     order = [c for c in cases if plain[c] == c] + [c for c in cases if plain[c] != c]
     for case in order:
         part = plain[case]
@@ -82,6 +95,14 @@ def file_parts(cases):
 def _short(text, width=TITLE_PART):
     """Return ``text`` cut to ``width`` characters (with an ellipsis)."""
     return text if len(text) <= width else text[:width - 1] + '\u2026'
+
+
+def abbreviate(text, width=LABEL_CHARS):
+    """Return ``text`` in at most ``width`` characters: its start, an ellipsis, its end."""
+    if len(text) <= width:
+        return text
+    head = (width - 1) // 2
+    return text[:head] + '\u2026' + text[len(text) - (width - 1 - head):]
 
 
 class _Table:
@@ -107,8 +128,19 @@ class _Table:
                     raise DiscusError(f'{source}: line {i + 2}, column {_short(name)}: '
                                       f'{shown!r} is not a number') from None
             self.values[name] = column
-        self.parameters = [p['parameter'] for p in meta.get('parameters', [])]
+        names = [p['parameter'] for p in meta.get('parameters', [])]
+        #: The factors' columns (the parameters' names made safe), by parameter name.
+        self.factor_column = dict(zip(names, safe_columns(names)))
+        self.parameters = [self.factor_column[p] for p in names]
         self.frequencies = [h for h in header if h.startswith('frequency_hz_')]
+        self.modes = [h for h in header if re.fullmatch(r'mode_[0-9]+_hz', h)]
+        nominal = meta.get('nominal_modes') if isinstance(meta.get('nominal_modes'), list) \
+            else []
+        self.nominal = {int(m['mode']): m for m in nominal
+                        if isinstance(m, dict) and isinstance(m.get('mode'), int)}
+        threshold = meta.get('mac_threshold', MAC_THRESHOLD)
+        self.mac_threshold = float(threshold) if isinstance(threshold, (int, float)) \
+            else MAC_THRESHOLD
         self.peaks = [h for h in header if h.startswith('peak_') and
                       not h.startswith('peak_time_')]
         self.deflections = [h for h in header if h.startswith(('deflection_', 'rotation_'))]
@@ -116,6 +148,20 @@ class _Table:
 
     def rows_of(self, case):
         return np.array([c == case for c in self.cases], dtype=bool)
+
+    def label(self, name):
+        """Return the label of a column: a tracked mode by its nominal number and name."""
+        match = re.fullmatch(r'mode_([0-9]+)_hz', name)
+        if not match:
+            return name
+        k = int(match.group(1))
+        info = self.nominal.get(k, {})
+        text = f'mode {k}'
+        if info.get('description'):
+            text += f' {info["description"]}'
+        if isinstance(info.get('frequency_hz'), (int, float)):
+            text += f' ({info["frequency_hz"]:.4g} Hz)'
+        return text
 
 
 def write_report(directory, probability=0.9973, confidence=0.90):
@@ -135,10 +181,18 @@ def write_report(directory, probability=0.9973, confidence=0.90):
     cases = [c for c in meta.get('cases', []) if isinstance(c, str) and c in present]
     parts = file_parts(cases)
     lines = _heading(table, probability, confidence)
-    if table.frequencies:
-        lines += ['', '## Frequencies (every run; the dispersed model as read)', '']
+    if table.modes:
+        lines += ['', '## Modes (every run; the dispersed model as read, tracked by MAC)', '']
+        lines += _mode_lines(table)
+        lines += _stats_table([(table.label(name), name, table.values[name])
+                               for name in table.modes], probability, confidence, 'Hz')
+    elif table.frequencies:
+        lines += ['', '## Frequencies (every run; the dispersed model as read)', '',
+                  'Sorted frequencies: this table has no tracked modes (written by an earlier '
+                  'version), so a column may hold different modes in different runs.', '']
         lines += _stats_table([(name, name, table.values[name]) for name in table.frequencies],
                               probability, confidence, 'Hz')
+    if table.modes or table.frequencies:
         path = os.path.join(directory, 'frequencies.png')
         _histograms(table, path)
         written.append(path)
@@ -169,9 +223,10 @@ def write_report(directory, probability=0.9973, confidence=0.90):
             if quantities and np.isfinite(rho).any():
                 lines += ['', 'Strongest rank correlations (Spearman) with the sampled factors:',
                           '']
-                lines += _correlation_table(quantities, table.parameters, rho)
+                lines += _correlation_table(table, quantities, rho)
                 path = os.path.join(directory, f'sensitivity_{part}.png')
-                _heat_map(quantities, table.parameters, rho, case, path)
+                _save(heat_map_figure([table.label(q) for q in quantities],
+                                      list(table.factor_column), rho, case), path)
                 written.append(path)
                 lines += ['', f'![sensitivity](sensitivity_{part}.png)']
     path = os.path.join(directory, 'report.md')
@@ -205,7 +260,7 @@ def _heading(table, probability, confidence):
         lines += ['| parameter | distribution | numbers | sampled mean | sampled std |',
                   '| --- | --- | --- | ---: | ---: |']
         for p in meta['parameters']:
-            values = table.values[p['parameter']]
+            values = table.values[table.factor_column[p['parameter']]]
             numbers = ', '.join(f'{k} {v:g}' for k, v in p.items()
                                 if k not in ('parameter', 'distribution'))
             lines.append(f'| `{p["parameter"]}` | {p["distribution"]} | {numbers} | '
@@ -218,7 +273,38 @@ def _heading(table, probability, confidence):
                  f'distribution of the samples below the quantile (no assumption on the '
                  f'distribution); it needs at least {need} samples (then k = n, the largest). '
                  + _rank_note(n_rows, table, probability, confidence))
+    lines += ['', 'Beside it, "normal": the one-sided normal tolerance bound mean + k std, k '
+              "from the noncentral t distribution (k = t'_"
+              f'{confidence:g}(n - 1, z_{probability:g} sqrt(n)) / sqrt(n)); it exists from 2 '
+              'samples but holds only if the quantity is normally distributed.']
     return lines
+
+
+def _mode_lines(table):
+    """Return the lines on the tracking: the threshold and the runs below it."""
+    lines = ["Each run's modes are assigned one to one to the nominal modes (those of the "
+             'model as read) by the mass-weighted MAC (the largest total); a run whose MAC '
+             f'with a nominal mode is below {table.mac_threshold:g} has no value for it '
+             f'(left out; its sorted frequencies stay in runs.csv, frequency_hz_N).']
+    clusters = {tuple(m['cluster']) for m in table.nominal.values()
+                if isinstance(m.get('cluster'), list)}
+    if clusters:
+        shown = '; '.join(' and '.join(str(k) for k in c) for c in sorted(clusters))
+        lines.append(f'Repeated nominal frequencies (modes {shown}): assigned as a block, the '
+                     'nominal basis of each turned to one component per mode.')
+    runs = table.values.get('run')
+    for name in table.modes:
+        mac = table.values.get(name[:-len('_hz')] + '_mac')
+        if mac is None:
+            continue
+        low = np.isfinite(mac) & (mac < table.mac_threshold)
+        if low.any():
+            where = [int(r) for r in runs[low][:10]] if runs is not None else []
+            more = f' and {int(low.sum()) - 10} more' if low.sum() > 10 else ''
+            lines.append(f'{table.label(name)}: {int(low.sum())} runs below MAC '
+                         f'{table.mac_threshold:g} (runs {", ".join(map(str, where))}{more}; '
+                         f'lowest {float(np.nanmin(mac)):.3f}): left out.')
+    return [*lines, '']
 
 
 def _rank_note(n_rows, table, probability, confidence):
@@ -242,19 +328,28 @@ def _fmt(value):
 
 def _stats_table(items, probability, confidence, unit):
     pct = f'P{100 * probability:.4g}/{100 * confidence:.4g}'
-    out = [f'| quantity{f" ({unit})" if unit else ""} | runs | mean | std | max | {pct} |',
-           '| --- | ---: | ---: | ---: | ---: | ---: |']
+    out = [f'| quantity{f" ({unit})" if unit else ""} | runs | mean | std | max | {pct} | '
+           f'{pct} normal (k) |',
+           '| --- | ---: | ---: | ---: | ---: | ---: | ---: |']
     for label, _, values in items:
         s = summarise(values, probability, confidence)
         out.append(f'| {label} | {s.count} | {_fmt(s.mean)} | {_fmt(s.std)} | '
-                   f'{_fmt(s.maximum)} | {_fmt(s.bound)} |')
+                   f'{_fmt(s.maximum)} | {_fmt(s.bound)} | {_normal(s)} |')
     return out
+
+
+def _normal(s):
+    """Return the normal tolerance bound of a summary with its k."""
+    if s.k_factor is None or not math.isfinite(s.normal_bound):
+        return '-'
+    return f'{_fmt(s.normal_bound)} ({s.k_factor:.3f})'
 
 
 def _peak_table(table, mask, probability, confidence):
     pct = f'P{100 * probability:.4g}/{100 * confidence:.4g}'
-    out = [f'| interface | component | runs | mean | std | max | {pct} | time (s) |',
-           '| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |']
+    out = [f'| interface | component | runs | mean | std | max | {pct} | {pct} normal (k) '
+           '| time (s) |',
+           '| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
     for name in table.peaks:
         values = table.values[name][mask]
         if not np.isfinite(values).any():
@@ -264,14 +359,14 @@ def _peak_table(table, mask, probability, confidence):
         times = table.values.get(f'peak_time_{child}_{comp}')
         median = float(np.nanmedian(times[mask])) if times is not None else math.nan
         out.append(f'| {child} | {comp} | {s.count} | {_fmt(s.mean)} | {_fmt(s.std)} | '
-                   f'{_fmt(s.maximum)} | {_fmt(s.bound)} | {_fmt(median)} |')
+                   f'{_fmt(s.maximum)} | {_fmt(s.bound)} | {_normal(s)} | {_fmt(median)} |')
     return out
 
 
 def _sensitive_quantities(table, mask):
     """Return the quantities worth correlating: varying, present in the case."""
     out = []
-    for name in table.frequencies + table.peaks + table.deflections:
+    for name in (table.modes or table.frequencies) + table.peaks + table.deflections:
         x = table.values[name][mask]
         x = x[np.isfinite(x)]
         if len(x) > 2 and np.ptp(x) > 1e-12 * max(1.0, float(np.abs(x).max())):
@@ -279,8 +374,9 @@ def _sensitive_quantities(table, mask):
     return out
 
 
-def _correlation_table(quantities, parameters, rho):
-    pairs = [(abs(rho[i, j]), quantities[i], parameters[j], rho[i, j])
+def _correlation_table(table, quantities, rho):
+    parameters = list(table.factor_column)
+    pairs = [(abs(rho[i, j]), table.label(quantities[i]), parameters[j], rho[i, j])
              for i in range(len(quantities)) for j in range(len(parameters))
              if math.isfinite(rho[i, j])]
     pairs.sort(key=lambda item: -item[0])
@@ -290,7 +386,7 @@ def _correlation_table(quantities, parameters, rho):
 
 
 def _histograms(table, path):
-    names = table.frequencies[:6]
+    names = (table.modes or table.frequencies)[:6]
     cols = min(3, len(names))
     rows = int(math.ceil(len(names) / cols))
     fig = _figure(380 * cols + 60, 300 * rows + 60)
@@ -300,57 +396,105 @@ def _histograms(table, path):
         x = x[np.isfinite(x)]
         ax.hist(x, bins=max(5, min(40, int(math.sqrt(len(x))) + 1)), color='tab:blue',
                 alpha=0.8)
-        ax.set_title(f'mode {name.rsplit("_", 1)[1]}: mean {np.mean(x):.4g} Hz', fontsize=10)
+        title = (abbreviate(table.label(name)) if table.modes
+                 else f'sorted frequency {name.rsplit("_", 1)[1]}')
+        mean = f'{np.mean(x):.4g} Hz' if len(x) else 'no run'
+        ax.set_title(f'{title}\nmean {mean}', fontsize=9)
         ax.set_xlabel('frequency (Hz)')
         ax.set_ylabel('runs')
     _save(fig, path)
 
 
 def _envelope(table, mask, case, probability, confidence, path):
+    fig = envelope_figure(table, mask, case, probability, confidence)
+    if fig is None:
+        return False
+    _save(fig, path)
+    return True
+
+
+def envelope_figure(table, mask, case, probability, confidence):
+    """
+    Return the envelope picture of a case (None: no interface load in it).
+
+    Where the order-statistics bound does not exist (fewer samples than
+    :func:`~discus_ros.campaign.stats.samples_needed`), the panel says so: "no bound: needs N
+    samples (has n)".
+    """
     children = []
     for name in table.peaks:
         child = name[len('peak_'):].rsplit('_', 1)[0]
         if child not in children and np.isfinite(table.values[name][mask]).any():
             children.append(child)
     if not children:
-        return False
-    fig = _figure(max(900, 90 * len(children) + 200), 760)
+        return None
+    pct = f'P{100 * probability:.4g}/{100 * confidence:.4g}'
+    need = samples_needed(probability, confidence)
+    fig = _figure(max(900, 90 * len(children) + 200), 800)
     colors = ('tab:blue', 'tab:orange', 'tab:green')
     for panel, (comps, unit) in enumerate(((COMPONENTS[:3], 'force (N)'),
                                            (COMPONENTS[3:], 'torque (N m)'))):
         ax = fig.add_subplot(2, 1, panel + 1)
         width = 0.8 / len(comps)
+        short = set()
         for j, comp in enumerate(comps):
             stats = [summarise(table.values[f'peak_{c}_{comp}'][mask], probability, confidence)
                      for c in children]
             x = np.arange(len(children)) + (j - 1) * width
             ax.bar(x, [s.maximum for s in stats], width, color=colors[j], alpha=0.75,
                    label=f'{comp} max')
-            ax.plot(x, [s.mean for s in stats], 'o', color='k', markersize=3)
-            bound = [s.bound for s in stats]
+            ax.plot(x, [s.mean for s in stats], 'o', color='k', markersize=3,
+                    label='mean' if j == 0 else None)
+            bound = np.array([s.bound for s in stats])
             if np.isfinite(bound).any():
-                ax.plot(x, bound, '_', color='k', markersize=12, markeredgewidth=2)
+                ax.plot(x, bound, '_', color='k', markersize=12, markeredgewidth=2,
+                        label=f'{pct} (order statistics)' if j == 0 else None)
+            normal = np.array([s.normal_bound for s in stats])
+            if np.isfinite(normal).any():
+                ax.plot(x, normal, 'x', color='tab:red', markersize=6,
+                        label=f'{pct} normal' if j == 0 else None)
+            short |= {s.count for s in stats if s.count and not math.isfinite(s.bound)}
+        if short:
+            has = (f'{min(short)}' if len(short) == 1 else f'{min(short)} to {max(short)}')
+            ax.text(0.01, 0.97, f'no {pct} order-statistics bound: needs {need} samples '
+                                f'(has {has})', transform=ax.transAxes, va='top', ha='left',
+                    fontsize=LABEL_FONT + 1, color='darkred',
+                    bbox={'facecolor': 'white', 'alpha': 0.8, 'edgecolor': 'none'})
         ax.set_xticks(np.arange(len(children)))
-        ax.set_xticklabels(children, rotation=30, ha='right', fontsize=8)
+        ax.set_xticklabels([abbreviate(c) for c in children], rotation=30, ha='right',
+                           fontsize=LABEL_FONT)
         ax.set_ylabel(unit)
         ax.set_yscale('symlog', linthresh=1.0)
-        ax.legend(fontsize=8, loc='upper right')
+        ax.legend(fontsize=LABEL_FONT, loc='upper left', bbox_to_anchor=(1.01, 1.0),
+                  borderaxespad=0.0)
         ax.grid(True, axis='y', alpha=0.3)
-    fig.suptitle(f'{_short(case)}: peak interface loads over {int(mask.sum())} runs (bars: max, '
-                 f'ticks: P{100 * probability:.4g}/{100 * confidence:.4g}, dots: mean)',
-                 fontsize=10)
-    _save(fig, path)
-    return True
+    fig.suptitle(f'{_short(case)}: peak interface loads over {int(mask.sum())} runs (bars: '
+                 f'max, ticks: {pct} from order statistics, crosses: {pct} if normal, dots: '
+                 f'mean)', fontsize=10)
+    return fig
 
 
-def _heat_map(quantities, parameters, rho, case, path):
-    fig = _figure(max(700, 160 * len(parameters) + 420), max(360, 16 * len(quantities) + 160))
+def heat_map_figure(labels, parameters, rho, case):
+    """
+    Return the sensitivity heat map: a row per quantity, a column per sampled factor.
+
+    Each row is :data:`ROW_PIXELS` high at least and its label (abbreviated to
+    :data:`LABEL_CHARS` characters, :func:`abbreviate`) in :data:`LABEL_FONT` points, so 38
+    rows stay readable; the picture grows with the rows and the labels.
+    """
+    rows = [abbreviate(q) for q in labels]
+    cols = [abbreviate(p, 28) for p in parameters]
+    label_px = 7 * max((len(r) for r in rows), default=10)
+    longest = max((len(c) for c in cols), default=10)
+    height = max(360, ROW_PIXELS * len(rows) + 200 + 6 * longest)
+    fig = _figure(max(700, 70 * len(cols) + label_px + 260), height)
     ax = fig.add_subplot(1, 1, 1)
     image = ax.imshow(np.nan_to_num(rho), cmap='RdBu_r', vmin=-1.0, vmax=1.0, aspect='auto')
-    ax.set_xticks(np.arange(len(parameters)))
-    ax.set_xticklabels(parameters, rotation=20, ha='right', fontsize=8)
-    ax.set_yticks(np.arange(len(quantities)))
-    ax.set_yticklabels(quantities, fontsize=6 if len(quantities) > 30 else 8)
+    ax.set_xticks(np.arange(len(cols)))
+    ax.set_xticklabels(cols, rotation=30, ha='right', fontsize=LABEL_FONT)
+    ax.set_yticks(np.arange(len(rows)))
+    ax.set_yticklabels(rows, fontsize=LABEL_FONT)
     fig.colorbar(image, ax=ax, label='rank correlation')
     ax.set_title(f'{_short(case)}: sensitivity to the sampled factors', fontsize=10)
-    _save(fig, path)
+    fig.tight_layout()
+    return fig

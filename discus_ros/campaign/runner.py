@@ -8,7 +8,8 @@ Run *i* (:mod:`~discus_ros.campaign.sampling` for its seed and factors):
    parameters) and the model rebuilt (:func:`~discus_ros.core.model.model_from_dict`); with no
    dispersions the model as read is used;
 2. the lowest ``record.frequencies`` elastic frequencies of that model as read (nothing docked,
-   the initial angles) by :func:`~discus_ros.core.modes.solve_modes`;
+   the initial angles) by :func:`~discus_ros.core.modes.solve_modes`, then the same modes
+   tracked against the nominal ones (:func:`~discus_ros.campaign.stats.tracked_modes`);
 3. the case's scenario from rest by :func:`~discus_ros.core.scenario.run_scenario` with the
    campaign's duration, step and model options (the same call as ``discus simulate
    --scenario``, so a run without dispersion reproduces it exactly): the peak magnitude of
@@ -20,8 +21,8 @@ Run *i* (:mod:`~discus_ros.campaign.sampling` for its seed and factors):
 4. with ``record.random``, the RMS and worst-band margin of outputs to input PSDs on the
    dispersed model as read (:mod:`~discus_ros.campaign.vibration`).
 
-A row holds the values in the order of :attr:`Campaign.columns
-<discus_ros.campaign.spec.Campaign.columns>` (None where a quantity does not exist: an
+A row holds the values in the order of
+:func:`~discus_ros.campaign.table.table_columns` (None where a quantity does not exist: an
 interface of a vehicle that this case never docks). The runs use one BLAS thread (the same
 arithmetic in every process, so a table does not depend on where its runs ran).
 """
@@ -29,6 +30,7 @@ arithmetic in every process, so a table does not depend on where its runs ran).
 import numpy as np
 
 from .sampling import run_seed, sample_factors
+from .stats import tracked_modes
 from ..core.errors import DiscusError, InputError
 
 
@@ -78,8 +80,10 @@ def _quantities(campaign, case, station):
     record = campaign.record
     out = []
     if record.frequencies:
-        freqs = solve_modes(station, count=record.frequencies).frequencies_hz
+        modes = solve_modes(station, count=record.frequencies)
+        freqs = modes.frequencies_hz
         out += [float(f) for f in freqs] + [None] * (record.frequencies - len(freqs))
+        out += tracked_modes(campaign, modes)
     if not record.interface_loads and not record.pose_deflections:
         return out
     sink = _Deflections(record.pose_deflections) if record.pose_deflections else None

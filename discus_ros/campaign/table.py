@@ -1,9 +1,10 @@
 """
 The table a campaign streams to: ``DIR/runs.csv``, one row per run, and ``DIR/campaign.json``.
 
-``runs.csv`` has a header (:attr:`Campaign.columns <discus_ros.campaign.spec.Campaign.columns>`)
-and one row per finished run, appended (and flushed to the disk) as the runs finish, in the
-order they finish; numbers are written with ``repr`` (17 significant digits: they read back
+``runs.csv`` has a header (:func:`table_columns`: the campaign's columns, with the tracked
+modes ``mode_<k>_hz`` and ``mode_<k>_mac`` after the frequencies, every ``/`` of a name, as in
+a frame ``Wing/tip``, written ``.``: :func:`safe_columns`) and one row per finished run,
+appended (and flushed to the disk) as the runs finish, in the order they finish; numbers are written with ``repr`` (17 significant digits: they read back
 to the same float), an empty cell where a quantity does not exist. When every run is in, the
 file is rewritten sorted by run (atomically: a new file renamed over the old one), so the
 same campaign gives the same file whatever ran it. ``campaign.json`` describes the campaign
@@ -11,7 +12,9 @@ same campaign gives the same file whatever ran it. ``campaign.json`` describes t
 is complete.
 
 Resuming (:class:`RunTable` with ``resume=True``) refuses a table written by a different
-campaign (another fingerprint, other columns) and verifies every row already in the table
+campaign (another fingerprint, other columns; a table of an earlier version, with ``/`` in its
+column names or without the tracked-mode columns, is resumed in its own layout, its names
+read as the current ones) and verifies every row already in the table
 before trusting it (:func:`verify_rows`): its cells parse, its run number is a run of the
 campaign and appears once, its case, seed and sampled factors are the ones the campaign
 gives that run, and its quantities are finite numbers or empty. A row that fails (a last
@@ -39,9 +42,51 @@ META = 'campaign.json'
 REJECTED = 'runs.rejected.csv'
 #: Row problems logged one per line by a resume (the rest are counted in one line).
 MAX_PROBLEM_LINES = 20
-#: Columns of tables written by earlier versions, by their current names (none renamed yet):
-#: a resume and a report read a table's header through it.
+#: Columns of tables written by earlier versions, by their current names (besides the ``/``
+#: of :func:`safe_columns`): a resume and a report read a table's header through it.
 OLD_COLUMN_NAMES = {}
+
+
+def safe_columns(names):
+    """
+    Return column names without ``/`` (written ``.``), still distinct.
+
+    A name that another takes once changed (``a/b`` beside ``a.b``) gets ``-2``, ``-3``, ...
+    """
+    out, taken = [], set(names)
+    for name in names:
+        safe = name.replace('/', '.')
+        if safe != name and safe in taken:
+            base, k = safe, 2
+            while safe in taken:
+                safe, k = f'{base}-{k}', k + 1
+        taken.add(safe)
+        out.append(safe)
+    return out
+
+
+def mode_columns(count):
+    """Return the tracked-mode columns of ``count`` nominal modes."""
+    return ([f'mode_{k}_hz' for k in range(1, count + 1)]
+            + [f'mode_{k}_mac' for k in range(1, count + 1)])
+
+
+def table_columns(campaign, tracked=True):
+    """
+    Return the columns of a campaign's table, in the order of a run's row.
+
+    :attr:`Campaign.columns <discus_ros.campaign.spec.Campaign.columns>` with the tracked
+    modes after the frequencies (``tracked``; without, the layout of earlier versions), made
+    safe (:func:`safe_columns`).
+    """
+    cols = list(campaign.columns)
+    count = campaign.record.frequencies
+    if count and tracked:
+        at = cols.index(f'frequency_hz_{count}') + 1
+        cols[at:at] = mode_columns(count)
+    return safe_columns(cols)
+
+
 #: Most characters of a number cell (``repr`` of a float: ``-2.2250738585072014e-308``).
 NUMBER_CELL = 24
 
@@ -85,7 +130,10 @@ class RunTable:
         self.path = os.path.join(directory, RUNS)
         self.meta_path = os.path.join(directory, META)
         self.campaign = campaign
-        self.columns = campaign.columns
+        self.columns = table_columns(campaign)
+        #: The columns of the file (an earlier version's table keeps its own layout).
+        self.header = self.columns
+        self._pick = None
         self.done = set()
         self.rejected = 0
         self._log = log or (lambda text: None)
@@ -133,10 +181,14 @@ class RunTable:
         except ModelError as exc:
             raise InputError(f'{self.path}: cannot be resumed: {exc.message}') from None
         lines = data.split(b'\n')
-        header = _header(lines[0], self.path)
-        if _current_names(header) != self.columns:
-            raise InputError(f'{self.path}: its columns are not those of this campaign '
-                             '(give another -o)')
+        header = _current_names(_header(lines[0], self.path))
+        if header != self.columns:
+            if header != table_columns(self.campaign, tracked=False):
+                raise InputError(f'{self.path}: its columns are not those of this campaign '
+                                 '(give another -o)')
+            self.header = header
+            at = {name: k for k, name in enumerate(self.columns)}
+            self._pick = [at[name] for name in header]
         good, bad, runs = verify_rows(self.campaign, header, lines[1:])
         if bad:
             self._reject(lines[0], good, bad)
@@ -167,6 +219,12 @@ class RunTable:
 
     def _write_meta(self, complete):
         meta = self.campaign.describe()
+        meta['columns'] = list(self.header)
+        if self._pick is None and self.campaign.record.frequencies:
+            from .stats import CLUSTER_GAP, MAC_THRESHOLD, nominal_modes
+            meta['nominal_modes'] = nominal_modes(self.campaign).describe()
+            meta['mac_threshold'] = MAC_THRESHOLD
+            meta['cluster_gap'] = CLUSTER_GAP
         meta['complete'] = complete
         tmp = self.meta_path + '.tmp'
         with open(tmp, 'w') as handle:
@@ -178,6 +236,8 @@ class RunTable:
         """Append finished runs' rows (a run already in the table is not written again)."""
         fresh = [row for row in rows if row[0] not in self.done]
         for row in fresh:
+            if self._pick is not None:
+                row = [row[k] for k in self._pick]
             self._writer.writerow([format_value(v) for v in row])
             self.done.add(row[0])
         self._handle.flush()
@@ -249,7 +309,7 @@ def table_limit(campaign):
     (:data:`NUMBER_CELL` characters) per other column, with the separators; never below the
     default file limit (:func:`~discus_ros.core.yamlio.max_file_bytes`).
     """
-    columns = campaign.columns
+    columns = table_columns(campaign)
     header = sum(2 * len(c) + 3 for c in columns)
     case = max((2 * len(c.name) + 2 for c in campaign.cases), default=2)
     row = 20 + case + 21 + (NUMBER_CELL + 1) * (len(columns) - 3) + 1
@@ -258,7 +318,7 @@ def table_limit(campaign):
 
 def _current_names(header):
     """Return a table's header with its old column names read as the current ones."""
-    return [OLD_COLUMN_NAMES.get(name, name) for name in header]
+    return safe_columns([OLD_COLUMN_NAMES.get(name, name) for name in header])
 
 
 def _header(line, path):
@@ -298,7 +358,8 @@ def verify_rows(campaign, header, lines):
 
     columns = _current_names(header)
     at = {name: k for k, name in enumerate(columns)}
-    factor_cols = [at[d.parameter] for d in campaign.dispersions]
+    factors = safe_columns(campaign.columns)[3:3 + len(campaign.dispersions)]
+    factor_cols = [at[name] for name in factors]
     fixed = {at['run'], at['case'], at['seed']} | set(factor_cols)
     quantity_cols = [k for k in range(len(columns)) if k not in fixed]
     total = campaign.total_runs

@@ -428,9 +428,9 @@ def test_report_statistics_and_pictures(tmp_path, capsys):
     printed = capsys.readouterr().out.split()
     names = {os.path.basename(p) for p in printed if p != 'wrote'}
     assert names == {'report.md', 'frequencies.png', 'envelope_pulse.png',
-                     'sensitivity_pulse.png', 'envelope_dock_speed=0.02.png',
-                     'sensitivity_dock_speed=0.02.png', 'envelope_dock_speed=0.05.png',
-                     'sensitivity_dock_speed=0.05.png'}
+                     'sensitivity_pulse.png', 'envelope_dock_speed_0.02.png',
+                     'sensitivity_dock_speed_0.02.png', 'envelope_dock_speed_0.05.png',
+                     'sensitivity_dock_speed_0.05.png'}
     for name in names - {'report.md'}:
         assert (out / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     text = (out / 'report.md').read_text()
@@ -442,8 +442,9 @@ def test_report_statistics_and_pictures(tmp_path, capsys):
                 if ln.startswith('| Visitor | fx |') and f'| {s.maximum:.5g} |' in ln)
     assert f'| {s.mean:.5g} | {s.std:.5g} | {s.maximum:.5g} | {s.bound:.5g} |' in line
     assert '`frequency:WingA:1`' in text and 'P50/50' in text
-    # The first WingA mode follows its frequency factor (a rank correlation of 1).
-    assert '| frequency_hz_' in text and '+1.000 |' in text
+    # The first WingA mode follows its frequency factor (a rank correlation of 1); the modes
+    # are named after the nominal ones.
+    assert '| mode 1 Solar Wing Bending' in text and '+1.000 |' in text
 
 
 def test_report_of_a_directory_without_a_campaign(tmp_path, capsys):
