@@ -318,9 +318,9 @@ def test_file_parts_are_safe_short_and_distinct(names):
     parts = file_parts(names)
     assert len(set(parts.values())) == len(names)
     for name, part in parts.items():
-        assert re.fullmatch(r'[A-Za-z0-9_.=-]+', part) and not part.startswith('.')
+        assert re.fullmatch(r'[A-Za-z0-9_.-]+', part) and not part.startswith('.')
         assert len(part) <= FILE_PART + 12
-        if re.fullmatch(r'[A-Za-z0-9_.=-]+', name) and len(name) <= FILE_PART and \
+        if re.fullmatch(r'[A-Za-z0-9_.-]+', name) and len(name) <= FILE_PART and \
                 not name.startswith(('.', '_')) and not name.endswith(('.', '_')):
             assert part == name                     # a safe name is kept as it is
     assert parts == file_parts(names)               # deterministic
