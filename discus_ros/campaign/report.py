@@ -32,7 +32,7 @@ import re
 import numpy as np
 
 from .spec import COMPONENTS
-from .stats import MAC_THRESHOLD, bound_rank, rank_correlation, samples_needed, summarise
+from .stats import bound_rank, MAC_THRESHOLD, rank_correlation, samples_needed, summarise
 from .table import read_table, safe_columns
 from ..core.errors import DiscusError
 

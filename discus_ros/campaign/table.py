@@ -4,12 +4,13 @@ The table a campaign streams to: ``DIR/runs.csv``, one row per run, and ``DIR/ca
 ``runs.csv`` has a header (:func:`table_columns`: the campaign's columns, with the tracked
 modes ``mode_<k>_hz`` and ``mode_<k>_mac`` after the frequencies, every ``/`` of a name, as in
 a frame ``Wing/tip``, written ``.``: :func:`safe_columns`) and one row per finished run,
-appended (and flushed to the disk) as the runs finish, in the order they finish; numbers are written with ``repr`` (17 significant digits: they read back
-to the same float), an empty cell where a quantity does not exist. When every run is in, the
-file is rewritten sorted by run (atomically: a new file renamed over the old one), so the
-same campaign gives the same file whatever ran it. ``campaign.json`` describes the campaign
-(cases, parameters, columns, the fingerprint of what determines the rows) and says whether it
-is complete.
+appended (and flushed to the disk) as the runs finish, in the order they finish; numbers are
+written with ``repr`` (17 significant digits: they read back to the same float), an empty
+cell where a quantity does not exist. When every run is in, the file is rewritten sorted by
+run (atomically: a new file renamed over the old one), so the same campaign gives the same
+file whatever ran it. ``campaign.json`` describes the campaign (cases, parameters, columns,
+the fingerprint of what determines the rows, the nominal modes the runs are tracked against)
+and says whether it is complete.
 
 Resuming (:class:`RunTable` with ``resume=True``) refuses a table written by a different
 campaign (another fingerprint, other columns; a table of an earlier version, with ``/`` in its

@@ -23,19 +23,18 @@ import os
 import re
 
 from discus_ros.campaign.execution import run_campaign
-from discus_ros.campaign.report import (abbreviate, envelope_figure, file_parts,
-                                        heat_map_figure, LABEL_CHARS, write_report, _Table)
+from discus_ros.campaign.report import (_Table, abbreviate, envelope_figure, file_parts,
+                                        heat_map_figure, LABEL_CHARS, write_report)
 from discus_ros.campaign.spec import load_campaign
-from discus_ros.campaign.stats import (bound_rank, MAC_THRESHOLD, nominal_modes,
-                                       normal_k_factor, NominalModes, samples_needed,
-                                       summarise, track)
+from discus_ros.campaign.stats import (bound_rank, MAC_THRESHOLD, nominal_modes, NominalModes,
+                                       normal_k_factor, samples_needed, summarise, track)
 from discus_ros.campaign.table import read_table, safe_columns, table_columns
 from discus_ros.core.modes import solve_modes
 from discus_ros.core.yamlio import dump
 import numpy as np
 import pytest
-import scipy.sparse as sp
 from repo_paths import EXAMPLE
+import scipy.sparse as sp
 
 TWIST_HZ = 2.2                      # the example wings' cantilever twisting frequency
 
