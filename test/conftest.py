@@ -31,14 +31,21 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXAMPLE_MODEL = os.path.join(ROOT, 'config', 'example_station.yaml')
 
 
+#: Least time any wait of the suite gives its condition (s; ``DISCUS_TEST_HANG_S``). A wait's
+#: timeout is a hang guard, not a bound on the time something takes: on a machine whose
+#: cores are all busy a node subprocess took more than 10 s to start and answer (load 11).
+HANG_S = float(os.environ.get('DISCUS_TEST_HANG_S', '120'))
+
+
 def wait_for(predicate, timeout=10.0, interval=0.005):
     """
     Poll ``predicate`` until it is true; return its last value (false on timeout).
 
     The node tests wait on conditions this way (the executor spins in its own
-    thread), never with a fixed sleep for pacing.
+    thread), never with a fixed sleep for pacing. ``timeout`` is raised to
+    :data:`HANG_S` at least: a wait fails only when the condition never comes.
     """
-    deadline = time.monotonic() + timeout
+    deadline = time.monotonic() + max(timeout, HANG_S)
     while True:
         value = predicate()
         if value or time.monotonic() > deadline:
@@ -132,7 +139,7 @@ class RosHarness:
         assert wait_for(client.service_is_ready, timeout), f'{client.srv_name} not available'
         done = threading.Event()
         futures = []
-        deadline = time.monotonic() + timeout
+        deadline = time.monotonic() + max(timeout, HANG_S)
         while True:
             future = client.call_async(request)
             future.add_done_callback(lambda _: done.set())
@@ -176,7 +183,7 @@ def discus_command():
 def stop_process(proc, timeout=10.0):
     """Stop a process: SIGINT, then SIGKILL after ``timeout``; return its exit status."""
     from discus_ros.commands.launch import stop
-    stop([proc], timeout)
+    stop([proc], max(timeout, HANG_S))
     return proc.returncode
 
 

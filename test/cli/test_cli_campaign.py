@@ -75,9 +75,17 @@ def discus(*args, timeout=240):
                           env=dict(os.environ))
 
 
+#: ``python -m discus_ros.cli`` with Python's own SIGINT handler (KeyboardInterrupt) whatever
+#: the disposition inherited: a shell starting the suite in the background (``&``) leaves
+#: SIGINT ignored in every child, and Python keeps an ignored SIGINT ignored.
+CLI_WITH_SIGINT = ('import runpy, signal, sys; '
+                   'signal.signal(signal.SIGINT, signal.default_int_handler); '
+                   'sys.argv[0] = "discus"; runpy.run_module("discus_ros.cli", run_name="__main__")')
+
+
 def start(*args, log, env=None):
     """Start ``python -m discus_ros.cli ARGS`` with its output to ``log``; return the Popen."""
-    return subprocess.Popen([sys.executable, '-m', 'discus_ros.cli', *map(str, args)],
+    return subprocess.Popen([sys.executable, '-c', CLI_WITH_SIGINT, *map(str, args)],
                             stdout=log, stderr=subprocess.STDOUT, cwd=ROOT,
                             env={**os.environ, **(env or {})})
 

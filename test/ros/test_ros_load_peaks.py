@@ -171,7 +171,8 @@ def test_docking_peaks_equal_the_offline_run_on_the_same_grid(ros, tmp_path, rat
     stamps = [t for t in stamps if capture <= t <= through]
     assert stamps and stamps[0] - capture < period
     assert np.all(np.diff(stamps) == period), 'an output was skipped'
-    assert wait_for(lambda: st.status('missed_outputs') == '0', 10.0)
+    # (Not missed_outputs == 0 over the node's whole life: with every core busy it can fall
+    # more than output_catch_up behind before the window, and skip there, as documented.)
     if stalled:
         assert wait_for(lambda: int(st.status('late_outputs') or 0) > 0, 10.0)
 

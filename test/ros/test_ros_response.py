@@ -267,7 +267,9 @@ def test_pulses_shorter_than_an_output_period_are_integrated_per_period(ros):
     assert wait_for(lambda: st.load('Lab')[0] == st.now_ns, 10.0)   # the output at 1.1 s
     impulse = FORCE * (0.003 + 2.0 * 0.004)
     n0 = st.node.model.rigid_body_modes
-    assert wait_for(lambda: states and len(states[-1].data) > 2 * n0, 10.0)
+    # The state of the output at 1.1 s, the first with a velocity (the one at 1.0 s is taken
+    # before the first pulse acts; none between): the load topic may have come in first.
+    assert wait_for(lambda: states and np.any(states[-1].data[n0:2 * n0]), 10.0)
     rigid_velocity = np.asarray(states[-1].data[n0:2 * n0])
     assert np.linalg.norm(rigid_velocity) == pytest.approx(
         np.linalg.norm(impulse) / math.sqrt(mass), rel=1e-9)
