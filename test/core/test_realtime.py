@@ -706,16 +706,20 @@ def test_transfer_keeps_wrenches_and_stops_those_of_frames_gone():
     assert new.active(5000 + 10 ** 6 + 1) == {}         # the timeout counts from its stamp
 
 
-def test_split_modules_are_re_exported_from_realtime():
-    from discus_ros.core.realtime import (wrench_admission as admission, time_grid as grid,
-                                          live_configuration as live,
-                                          realtime_response as realtime)
-    for name in realtime.__all__:
-        assert getattr(realtime, name) is not None
-    assert realtime.GridIntegrator is grid.GridIntegrator
-    assert realtime.WrenchAdmission is admission.WrenchAdmission
-    assert realtime.LiveConfiguration is live.LiveConfiguration
-    for module in (admission, grid, live, realtime):
+def test_the_realtime_face_names_its_modules_api():
+    import discus_ros.core.realtime as face
+    from discus_ros.core.realtime import (live_configuration as live,
+                                          realtime_response as realtime,
+                                          resynthesis_worker as worker, time_grid as grid,
+                                          wrench_admission as admission)
+    for name in face.__all__:
+        assert getattr(face, name) is not None
+    assert face.GridIntegrator is grid.GridIntegrator
+    assert face.WrenchAdmission is admission.WrenchAdmission
+    assert face.LiveConfiguration is live.LiveConfiguration
+    assert face.RealtimeResponse is realtime.RealtimeResponse
+    assert face.ModelWorker is worker.ModelWorker
+    for module in (admission, grid, live, realtime, worker):
         with open(module.__file__) as f:
             assert len(f.readlines()) < 600, module.__name__
 

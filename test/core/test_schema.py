@@ -141,7 +141,8 @@ def test_words():
     assert schema.name('Lab_2', WHERE) == 'Lab_2'
     for bad in ('2Lab', 'a-b', '', 'a b', None, 3):
         assert 'is not a valid name' in message(schema.name, bad, WHERE)
-    assert schema.NAME_PATTERN is model.NAME_PATTERN
+    import discus_ros.core.inputs as inputs
+    assert schema.NAME_PATTERN is inputs.NAME_PATTERN
     assert schema.text('  Core ', WHERE, 'group') == 'Core'
     assert message(schema.text, ' ', WHERE, 'group').endswith(
         'expected a non-empty string, got str')
