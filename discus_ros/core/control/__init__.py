@@ -11,20 +11,42 @@ the control-structure interaction study: a gain sweep and the loop margins at th
 python-control is imported only for the margins.
 """
 
-from .loop import (close_loop, closed_loop_plant, ClosedLoop, ClosedLoopPlant, Controller,
-                   controller_of, frame_rotation, GAIN_SCALES, loop_active)
-from .modes import (closed_loop_modes, ClosedLoopMode, ClosedLoopModes, free_rigid_directions,
-                    STABILITY_ATOL, STABILITY_RTOL)
-from .sensors import PrimaryMotion, SensorMap, SensorReading
-from .simulator import ClosedLoopSimulator, simulator_for
-from .spec import (AttitudeLaw, LinearController, MAX_CONTROLLER_STATES, parse_control,
-                   parse_sensors, Sensor, StationFrameNames)
-from .sweep import ChannelMargin, gain_sweep, GainSweep, loop_margins, parse_factors
+from ..lazy import lazy_face
 
-__all__ = ['AttitudeLaw', 'ChannelMargin', 'ClosedLoop', 'ClosedLoopMode', 'ClosedLoopModes',
-           'ClosedLoopPlant', 'ClosedLoopSimulator', 'Controller', 'GAIN_SCALES', 'GainSweep',
-           'LinearController', 'MAX_CONTROLLER_STATES', 'PrimaryMotion', 'STABILITY_ATOL',
-           'STABILITY_RTOL', 'Sensor', 'SensorMap', 'SensorReading', 'StationFrameNames',
-           'close_loop', 'closed_loop_modes', 'closed_loop_plant', 'controller_of',
-           'frame_rotation', 'free_rigid_directions', 'gain_sweep', 'loop_active', 'loop_margins',
-           'parse_control', 'parse_factors', 'parse_sensors', 'simulator_for']
+#: Public name -> the module defining it.
+_API = {
+    'AttitudeLaw': 'spec',
+    'ChannelMargin': 'sweep',
+    'close_loop': 'loop',
+    'closed_loop_modes': 'modes',
+    'closed_loop_plant': 'loop',
+    'ClosedLoop': 'loop',
+    'ClosedLoopMode': 'modes',
+    'ClosedLoopModes': 'modes',
+    'ClosedLoopPlant': 'loop',
+    'ClosedLoopSimulator': 'simulator',
+    'Controller': 'loop',
+    'controller_of': 'loop',
+    'frame_rotation': 'loop',
+    'free_rigid_directions': 'modes',
+    'GAIN_SCALES': 'loop',
+    'gain_sweep': 'sweep',
+    'GainSweep': 'sweep',
+    'LinearController': 'spec',
+    'loop_active': 'loop',
+    'loop_margins': 'sweep',
+    'MAX_CONTROLLER_STATES': 'spec',
+    'parse_control': 'spec',
+    'parse_factors': 'sweep',
+    'parse_sensors': 'spec',
+    'PrimaryMotion': 'sensors',
+    'Sensor': 'spec',
+    'SensorMap': 'sensors',
+    'SensorReading': 'sensors',
+    'simulator_for': 'simulator',
+    'STABILITY_ATOL': 'modes',
+    'STABILITY_RTOL': 'modes',
+    'StationFrameNames': 'spec',
+}
+__all__ = sorted(_API)
+__getattr__, __dir__ = lazy_face(__name__, _API)

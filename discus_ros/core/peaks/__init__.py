@@ -12,7 +12,13 @@ whatever the output rate and whether outputs were published late or skipped (doc
 ``interface_load_peaks``).
 """
 
-from .running import COLUMNS, LoadPeaks
-from .sampling import LoadSampler
+from ..lazy import lazy_face
 
-__all__ = ['COLUMNS', 'LoadPeaks', 'LoadSampler']
+#: Public name -> the module defining it.
+_API = {
+    'COLUMNS': 'running',
+    'LoadPeaks': 'running',
+    'LoadSampler': 'sampling',
+}
+__all__ = sorted(_API)
+__getattr__, __dir__ = lazy_face(__name__, _API)

@@ -20,20 +20,40 @@ one-third-octave band spectrum, checked against a band limit.
 No ROS import; docs/random-vibration.md has the conventions and a Skylab example.
 """
 
-from .bands import (band_mean_squares, band_number, Bands, bands_covering, match_band,
-                    nominal_center, NOMINAL_DECADE)
-from .history import (history_response, scenario_frames, scenario_response, simulate_outputs,
-                      wrench_steps)
-from .limits import band_margins, BandMargins, check_applies
-from .response import (coherence_matrix, DEFAULT_POINTS, graded_mesh, poles_hz, Quadrature,
-                       random_response, RandomResponse, response_psd)
-from .spectra import (Limit, LIMIT_UNITS, Psd, psd_from_points, read_limit, read_psd,
-                      STANDARD_GRAVITY)
+from ..lazy import lazy_face
 
-__all__ = ['band_margins', 'BandMargins', 'check_applies', 'history_response',
-           'scenario_frames', 'scenario_response', 'simulate_outputs', 'wrench_steps',
-           'band_mean_squares', 'band_number', 'Bands', 'bands_covering', 'coherence_matrix',
-           'DEFAULT_POINTS', 'graded_mesh', 'Limit', 'LIMIT_UNITS', 'match_band',
-           'NOMINAL_DECADE', 'nominal_center', 'poles_hz', 'Psd', 'psd_from_points',
-           'Quadrature', 'random_response', 'RandomResponse', 'read_limit', 'read_psd',
-           'response_psd', 'STANDARD_GRAVITY']
+#: Public name -> the module defining it.
+_API = {
+    'band_margins': 'limits',
+    'band_mean_squares': 'bands',
+    'band_number': 'bands',
+    'BandMargins': 'limits',
+    'Bands': 'bands',
+    'bands_covering': 'bands',
+    'check_applies': 'limits',
+    'coherence_matrix': 'response',
+    'DEFAULT_POINTS': 'response',
+    'graded_mesh': 'response',
+    'history_response': 'history',
+    'Limit': 'spectra',
+    'LIMIT_UNITS': 'spectra',
+    'match_band': 'bands',
+    'nominal_center': 'bands',
+    'NOMINAL_DECADE': 'bands',
+    'poles_hz': 'response',
+    'Psd': 'spectra',
+    'psd_from_points': 'spectra',
+    'Quadrature': 'response',
+    'random_response': 'response',
+    'RandomResponse': 'response',
+    'read_limit': 'spectra',
+    'read_psd': 'spectra',
+    'response_psd': 'response',
+    'scenario_frames': 'history',
+    'scenario_response': 'history',
+    'simulate_outputs': 'history',
+    'STANDARD_GRAVITY': 'spectra',
+    'wrench_steps': 'history',
+}
+__all__ = sorted(_API)
+__getattr__, __dir__ = lazy_face(__name__, _API)
