@@ -171,7 +171,8 @@ def report_changes(client, model, seconds, workers=('process', 'thread'),
 #: The 1 kHz profile: one aggregated load message, the other topics every 10th output.
 LEAN = ('load_array:=true', 'loads_every:=10', 'poses_every:=10', 'state_every:=10')
 OUTPUT_PROFILES = (
-    ('defaults (10 WrenchStamped, poses, state every output)', (), False),
+    ('defaults (rate_hz 1000 only: output_profile auto, the lean path chosen by the node)', (),
+     True),
     ('load_array, WrenchStamped/poses/state every 10th output', LEAN, True),
     ('load_array, the rest at defaults', ('load_array:=true',), True),
     ('load_array, the rest every 10th, integration_priority 50 (SCHED_FIFO thread)',
@@ -189,6 +190,8 @@ OUTPUT_PROFILES = (
      ('load_array:=true', 'output_catch_up:=10'), True),
     ('config/response_1khz.yaml, integration_spin_us 200',
      (PARAMS_FILE + ONE_KHZ_FILE, 'integration_spin_us:=200'), True),
+    ('output_profile full (10 WrenchStamped, poses, state every output: the defaults before '
+     'output_profile)', ('output_profile:=full',), False),
 )
 
 

@@ -25,7 +25,8 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros.core.realtime import exact_seconds, ModelWorker, RealtimeResponse
 from discus_ros.nodes.response_configuration import ConfigurationRequests
-from discus_ros.nodes.response_outputs import OUTPUT_PARAMETERS, ResponseOutputs
+from discus_ros.nodes.response_outputs import (OUTPUT_PARAMETERS, output_settings,
+                                               ResponseOutputs)
 from discus_ros.nodes.response_params import (build_model, catch_up_count, control_values,
                                               model_key, MODEL_PARAMETERS, PARAMETERS,
                                               WRENCH_QOS)
@@ -156,7 +157,7 @@ class ResponseNode(ManagedNode):
         self._outputs = ResponseOutputs(
             self, create=functools.partial(self.create_managed_publisher, overrides=True),
             destroy=self.destroy_managed_publisher)
-        self._outputs.configure(params)
+        self._outputs.configure(self._output_settings(params)[0])
         self._install(loaded)
         self._loader = self.own(BackgroundLoader(self, self._on_loaded, model_key(params)),
                                 BackgroundLoader.close)
@@ -178,7 +179,8 @@ class ResponseNode(ManagedNode):
         self.get_logger().info(
             f'{self._station_name}: {self.model.mode_count} elastic modes, '
             f'{params["rate_hz"]:g} Hz integration, {1e9 / self._periods_ns()[1]:g} Hz '
-            f'output, frames: {", ".join(self.model.frame_names)}')
+            f'output ({self._output_settings()[1]}), frames: '
+            f'{", ".join(self.model.frame_names)}')
 
     def _activate(self):
         """Start integrating at the node clock's present (the state kept, no wrench held)."""
@@ -233,18 +235,24 @@ class ResponseNode(ManagedNode):
         return (nanoseconds(params['wrench_timeout_s']), nanoseconds(params['max_stamp_lead_s']),
                 params['max_force_n'], params['max_torque_nm'])
 
-    def _periods_ns(self):
-        """Return the integration and output periods (ns)."""
-        rate = self._params['rate_hz']
-        publish = self._params['publish_rate_hz'] or rate
+    def _periods_ns(self, params=None):
+        """Return the integration and output periods (ns) of ``params`` (the node's)."""
+        params = self._params if params is None else params
+        rate = params['rate_hz']
+        publish = params['publish_rate_hz'] or rate
         return nanoseconds(1.0 / rate), nanoseconds(1.0 / publish)
+
+    def _output_settings(self, params=None):
+        """Return (values in effect, profile, why) of the output parameters (output_profile)."""
+        params = self._params if params is None else params
+        return output_settings(params, self._periods_ns(params)[1])
 
     def _start_integration(self):
         """Start or re-time the integration: a ROS timer on sim time, else a thread."""
         with self._lock:
             self._run.retime(*self._periods_ns())
-            self._run.schedule.catch_up = catch_up_count(self._params['output_catch_up'],
-                                                         self._periods_ns()[1])
+            self._run.schedule.catch_up = catch_up_count(
+                self._output_settings()[0]['output_catch_up'], self._periods_ns()[1])
         self._ticker.spin_ns = 1000 * self._params['integration_spin_us']
         if self._ticker.priority != self._params['integration_priority']:
             self._ticker.stop()     # a new thread takes the new priority
@@ -405,7 +413,8 @@ class ResponseNode(ManagedNode):
         if problem:
             return SetParametersResult(successful=False, reason=problem)
         old, switch = self._params, sim_time != self._sim_time
-        if any(new[p.name] != old[p.name] for p in OUTPUT_PARAMETERS):
+        if any(new[p.name] != old[p.name] for p in OUTPUT_PARAMETERS) or (
+                self._periods_ns(new)[1] != self._periods_ns(old)[1]):
             # A publisher made now declares its QoS-override parameters: not from this callback.
             self.after_parameters_set(functools.partial(self._configure_outputs, new))
         with self._lock:
@@ -428,7 +437,7 @@ class ResponseNode(ManagedNode):
                 self._run.retime(*self._periods_ns())
             return SetParametersResult(successful=True)     # markers and clock: at activate
         timing = ('rate_hz', 'publish_rate_hz', 'integration_priority', 'integration_spin_us',
-                  'wrench_input', 'output_catch_up')
+                  'wrench_input', 'output_catch_up', 'output_profile')
         if switch or any(new[n] != old[n] for n in timing):
             self._start_integration()
         self._configure_markers(switch or new['marker_rate_hz'] != old['marker_rate_hz'])
@@ -438,7 +447,7 @@ class ResponseNode(ManagedNode):
         """Apply the output parameters (once they are stored)."""
         with self._lock:
             if self._outputs is not None:
-                self._outputs.configure(values)
+                self._outputs.configure(self._output_settings(values)[0])
 
     def _load(self, key, articulation_step):
         """Load the model of ``key`` in the background (once its parameters are stored)."""
@@ -464,6 +473,8 @@ class ResponseNode(ManagedNode):
                 ([('WARN', self._ticker.priority_error)] if self._ticker.priority_error else [],
                  {'integration_priority': self._ticker.priority})]
         values['model_file'] = self._loader.in_service[0]
+        _, profile, why = self._output_settings()
+        values['output_profile'] = f'{profile} ({why})'
         values.update(control_values(self._run.simulator))
         for more, more_values in parts:
             problems += more

@@ -45,7 +45,7 @@ from discus_ros.core.control import SensorMap
 from discus_ros.core.frames import quaternion_left_matrices, small_rotation_quaternions
 from discus_ros.ros import convert as ros_convert
 from discus_ros.ros.cdr import SerializedMessage
-from discus_ros.ros.parameters import flag, integer, Param, rate_hz
+from discus_ros.ros.parameters import choice, flag, integer, Param, rate_hz
 from discus_ros.ros.qos import LATCHED_QOS
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
@@ -77,7 +77,45 @@ OUTPUT_PARAMETERS = (
     Param('sensors_every', 1, 'Publish the sensors/<name> Imu topics and station_odometry at '
           'every N-th output (0: never; only for a model with sensors)',
           integer(note='0: never')),
+    Param('output_profile', 'auto', "What an output publishes: 'full' (as the parameters "
+          "say), 'lean' (interface_loads_array at every output; the per-child loads, the "
+          'poses and the state every 10th output where they are asked at every one; a '
+          "catch-up of 10 where it is automatic) or 'auto' (lean for outputs faster than "
+          '500 Hz, else full)', choice('auto', 'full', 'lean')),
 )
+
+#: ``output_profile`` ``auto`` is lean for an output period shorter than this (ns): 500 Hz.
+LEAN_BELOW_NS = 2000000
+#: What the lean profile publishes every N-th output instead of at every one.
+LEAN_EVERY = 10
+#: The output catch-up of the lean profile where ``output_catch_up`` is automatic (0).
+LEAN_CATCH_UP = 10
+
+
+def output_settings(values, publish_period_ns):
+    """
+    Return (values in effect, profile, why) of the output parameters ``values``.
+
+    ``full`` keeps ``values``; ``lean`` turns ``load_array`` on and the per-child loads, the
+    poses and the state asked at every output (``*_every`` 1) to every :data:`LEAN_EVERY`-th
+    (staggered), and an automatic catch-up (0) to :data:`LEAN_CATCH_UP`; a value set
+    otherwise (0: never, or every N-th) is kept. ``auto`` is lean for outputs faster than
+    every :data:`LEAN_BELOW_NS`: what a 1 kHz output needs on two cores (docs/performance.md,
+    "1 kHz output"; the lean values are those of config/response_1khz.yaml).
+    """
+    asked = values['output_profile']
+    lean = asked == 'lean' or (asked == 'auto' and publish_period_ns < LEAN_BELOW_NS)
+    rate = f'{1e9 / publish_period_ns:g} Hz outputs'
+    if not lean:
+        return dict(values), 'full', ('asked' if asked == 'full' else f'auto: {rate}')
+    out = dict(values)
+    out['load_array'] = True
+    for name in ('loads_every', 'poses_every', 'state_every'):
+        if int(values[name]) == 1:
+            out[name] = LEAN_EVERY
+    if 'output_catch_up' in values and int(values['output_catch_up']) == 0:
+        out['output_catch_up'] = LEAN_CATCH_UP
+    return out, 'lean', ('asked' if asked == 'lean' else f'auto: {rate}')
 
 #: Topic of the primary module's inertial motion (nav_msgs/Odometry), with ``sensors:``.
 ODOMETRY_TOPIC = 'station_odometry'
