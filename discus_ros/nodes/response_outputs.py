@@ -117,6 +117,7 @@ def output_settings(values, publish_period_ns):
         out['output_catch_up'] = LEAN_CATCH_UP
     return out, 'lean', ('asked' if asked == 'lean' else f'auto: {rate}')
 
+
 #: Topic of the primary module's inertial motion (nav_msgs/Odometry), with ``sensors:``.
 ODOMETRY_TOPIC = 'station_odometry'
 #: Prefix of the sensor topics (sensor_msgs/Imu), ``sensors/<name>``.

@@ -80,7 +80,8 @@ def discus(*args, timeout=240):
 #: SIGINT ignored in every child, and Python keeps an ignored SIGINT ignored.
 CLI_WITH_SIGINT = ('import runpy, signal, sys; '
                    'signal.signal(signal.SIGINT, signal.default_int_handler); '
-                   'sys.argv[0] = "discus"; runpy.run_module("discus_ros.cli", run_name="__main__")')
+                   'sys.argv[0] = "discus"; '
+                   'runpy.run_module("discus_ros.cli", run_name="__main__")')
 
 
 def start(*args, log, env=None):
