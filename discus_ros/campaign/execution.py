@@ -10,6 +10,17 @@ copy. Results come back as they finish (``distributed.as_completed``) and are ap
 ``runs.csv`` at once (:class:`~discus_ros.campaign.table.RunTable`): an interruption loses only
 the tasks running at that moment.
 
+A worker process is set up for numerical runs on its first task (:func:`prepare_worker`): a
+Dask nanny starts its workers with glibc's ``MALLOC_TRIM_THRESHOLD_`` at 64 KiB (to give freed
+memory back to the system at once), which also fixes glibc's mmap threshold at 128 KiB: every
+larger temporary array of a run is mapped, faulted in page by page and unmapped (about 76,000
+page faults per Skylab docking run against 3,000 in a plain process, and twice its time). The
+worker raises the trim threshold to :data:`WORKER_TRIM_THRESHOLD` and the mmap threshold to
+:data:`WORKER_MMAP_THRESHOLD`, glibc's own largest. A local cluster's workers are started so
+(:data:`LOCAL_CLUSTER_CONFIG`, which also leaves out Dask's statistical profiler and work
+stealing and slows its housekeeping timers: CPU the runs use instead on a small machine). The
+last runs go in tasks of one run each (:func:`split_tail`), so that the workers end together.
+
 Dask re-runs the tasks of a worker that dies on another worker (up to
 ``distributed.scheduler.allowed-failures`` times); a task that still fails that way
 (``KilledWorker``, or its data lost with every worker that held it) is submitted again here,
@@ -26,6 +37,7 @@ worker processes, which import the main module again: start it from a module wit
 from dataclasses import dataclass
 import math
 import os
+import platform
 import sys
 import time
 
@@ -39,6 +51,23 @@ DEFAULT_BATCH = 8
 MAX_RESUBMITS = 3
 #: Seconds to wait for a scheduler given by address.
 CONNECT_TIMEOUT = '10s'
+#: glibc's trim threshold in a worker process (bytes): at most this much freed memory at the
+#: top of the heap is kept for the next run instead of being given back to the system.
+WORKER_TRIM_THRESHOLD = 1 << 30
+#: glibc's mmap threshold in a worker process (bytes; glibc's largest, on 64 bits): smaller
+#: blocks come from the heap and are reused run after run.
+WORKER_MMAP_THRESHOLD = 1 << 25
+#: glibc's ``mallopt`` parameter numbers (malloc.h ``M_TRIM_THRESHOLD``, ``M_MMAP_THRESHOLD``).
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+#: Dask settings of the local cluster (variables already set in the environment win).
+LOCAL_CLUSTER_CONFIG = {
+    'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': str(WORKER_TRIM_THRESHOLD),
+    'distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_': str(WORKER_MMAP_THRESHOLD),
+    'distributed.worker.profile.enabled': False,
+    'distributed.scheduler.work-stealing': False,
+    'distributed.admin.tick.interval': '1s',
+    'distributed.worker.memory.monitor-interval': '1s',
+}
 
 
 @dataclass
@@ -156,6 +185,23 @@ def plan_tasks(campaign, runs, batch):
     return tasks
 
 
+def split_tail(tasks, count):
+    """
+    Return ``tasks`` with their last ``count`` runs as tasks of one run each (in run order).
+
+    The workers then end within about one run of each other instead of one task.
+    """
+    head, tail = list(tasks), []
+    while head and count > 0:
+        task = head.pop()
+        keep = max(0, len(task) - count)
+        if keep:
+            head.append(task[:keep])
+        tail[:0] = [[run] for run in task[keep:]]
+        count -= len(task) - keep
+    return head + tail
+
+
 def default_batch(campaign, count, workers):
     """Return the runs per task: the file's ``batch``, else at least 4 tasks per worker."""
     if campaign.batch:
@@ -269,9 +315,13 @@ class _Cluster:
                                  f'{str(exc).splitlines()[0] if str(exc) else exc!r}') \
                     from None
         else:
+            import dask
             workers = self.workers or os.cpu_count() or 1
-            self.cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
-                                                    processes=True, dashboard_address=None)
+            # The nannies read the settings when they are made (and keep them for a restart).
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):
+                self.cluster = distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True,
+                    dashboard_address=None)
             self.client = distributed.Client(self.cluster)
         self.startup = time.monotonic() - start
         return self.client
@@ -289,7 +339,7 @@ def _on_dask(client, campaign, todo, table, bar, batch, log):
     distributed = _distributed()
     threads = sum(client.nthreads().values()) or 1
     size = batch or default_batch(campaign, len(todo), threads)
-    tasks = plan_tasks(campaign, todo, size)
+    tasks = split_tail(plan_tasks(campaign, todo, size), threads * size)
     shared = client.scatter(campaign, broadcast=True)
     pending = {}
 
@@ -322,8 +372,35 @@ def _on_dask(client, campaign, todo, table, bar, batch, log):
     return threads, resubmitted
 
 
+def prepare_worker():
+    """
+    Set up this worker process for the runs (done once; a no-op elsewhere than a worker).
+
+    When the environment sets glibc's trim threshold below :data:`WORKER_TRIM_THRESHOLD` (a
+    Dask nanny's ``MALLOC_TRIM_THRESHOLD_=65536``), the trim and mmap thresholds are raised
+    to :data:`WORKER_TRIM_THRESHOLD` and :data:`WORKER_MMAP_THRESHOLD` (``mallopt``; the
+    variables updated to say so). Return True if they were raised.
+    """
+    value = os.environ.get('MALLOC_TRIM_THRESHOLD_')
+    try:
+        low = value is not None and int(value) < WORKER_TRIM_THRESHOLD
+    except ValueError:
+        low = False
+    if not low or platform.libc_ver()[0] != 'glibc':
+        return False
+    import ctypes
+    mallopt = ctypes.CDLL(None).mallopt
+    if not (mallopt(_M_MMAP_THRESHOLD, WORKER_MMAP_THRESHOLD) and
+            mallopt(_M_TRIM_THRESHOLD, WORKER_TRIM_THRESHOLD)):
+        return False
+    os.environ['MALLOC_MMAP_THRESHOLD_'] = str(WORKER_MMAP_THRESHOLD)
+    os.environ['MALLOC_TRIM_THRESHOLD_'] = str(WORKER_TRIM_THRESHOLD)
+    return True
+
+
 def _task(campaign, runs):
     """Run a task on a worker; return its rows, or the DiscusError of a run (not raised there)."""
+    prepare_worker()
     # A run's error is the campaign's one-line message, not a failure of the worker's task
     # (which Dask would log with its traceback on every worker).
     try:
