@@ -23,8 +23,13 @@ Run *i* (:mod:`~discus_ros.campaign.sampling` for its seed and factors):
 A row holds the values in the order of :attr:`Campaign.columns
 <discus_ros.campaign.spec.Campaign.columns>` (None where a quantity does not exist: an
 interface of a vehicle that this case never docks). The runs use one BLAS thread (the same
-arithmetic in every process, so a table does not depend on where its runs ran).
+arithmetic in every process, so a table does not depend on where its runs ran): every BLAS and
+OpenMP library loaded is limited to one thread for the call of :func:`run_batch` and restored
+after it. The libraries are looked for once per process (about 10-30 ms, a tenth of a run) and
+again only when modules were imported since.
 """
+
+import sys
 
 import numpy as np
 
@@ -137,6 +142,20 @@ def _angles(q0, q):
 
 def run_batch(campaign, runs):
     """Run the runs ``runs`` (a sequence of run numbers); return their rows, in order."""
-    from threadpoolctl import threadpool_limits
-    with threadpool_limits(limits=1):
+    with _one_thread():
         return [run_one(campaign, run) for run in runs]
+
+
+#: The thread-pool controller of this process and the number of modules when it was made.
+_POOLS = {'controller': None, 'modules': -1}
+
+
+def _one_thread():
+    """Return a context limiting every BLAS and OpenMP library loaded to one thread."""
+    from threadpoolctl import ThreadpoolController
+    # The libraries a run uses are loaded with these modules: import them before looking.
+    from ..core import modes, scenario  # noqa: F401
+    if _POOLS['modules'] != len(sys.modules):
+        _POOLS['controller'] = ThreadpoolController()
+        _POOLS['modules'] = len(sys.modules)
+    return _POOLS['controller'].limit(limits=1)

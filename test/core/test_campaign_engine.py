@@ -8,6 +8,8 @@ The campaign engine's set-up of its workers and its tasks.
   and faulted in page by page (at least 256 page faults of 4 KiB for each: the count is the
   page arithmetic, not a measured figure); after it the heap block is reused (next to no page
   fault); a process without the variable is left alone.
+* :func:`~discus_ros.campaign.runner.run_batch`: every BLAS library at one thread during the
+  call (as ``threadpool_info`` reports it), as it was after it.
 * A local cluster of the engine: its workers start with the thresholds and without Dask's
   profiler; a cluster with Dask's defaults gets the thresholds from its first task; the table
   of 2 workers with the tail split (batch 3) is the one of the loop in this process, byte for
@@ -166,3 +168,27 @@ def test_local_cluster_workers_and_a_plain_cluster_after_its_first_task(tmp_path
     run_campaign(load_campaign(spec), str(tmp_path / 'loop'), serial=True, progress=False)
     assert (tmp_path / 'w2' / 'runs.csv').read_bytes() == \
         (tmp_path / 'loop' / 'runs.csv').read_bytes()
+
+
+def test_run_batch_runs_on_one_blas_thread_and_restores_them(monkeypatch):
+    # The thread-pool controller is made once per process and again when modules were
+    # imported since (a library loaded later is limited too): what every run sees, per call.
+    from threadpoolctl import threadpool_info, threadpool_limits
+    from discus_ros.campaign import runner
+
+    def threads():
+        return sorted((lib['filepath'], lib['num_threads']) for lib in threadpool_info())
+    seen = []
+    monkeypatch.setattr(runner, 'run_one', lambda campaign, run: seen.append(threads()) or run)
+    with threadpool_limits(limits=2):       # two threads outside (whatever the environment)
+        before = threads()
+        assert runner.run_batch(None, [3, 1]) == [3, 1]
+        made = runner._POOLS['controller']
+        assert runner.run_batch(None, [2]) == [2]
+        assert runner._POOLS['controller'] is made          # nothing imported in between
+        monkeypatch.setitem(sys.modules, '_a_module_imported_since', sys)
+        assert runner.run_batch(None, [0]) == [0]
+        assert runner._POOLS['controller'] is not made
+        after = threads()
+    assert before and {n for _, n in before} == {2} and after == before
+    assert seen == [[(path, 1) for path, _ in before]] * 4
