@@ -21,7 +21,9 @@ the runs and the table), the way a user runs it:
 The ways run one after the other, repeated (``--repeats``, default 3) in a rotated order so
 that the load of a shared machine falls on all of them alike; the table gives the median wall
 time, the range, and the ratios of the medians of per-repetition ratios (each ratio taken
-within one repetition). Every table is checked equal to the loop's, byte for byte.
+within one repetition), and the CPU time of all the way's processes per run (user + system,
+the dask workers' from their start: less dependent than the wall time on a shared machine's
+load). Every table is checked equal to the loop's, byte for byte.
 
 Run: ``. .venv/bin/activate && python benchmarks/bench_campaign_engine.py [--samples 25]``.
 """
@@ -30,6 +32,7 @@ import argparse
 import csv
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -142,8 +145,13 @@ class Cluster:
             log.close()
 
 
+def _children_cpu():
+    use = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return use.ru_utime + use.ru_stime
+
+
 def run_way(way, spec, folder, rep, baseline):
-    """Run ``way`` once in a fresh process; return (wall s, table path)."""
+    """Run ``way`` once in a fresh process; return (wall s, CPU s of its processes, table)."""
     out = os.path.join(folder, f'{way}_{rep}')
     env = dict(os.environ)
     cluster = None
@@ -160,6 +168,8 @@ def run_way(way, spec, folder, rep, baseline):
             command += ['--scheduler', cluster.address]
         else:
             command += ['--workers', way[-1]]
+    # The CPU time of every process it ran (the dask workers' own: from their start).
+    cpu = _children_cpu()
     try:
         t0 = time.perf_counter()
         done = subprocess.run(command, capture_output=True, text=True, env=env, cwd=folder)
@@ -168,7 +178,7 @@ def run_way(way, spec, folder, rep, baseline):
         if cluster is not None:
             cluster.close()
     assert done.returncode == 0, f'{way}: {done.stderr[-2000:]}'
-    return wall, os.path.join(out, 'runs.csv')
+    return wall, _children_cpu() - cpu, os.path.join(out, 'runs.csv')
 
 
 def main():
@@ -194,6 +204,7 @@ def main():
     print(f'{time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}, load average before: '
           f'{" ".join(f"{v:.2f}" for v in os.getloadavg())}')
     walls = {way: [] for way in ways}
+    cpus = {way: [] for way in ways}
     with tempfile.TemporaryDirectory() as folder:
         spec = write_campaign(folder, args.samples)
         runs = 8 * args.samples
@@ -203,7 +214,7 @@ def main():
         for rep in range(args.repeats):
             order = ways[rep % len(ways):] + ways[:rep % len(ways)]
             for way in order:
-                wall, table = run_way(way, spec, folder, rep, args.baseline)
+                wall, cpu, table = run_way(way, spec, folder, rep, args.baseline)
                 rows = data_rows(table)
                 if reference is None:
                     reference = rows
@@ -211,7 +222,8 @@ def main():
                 count = rows.count(b'\n')
                 assert count == runs, f'{way}: {count} rows, not {runs}'
                 walls[way].append(wall)
-                print(f'  repetition {rep + 1}: {way} {wall:.1f} s, load '
+                cpus[way].append(cpu)
+                print(f'  repetition {rep + 1}: {way} {wall:.1f} s, CPU {cpu:.1f} s, load '
                       f'{os.getloadavg()[0]:.2f}', flush=True)
     print(f'load average after: {" ".join(f"{v:.2f}" for v in os.getloadavg())}')
     print('')
@@ -221,13 +233,14 @@ def main():
         return statistics.median(values), min(values), max(values)
     base = 'pool1' if 'pool1' in walls else ways[0]
     print(f'| runner | wall s, median | min-max | runs/s | wall / wall of {base} (median, '
-          'range) |')
-    print('| --- | ---: | ---: | ---: | ---: |')
+          'range) | CPU s per run, median |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: |')
     for way in ways:
         med = statistics.median(walls[way])
         r = ratio(way, base)
         print(f'| {LABELS[way]} | {med:.1f} | {min(walls[way]):.1f}-{max(walls[way]):.1f} | '
-              f'{runs / med:.2f} | {r[0]:.2f} ({r[1]:.2f}-{r[2]:.2f}) |')
+              f'{runs / med:.2f} | {r[0]:.2f} ({r[1]:.2f}-{r[2]:.2f}) | '
+              f'{statistics.median(cpus[way]) / runs:.3f} |')
     print('')
     pairs = [('pool2', 'pool1'), ('dask2', 'dask1'), ('sched2', 'dask1'), ('old2', 'old1'),
              ('dask1', 'pool1'), ('dask2', 'pool2'), ('sched2', 'pool2'), ('dask1', 'old1'),

@@ -35,6 +35,7 @@ worker processes, which import the main module again: start it from a module wit
 """
 
 from dataclasses import dataclass
+import logging
 import math
 import os
 import platform
@@ -318,10 +319,12 @@ class _Cluster:
             import dask
             workers = self.workers or os.cpu_count() or 1
             # The nannies read the settings when they are made (and keep them for a restart).
+            # Its HTTP server on a free port (not 8787: no warning when another cluster
+            # holds it), Dask's warnings left out (the campaign says what it does).
             with dask.config.set(LOCAL_CLUSTER_CONFIG):
                 self.cluster = distributed.LocalCluster(
                     n_workers=workers, threads_per_worker=1, processes=True,
-                    dashboard_address=None)
+                    dashboard_address=':0', silence_logs=logging.ERROR)
             self.client = distributed.Client(self.cluster)
         self.startup = time.monotonic() - start
         return self.client
