@@ -230,7 +230,9 @@ def run(args):
                 fh.write(header + body)
         except OSError as exc:
             raise ModelError(f'cannot write: {exc.strerror or exc}', args.output) from None
-        print(text + f'\n\nwrote {args.output}')
+        print(text)
+        from discus_ros.commands.common import wrote
+        wrote(args.output, args)         # (on stderr with --json: stdout is the document)
     else:
         print(text, file=sys.stderr)
         sys.stdout.write(header + body)

@@ -44,6 +44,16 @@ def test_shipped_boom_is_the_fe_reference_beam():
     assert np.allclose(m_file, m, rtol=0, atol=1e-12 * np.abs(m).max())
 
 
+def test_json_report_with_an_output_file_is_a_document_alone(tmp_path):
+    import json
+    out = tmp_path / 'beam.yaml'
+    proc = discus('import', 'matrices', *BOOM, '--units', 'mm-kg-s', '--modes', 8,
+                  '--name', 'beam', '--parent', 'hub', '--mount', '0,0,0', '-o', out, '--json')
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)            # nothing but the document on stdout
+    assert report['passed'] and f'wrote {out}' in proc.stderr and out.exists()
+
+
 def test_contract_command_writes_a_pastable_entry(tmp_path):
     out = tmp_path / 'beam.yaml'
     proc = discus('import', 'matrices', *BOOM, '--units', 'mm-kg-s', '--modes', 8,
