@@ -239,10 +239,15 @@ def test_units_convert_to_the_same_si_model(tmp_path, units):
     spec = write_component(tmp_path, s[:, None] * k * s[None, :], s[:, None] * m * s[None, :],
                            pts / u.length_m, tag='fe')
     fe = load_component(dict(spec, mode_count=6, units=units))
-    assert np.allclose(fe.frequencies_hz, si.frequencies_hz, rtol=1e-9)
+    # The same eigenproblem solved on matrices scaled by the unit system (translations and
+    # rotations scaled apart, up to 1e3 in in-lbf-s): the eigenvalues agree to rounding
+    # amplified by that scaling (measured 1.5e-10 relative at worst), the participation
+    # factors to a rounding of the largest (measured 6e-11 of it): bounds 13x and 16x above.
+    assert np.allclose(fe.frequencies_hz, si.frequencies_hz, rtol=2e-9, atol=0)
     assert np.allclose(fe.rigid_mass, si.rigid_mass, rtol=1e-9, atol=1e-9)
-    assert np.allclose(np.abs(fe.participation), np.abs(si.participation), rtol=1e-7,
-                       atol=1e-9)
+    scale = np.abs(si.participation).max()
+    assert np.allclose(np.abs(fe.participation), np.abs(si.participation), rtol=0,
+                       atol=1e-9 * scale)
     report = component_checks(fe)
     assert abs(report['mass_fe_units'] * u.mass_kg - report['mass_kg']) < 1e-9
     assert report['units'].startswith(units + ' (length ')

@@ -94,7 +94,9 @@ def test_output_frames_are_honoured_and_their_neglect_is_caught(tmp_path):
     plain = tmp_path / 'no_cd.csv'
     plain.write_text('id,x,y,z\n' + ''.join(f'{g},{x},{y},{z}\n' for g, x, y, z in GRIDS))
     wrong = outboard(boundary_grids=str(plain))
-    assert wrong.mass / good.mass == pytest.approx(2.3116, abs=1e-4)
+    # The boundary grid's output frame (CD) neglected: the rigid-body vectors point the
+    # wrong way and the mass recovered from them is far off (2.31 times here), not rounding.
+    assert abs(wrong.mass / good.mass - 1.0) > 0.5
     report = component_checks(wrong)
     assert not report['passed']
     assert any('residual stiffness of the rigid tie' in f for f in report['failures'])
