@@ -22,7 +22,7 @@ def default_params_file():
             return path
     except (ImportError, LookupError, OSError):
         pass
-    from discus_ros.core.io import config_file
+    from discus_ros.core.inputs import config_file
     return str(config_file('discus.yaml'))
 
 

@@ -91,7 +91,7 @@ def scenario_loads(events, duration):
     """Return {grid index: (6,)} of Rescue_CSM's loads in run_scenario (default options)."""
     from discus_ros.core.model import load_model
     from discus_ros.core.scenario import run_scenario, scenario_from_dict
-    from discus_ros.nodes.response_node import model_options
+    from discus_ros.nodes.response_params import model_options
     rows = {}
 
     def sink(model, result):
