@@ -38,7 +38,6 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, 'test'))
-sys.path.insert(0, os.path.join(ROOT, 'test', 'core'))
 BOOM = os.path.join(ROOT, 'docs', 'fe-example')
 EXAMPLE = os.path.join(ROOT, 'config', 'example_station.yaml')
 
@@ -166,7 +165,7 @@ def attack_articulation(tally, rng, joints=400, scenarios=60):
     from discus_ros.core.errors import DiscusError
     from discus_ros.core.realtime import LiveConfiguration
     from discus_ros.core.scenario import run_scenario, scenario_from_dict
-    from test_configuration import body_and_array
+    from two_bodies_harness import body_and_array
     station = body_and_array(20.0)
     options = {'damping_ratio': 0.0, 'component_damping': False}
     for step in (0.0175, 0.05, 0.001):

@@ -13,7 +13,7 @@ import sys
 
 import pytest
 
-#: A body and an array on the x axis, the array articulated about x (test_configuration).
+#: A body and an array on the x axis, the array articulated about x (two_bodies_harness).
 MODEL = """name: body and array
 modules:
   - {name: A, mass: 1000.0, center_of_mass: [0, 0, 0], inertia: [3000.0, 2000.0, 2000.0, 0, 0, 0]}

@@ -5,7 +5,7 @@ Huge, tiny, negative and non-finite values are tried. A joint state of 1e300 rad
 the response node re-synthesise without end (a sub-step count of 1e301), and ``discus
 simulate`` with an angle of 1e6 rad, a rate of 1e4 rad/s or an articulation step of
 1e-300 rad hung. The reference is a body and an array on one axis, the array driven about
-that axis (:func:`test_configuration.body_and_array`): its coupling is the same at every
+that axis (:func:`two_bodies_harness.body_and_array`): its coupling is the same at every
 angle, so a slew of any length turns the body back by exactly :math:`I_w / (I_a + I_w)`
 of the array's angle (conservation of angular momentum), whatever the sub-steps.
 """
@@ -20,7 +20,7 @@ from discus_ros.core.response import (angle_difference, MAX_ARTICULATION_RATE,
 from discus_ros.core.scenario import run_scenario, scenario_from_dict
 import numpy as np
 import pytest
-from test_configuration import body_and_array, I_A, I_W
+from two_bodies_harness import body_and_array, I_A, I_W
 
 OPTIONS = {'damping_ratio': 0.0, 'component_damping': False}
 #: The body's share of an array turn about the common axis (angular momentum kept).

@@ -27,30 +27,10 @@ from discus_ros.core.response import (articulation_coupling, carry_state, Config
                                       ResponseSimulator, slew_impulse)
 import numpy as np
 import pytest
-from response_reference import EXAMPLE, example_with_visitor
+from response_reference import EXAMPLE
 import scipy.linalg as sla
-
-M1, M2 = 2000.0, 500.0              # kg
-K = 4.0e4                           # N/m, axial
-V = 0.03                            # m/s, closing speed
-MU = M1 * M2 / (M1 + M2)
-OMEGA = np.sqrt(K / MU)
-
-
-def two_bodies(lateral=4.0e6, rotational=4.0e7):
-    """Return a free body and a vehicle on the x axis (both CGs on it), port at x = 3 m."""
-    return model_from_dict({
-        'name': 'docking pair',
-        'modules': [{'name': 'A', 'mass': M1, 'center_of_mass': [0.0, 0.0, 0.0],
-                     'inertia': [800.0, 900.0, 900.0, 0, 0, 0]}],
-        'vehicles': [{'name': 'B', 'parent': 'A', 'mass': M2,
-                      'center_of_mass': [1.5, 0.0, 0.0],
-                      'inertia': [100.0, 1500.0, 1500.0, 0, 0, 0],
-                      'interface': {'position': [3.0, 0.0, 0.0],
-                                    'stiffness': [K, lateral, lateral, rotational, rotational,
-                                                  rotational]}}],
-        'load_points': [{'name': 'B_thruster', 'parent': 'B', 'position': [3.0, 0.0, 0.0]}],
-    })
+from two_bodies_harness import (body_and_array, I_A, I_W, K, M1, M2, MU, OMEGA, two_bodies,
+                                V, with_visitor)
 
 
 def momentum(model, sim):
@@ -173,24 +153,6 @@ def _rpy(rpy):
     return rpy_to_matrix(rpy)
 
 
-I_A, I_W = 3000.0, 400.0               # roll inertias of the body and the array (kg m^2)
-
-
-def body_and_array(torsion_hz):
-    """Return a body and an array on the x axis, the array driven about x (its torsion)."""
-    lrx = 0.8 * np.sqrt(I_W)          # participation of the torsion mode (unit modal mass)
-    return model_from_dict({
-        'name': 'body and array',
-        'modules': [{'name': 'A', 'mass': 1000.0, 'center_of_mass': [0, 0, 0],
-                     'inertia': [I_A, 2000.0, 2000.0, 0, 0, 0]}],
-        'appendages': [{'name': 'W', 'parent': 'A', 'mount': {'position': [0, 0, 0]},
-                        'mass': 50.0, 'center_of_mass': [4.0, 0, 0],
-                        'inertia': [I_W, 1200.0, 1200.0, 0, 0, 0],
-                        'articulation': {'axis': [1.0, 0.0, 0.0]},
-                        'modes': {'frequencies_hz': [torsion_hz], 'labels': ['Twisting'],
-                                  'participation': [[0, 0, 0, lrx, 0, 0]]}}]})
-
-
 def drive(st, rate, angle, steps_per_switch=20, step=0.01):
     """Drive W from 0 to ``angle`` at ``rate``; return (model, sim, max elastic |x|, p history)."""
     cache = ConfigurationCache(st, {'damping_ratio': 0.0, 'component_damping': False})
@@ -267,11 +229,6 @@ def test_angle_step_is_the_limit_of_a_fast_slew():
     rigid = model.basis[:, :6] @ dx[:6]
     assert rigid[3] == pytest.approx(-I_W / (I_A + I_W) * 0.3, rel=1e-12)
     assert np.isfinite(q).all()
-
-
-def with_visitor():
-    data = example_with_visitor()
-    return model_from_dict(data)
 
 
 def test_undocking_with_a_preloaded_interface_rings_at_the_remaining_frequencies():

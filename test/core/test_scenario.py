@@ -18,7 +18,7 @@ from discus_ros.core.scenario import load_scenario, run_scenario, scenario_from_
 import numpy as np
 import pytest
 from response_reference import EXAMPLE, Reference, rel
-from test_configuration import K, M1, M2, MU, OMEGA, two_bodies, V, with_visitor
+from two_bodies_harness import K, M1, M2, MU, OMEGA, two_bodies, V, with_visitor
 
 
 def write(tmp_path, name, data):
@@ -129,7 +129,7 @@ def test_history_and_pulse_against_the_direct_integration(tmp_path):
 
 
 def test_driven_articulation_in_a_scenario_keeps_angular_momentum():
-    from test_configuration import body_and_array, I_A, I_W
+    from two_bodies_harness import body_and_array, I_A, I_W
     st = body_and_array(torsion_hz=20.0)
     scenario = scenario_from_dict({'events': [
         {'time': 1.0, 'articulate': {'appendage': 'W', 'rate': 0.05, 'until': 11.0}}]},
@@ -148,7 +148,7 @@ def test_driven_articulation_in_a_scenario_keeps_angular_momentum():
 
 
 def test_angle_step_in_a_scenario_turns_the_station_back():
-    from test_configuration import body_and_array, I_A, I_W
+    from two_bodies_harness import body_and_array, I_A, I_W
     st = body_and_array(torsion_hz=20.0)
     scenario = scenario_from_dict({'events': [
         {'time': 0.0, 'articulate': {'appendage': 'W', 'angle': 0.3}}]}, '<test>', st)
