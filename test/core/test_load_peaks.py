@@ -3,8 +3,8 @@ Running load peaks (discus_ros.core.peaks) and the integration's load samples (c
 
 References: a brute-force maximum over every sample written here with numpy; the loads at
 every grid time of a simulator stepped period by period by hand over the input rule of
-test_realtime (``by_hand``), taken on both sides of each input change; ``discus simulate``'s
-peaks (``ResponseSimulator.run``, ``run_scenario``) for a constant wrench and for a docking
+grid_input_harness (``by_hand``), taken on both sides of each input change; ``discus
+simulate``'s peaks (``ResponseSimulator.run``, ``run_scenario``) for a constant wrench and for a docking
 on the same grid. The peaks must not depend on when the caller wakes up, on the output
 rate, or on outputs skipped.
 """
@@ -13,11 +13,11 @@ from discus_ros.core.model import load_model
 from discus_ros.core.peaks import COLUMNS, LoadPeaks
 from discus_ros.core.realtime import RealtimeResponse
 from discus_ros.core.response import ResponseModel, ResponseSimulator
+from grid_input_harness import by_hand, events, MS, ORIGIN
 import numpy as np
 import pytest
 from repo_paths import SKYLAB
 from response_reference import EXAMPLE
-from test_realtime import by_hand, events, MS, ORIGIN
 
 RNG = np.random.default_rng(23)
 

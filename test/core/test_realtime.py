@@ -2,15 +2,16 @@
 GridIntegrator: per-period stepping from wrenches arriving at arbitrary times.
 
 The reference is the direct integration of the full M, C, K equations of
-test_response (``Reference``, scipy DOP853) over the input the module
-docstring defines, written out here by hand as a list of (period, wrenches):
-each period carries the latest wrench that arrived by its start, unless its
-stamp is older than the timeout then. The other tests check the properties
-the node relies on: the result does not depend on when ``advance`` is called,
-a stall is caught up period by period (merged beyond the cap, exactly), the
-feed-through at a grid time uses the wrench sampled there. ``OutputSchedule``
-and ``WrenchAdmission`` (the node's output times, lateness counters and stamp
-checks) are checked in integer nanoseconds against times written out by hand.
+test_response (``Reference``, scipy DOP853) over the input of grid_input_harness
+(``events``), written out by hand there as a list of (period, wrenches)
+(``by_hand``): each period carries the latest wrench that arrived by its start,
+unless its stamp is older than the timeout then. The other tests check the
+properties the node relies on: the result does not depend on when ``advance``
+is called, a stall is caught up period by period (merged beyond the cap,
+exactly), the feed-through at a grid time uses the wrench sampled there.
+``OutputSchedule`` and ``WrenchAdmission`` (the node's output times, lateness
+counters and stamp checks) are checked in integer nanoseconds against times
+written out by hand.
 """
 
 import math
@@ -21,17 +22,11 @@ from discus_ros.core.model import load_model
 from discus_ros.core.realtime import (Drop, GridIntegrator, OutputSchedule, SequenceGaps,
                                       WrenchAdmission)
 from discus_ros.core.response import ResponseModel, ResponseSimulator
+from grid_input_harness import by_hand, events, MS, ORIGIN, W1, W2, W3
 import numpy as np
 import pytest
 from repo_paths import SKYLAB
 from response_reference import EXAMPLE, Reference, rel
-
-MS = 1000000                  # ns
-W1 = [200.0, 50.0, -30.0, 5.0, 0.0, 20.0]
-W2 = [0.0, 3.0, 2.0, 0.5, 0.0, 0.0]
-W3 = [-120.0, 0.0, 40.0, 0.0, 30.0, 0.0]
-ZERO = [0.0] * 6
-ORIGIN = 5 * 10 ** 9          # grid origin (ns): an arbitrary clock reading
 
 
 @pytest.fixture(scope='module')
@@ -40,32 +35,6 @@ def setup():
     zeta = 0.02
     model = ResponseModel(station, damping_ratio=zeta, component_damping=False)
     return station, model, Reference(station, zeta)
-
-
-def events():
-    """Return [(frame, wrench, arrival ns after ORIGIN, stamp ns after ORIGIN or None)]."""
-    return [
-        ('docking_port', W1, 300000, None),           # off grid: acts from 1 ms
-        ('WingA/tip', W2, 2 * MS, 1500000),           # on grid: acts from 2 ms; stamp 1.5 ms
-        ('docking_port', W3, 4700000, None),          # replaces W1 from 5 ms
-        ('docking_port', ZERO, 5200000, None),        # a 0.5 ms pulse of W3 ... held 1 period
-        ('Core', W3, 9999999, None),                  # 1 ns before 10 ms: acts from 10 ms
-    ]
-
-
-def by_hand(periods):
-    """Return [(h, wrenches)] per 1 ms period, the input rule applied by hand (timeout 6 ms)."""
-    out = []
-    for k in range(periods):
-        w = {}
-        if 1 <= k <= 11:                 # the zero wrench (stamp 5.2 ms) times out too
-            w['docking_port'] = W1 if k < 5 else (W3 if k < 6 else ZERO)
-        if 2 <= k <= 7:                  # stamp 1.5 ms + 6 ms timeout: still acts at 7 ms
-            w['WingA/tip'] = W2
-        if k >= 10:
-            w['Core'] = W3
-        out.append((1e-3, w))
-    return out
 
 
 def make(model, **kw):
