@@ -11,11 +11,11 @@ Checked against:
   p^j(1-p)^{n-j}` written out), Wilks' classic sample counts, and its coverage by simulation.
 """
 
-import csv
 import json
 import math
 import os
 
+from campaign_harness import K, MU, spring_pair, table, write
 from discus_ros.campaign.execution import plan_tasks, run_campaign
 from discus_ros.campaign.runner import run_one
 from discus_ros.campaign.sampling import run_seed, sample_factors
@@ -24,39 +24,18 @@ from discus_ros.campaign.stats import bound_rank, rank_correlation, samples_need
 from discus_ros.campaign.table import read_rows
 from discus_ros.cli import main as cli_main
 from discus_ros.core.errors import InputError, ModelError
-from discus_ros.core.inputs import dump
 import numpy as np
 import pytest
 from repo_paths import CONFIG, EXAMPLE
 from response_reference import example_with_visitor
 
-M1, M2 = 2000.0, 500.0                  # kg
-K = 4.0e4                               # N/m, axial
-MU = M1 * M2 / (M1 + M2)
 F0 = math.sqrt(K / MU) / (2 * math.pi)  # Hz, the axial mode
-
-
-def write(path, data):
-    path.write_text(dump(data) if not isinstance(data, str) else data)
-    return str(path)
 
 
 def visitor_model(tmp_path):
     """Write the example station with a visiting vehicle (docks at the Lab's end)."""
     data = example_with_visitor()
     return write(tmp_path / 'visitor.yaml', data)
-
-
-def spring_pair(tmp_path):
-    """Write two bodies on an axial spring K through both centres of mass (stiff otherwise)."""
-    return write(tmp_path / 'pair.yaml', {
-        'name': 'spring pair',
-        'modules': [{'name': 'A', 'mass': M1, 'center_of_mass': [0.0, 0.0, 0.0],
-                     'inertia': [800.0, 900.0, 900.0, 0, 0, 0]},
-                    {'name': 'B', 'parent': 'A', 'mass': M2, 'center_of_mass': [1.5, 0, 0],
-                     'inertia': [100.0, 1500.0, 1500.0, 0, 0, 0],
-                     'interface': {'position': [3.0, 0.0, 0.0],
-                                   'stiffness': [K, 4e7, 4e7, 4e8, 4e8, 4e8]}}]})
 
 
 def docking_campaign(tmp_path, dispersions, samples=2, **extra):
@@ -79,12 +58,6 @@ def docking_campaign(tmp_path, dispersions, samples=2, **extra):
 ZERO = [{'parameter': 'stiffness:Lab', 'distribution': 'normal', 'mean': 1.0, 'sigma': 0.0},
         {'parameter': 'frequency:WingA:1', 'distribution': 'log-normal', 'sigma': 0.0},
         {'parameter': 'stiffness:Arm:rz', 'distribution': 'uniform', 'low': 1.0, 'high': 1.0}]
-
-
-def table(path):
-    with open(path, newline='') as handle:
-        rows = list(csv.DictReader(handle))
-    return rows
 
 
 # --------------------------------------------------------------------------- the file

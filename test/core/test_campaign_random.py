@@ -1,7 +1,7 @@
 r"""
 Random vibration as a campaign quantity (``record.random``): closed form under a dispersion.
 
-Two bodies on an axial spring *k* (test_campaign.py's pair), a white force PSD :math:`S_0` on
+Two bodies on an axial spring *k* (campaign_harness's pair), a white force PSD :math:`S_0` on
 the outer body *B* along the spring: the relative coordinate is one mode of reduced mass
 :math:`\mu`, and the interface load :math:`L = -k r` has
 :math:`H_L = -(k/m_2) / (\omega_r^2 - \omega^2 + 2 i\zeta\omega_r\omega)`, so (one-sided PSD
@@ -12,11 +12,11 @@ scales *k* and :math:`\omega_r^2`: :math:`\sigma_L \propto s^{1/4}`, checked in 
 import math
 import os
 
+from campaign_harness import K, M2, MU, spring_pair, table, write
 from discus_ros.campaign.execution import run_campaign
 from discus_ros.campaign.spec import load_campaign
 from discus_ros.core.errors import ModelError
 import pytest
-from test_campaign import K, M2, MU, spring_pair, table, write
 
 ZETA = 0.02
 
