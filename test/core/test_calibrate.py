@@ -3,6 +3,7 @@
 import copy
 import os
 
+from calibration_harness import example_data, TRUE, truth_data
 from discus_ros.cli import main
 from discus_ros.core.calibration import calibrate, load_targets, targets_from_dict
 from discus_ros.core.errors import CalibrationError, ModelError
@@ -10,35 +11,12 @@ from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
 import numpy as np
 import pytest
+from repo_paths import EXAMPLE
 import yaml
-
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-EXAMPLE = os.path.join(ROOT, 'config', 'example_station.yaml')
-TRUE = {'stiffness:Lab': 1.3, 'stiffness:Arm:ry': 0.7, 'frequency:Solar Wing:1': 1.1}
-
-
-def _base():
-    return load_model(EXAMPLE).raw_copy()
-
-
-def _truth():
-    # The same changes written out by hand (not through the package): Lab stiffness x 1.3,
-    # Arm's ry row and column x sqrt(0.7) (so its diagonal x 0.7), wing mode 1 x 1.1.
-    data = copy.deepcopy(_base())
-    mods = {m['name']: m for m in data['modules']}
-    mods['Lab']['interface']['stiffness'] = [1.3 * k for k in
-                                             mods['Lab']['interface']['stiffness']]
-    k = np.array(mods['Arm']['interface']['stiffness'], dtype=float)
-    d = np.ones(6)
-    d[4] = np.sqrt(0.7)
-    mods['Arm']['interface']['stiffness'] = (d[:, None] * k * d[None, :]).tolist()
-    for app in data['appendages']:
-        app['modes']['frequencies_hz'][0] *= 1.1
-    return data
 
 
 def _targets(pairing='order', **extra):
-    result = solve_modes(model_from_dict(_truth()))
+    result = solve_modes(model_from_dict(truth_data()))
     doc = {'format_version': 1, 'pairing': pairing,
            'modes': [{'mode': d.mode, 'frequency_hz': d.frequency_hz,
                       'description': d.description} for d in result.descriptions()],
@@ -49,18 +27,18 @@ def _targets(pairing='order', **extra):
 
 @pytest.mark.parametrize('pairing', ['order', 'description'])
 def test_recovers_known_parameters(pairing):
-    station = model_from_dict(_base(), 'example.yaml')
+    station = model_from_dict(example_data(), 'example.yaml')
     result = calibrate(station, targets_from_dict(_targets(pairing), 'targets.yaml'))
     np.testing.assert_allclose(result.values, list(TRUE.values()), rtol=1e-5)
     assert result.rms_percent(result.after) < 1e-4 < result.rms_percent(result.before)
     # The calibrated model data is the truth.
     fitted = solve_modes(result.station).frequencies_hz
-    np.testing.assert_allclose(fitted, solve_modes(model_from_dict(_truth())).frequencies_hz,
+    np.testing.assert_allclose(fitted, solve_modes(model_from_dict(truth_data())).frequencies_hz,
                                rtol=1e-7)
 
 
 def test_beam_parameter_and_group_frequency(tmp_path):
-    data = _base()
+    data = example_data()
     data['appendages'][1] = {
         'name': 'Boom', 'group': 'Boom', 'parent': 'Core',
         'mount': {'position': [0.0, -3.0, 0.0], 'rpy': [0.0, 0.0, -1.5707963267948966]},
@@ -88,7 +66,7 @@ def test_cli_writes_model_and_leaves_input(tmp_path, capsys):
     assert 'stiffness:Arm:ry' in report and 'RMS difference' in report
     assert model.read_bytes() == before
     fitted = solve_modes(load_model(out)).frequencies_hz
-    np.testing.assert_allclose(fitted, solve_modes(model_from_dict(_truth())).frequencies_hz,
+    np.testing.assert_allclose(fitted, solve_modes(model_from_dict(truth_data())).frequencies_hz,
                                rtol=1e-6)
     # --params picks a subset (bounds from the file).
     out2 = tmp_path / 'out2.yaml'

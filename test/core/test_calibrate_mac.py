@@ -9,6 +9,7 @@ shuffled order, with their shapes at module frames and appendage nodes.
 import copy
 import os
 
+from calibration_harness import example_data, TRUE, truth_data
 from discus_ros.cli import main
 from discus_ros.core.calibration import (calibrate, mac_matrix, measured_map, pair_by_mac, Target,
                                          targets_from_dict)
@@ -18,7 +19,6 @@ from discus_ros.core.model import model_from_dict
 from discus_ros.core.modes import solve_modes
 import numpy as np
 import pytest
-from test_calibrate import _base, _truth, TRUE
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -36,7 +36,7 @@ def _with_nodes(data):
 
 
 def _truth_shapes():
-    station = model_from_dict(_with_nodes(_truth()))
+    station = model_from_dict(_with_nodes(truth_data()))
     result = solve_modes(station)
     meas = tuple((f, tuple(range(6))) for f in FRAMES)
     return result, measured_map(station, result.system, meas) @ result.shapes
@@ -81,7 +81,7 @@ def test_pair_by_mac_recovers_the_permutation():
 
 
 def test_calibrate_by_mac_recovers_parameters_order_pairing_does_not():
-    station = model_from_dict(_with_nodes(_base()), 'example.yaml')
+    station = model_from_dict(_with_nodes(example_data()), 'example.yaml')
     fit = calibrate(station, targets_from_dict(_mac_targets(), 'targets.yaml'))
     np.testing.assert_allclose(fit.values, list(TRUE.values()), rtol=1e-5)
     assert [i for _, i, _, _ in fit.after] == [p + 1 for p in PERM]
@@ -99,7 +99,7 @@ def test_unpaired_target_reported_and_not_fitted(tmp_path, capsys):
     doc['modes'][-1].update(frequency_hz=60.0,
                             shape=[float(v) for v in rng.standard_normal(30)])
     model = tmp_path / 'model.yaml'
-    model.write_text(dump(_with_nodes(_base())))
+    model.write_text(dump(_with_nodes(example_data())))
     targets = tmp_path / 'targets.yaml'
     targets.write_text(yaml.safe_dump(doc))
     out = tmp_path / 'out.yaml'
@@ -124,7 +124,7 @@ def test_unpaired_target_reported_and_not_fitted(tmp_path, capsys):
 def test_bad_mac_targets(change, match):
     doc = _mac_targets()
     change(doc)
-    station = model_from_dict(_with_nodes(_base()), 'example.yaml')
+    station = model_from_dict(_with_nodes(example_data()), 'example.yaml')
     with pytest.raises((ModelError, Exception), match=match) as info:
         calibrate(station, targets_from_dict(doc, 'targets.yaml'))
     assert '\n' not in str(info.value)
