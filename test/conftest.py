@@ -1,5 +1,5 @@
 """
-Test isolation and ROS fixtures.
+Test isolation, ROS fixtures and the FE cache fixture.
 
 At import (before any test creates a ROS context) every test run gets its own
 random ``ROS_DOMAIN_ID`` (``DISCUS_TEST_DOMAIN_ID`` pins it), localhost-only
@@ -218,3 +218,19 @@ def processes(tmp_path):
         yield procs
     finally:
         procs.close()
+
+
+@pytest.fixture
+def fe_reductions(tmp_path, monkeypatch):
+    """Use a private FE cache directory; return the list counting the reductions run."""
+    from discus_ros.core.fe import appendage as fe_appendage
+    monkeypatch.setenv('DISCUS_CACHE_DIR', str(tmp_path / 'cache'))
+    monkeypatch.delenv('DISCUS_FE_CACHE', raising=False)
+    calls = []
+    real = fe_appendage.load_component
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+    monkeypatch.setattr(fe_appendage, 'load_component', counted)
+    return calls

@@ -10,62 +10,18 @@ that cannot be written are each handled.
 
 from discus_ros.core.fe import appendage as fe_appendage, cache as fe_cache
 from discus_ros.core.model import load_model
+from fe_harness import entries, same_appendage, station
 from fe_reference import Cantilever
 import numpy as np
 import pytest
 import scipy.io
 import scipy.sparse as sp
-from test_fe_import_beam import straight_beam, write_component
 
 
-def station(tmp_path, extra=''):
-    """Write a hub with one imported beam; return (model file, K, M, points, spec)."""
-    k, m, pts = straight_beam(3.0, 10)
-    spec = write_component(tmp_path, k, m, pts)
-    path = tmp_path / 'station.yaml'
-    path.write_text(
-        'name: fe station\nmodules:\n'
-        '  - {name: hub, mass: 60.0, center_of_mass: [0, 0, 0], inertia: [9, 11, 13, 0, 0, 0]}\n'
-        'appendages:\n  - name: beam\n    parent: hub\n    mount: {position: [1.0, 0, 0]}\n'
-        f'    fe: {{format: matrices, mass: {spec["mass"]}, stiffness: {spec["stiffness"]}, '
-        f'grids: {spec["grids"]}, boundary: 100, units: SI, mode_count: 4{extra}}}\n')
-    return path, k, m, pts, spec
-
-
-@pytest.fixture
-def cache(tmp_path, monkeypatch):
-    """Use a private cache directory; return the list counting the reductions run."""
-    monkeypatch.setenv('DISCUS_CACHE_DIR', str(tmp_path / 'cache'))
-    monkeypatch.delenv('DISCUS_FE_CACHE', raising=False)
-    calls = []
-    real = fe_appendage.load_component
-
-    def counted(*args, **kwargs):
-        calls.append(1)
-        return real(*args, **kwargs)
-    monkeypatch.setattr(fe_appendage, 'load_component', counted)
-    return calls
-
-
-def entries(tmp_path):
-    folder = tmp_path / 'cache' / 'fe'
-    return sorted(folder.glob('*.json')) if folder.exists() else []
-
-
-def same_appendage(a, b):
-    assert a.mass == b.mass
-    for name in ('center_of_mass', 'inertia', 'frequencies_hz', 'modal_masses',
-                 'participation'):
-        assert np.array_equal(getattr(a, name), getattr(b, name)), name
-    assert [n.name for n in a.nodes] == [n.name for n in b.nodes]
-    for na, nb in zip(a.nodes, b.nodes):
-        assert np.array_equal(na.shapes, nb.shapes)
-
-
-def test_second_load_is_served_from_the_cache(tmp_path, cache, monkeypatch):
+def test_second_load_is_served_from_the_cache(tmp_path, fe_reductions, monkeypatch):
     path, k, m, pts, _ = station(tmp_path)
     first = load_model(path).appendages[0]
-    assert len(cache) == 1 and len(entries(tmp_path)) == 1
+    assert len(fe_reductions) == 1 and len(entries(tmp_path)) == 1
 
     def broken(*args, **kwargs):
         raise AssertionError('the reduction ran although the component is cached')
@@ -76,36 +32,36 @@ def test_second_load_is_served_from_the_cache(tmp_path, cache, monkeypatch):
     np.testing.assert_allclose(second.frequencies_hz, ref.omega[:4] / (2 * np.pi), rtol=1e-9)
 
 
-def test_changed_contents_or_options_are_reduced_again(tmp_path, cache):
+def test_changed_contents_or_options_are_reduced_again(tmp_path, fe_reductions):
     path, k, m, pts, spec = station(tmp_path)
     first = load_model(path).appendages[0]
     # Same name, same size class, new contents: a stiffer beam, frequencies doubled.
     scipy.io.mmwrite(spec['stiffness'], sp.coo_matrix(4.0 * k), symmetry='symmetric')
     second = load_model(path).appendages[0]
-    assert len(cache) == 2
+    assert len(fe_reductions) == 2
     np.testing.assert_allclose(second.frequencies_hz, 2.0 * first.frequencies_hz, rtol=1e-9)
     # Another option of the same files (a damping ratio) is another entry.
     path, *_ = station(tmp_path, extra=', damping_ratio: 0.02')
     third = load_model(path).appendages[0]
-    assert len(cache) == 3 and np.allclose(third.damping_ratios, 0.02)
+    assert len(fe_reductions) == 3 and np.allclose(third.damping_ratios, 0.02)
     assert len(entries(tmp_path)) == 3
 
 
-def test_corrupt_entry_is_recomputed(tmp_path, cache):
+def test_corrupt_entry_is_recomputed(tmp_path, fe_reductions):
     path, *_ = station(tmp_path)
     first = load_model(path).appendages[0]
     (entry,) = entries(tmp_path)
     entry.write_text('{"key": "truncat')
     second = load_model(path).appendages[0]
-    assert len(cache) == 2
+    assert len(fe_reductions) == 2
     same_appendage(first, second)
     third = load_model(path).appendages[0]          # rewritten: served again
-    assert len(cache) == 2
+    assert len(fe_reductions) == 2
     same_appendage(first, third)
 
 
 @pytest.mark.parametrize('how', ['off', 'unwritable'])
-def test_cache_off_or_unwritable(tmp_path, cache, monkeypatch, how):
+def test_cache_off_or_unwritable(tmp_path, fe_reductions, monkeypatch, how):
     path, *_ = station(tmp_path)
     if how == 'off':
         monkeypatch.setenv('DISCUS_FE_CACHE', 'off')
@@ -113,16 +69,16 @@ def test_cache_off_or_unwritable(tmp_path, cache, monkeypatch, how):
         (tmp_path / 'cache').write_text('a file where the cache directory would be')
     first = load_model(path).appendages[0]
     second = load_model(path).appendages[0]
-    assert len(cache) == 2
+    assert len(fe_reductions) == 2
     same_appendage(first, second)
     assert not fe_cache.store(fe_cache.component_key({'format': 'x'}, {}, None), {})
 
 
-def test_missing_file_is_reported_before_anything_is_keyed(tmp_path, cache):
+def test_missing_file_is_reported_before_anything_is_keyed(tmp_path, fe_reductions):
     from discus_ros.core.errors import ModelError
     path, *_ = station(tmp_path)
     (tmp_path / 'beam_M.mtx').unlink()
     with pytest.raises(ModelError) as info:
         load_model(path)
     assert 'beam_M.mtx' in str(info.value) and 'beam' in str(info.value)
-    assert cache == [] and entries(tmp_path) == []
+    assert fe_reductions == [] and entries(tmp_path) == []

@@ -17,10 +17,10 @@ import os
 import threading
 
 from discus_ros.core.model import load_model
+from fe_harness import entries, same_appendage, station
 from fe_reference import Cantilever
 import numpy as np
 import pytest
-from test_fe_cache import cache, entries, same_appendage, station  # noqa: F401 - fixture
 
 
 def digest(key, fields):
@@ -96,7 +96,7 @@ DAMAGES = {
 }
 
 
-def reference(tmp_path, monkeypatch, cache):         # noqa: F811 - the fixture
+def reference(tmp_path, monkeypatch, fe_reductions):
     """Load the model once without a cache; return (model file, its appendage)."""
     path, k, m, pts, _ = station(tmp_path)
     monkeypatch.setenv('DISCUS_FE_CACHE', 'off')
@@ -105,55 +105,55 @@ def reference(tmp_path, monkeypatch, cache):         # noqa: F811 - the fixture
     ref = Cantilever(k, m, pts)
     np.testing.assert_allclose(uncached.frequencies_hz, ref.omega[:4] / (2 * np.pi), rtol=1e-9)
     load_model(path)                                    # the entry written
-    del cache[:]
+    del fe_reductions[:]
     return path, uncached
 
 
-def reduced_again_and_rewritten(path, uncached, cache, tmp_path):   # noqa: F811
+def reduced_again_and_rewritten(path, uncached, fe_reductions, tmp_path):
     appendage = load_model(path).appendages[0]
-    assert len(cache) == 1                              # the reduction ran again
+    assert len(fe_reductions) == 1                       # the reduction ran again
     same_appendage(appendage, uncached)
     np.testing.assert_array_equal(appendage.mount_position, [1.0, 0.0, 0.0])
     (entry,) = entries(tmp_path)
     assert entry.is_file() and not entry.is_symlink()
     again = load_model(path).appendages[0]
-    assert len(cache) == 1                              # served from the rewritten entry
+    assert len(fe_reductions) == 1                       # served from the rewritten entry
     same_appendage(again, uncached)
 
 
 @pytest.mark.parametrize('damage', list(DAMAGES.values()), ids=list(DAMAGES))
-def test_damaged_entry_is_reduced_again(tmp_path, monkeypatch, cache, damage):  # noqa: F811
-    path, uncached = reference(tmp_path, monkeypatch, cache)
+def test_damaged_entry_is_reduced_again(tmp_path, monkeypatch, fe_reductions, damage):
+    path, uncached = reference(tmp_path, monkeypatch, fe_reductions)
     (entry,) = entries(tmp_path)
     text = entry.read_text()
     damaged = damage(text)
     assert damaged != text
     entry.write_text(damaged)
-    reduced_again_and_rewritten(path, uncached, cache, tmp_path)
+    reduced_again_and_rewritten(path, uncached, fe_reductions, tmp_path)
 
 
-def test_forged_entry_would_be_used_without_the_damage(tmp_path, monkeypatch, cache):  # noqa
+def test_forged_entry_would_be_used_without_the_damage(tmp_path, monkeypatch, fe_reductions):
     """The forging rule is the one the cache uses: an unchanged forged entry is served."""
-    path, uncached = reference(tmp_path, monkeypatch, cache)
+    path, uncached = reference(tmp_path, monkeypatch, fe_reductions)
     (entry,) = entries(tmp_path)
     entry.write_text(forged(lambda f: None)(entry.read_text()))
     same_appendage(load_model(path).appendages[0], uncached)
-    assert cache == []
+    assert fe_reductions == []
 
 
-def test_oversized_entry_is_not_read(tmp_path, monkeypatch, cache):    # noqa: F811
+def test_oversized_entry_is_not_read(tmp_path, monkeypatch, fe_reductions):
     """A valid entry padded beyond the size limit (DISCUS_MAX_FILE_MB: 1 MiB) is not read."""
     monkeypatch.setenv('DISCUS_MAX_FILE_MB', '1')
-    path, uncached = reference(tmp_path, monkeypatch, cache)
+    path, uncached = reference(tmp_path, monkeypatch, fe_reductions)
     (entry,) = entries(tmp_path)
     entry.write_text(entry.read_text() + ' ' * 2 ** 20)    # still valid JSON, digest intact
-    reduced_again_and_rewritten(path, uncached, cache, tmp_path)
+    reduced_again_and_rewritten(path, uncached, fe_reductions, tmp_path)
 
 
 @pytest.mark.parametrize('kind', ['symlink to /dev/zero', 'FIFO', 'symlink to a FIFO',
                                   'directory'])
-def test_special_file_as_entry_never_blocks(tmp_path, monkeypatch, cache, kind):  # noqa: F811
-    path, uncached = reference(tmp_path, monkeypatch, cache)
+def test_special_file_as_entry_never_blocks(tmp_path, monkeypatch, fe_reductions, kind):
+    path, uncached = reference(tmp_path, monkeypatch, fe_reductions)
     (entry,) = entries(tmp_path)
     entry.unlink()
     if kind == 'symlink to /dev/zero':
@@ -176,27 +176,27 @@ def test_special_file_as_entry_never_blocks(tmp_path, monkeypatch, cache, kind):
         os.close(os.open(entry, os.O_WRONLY | os.O_NONBLOCK))     # release it
         pytest.fail(f'the load blocked on a {kind} entry')
     same_appendage(done['appendage'], uncached)
-    assert len(cache) == 1
+    assert len(fe_reductions) == 1
     if kind == 'directory':                 # cannot be replaced: reduced each time, no error
         same_appendage(load_model(path).appendages[0], uncached)
-        assert len(cache) == 2
+        assert len(fe_reductions) == 2
     else:
         assert entry.is_file() and not entry.is_symlink()
         same_appendage(load_model(path).appendages[0], uncached)
-        assert len(cache) == 1
+        assert len(fe_reductions) == 1
 
 
-def test_foreign_entry_under_this_key_is_refused(tmp_path, monkeypatch, cache):  # noqa: F811
+def test_foreign_entry_under_this_key_is_refused(tmp_path, monkeypatch, fe_reductions):
     """Another component's intact entry renamed to this key: its key does not match."""
-    path, uncached = reference(tmp_path, monkeypatch, cache)
+    path, uncached = reference(tmp_path, monkeypatch, fe_reductions)
     (entry,) = entries(tmp_path)
     (tmp_path / 'other').mkdir()
     other, *_ = station(tmp_path / 'other', extra=', damping_ratio: 0.02')
     load_model(other)
     foreign = next(e for e in entries(tmp_path) if e != entry)
     entry.write_text(foreign.read_text())
-    del cache[:]
+    del fe_reductions[:]
     same_appendage(load_model(path).appendages[0], uncached)
-    assert len(cache) == 1
+    assert len(fe_reductions) == 1
     same_appendage(load_model(path).appendages[0], uncached)
-    assert len(cache) == 1
+    assert len(fe_reductions) == 1

@@ -12,6 +12,7 @@ imported beams is then compared with the full FE of the assembled structure.
 from discus_ros.core.fe import appendage_entry, component_checks, load_component
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
+from fe_harness import PROPS, straight_beam, write_component
 from fe_reference import (beam_matrices, body_mass_matrix, Cantilever, generalized_eigh,
                           inertia_matrix, point_rigid_map, rpy_matrix)
 import numpy as np
@@ -19,39 +20,8 @@ import pytest
 import scipy.io
 import scipy.sparse as sp
 
-PROPS = {'e_mod': 7.0e10, 'g_mod': 2.6e10, 'area': 2.0e-3, 'iy': 4.0e-7, 'iz': 9.0e-7,
-         'j_torsion': 6.0e-7, 'rho': 2700.0}
 HUB = {'mass': 60.0, 'center_of_mass': [0.1, -0.05, 0.08],
        'inertia': [9.0, 11.0, 13.0, 0.4, -0.3, 0.2]}
-
-
-def write_component(tmp_path, k, m, points, ids=None, kind='mtx', tag='beam'):
-    """Write K, M (.mtx, sparse .npz or numpy .npz) and the grid table; return the fe spec."""
-    ids = list(range(100, 100 + len(points))) if ids is None else ids
-    grids = tmp_path / f'{tag}_grids.csv'
-    grids.write_text('id,x,y,z\n' + ''.join(f'{g},{p[0]!r},{p[1]!r},{p[2]!r}\n' for g, p in
-                                            zip(ids, np.asarray(points).tolist())))
-    if kind == 'mtx':
-        mf, kf = tmp_path / f'{tag}_M.mtx', tmp_path / f'{tag}_K.mtx'
-        scipy.io.mmwrite(mf, sp.coo_matrix(m), symmetry='symmetric')
-        scipy.io.mmwrite(kf, sp.coo_matrix(k), symmetry='symmetric')
-    elif kind == 'sparse_npz':
-        mf, kf = tmp_path / f'{tag}_M.npz', tmp_path / f'{tag}_K.npz'
-        sp.save_npz(mf, sp.csc_matrix(m))
-        sp.save_npz(kf, sp.csc_matrix(k))
-    else:
-        mf = kf = tmp_path / f'{tag}_MK.npz'
-        np.savez(mf, M=m, K=k)
-    return {'format': 'matrices', 'mass': str(mf), 'stiffness': str(kf), 'grids': str(grids),
-            'boundary': ids[0], 'units': 'SI'}
-
-
-def straight_beam(length, elements, direction=(1.0, 0.0, 0.0), y_ref=(0.0, 1.0, 0.0),
-                  props=PROPS, origin=(0.0, 0.0, 0.0)):
-    """Return (K, M, points) of a straight beam from ``origin``."""
-    pts = np.asarray(origin) + np.outer(np.linspace(0.0, length, elements + 1), direction)
-    k, m = beam_matrices(pts, y_ref, props)
-    return k, m, pts
 
 
 def match_sign(rows, ref):
