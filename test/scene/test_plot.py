@@ -17,7 +17,7 @@ from discus_ros.scene import Scene
 import matplotlib.image
 import numpy as np
 import pytest
-from test_scene import example_data
+from scene_harness import example_data
 
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
