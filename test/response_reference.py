@@ -5,8 +5,11 @@ Written independently of :mod:`discus_ros.core.response`: a direct integration o
 :math:`M\ddot q + C\dot q + Kq = f` (scipy ``solve_ivp``, DOP853, rtol 1e-10) over
 piecewise-constant wrenches, with loads and poses recovered from *q* by their definitions
 (:class:`Reference`), the nominal poses and subtree mass properties from the model data, and
-a wrench schedule.
+a wrench schedule; the closed-form inertial loads of a constant force through the centre of
+mass (``closed_form_loads``), written from the model file alone.
 """
+
+import math
 
 from discus_ros.core.frames import (matrix_to_quaternion, motion_transform,
                                     rotation_vector_to_matrix)
@@ -16,9 +19,13 @@ import numpy as np
 from repo_paths import EXAMPLE
 from scipy.integrate import solve_ivp
 import scipy.linalg as sla
+import yaml
 
 __all__ = ['EXAMPLE', 'Reference', 'damped_pin_station', 'example_with_visitor', 'nominal_poses',
-           'rel', 'rigid_mass_about', 'subtree', 'wrench_schedule']
+           'rel', 'rigid_mass_about', 'subtree', 'wrench_schedule', 'FORCE',
+           'closed_form_loads']
+
+FORCE = np.array([300.0, -500.0, 800.0])     # N, primary frame
 
 
 def damped_pin_station():
@@ -252,3 +259,81 @@ def example_with_visitor():
                          'interface': {'position': [8.0, 0.0, 0.0],
                                        'stiffness': [3e6, 2e6, 2e6, 5e6, 4e6, 4e6]}}]
     return data
+
+
+def rot(rpy):
+    """Return R = Rz(yaw) Ry(pitch) Rx(roll) (URDF fixed axes), written out independently."""
+    r, p, y = rpy
+    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
+    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def closed_form_loads(path, force):
+    """
+    Return the wrench at the primary origin equivalent to ``force`` through the CoM and loads.
+
+    Returns
+    -------
+    applied : ndarray (6,)
+        ``[F, c x F]`` at the primary frame origin, primary axes.
+    loads : dict
+        Child name -> (6,) wrench of the parent on the child at its interface, child axes.
+    poses : dict
+        Module name -> (position (3,), rotation (3, 3)) in the primary frame.
+
+    """
+    with open(path) as f:
+        data = yaml.safe_load(f)
+    num = np.asarray
+    pose = {}                                # name -> (origin, rotation) in the primary frame
+    mods = {m['name']: m for m in data['modules']}
+    parent = {m['name']: m.get('parent') for m in data['modules']}
+
+    def module_pose(name):
+        if name not in pose:
+            if parent[name] is None:
+                pose[name] = (np.zeros(3), np.eye(3))
+            else:
+                itf = mods[name]['interface']
+                po, pr = module_pose(parent[name])
+                pose[name] = (po + pr @ num(itf['position'], dtype=float),
+                              pr @ rot(num(itf.get('rpy', [0, 0, 0]), dtype=float)))
+        return pose[name]
+
+    bodies = {}                              # name -> (mass, com, origin, rotation, parent)
+    for name, m in mods.items():
+        origin, rotation = module_pose(name)
+        com = origin + rotation @ num(m['center_of_mass'], dtype=float)
+        bodies[name] = (float(m['mass']), com, origin, rotation, parent[name])
+    for a in data.get('appendages', []):
+        po, pr = module_pose(a['parent'])
+        origin = po + pr @ num(a['mount']['position'], dtype=float)
+        rotation = pr @ rot(num(a['mount'].get('rpy', [0, 0, 0]), dtype=float))
+        bodies[a['name']] = (float(a['mass']),
+                             origin + rotation @ num(a['center_of_mass'], dtype=float),
+                             origin, rotation, a['parent'])
+
+    def outboard(name):
+        names = [name]
+        for other, body in bodies.items():
+            if body[4] == name:
+                names += outboard(other)
+        return names
+
+    total = sum(b[0] for b in bodies.values())
+    com = sum(b[0] * b[1] for b in bodies.values()) / total
+    accel = force / total
+    loads = {}
+    for name, (_, _, origin, rotation, par) in bodies.items():
+        if par is None:
+            continue
+        sub = outboard(name)
+        m_o = sum(bodies[n][0] for n in sub)
+        c_o = sum(bodies[n][0] * bodies[n][1] for n in sub) / m_o
+        f = m_o * accel
+        moment = np.cross(c_o - origin, f)
+        loads[name] = np.concatenate([rotation.T @ f, rotation.T @ moment])
+    applied = np.concatenate([force, np.cross(com, force)])
+    return applied, loads, pose

@@ -11,80 +11,12 @@ properties only.
 
 import json
 import math
-import threading
 
 from conftest import Collector, diagnostic_values, wait_for
+from node_harness import CAPTURE, DT, SimStation
 import numpy as np
 import pytest
 from repo_paths import SKYLAB
-
-DT = 0.005                       # s: the grid of the node (200 Hz) and of the scenario
-CAPTURE = [-0.03, 0.0, 0.0, 0.0, 0.0, 0.0]
-
-
-class SimStation:
-    """An in-process response node on Skylab and simulated time, with the test's probes."""
-
-    def __init__(self, ros, **params):
-        from geometry_msgs.msg import TwistStamped, WrenchStamped
-        from rclpy.parameter import Parameter
-        from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import String
-        from discus_ros.nodes.response_node import ResponseNode
-        params.setdefault('model_file', SKYLAB)
-        params.setdefault('use_sim_time', True)
-        params.setdefault('rate_hz', 1.0 / DT)
-        self.node = ros.add(ResponseNode(context=ros.context, parameter_overrides=[
-            Parameter(k, value=v) for k, v in params.items()]))
-        self.probe = ros.node('probe')
-        self.clock_pub = self.probe.create_publisher(Clock, '/clock', 10)
-        self.dock_pub = self.probe.create_publisher(TwistStamped, 'dock', 10)
-        self.undock_pub = self.probe.create_publisher(String, 'undock', 10)
-        self.joint_pub = self.probe.create_publisher(JointState, 'joint_states', 10)
-        self.wrench_pub = self.probe.create_publisher(WrenchStamped, 'wrench', 10)
-        self._lock = threading.Lock()
-        self.captured = []
-        self.capture_sub = self.probe.create_subscription(
-            WrenchStamped, 'interface_loads/Rescue_CSM', self._store, 1000)
-        self.now_ns = 0
-        for pub in (self.clock_pub, self.dock_pub, self.undock_pub, self.joint_pub,
-                    self.wrench_pub):
-            assert wait_for(lambda: pub.get_subscription_count() > 0, 10.0), pub.topic_name
-
-    def _store(self, msg):
-        from discus_ros.ros.convert import stamp_nanoseconds, wrench_from_message
-        with self._lock:
-            self.captured.append((stamp_nanoseconds(msg.header.stamp),
-                                  wrench_from_message(msg)[1]))
-
-    def loads(self):
-        """Return {stamp ns: (6,)} of interface_loads/Rescue_CSM received."""
-        with self._lock:
-            return dict(self.captured)
-
-    def advance_to(self, seconds):
-        """Publish /clock = ``seconds`` and wait until the node has ticked at that time."""
-        from rosgraph_msgs.msg import Clock
-        from discus_ros.ros.convert import seconds_stamp
-        self.now_ns = int(round(seconds * 1e9))
-        self.clock_pub.publish(Clock(clock=seconds_stamp(seconds)))
-        assert wait_for(lambda: self.node.last_tick_ns == self.now_ns, 10.0), \
-            f'no tick at t = {seconds} s'
-
-    def dock(self, vehicle, velocity, stamp_s=0.0):
-        from discus_ros.ros.convert import seconds_stamp, twist_message
-        self.dock_pub.publish(twist_message(velocity, vehicle, seconds_stamp(stamp_s)))
-
-    def joints(self, names, positions, velocities=()):
-        from discus_ros.ros.convert import joint_state_message
-        self.joint_pub.publish(joint_state_message(names, positions, velocities))
-
-    def settled(self):
-        """Wait until no change is pending nor prepared (each applied or refused)."""
-        live = self.node.response.live
-        run = self.node.response
-        assert wait_for(lambda: live.pending is None and run.change_due_ns is None, 60.0)
 
 
 def scenario_loads(events, duration):

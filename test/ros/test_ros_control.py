@@ -13,9 +13,8 @@ the same model with the same gains in ``control:``.
 import os
 
 from conftest import diagnostic_values, EXAMPLE_MODEL, wait_for
+from node_harness import array_stamp, CAPTURE, DT, Recorder, SimStation, Station
 import numpy as np
-from test_ros_outputs import array_stamp, Recorder
-from test_ros_response import Station
 
 H = 0.005                       # s, the grid period (200 Hz)
 WRENCH = [300.0, -500.0, 800.0, 20.0, 0.0, -40.0]
@@ -382,7 +381,6 @@ def test_loop_stays_closed_through_a_docking_as_the_offline_scenario(ros):
     before and after (the /diagnostics values).
     """
     from repo_paths import CONFIG
-    from test_ros_configuration import CAPTURE, DT, SimStation
     from discus_ros.core.model import load_model
     from discus_ros.core.scenario import run_scenario, scenario_from_dict
     from discus_ros.nodes.response_params import control_values, model_options

@@ -11,6 +11,7 @@ system matrices.
 import math
 
 from conftest import Collector, EXAMPLE_MODEL, wait_for
+from node_harness import Station
 import numpy as np
 import yaml
 
@@ -257,7 +258,6 @@ def test_coordinates_are_quasi_static_response_with_inertia_relief():
 
 def test_deformation_markers_follow_the_response(ros):
     from visualization_msgs.msg import MarkerArray
-    from test_ros_response import Station
     scale = 1000.0
     st = Station(ros, rate_hz=50.0, marker_rate_hz=50.0, deformation_scale=scale,
                  damping_ratio=0.3)

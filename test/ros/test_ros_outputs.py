@@ -9,43 +9,18 @@ period by period with the same wrench from rest (its Recovery output), to
 round-off.
 """
 
-import threading
-
 from conftest import wait_for
+from node_harness import array_stamp, Recorder, Station
 import numpy as np
 import pytest
-from test_ros_response import Station
 
 H = 0.005                       # s, the grid period (200 Hz)
 WRENCH = [300.0, -500.0, 800.0, 20.0, 0.0, -40.0]
 
 
-class Recorder:
-    """Messages of one topic by stamp (ns), from the probe node."""
-
-    def __init__(self, probe, msg_type, topic, stamp_of):
-        self.by_stamp = {}
-        self._lock = threading.Lock()
-        self._stamp_of = stamp_of
-        probe.create_subscription(msg_type, topic, self._store, 100)
-
-    def _store(self, msg):
-        with self._lock:
-            self.by_stamp[self._stamp_of(msg)] = msg
-
-    def stamps(self):
-        with self._lock:
-            return sorted(self.by_stamp)
-
-
 def header_stamp(msg):
     from discus_ros.ros.convert import stamp_nanoseconds
     return stamp_nanoseconds(msg.header.stamp)
-
-
-def array_stamp(msg):
-    from discus_ros.ros.convert import load_array_from_message
-    return load_array_from_message(msg)[2]
 
 
 def wrench_from_one_second(st):

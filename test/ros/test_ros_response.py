@@ -1,181 +1,25 @@
 """
 Tests of the response_node (node ``modal_response``), in-process and as subprocesses.
 
-The reference for the loads is a closed form written here from the model
-data alone: a constant force F whose line of action passes through the
-station's centre of mass accelerates the station rigidly, a = F / m_total,
-once the elastic transient has died out. Every interface then carries the
-inertial load of everything outboard of it: the parent exerts on the child
-the force m_o a and, about the interface point p, the moment
-(c_o - p) x m_o a, where m_o and c_o are the mass and centre of mass of the
-child's subtree (secondary modules and appendages beyond the interface).
+The reference for the loads is a closed form written from the model data
+alone (response_reference ``closed_form_loads``): a constant force F whose line
+of action passes through the station's centre of mass accelerates the station
+rigidly, a = F / m_total, once the elastic transient has died out. Every
+interface then carries the inertial load of everything outboard of it: the
+parent exerts on the child the force m_o a and, about the interface point p,
+the moment (c_o - p) x m_o a, where m_o and c_o are the mass and centre of
+mass of the child's subtree (secondary modules and appendages beyond the interface).
 """
 
 import math
-import threading
 import time
 
 from conftest import Collector, diagnostic_values, EXAMPLE_MODEL, stop_process, wait_for
+from node_harness import record_stamps, Station, wall_clock_node
 import numpy as np
 import pytest
+from response_reference import closed_form_loads, FORCE
 import yaml
-
-FORCE = np.array([300.0, -500.0, 800.0])     # N, primary frame
-
-
-def rot(rpy):
-    """Return R = Rz(yaw) Ry(pitch) Rx(roll) (URDF fixed axes), written out independently."""
-    r, p, y = rpy
-    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
-    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
-    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
-    return rz @ ry @ rx
-
-
-def closed_form_loads(path, force):
-    """
-    Return the wrench at the primary origin equivalent to ``force`` through the CoM and loads.
-
-    Returns
-    -------
-    applied : ndarray (6,)
-        ``[F, c x F]`` at the primary frame origin, primary axes.
-    loads : dict
-        Child name -> (6,) wrench of the parent on the child at its interface, child axes.
-    poses : dict
-        Module name -> (position (3,), rotation (3, 3)) in the primary frame.
-
-    """
-    with open(path) as f:
-        data = yaml.safe_load(f)
-    num = np.asarray
-    pose = {}                                # name -> (origin, rotation) in the primary frame
-    mods = {m['name']: m for m in data['modules']}
-    parent = {m['name']: m.get('parent') for m in data['modules']}
-
-    def module_pose(name):
-        if name not in pose:
-            if parent[name] is None:
-                pose[name] = (np.zeros(3), np.eye(3))
-            else:
-                itf = mods[name]['interface']
-                po, pr = module_pose(parent[name])
-                pose[name] = (po + pr @ num(itf['position'], dtype=float),
-                              pr @ rot(num(itf.get('rpy', [0, 0, 0]), dtype=float)))
-        return pose[name]
-
-    bodies = {}                              # name -> (mass, com, origin, rotation, parent)
-    for name, m in mods.items():
-        origin, rotation = module_pose(name)
-        com = origin + rotation @ num(m['center_of_mass'], dtype=float)
-        bodies[name] = (float(m['mass']), com, origin, rotation, parent[name])
-    for a in data.get('appendages', []):
-        po, pr = module_pose(a['parent'])
-        origin = po + pr @ num(a['mount']['position'], dtype=float)
-        rotation = pr @ rot(num(a['mount'].get('rpy', [0, 0, 0]), dtype=float))
-        bodies[a['name']] = (float(a['mass']),
-                             origin + rotation @ num(a['center_of_mass'], dtype=float),
-                             origin, rotation, a['parent'])
-
-    def outboard(name):
-        names = [name]
-        for other, body in bodies.items():
-            if body[4] == name:
-                names += outboard(other)
-        return names
-
-    total = sum(b[0] for b in bodies.values())
-    com = sum(b[0] * b[1] for b in bodies.values()) / total
-    accel = force / total
-    loads = {}
-    for name, (_, _, origin, rotation, par) in bodies.items():
-        if par is None:
-            continue
-        sub = outboard(name)
-        m_o = sum(bodies[n][0] for n in sub)
-        c_o = sum(bodies[n][0] * bodies[n][1] for n in sub) / m_o
-        f = m_o * accel
-        moment = np.cross(c_o - origin, f)
-        loads[name] = np.concatenate([rotation.T @ f, rotation.T @ moment])
-    applied = np.concatenate([force, np.cross(com, force)])
-    return applied, loads, pose
-
-
-class Station:
-    """In-process response node on simulated time, with the test's /clock and probes."""
-
-    def __init__(self, ros, **params):
-        from rclpy.parameter import Parameter
-        from rclpy.qos import QoSProfile
-        from geometry_msgs.msg import PoseArray, WrenchStamped
-        from rosgraph_msgs.msg import Clock
-        from discus_ros.nodes.response_node import ResponseNode
-        params.setdefault('model_file', EXAMPLE_MODEL)
-        params.setdefault('use_sim_time', True)
-        self.ros = ros
-        self.node = ros.add(ResponseNode(
-            context=ros.context,
-            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]))
-        self.probe = ros.node('probe')
-        self.clock_pub = self.probe.create_publisher(Clock, '/clock', QoSProfile(depth=10))
-        self.wrench_pub = self.probe.create_publisher(WrenchStamped, 'wrench', 10)
-        self.loads, self.poses = {}, []
-        self._lock = threading.Lock()
-        for child in self.node.model.interface_names:
-            self.probe.create_subscription(
-                WrenchStamped, f'interface_loads/{child}',
-                lambda msg, c=child: self._store(c, msg), 10)
-        self.probe.create_subscription(PoseArray, 'module_poses', self.poses.append, 10)
-        self.now_ns = 0
-        assert wait_for(lambda: self.wrench_pub.get_subscription_count() > 0, 10.0)
-
-    def _store(self, child, msg):
-        with self._lock:
-            self.loads[child] = msg
-
-    def load(self, child):
-        """Return the last interface load of ``child`` as (stamp ns, (6,))."""
-        from discus_ros.ros.convert import stamp_nanoseconds, wrench_from_message
-        with self._lock:
-            msg = self.loads[child]
-        return stamp_nanoseconds(msg.header.stamp), wrench_from_message(msg)[1]
-
-    def advance_to(self, seconds):
-        """Publish /clock = ``seconds`` and wait until the node has ticked at that time."""
-        from rosgraph_msgs.msg import Clock
-        from discus_ros.ros.convert import seconds_stamp
-        self.now_ns = int(round(seconds * 1e9))
-        self.clock_pub.publish(Clock(clock=seconds_stamp(seconds)))
-        assert wait_for(lambda: self.node.last_tick_ns == self.now_ns, 10.0), \
-            f'no tick at t = {seconds} s'
-
-    def send(self, frame, wrench, stamp_s=None):
-        """Publish a wrench (stamped with the current simulated time unless told)."""
-        from discus_ros.ros.convert import seconds_stamp, wrench_message
-        stamp = seconds_stamp(self.now_ns * 1e-9 if stamp_s is None else stamp_s)
-        self.wrench_pub.publish(wrench_message(wrench, frame, stamp))
-
-    def wait_accepted(self, count):
-        assert wait_for(lambda: self.node.counters['accepted'] >= count, 10.0)
-
-
-def record_stamps(probe, topic):
-    """Subscribe ``probe`` to a WrenchStamped topic; return the list its stamps (ns) go to."""
-    from geometry_msgs.msg import WrenchStamped
-    from discus_ros.ros.convert import stamp_nanoseconds
-    stamps = []
-    probe.create_subscription(WrenchStamped, topic,
-                              lambda msg: stamps.append(stamp_nanoseconds(msg.header.stamp)), 100)
-    return stamps
-
-
-def wall_clock_node(ros, **params):
-    """Return an in-process response node on the system clock (example model)."""
-    from rclpy.parameter import Parameter
-    from discus_ros.nodes.response_node import ResponseNode
-    params.setdefault('model_file', EXAMPLE_MODEL)
-    return ros.add(ResponseNode(context=ros.context, parameter_overrides=[
-        Parameter(k, value=v) for k, v in params.items()]))
 
 
 def test_constant_wrench_through_com_gives_inertial_loads(ros):

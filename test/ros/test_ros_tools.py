@@ -15,7 +15,7 @@ import sys
 from conftest import Collector, discus_command, EXAMPLE_MODEL, wait_for
 import numpy as np
 import pytest
-from test_ros_response import closed_form_loads, FORCE
+from response_reference import closed_form_loads, FORCE
 import yaml
 
 

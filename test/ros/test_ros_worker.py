@@ -1,7 +1,7 @@
 """
 The response node's re-synthesis worker process (``resynthesis_process``, the default).
 
-In-process node on Skylab and simulated time (test_ros_configuration's SimStation).
+In-process node on Skylab and simulated time (node_harness's SimStation).
 A worker killed between changes is replaced and the docking is applied; a re-synthesis
 that fails in the worker (here: beyond a timeout, the worker stopped) is one line in
 ``last_change_error``, the station stays as it is and the next docking works; with
@@ -12,7 +12,7 @@ import os
 import signal
 
 from conftest import Collector, diagnostic_values, wait_for
-from test_ros_configuration import CAPTURE, SimStation
+from node_harness import CAPTURE, SimStation
 
 
 def docked(st):

@@ -13,8 +13,8 @@ import threading
 import time
 
 from conftest import Collector, diagnostic_values, wait_for
+from node_harness import record_stamps, wall_clock_node
 import pytest
-from test_ros_response import wall_clock_node
 
 WRENCH = [100.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 
@@ -168,7 +168,6 @@ def test_integration_spin_is_applied_and_the_grid_kept(ros):
     from rclpy.parameter import Parameter
     node = wall_clock_node(ros, rate_hz=1000.0, publish_rate_hz=200.0, integration_spin_us=300)
     assert node._ticker.spin_ns == 300000
-    from test_ros_response import record_stamps
     stamps = record_stamps(ros.node('probe'), 'interface_loads/Lab')
     assert wait_for(lambda: len(stamps) > 40, 20.0)
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
