@@ -3,7 +3,7 @@
 
 The nodes run as ``discus run`` subprocesses and so do the tools (as a user types them);
 every wait polls a condition with a timeout. References: the core's modes of the model file
-(``solve_modes``), and for the loads the closed form of test_ros_response.py: a force
+(``solve_modes``), and for the loads the closed form of response_reference.py: a force
 through the station's centre of mass accelerates it rigidly, and every interface carries the
 inertial load of its outboard subtree (written from the model file alone).
 """

@@ -10,9 +10,9 @@ from discus_ros.core.inputs import dump, load_yaml, parse_yaml
 from discus_ros.core.model import load_model
 from discus_ros.core.modes import solve_modes
 import pytest
+from repo_paths import ROOT
 import yaml
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXAMPLE = os.path.join(ROOT, 'config', 'example_station.yaml')
 
 

@@ -4,9 +4,9 @@ Running load peaks (discus_ros.core.peaks) and the integration's load samples (c
 References: a brute-force maximum over every sample written here with numpy; the loads at
 every grid time of a simulator stepped period by period by hand over the input rule of
 grid_input_harness (``by_hand``), taken on both sides of each input change; ``discus
-simulate``'s peaks (``ResponseSimulator.run``, ``run_scenario``) for a constant wrench and for a docking
-on the same grid. The peaks must not depend on when the caller wakes up, on the output
-rate, or on outputs skipped.
+simulate``'s peaks (``ResponseSimulator.run``, ``run_scenario``) for a constant wrench
+and for a docking on the same grid. The peaks must not depend on when the caller wakes
+up, on the output rate, or on outputs skipped.
 """
 
 from discus_ros.core.model import load_model

@@ -7,7 +7,6 @@ line give exit status 2 and exactly one line on stderr, never a traceback.
 """
 
 import copy
-import os
 import re
 import subprocess
 import sys
@@ -18,9 +17,8 @@ from discus_ros.core.inputs import memory as memory_module
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import check_memory
 import pytest
+from repo_paths import ROOT
 import yaml
-
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 BASE = {
     'format_version': 1,

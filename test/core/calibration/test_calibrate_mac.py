@@ -2,12 +2,11 @@
 Calibration with mode pairing by MAC: a known permutation of swapped targets is recovered.
 
 The targets are the modes of a known model (the example station with known
-scale factors, written out by hand in test_calibrate.py), listed in a
+scale factors, written out by hand in calibration_harness.py), listed in a
 shuffled order, with their shapes at module frames and appendage nodes.
 """
 
 import copy
-import os
 
 from calibration_harness import example_data, TRUE, truth_data
 from discus_ros.cli import main
@@ -21,7 +20,6 @@ import numpy as np
 import pytest
 import yaml
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FRAMES = ('Core', 'Lab', 'Arm', 'WingA/tip', 'WingB/tip')
 MEASURED = [{'frame': f, 'dofs': ['x', 'y', 'z', 'rx', 'ry', 'rz']} for f in FRAMES]
 #: Target k (mode k + 1) is the truth's mode PERM[k] + 1: neighbours swapped.

@@ -18,8 +18,8 @@ from discus_ros.core.model import (apply_parameters, coupling_interval, load_mod
 from discus_ros.core.modes import solve_modes
 import numpy as np
 import pytest
+from repo_paths import ROOT
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXAMPLE = os.path.join(ROOT, 'config', 'example_station.yaml')
 FE_EXAMPLE = os.path.join(ROOT, 'docs', 'fe-example', 'station_fe.yaml')
 TWO_PI = 2.0 * np.pi

@@ -30,9 +30,9 @@ from fe_reference import (block_rotation, body_mass_matrix, cross_matrix, inerti
                           point_rigid_map, rpy_matrix)
 import numpy as np
 import pytest
+from repo_paths import ROOT
 import yaml
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SKYLAB = os.path.join(ROOT, 'config', 'skylab.yaml')
 EXAMPLE = os.path.join(ROOT, 'config', 'example_station.yaml')
 

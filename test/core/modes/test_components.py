@@ -1,13 +1,10 @@
 """Component contributions and coordinate maps of the assembled system."""
 
-from pathlib import Path
-
 from discus_ros.core.model import load_model
 from discus_ros.core.modes import assemble, count_below, solve_modes
 import numpy as np
 import pytest
-
-EXAMPLE = Path(__file__).resolve().parents[2] / 'config' / 'example_station.yaml'
+from repo_paths import EXAMPLE
 
 
 @pytest.fixture(scope='module')
