@@ -197,7 +197,7 @@ def test_no_sensor_topics_without_sensors(ros, tmp_path):
     st.advance_to(1.0 + H)
     topics = [p.topic_name for p in st.node.publishers]
     assert not any('sensors/' in t or t.endswith('station_odometry') for t in topics), topics
-    assert not st.node._outputs.sensors.active
+    assert not st.node.outputs.sensors.active
 
 
 # ---------------------------------------------------------------------- a controller over ROS

@@ -180,7 +180,7 @@ def test_huge_wrench_and_poisoned_state_never_reach_a_topic(ros):
     # A state beyond any physical one (as an overflow would leave it): reset at the next tick.
     # Set between two ticks (under the node's lock), as an overflow of the integration would
     # leave it; set in the middle of one, after its health check, it would be published.
-    with node._lock:
+    with node.lock:
         state = node.response.simulator.modal_state
         state[:] = 1e200
         node.response.simulator.set_modal_state(state)

@@ -108,7 +108,7 @@ def stall(node, from_ns, seconds):
     """Hold the node's lock from ``from_ns`` (system clock) for ``seconds``, in a thread."""
     def hold():
         wait_for(lambda: time.time_ns() >= from_ns, 30.0, interval=0.001)
-        with node._lock:                # what a loaded machine does to its thread
+        with node.lock:                # what a loaded machine does to its thread
             end = time.monotonic() + seconds
             wait_for(lambda: time.monotonic() >= end, seconds + 1.0, interval=0.01)
     thread = threading.Thread(target=hold)

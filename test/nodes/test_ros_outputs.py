@@ -153,9 +153,9 @@ def test_output_catch_up_checked_and_applied_at_run_time(ros):
         result = st.node.set_parameters([Parameter('output_catch_up', value=bad)])[0]
         assert not result.successful and 'output_catch_up' in result.reason
     assert st.node.set_parameters([Parameter('output_catch_up', value=8)])[0].successful
-    assert st.node._run.schedule.catch_up == 8
+    assert st.node.response.schedule.catch_up == 8
     # 0 (the default): the outputs of the last second, at the output rate (here 200 Hz).
     assert st.node.set_parameters([Parameter('output_catch_up', value=0)])[0].successful
-    assert st.node._run.schedule.catch_up == 200
+    assert st.node.response.schedule.catch_up == 200
     assert st.node.set_parameters([Parameter('publish_rate_hz', value=50.0)])[0].successful
-    assert st.node._run.schedule.catch_up == 50
+    assert st.node.response.schedule.catch_up == 50

@@ -437,7 +437,7 @@ def test_1khz_parameter_file_is_accepted_by_the_node(ros):
     for name, value in values.items():
         assert node.get_parameter(name).value == value, name
     assert node.count_publishers('interface_loads_array') == 1
-    assert node._run.schedule.catch_up == values['output_catch_up']
+    assert node.response.schedule.catch_up == values['output_catch_up']
 
 
 def test_launch_description_with_stub_launch_packages(monkeypatch):

@@ -69,10 +69,10 @@ def test_health_names_the_vector_and_the_reason(model, value, reason):
     for name, attr in (('modal state', '_x'), ('modal velocity', '_v')):
         sim = ResponseSimulator(model)
         getattr(sim, attr)[-1] = value
-        sim.hold_input(sim._feed)       # the outputs follow the state
+        sim.hold_input(sim.held_input)       # the outputs follow the state
         assert sim.health() == f'{name} {reason}'
     sim = ResponseSimulator(model)
-    sim.hold_input(np.where(np.arange(sim._feed.size) == sim._feed.size - 1, value, 0.0))
+    sim.hold_input(np.where(np.arange(sim.held_input.size) == sim.held_input.size - 1, value, 0.0))
     assert sim.health() == f'outputs {reason}'
 
 
