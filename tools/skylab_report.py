@@ -6,7 +6,7 @@ Run from anywhere: ``python tools/skylab_report.py`` (tools/build_skylab.py runs
 after the calibration). The text between ``<!-- BEGIN GENERATED: name -->`` and
 ``<!-- END GENERATED: name -->`` is replaced; everything else is left alone. The
 paper's tables come from config/skylab_paper.yaml (discus_ros.core.calibration.skylab_paper),
-as for tools/build_skylab.py and test/core/test_skylab.py.
+as for tools/build_skylab.py and test/core/calibration/test_skylab.py.
 """
 
 import argparse
