@@ -3,8 +3,8 @@
 
 The numbers of the report are checked against :mod:`discus_ros.core.vibration` called in the
 test with the same options (whose own checks against independent references are in
-test/core/test_vibration.py); the worst band against the margins computed here from the band
-RMS and the limit file. Bad input is one line on stderr and exit status 2.
+test/core/vibration/test_vibration.py); the worst band against the margins computed here
+from the band RMS and the limit file. Bad input is one line on stderr and exit status 2.
 """
 
 import json
