@@ -406,7 +406,7 @@ def test_launch_file_and_parameter_file_agree_with_nodes(ros):
     with open(os.path.join(ROOT, 'setup.py')) as f:
         setup_text = f.read()
     for executable, _ in module.NODES:
-        assert f"'{executable} = discus_ros.{executable}:main'" in setup_text
+        assert f"'{executable} = discus_ros.nodes.{executable}:main'" in setup_text
     with open(os.path.join(ROOT, 'config', 'discus.yaml')) as f:
         params = yaml.safe_load(f)
     nodes = {'modal_server': ModalServer(context=ros.context),
