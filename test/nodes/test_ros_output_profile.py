@@ -92,10 +92,12 @@ def test_1_khz_outputs_with_the_defaults_take_the_lean_path_and_say_so(ros, prof
     def stamps_of(pick):
         return [2000000000 + k * 1000000 for k, n in enumerate(outputs) if pick(n)]
 
+    # Each topic's messages arrive in order, the topics independently: each waited for.
     assert wait_for(lambda: got['load'].stamps()[-1:] == stamps_of(
         lambda n: profile == 'full' or n % 10 == 0)[-1:], 10.0)
     if profile == 'auto':
-        assert got['array'].stamps()[-count:] == stamps_of(lambda n: True)
+        assert wait_for(lambda: got['array'].stamps()[-count:] == stamps_of(lambda n: True),
+                        10.0), got['array'].stamps()[-count:]
         assert [t for t in got['load'].stamps() if t >= 2000000000] == stamps_of(
             lambda n: n % 10 == 0)
         assert wait_for(lambda: [t for t in got['poses'].stamps() if t >= 2000000000]
