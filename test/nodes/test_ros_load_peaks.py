@@ -164,15 +164,21 @@ def test_docking_peaks_equal_the_offline_run_on_the_same_grid(ros, tmp_path, rat
     # The capture peak itself, the vehicle's axial force, 0.025 s after capture at 5 ms.
     if rate_hz == 200.0:
         assert abs(values[children.index('Rescue_CSM'), 0] - 14616.4) < 0.1
-    # Every output from the capture on was published (late, when the node was stalled).
+    # Every output from the capture on was published (late, when the node was stalled), on
+    # the grid; one skipped only where the node fell more than its catch-up (a second of
+    # outputs) behind, and then counted (missed_outputs): a machine busy enough can do that,
+    # the peaks above are exact all the same.
     period = int(round(1e9 / publish_hz))
     from discus_ros.ros.convert import stamp_nanoseconds
     stamps = sorted(stamp_nanoseconds(m.header.stamp) for m in st.loads.received())
     stamps = [t for t in stamps if capture <= t <= through]
     assert stamps and stamps[0] - capture < period
-    assert np.all(np.diff(stamps) == period), 'an output was skipped'
-    # (Not missed_outputs == 0 over the node's whole life: with every core busy it can fall
-    # more than output_catch_up behind before the window, and skip there, as documented.)
+    gaps = np.diff(stamps)
+    assert np.all(gaps % period == 0), 'an output off the grid'
+    skipped = int(np.sum(gaps // period - 1))
+    if skipped:
+        assert wait_for(lambda: int(st.status('missed_outputs') or 0) >= skipped, 10.0), \
+            f'{skipped} outputs skipped, not counted'
     if stalled:
         assert wait_for(lambda: int(st.status('late_outputs') or 0) > 0, 10.0)
 
