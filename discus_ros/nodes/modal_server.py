@@ -56,7 +56,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from discus_ros.core.errors import DiscusError
 from discus_ros.core.response import angle_difference, MAX_JOINT_POSITION, wrap_angle
-from discus_ros.ros import convert as ros_convert
+from discus_ros.ros import convert as ros_convert, marker_messages
 from discus_ros.ros.diagnostics import KeyedWarnings, summarise
 from discus_ros.ros.failures import at_start, error_line, failed_response, guarded, refused
 from discus_ros.ros.graph_watch import GraphWatch
@@ -228,7 +228,7 @@ class ModalSnapshot:
         # Markers: zero stamp (RViz takes the latest transform), so the latched message stays
         # valid; the DELETEALL first clears a previous model's components.
         self.scene = Scene(self.result.system)
-        self.station_markers_msg = ros_convert.marker_array_message(
+        self.station_markers_msg = marker_messages.marker_array_message(
             marker_data(self.scene), Time(), delete_all=True)
 
 

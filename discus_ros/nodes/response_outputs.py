@@ -43,7 +43,7 @@ model without sensors has none of these publishers and pays nothing for them.
 
 from discus_ros.core.control import SensorMap
 from discus_ros.core.frames import quaternion_left_matrices, small_rotation_quaternions
-from discus_ros.ros import convert as ros_convert
+from discus_ros.ros import convert as ros_convert, sensor_messages
 from discus_ros.ros.cdr import SerializedMessage
 from discus_ros.ros.parameters import choice, flag, integer, Param, rate_hz
 from discus_ros.ros.qos import LATCHED_QOS
@@ -351,9 +351,9 @@ class SensorOutputs:
             return
         zero = ros_convert.nanoseconds_stamp(0)
         rest = ([0.0, 0.0, 0.0, 1.0], [0.0] * 3, [0.0] * 3)
-        self._messages = [(self._pubs[s.name], ros_convert.imu_message(s.name, *rest, zero))
+        self._messages = [(self._pubs[s.name], sensor_messages.imu_message(s.name, *rest, zero))
                           for s in sensors.sensors]
-        self._odometry_msg = ros_convert.odometry_message(
+        self._odometry_msg = sensor_messages.odometry_message(
             sensors.primary, [0.0] * 3, [0.0, 0.0, 0.0, 1.0], [0.0] * 3, [0.0] * 3, zero)
 
     def release(self):
@@ -383,8 +383,8 @@ class SensorOutputs:
         quats = small_rotation_quaternions(
             self._base, np.concatenate([rows[:, 0], primary[None, 3:6]]), self._left)
         for (pub, msg), row, quat in zip(self._messages, rows, quats):
-            pub.publish(ros_convert.fill_imu_message(msg, quat, row[1], row[2], stamp))
-        self._odometry.publish(ros_convert.fill_odometry_message(
+            pub.publish(sensor_messages.fill_imu_message(msg, quat, row[1], row[2], stamp))
+        self._odometry.publish(sensor_messages.fill_odometry_message(
             self._odometry_msg, primary[0:3], quats[count], primary[6:9], primary[9:12], stamp))
 
 

@@ -43,43 +43,22 @@ Serialized messages the integration thread takes and publishes without message o
 :mod:`discus_ros.ros.cdr`. Any message by name, for the command line's ROS tools:
 :mod:`discus_ros.ros.introspection`.
 
-Sensors (``response_node``, docs/ros.md "Flight controller in the loop"):
-:func:`imu_message` (sensor_msgs/Imu of ``sensors/<name>``: ``frame_id`` the sensor,
-orientation from the attitude at rest, rate and acceleration in the frame's axes) and
-:func:`odometry_message` (nav_msgs/Odometry of ``station_odometry``: the primary's inertial
-pose and twist, ``frame_id`` ``<primary>/inertial``, ``child_frame_id`` the primary).
-
-Markers: :func:`marker_array_message` turns the ROS-free
-:class:`discus_ros.scene.MarkerSpec` list of :func:`discus_ros.scene.marker_data`
-into a ``visualization_msgs/MarkerArray`` (action ADD, lifetime 0 = forever,
-not frame-locked), optionally led by a ``DELETEALL`` marker
-(:func:`delete_all_marker`) that clears what the display showed before.
+Sensor messages (Imu, Odometry): :mod:`discus_ros.ros.sensor_messages`; RViz markers:
+:mod:`discus_ros.ros.marker_messages`.
 """
 
 import math
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, Pose, PoseArray, WrenchStamped
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import Pose, PoseArray, WrenchStamped
 import numpy as np
-from sensor_msgs.msg import Imu
-from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
-from visualization_msgs.msg import Marker, MarkerArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 #: DiagnosticStatus levels by name.
 OK = DiagnosticStatus.OK
 WARN = DiagnosticStatus.WARN
 ERROR = DiagnosticStatus.ERROR
-
-#: visualization_msgs/Marker type of each MarkerSpec kind.
-MARKER_TYPES = {
-    'line_list': Marker.LINE_LIST,
-    'triangle_list': Marker.TRIANGLE_LIST,
-    'sphere_list': Marker.SPHERE_LIST,
-    'cylinder': Marker.CYLINDER,
-    'cube': Marker.CUBE,
-}
 
 
 def array_to_multiarray(values, labels):
@@ -547,220 +526,3 @@ def diagnostic_status(name, level, message, hardware_id, values):
     status.hardware_id = hardware_id
     status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
     return status
-
-
-def _point_factory():
-    """
-    Return a fast ``make(x, y, z) -> Point`` for float coordinates.
-
-    A marker of a meshed station holds tens of thousands of points; the
-    generated constructor checks every field (about 1.1 us a point), while
-    filling the slots of a new instance directly takes a sixth of that. The
-    shortcut is used only if it gives a Point equal to the constructor's.
-    """
-    new = Point.__new__
-
-    def make(x, y, z):
-        p = new(Point)
-        p._x, p._y, p._z, p._check_fields = x, y, z, False
-        return p
-    try:
-        if make(1.0, -2.0, 3.5) == Point(x=1.0, y=-2.0, z=3.5):
-            return make
-    except (AttributeError, TypeError):
-        pass
-    return lambda x, y, z: Point(x=x, y=y, z=z)
-
-
-_make_point = _point_factory()
-
-
-def marker_message(spec, stamp):
-    """
-    Return the visualization_msgs/Marker of one MarkerSpec.
-
-    Parameters
-    ----------
-    spec : discus_ros.scene.MarkerSpec
-        Namespace, id, kind, frame, points, colour, pose and scale.
-    stamp : builtin_interfaces.msg.Time
-        Header stamp (zero: RViz uses the latest transform).
-
-    Returns
-    -------
-    visualization_msgs.msg.Marker
-        Action ADD, lifetime 0 (forever), not frame-locked.
-
-    """
-    msg = Marker()
-    msg.header.stamp = stamp
-    msg.header.frame_id = spec.frame_id
-    msg.ns = spec.namespace
-    msg.id = int(spec.marker_id)
-    msg.type = MARKER_TYPES[spec.kind]
-    msg.action = Marker.ADD
-    msg.pose = pose_message(spec.position, spec.orientation)
-    s = msg.scale
-    s.x, s.y, s.z = (float(v) for v in spec.scale)
-    r, g, b, a = (float(v) for v in spec.color)
-    msg.color = ColorRGBA(r=r, g=g, b=b, a=a)
-    pts = np.asarray(spec.points, dtype=np.float64).reshape(-1, 3).tolist()
-    msg.points = [_make_point(x, y, z) for x, y, z in pts]
-    msg.frame_locked = False
-    return msg
-
-
-def delete_all_marker(stamp=None, frame_id='', namespace=''):
-    """
-    Return a Marker with action DELETEALL (clears the markers of the display).
-
-    Parameters
-    ----------
-    stamp : builtin_interfaces.msg.Time, optional
-        Header stamp (default zero).
-    frame_id : str
-        Header frame (not needed by RViz for DELETEALL).
-    namespace : str
-        Namespace (empty: every namespace).
-
-    Returns
-    -------
-    visualization_msgs.msg.Marker
-
-    """
-    msg = Marker()
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.ns = namespace
-    msg.action = Marker.DELETEALL
-    return msg
-
-
-def marker_array_message(specs, stamp, delete_all=False):
-    """
-    Return the MarkerArray of a MarkerSpec list.
-
-    Parameters
-    ----------
-    specs : sequence of discus_ros.scene.MarkerSpec
-        The markers (:func:`discus_ros.scene.marker_data`).
-    stamp : builtin_interfaces.msg.Time
-        Stamp of every marker.
-    delete_all : bool
-        Lead with a DELETEALL marker, so that markers of a previous model
-        (other components, other ids) disappear.
-
-    Returns
-    -------
-    visualization_msgs.msg.MarkerArray
-
-    """
-    msg = MarkerArray()
-    markers = [delete_all_marker(stamp)] if delete_all else []
-    markers.extend(marker_message(spec, stamp) for spec in specs)
-    msg.markers = markers
-    return msg
-
-
-# ---------------------------------------------------------------------- sensors (Imu, Odometry)
-
-#: Suffix of the Odometry ``header.frame_id``: the inertial frame that coincides with the
-#: primary module's body frame at rest (``<primary>/inertial``); ``child_frame_id`` the primary.
-INERTIAL_SUFFIX = '/inertial'
-
-
-def imu_message(name, orientation, rate, acceleration, stamp):
-    """
-    Return a sensor_msgs/Imu of one sensor reading.
-
-    Parameters
-    ----------
-    name : str
-        The sensor's name (``header.frame_id``).
-    orientation : array_like (4,)
-        The frame's attitude relative to its attitude at rest, ``[x, y, z, w]``.
-    rate, acceleration : array_like (3,)
-        Angular velocity (rad/s) and linear acceleration (m/s^2) in the frame's axes.
-    stamp : builtin_interfaces.msg.Time
-        Header stamp.
-
-    Returns
-    -------
-    sensor_msgs.msg.Imu
-        Covariances zero (the values are the model's, exact: unknown covariance).
-
-    """
-    msg = Imu()
-    msg.header.frame_id = name
-    return fill_imu_message(msg, orientation, rate, acceleration, stamp)
-
-
-def fill_imu_message(msg, orientation, rate, acceleration, stamp):
-    """Set the stamp and the values of an Imu in place; return it."""
-    msg.header.stamp = stamp
-    q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-    q.x, q.y, q.z, q.w = (float(v) for v in orientation)
-    w.x, w.y, w.z = (float(v) for v in rate)
-    a.x, a.y, a.z = (float(v) for v in acceleration)
-    return msg
-
-
-def imu_from_message(msg):
-    """Return (name, orientation (4,), rate (3,), acceleration (3,), stamp ns) of an Imu."""
-    q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-    return (msg.header.frame_id, np.array([q.x, q.y, q.z, q.w]), np.array([w.x, w.y, w.z]),
-            np.array([a.x, a.y, a.z]), stamp_nanoseconds(msg.header.stamp))
-
-
-def odometry_message(primary, position, orientation, linear_velocity, angular_velocity, stamp):
-    """
-    Return a nav_msgs/Odometry of the primary module's inertial motion.
-
-    Parameters
-    ----------
-    primary : str
-        The primary module: ``child_frame_id``; ``header.frame_id`` is
-        ``<primary>/inertial`` (:data:`INERTIAL_SUFFIX`), the inertial frame where the
-        primary's body frame is at rest.
-    position : array_like (3,)
-        The primary origin's displacement from its place at rest (m), inertial axes.
-    orientation : array_like (4,)
-        Its attitude from rest, ``[x, y, z, w]``.
-    linear_velocity, angular_velocity : array_like (3,)
-        Its twist (m/s, rad/s), in the axes at rest (the same as its own to first order).
-    stamp : builtin_interfaces.msg.Time
-        Header stamp.
-
-    Returns
-    -------
-    nav_msgs.msg.Odometry
-        Covariances zero.
-
-    """
-    msg = Odometry()
-    msg.header.frame_id = primary + INERTIAL_SUFFIX
-    msg.child_frame_id = primary
-    return fill_odometry_message(msg, position, orientation, linear_velocity, angular_velocity,
-                                 stamp)
-
-
-def fill_odometry_message(msg, position, orientation, linear_velocity, angular_velocity, stamp):
-    """Set the stamp and the values of an Odometry in place; return it."""
-    msg.header.stamp = stamp
-    pose, twist = msg.pose.pose, msg.twist.twist
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
-    o = pose.orientation
-    o.x, o.y, o.z, o.w = (float(v) for v in orientation)
-    twist.linear.x, twist.linear.y, twist.linear.z = (float(v) for v in linear_velocity)
-    twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in angular_velocity)
-    return msg
-
-
-def odometry_from_message(msg):
-    """Return (frame_id, child_frame_id, position, orientation, linear, angular, stamp ns)."""
-    p, o = msg.pose.pose.position, msg.pose.pose.orientation
-    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-    return (msg.header.frame_id, msg.child_frame_id, np.array([p.x, p.y, p.z]),
-            np.array([o.x, o.y, o.z, o.w]), np.array([lin.x, lin.y, lin.z]),
-            np.array([ang.x, ang.y, ang.z]), stamp_nanoseconds(msg.header.stamp))

@@ -6,7 +6,7 @@ RViz marker publishers for the nodes: helpers that take a node, as tf2's broadca
 animated mode shape of ``modal_server`` on ``mode_markers``. Each creates its
 own publisher (and timer) on the node it is given. The drawing itself is
 :func:`discus_ros.scene.marker_data` (no ROS) and
-:func:`discus_ros.ros.convert.marker_array_message`; docs/ros.md ("RViz")
+:func:`discus_ros.ros.marker_messages.marker_array_message`; docs/ros.md ("RViz")
 describes topics, namespaces and costs.
 """
 
@@ -15,7 +15,7 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from discus_ros.ros import convert as ros_convert
+from discus_ros.ros import marker_messages
 from discus_ros.ros.failures import error_line
 from discus_ros.scene import marker_data
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -115,7 +115,7 @@ class DeformationMarkers:
                 specs = [s for s in specs if s.kind != 'triangle_list']
             fresh = scene is not self._scene
             self._scene = scene
-            self._pub.publish(ros_convert.marker_array_message(
+            self._pub.publish(marker_messages.marker_array_message(
                 specs, self._node.get_clock().now().to_msg(), delete_all=fresh))
         except Exception as exc:  # noqa: B902 - nothing may escape into spin
             self._node.get_logger().warning(f'markers not published: {error_line(exc)}',
@@ -173,8 +173,8 @@ class ModeAnimation:
                 self._key, self._cache = None, {}
                 if self._animated is not None:
                     self._animated = None
-                    self._pub.publish(ros_convert.marker_array_message([], Time(),
-                                                                       delete_all=True))
+                    self._pub.publish(marker_messages.marker_array_message(
+                        [], Time(), delete_all=True))
             else:
                 if self._start is None:
                     self._start = time.monotonic()
@@ -222,13 +222,13 @@ class ModeAnimation:
             self._pub.publish(data)          # serialised once, sent as is
             return
         q = shapes[:, mode - 1] * math.sin(2.0 * math.pi * k / frames)
-        msg = ros_convert.marker_array_message(marker_data(scene, q, scale, prefix='mode'),
-                                               Time())
+        msg = marker_messages.marker_array_message(
+            marker_data(scene, q, scale, prefix='mode'), Time())
         points = sum(len(m.points) for m in msg.markers)
         if (len(self._cache) + 1) * points <= MAX_CACHED_POINTS:
             self._cache[k] = serialize_message(msg)
         if self._animated != (scene, mode):
             # First frame of a new mode or model: clear the display's previous shape.
             self._animated = (scene, mode)
-            msg.markers = [ros_convert.delete_all_marker()] + list(msg.markers)
+            msg.markers = [marker_messages.delete_all_marker()] + list(msg.markers)
         self._pub.publish(msg)

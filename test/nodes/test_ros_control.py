@@ -105,7 +105,7 @@ def test_imu_and_odometry_equal_the_core_sensor_map(ros, tmp_path):
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import Imu
     from discus_ros.core.control import ClosedLoopSimulator, SensorMap
-    from discus_ros.ros.convert import imu_from_message, odometry_from_message
+    from discus_ros.ros.sensor_messages import imu_from_message, odometry_from_message
     st = Station(ros, model_file=model_file(tmp_path), rate_hz=200.0, publish_rate_hz=200.0,
                  sensors_every=2)
     model = st.node.model
@@ -170,8 +170,9 @@ def test_imu_and_odometry_equal_the_core_sensor_map(ros, tmp_path):
 
 
 def test_imu_and_odometry_conversions_round_trip():
-    from discus_ros.ros.convert import (imu_from_message, imu_message, nanoseconds_stamp,
-                                        odometry_from_message, odometry_message)
+    from discus_ros.ros.convert import nanoseconds_stamp
+    from discus_ros.ros.sensor_messages import (imu_from_message, imu_message,
+                                                odometry_from_message, odometry_message)
     q = np.array([0.1, -0.2, 0.3, 0.0])
     q[3] = np.sqrt(1.0 - q[:3] @ q[:3])
     stamp = 1234567890123456789
@@ -221,7 +222,8 @@ class PDController:
         node.create_subscription(Imu, 'sensors/core_imu', self.on_imu, 100)
 
     def on_imu(self, msg):
-        from discus_ros.ros.convert import imu_from_message, nanoseconds_stamp, wrench_message
+        from discus_ros.ros.convert import nanoseconds_stamp, wrench_message
+        from discus_ros.ros.sensor_messages import imu_from_message
         name, quat, rate, _, stamp = imu_from_message(msg)
         theta = rotation_vector(quat)
         torque = -(self.kp * theta + self.kd * rate)
