@@ -7,8 +7,10 @@ discovery and a private ``ROS_LOG_DIR``, inherited by the node subprocesses, so
 parallel runs on one machine never see each other's nodes.
 """
 
+import atexit
 import os
 import random
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -26,6 +28,9 @@ os.environ['ROS_LOG_DIR'] = tempfile.mkdtemp(prefix='discus-ros-log-')
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
 # The FE component cache of the run (never the user's; subprocesses inherit it).
 os.environ['DISCUS_CACHE_DIR'] = tempfile.mkdtemp(prefix='discus-cache-')
+# Both are the run's own: removed when it ends (they were left behind in /tmp, one pair a run).
+for _run_dir in (os.environ['ROS_LOG_DIR'], os.environ['DISCUS_CACHE_DIR']):
+    atexit.register(shutil.rmtree, _run_dir, ignore_errors=True)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXAMPLE_MODEL = os.path.join(ROOT, 'config', 'example_station.yaml')
