@@ -161,3 +161,10 @@ def test_every_core_package_has_a_face(package):
         home = getattr(value, '__module__', None)
         if home is not None and callable(value):
             assert home.startswith(f'discus_ros.{package}'), (package, name, home)
+
+
+def test_the_response_node_module_is_thin():
+    # Parameters, QoS, lifecycle and callbacks; the work is in its helpers (docs/architecture.md).
+    path = os.path.join(PACKAGE, 'nodes', 'response_node.py')
+    with open(path, encoding='utf-8') as fh:
+        assert len(fh.read().splitlines()) < 350

@@ -6,11 +6,11 @@ docs/ros.md lists them; :mod:`discus_ros.ros.parameters` has the checks.
 
 from discus_ros.core.realtime import LiveConfiguration
 from discus_ros.core.response import DEFAULT_ARTICULATION_STEP, MAX_FORCE_N, MAX_TORQUE_NM
-from discus_ros.nodes.response_outputs import OUTPUT_PARAMETERS
+from discus_ros.nodes.response_outputs import OUTPUT_PARAMETERS, output_settings
 from discus_ros.ros.loader import default_model_file, load_station
 from discus_ros.ros.managed_node import AUTOSTART
-from discus_ros.ros.parameters import (choice, duration_s, flag, integer, Param, ParameterTable,
-                                       rate_hz, real, text)
+from discus_ros.ros.parameters import (choice, duration_s, flag, integer, nanoseconds, Param,
+                                       ParameterTable, rate_hz, real, text)
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 #: Largest integration rate (Hz): a period of 1 us; 20 kHz is sustained for Skylab
@@ -149,3 +149,20 @@ def control_values(sim):
 def model_key(values):
     """Return the values of the model parameters (what defines a model) as a tuple."""
     return tuple(values[n] for n in MODEL_PARAMETERS)
+
+
+def periods_ns(values):
+    """Return the integration and output periods (ns) of the parameter values."""
+    rate = values['rate_hz']
+    return nanoseconds(1.0 / rate), nanoseconds(1.0 / (values['publish_rate_hz'] or rate))
+
+
+def wrench_limits(values):
+    """Return the wrench timeout and stamp lead (ns), the force and torque bounds."""
+    return (nanoseconds(values['wrench_timeout_s']), nanoseconds(values['max_stamp_lead_s']),
+            values['max_force_n'], values['max_torque_nm'])
+
+
+def outputs_in_effect(values):
+    """Return (values in effect, profile, why) of the output parameters (output_profile)."""
+    return output_settings(values, periods_ns(values)[1])

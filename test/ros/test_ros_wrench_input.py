@@ -41,7 +41,7 @@ def test_every_wrench_is_taken_once_by_the_chosen_side(ros, mode):
     node = wall_clock_node(ros, rate_hz=200.0, publish_rate_hz=100.0, wrench_input=mode)
     assert wait_for(lambda: node.counters['outputs'] > 2, 10.0)
     probe = send(ros, node, 40)
-    taken = node._wrench_input.taken_count
+    taken = node.integration.wrench_input.taken_count
     assert taken == (40 if mode == 'integration_thread' else 0)
     # The latency of each wrench on /diagnostics: reception to the output reflecting it.
     diagnostics = Collector(probe, DiagnosticArray, '/diagnostics')
@@ -66,18 +66,18 @@ def test_switching_at_run_time_and_on_sim_time(ros):
     from rclpy.parameter import Parameter
     node = wall_clock_node(ros, rate_hz=200.0, publish_rate_hz=100.0)
     assert wait_for(lambda: node.counters['outputs'] > 2, 10.0)
-    assert node._wrench_input.taken
+    assert node.integration.wrench_input.taken
     assert node.set_parameters([Parameter('wrench_input', value='executor')])[0].successful
-    assert not node._wrench_input.taken
+    assert not node.integration.wrench_input.taken
     send(ros, node, 5)
-    assert node._wrench_input.taken_count == 0
+    assert node.integration.wrench_input.taken_count == 0
     assert node.set_parameters([Parameter('wrench_input', value='integration_thread')])[0] \
         .successful
     send(ros, node, 5)
-    assert node._wrench_input.taken_count == 5
+    assert node.integration.wrench_input.taken_count == 5
     # On /clock the integration runs on an executor timer: the executor takes the wrenches.
     assert node.set_parameters([Parameter('use_sim_time', value=True)])[0].successful
-    assert not node._wrench_input.taken
+    assert not node.integration.wrench_input.taken
     bad = node.set_parameters([Parameter('wrench_input', value='thread')])[0]
     assert not bad.successful and "'integration_thread', 'executor'" in bad.reason
 
@@ -89,7 +89,7 @@ def test_wrenches_are_taken_between_outputs_far_apart(ros):
     assert wait_for(lambda: node.counters['outputs'] >= 1, 10.0)
     outputs = node.counters['outputs']
     send(ros, node, 3)
-    assert node._wrench_input.taken_count == 3
+    assert node.integration.wrench_input.taken_count == 3
     assert node.counters['outputs'] - outputs <= 1
 
 
@@ -167,13 +167,13 @@ def test_integration_spin_is_applied_and_the_grid_kept(ros):
     # stay on their grid (stamps a whole number of output periods apart) and keep coming.
     from rclpy.parameter import Parameter
     node = wall_clock_node(ros, rate_hz=1000.0, publish_rate_hz=200.0, integration_spin_us=300)
-    assert node._ticker.spin_ns == 300000
+    assert node.integration.ticker.spin_ns == 300000
     stamps = record_stamps(ros.node('probe'), 'interface_loads/Lab')
     assert wait_for(lambda: len(stamps) > 40, 20.0)
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
     assert all(s > 0 and s % 5000000 == 0 for s in steps), steps
     assert node.counters['missed_ticks'] == 0
     assert node.set_parameters([Parameter('integration_spin_us', value=0)])[0].successful
-    assert node._ticker.spin_ns == 0
+    assert node.integration.ticker.spin_ns == 0
     bad = node.set_parameters([Parameter('integration_spin_us', value=2000)])[0]
     assert not bad.successful and 'from 0 to 1000' in bad.reason
