@@ -109,9 +109,10 @@ class RosHarness:
         self._thread.start()
 
     def _spin(self):
+        from discus_ros.ros.main import spin
         from rclpy.executors import ExternalShutdownException
         try:
-            self.executor.spin()
+            spin(self.executor)
         except (ExternalShutdownException, KeyboardInterrupt):
             pass
         except Exception:  # noqa: B902

@@ -7,6 +7,14 @@ per-tick products are small, so BLAS workers only add wake-up latency and fight 
 integration thread for the cores) and a short GIL switch interval
 (``sys.setswitchinterval``), so that the integration thread gets the interpreter back soon
 while an executor callback runs.
+
+Spinning. :func:`spin` runs an executor until shutdown past rclpy's race between destroying
+an entity and building the wait set (rclpy issue 1284, in Jazzy's rclpy 7.1): a publisher or
+subscription (each has event handlers) destroyed by a callback on another thread of a
+multi-threaded executor, while the executor adds the handlers to its wait set, raises
+InvalidHandle in the executor's thread, which ended the spin and so the process. The
+response node destroys the topics of interfaces gone after a docking; ``discus launch
+--single-process`` runs it on a multi-threaded executor.
 """
 
 import sys
@@ -14,6 +22,25 @@ import sys
 from discus_ros.core.errors import DiscusError
 
 from .failures import error_line
+
+
+def spin(executor):
+    """
+    Run ``executor`` until shutdown; return the number of wait sets built again.
+
+    An InvalidHandle raised while the executor waits (an entity destroyed meanwhile, module
+    docstring) builds the wait set again without it; after shutdown it ends the spin.
+    """
+    from rclpy.exceptions import InvalidHandle
+    retried = 0
+    while True:
+        try:
+            executor.spin()
+            return retried
+        except InvalidHandle:
+            if not executor.context.ok():
+                return retried
+            retried += 1
 
 
 def run_node(name, make_node, make_executor, args=None, blas_threads=None,
@@ -55,7 +82,7 @@ def run_node(name, make_node, make_executor, args=None, blas_threads=None,
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
-        executor.spin()
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except DiscusError as exc:
