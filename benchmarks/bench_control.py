@@ -11,8 +11,9 @@ the ATM; 96 DOF, all 90 elastic modes retained, 3 integral states):
 * the response step of the node's period (one step of 1 ms; the node's default mix, 1 kHz
   steps with the health check, loads and poses published at 100 Hz; one step then the
   interface loads and the poses) open loop (``ResponseSimulator``) and with the loop closed
-  (``ClosedLoopSimulator``: exact zero-order hold of the closed loop, and a digital
-  controller sampled at the step), alternated batches, best of 5.
+  (``ClosedLoopSimulator``: exact zero-order hold of the closed loop, stepped in its modal
+  coordinates and, for comparison, as the dense product of its transition matrix; and a
+  digital controller sampled at the step), alternated batches, best of 5.
 
 Run: ``. .venv/bin/activate && python benchmarks/bench_control.py [--quick]``.
 """
@@ -92,7 +93,10 @@ def bench_step(rm, label, steps=2000):
     """Print the per-period cost open loop and with the loop closed (exact, sampled)."""
     u = rm.input_vector(rm.wrenches({'CSM': [0.0, 0.0, 0.0, 50.0, 0.0, 0.0]}))
     sims = {'open loop': ResponseSimulator(rm), 'closed, exact': ClosedLoopSimulator(rm),
+            'closed, exact, dense': ClosedLoopSimulator(rm, modal=False),
             'closed, sampled': ClosedLoopSimulator(rm, sampled=True)}
+    for sim in sims.values():
+        sim.prepare_model(rm)                   # as the node does (the modal form)
 
     def period(sim):
         def run():

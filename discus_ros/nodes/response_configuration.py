@@ -28,10 +28,17 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 
-def prepare_change(live, change, scene=True):
-    """Build the models of a configuration change and, if asked, the new Scene (worker)."""
+def prepare_change(live, change, scene=True, simulator=None):
+    """
+    Build the models of a configuration change and, if asked, the new Scene (worker).
+
+    ``simulator`` (the one in service) prepares to continue on the last model (its closed
+    loops, :meth:`ResponseSimulator.prepare_model`), off the integration thread.
+    """
     from discus_ros.scene import Scene
     live.prepare(change)
+    if simulator is not None:
+        simulator.prepare_model(change.models[-1])
     return change, Scene(change.models[-1].system) if scene else None
 
 
@@ -151,7 +158,8 @@ class ConfigurationRequests:
         node = self._node
         # The Scene (markers only, some 30 ms of Python for Skylab) only when drawn.
         self.loader.request(change, functools.partial(
-            prepare_change, live, change, node.params['marker_rate_hz'] > 0.0))
+            prepare_change, live, change, node.params['marker_rate_hz'] > 0.0,
+            node.response.simulator))
 
     def _on_prepared(self, change, prepared, error):
         """Advertise a prepared change's topics, apply it at a grid time (executor thread)."""

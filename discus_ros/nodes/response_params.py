@@ -131,8 +131,11 @@ def build_model(model_file, damping_ratio, max_modes, max_frequency_hz, residual
         damping_ratio, max_modes, max_frequency_hz, residual_correction, pose_reference),
         articulation_step, builder)
     model = live.model
-    # The model's control loops closed at the integration rate (a plain simulator without).
-    return station.name, model, simulator_for(model), Scene(model.system), live
+    # The model's control loops closed at the integration rate (a plain simulator without),
+    # their modal step formed here rather than at the first tick.
+    sim = simulator_for(model)
+    sim.prepare_model(model)
+    return station.name, model, sim, Scene(model.system), live
 
 
 def control_values(sim):

@@ -45,6 +45,7 @@ from typing import Optional
 
 import numpy as np
 
+from .modal_step import modal_recovery, ModalStep
 from .spec import AttitudeLaw
 from ..errors import InputError
 from ..plant import input_feedthrough, OUTPUT_KINDS, plant, WRENCH_COMPONENTS
@@ -364,6 +365,7 @@ class ClosedLoop:
         self.state_names = tuple(f'y{i}' for i in range(n)) + tuple(
             f'yd{i}' for i in range(n)) + k.state_names
         self._steps = {}
+        self._modal = self._modal_recovery = None
 
     def rescaled(self, factors, scale=None):
         """Return the closed loop with other gain factors (the signal maps reused)."""
@@ -410,6 +412,31 @@ class ClosedLoop:
                 self._steps.pop(next(iter(self._steps)))
             self._steps[dt] = found
         return found
+
+    def modal_step(self):
+        """
+        Return the closed loop's :class:`~.modal_step.ModalStep` (None: keep the dense step).
+
+        Formed at the first call (a real Schur form, a Sylvester equation and an eigenproblem
+        of the ``2N + n_c`` states: about 50 ms for Skylab), None where it would be ill
+        conditioned (:meth:`ModalStep.of <discus_ros.core.control.modal_step.ModalStep.of>`).
+        """
+        if self._modal is None:
+            self._modal = ModalStep.of(self.A, self.B) or False
+        return self._modal or None
+
+    def modal_recovery(self):
+        """
+        Return the model's recovery read from the modal step's coordinates (cached).
+
+        :func:`~.modal_step.modal_recovery` of :meth:`modal_step`: ``apply(s, s, feed)``
+        with ``feed`` the input vector's feed plus :math:`G_{out} U_r r`.
+        """
+        if self._modal_recovery is None:
+            n = self.n_modal
+            self._modal_recovery = modal_recovery(self.model.recovery, self.modal_step().W, n,
+                                                  self.Ux, self.input_columns[n:])
+        return self._modal_recovery
 
 
 # ---------------------------------------------------------------------------- plant

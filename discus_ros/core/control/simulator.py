@@ -9,7 +9,9 @@ and advances them with the closed loop of :class:`~discus_ros.core.control.loop.
   :math:`X^+ = \Phi X + \Gamma r` (:meth:`ClosedLoop.discretise
   <discus_ros.core.control.loop.ClosedLoop.discretise>`), the external input held over the
   step, the control law continuous: the state after each step is the exact response of the
-  linear closed loop, for any step;
+  linear closed loop, for any step. :meth:`~ClosedLoopSimulator.step_input` takes it in the
+  closed loop's modal coordinates (:mod:`.modal_step`: element-wise, where that form is well
+  conditioned and reproduces the closed loop), forming the state only when it is read;
 * ``sampled``: a digital controller at the step rate. At each step's start the loops read
   their signals and set their wrench, held over the step (zero-order hold); the structure
   then takes the open-loop exact step under the external input plus that wrench, and the
@@ -26,6 +28,8 @@ of the new configuration. With no loop active the steps are the response simulat
 :func:`simulator_for` returns the simulator a model needs.
 """
 
+import threading
+
 import numpy as np
 
 from .loop import ClosedLoop
@@ -36,6 +40,8 @@ __all__ = ['ClosedLoopSimulator', 'simulator_for']
 
 #: Closed loops kept by one simulator (models of the configurations in use).
 _LOOP_CACHE = 8
+#: Guards the simulators' closed-loop caches (prepare_model runs on another thread).
+_CACHE_LOCK = threading.Lock()
 
 
 def simulator_for(model, sampled=False):
@@ -49,6 +55,10 @@ class ClosedLoopSimulator(ResponseSimulator):
     """
     State of a response with the model's control loops closed, and its stepping.
 
+    The state ``[x; v; xc]`` is one vector (the parts are views of it); after a step in the
+    closed loop's modal coordinates it is formed from them when it is next read
+    (:meth:`_fresh`).
+
     Parameters
     ----------
     model : ResponseModel
@@ -58,6 +68,9 @@ class ClosedLoopSimulator(ResponseSimulator):
         continuous closed loop.
     factors, scale : optional
         Gain factors per loop (:class:`~discus_ros.core.control.loop.ClosedLoop`).
+    modal : bool
+        Take the exact steps in the closed loop's modal coordinates where that form is well
+        conditioned (default; False: always the dense product of the transition matrix).
 
     Attributes
     ----------
@@ -66,9 +79,13 @@ class ClosedLoopSimulator(ResponseSimulator):
 
     """
 
-    def __init__(self, model, sampled=False, factors=None, scale='gain'):
+    #: Whether the modal coordinates are ahead of the state vector (class default: no).
+    _ahead = False
+
+    def __init__(self, model, sampled=False, factors=None, scale='gain', modal=True):
+        self._s = self._form = None
         super().__init__(model)
-        self.sampled = bool(sampled)
+        self.sampled, self.modal = bool(sampled), bool(modal)
         self._factors, self._scale = factors, scale
         self._loops = {}
         self._install(model, None)
@@ -77,13 +94,26 @@ class ClosedLoopSimulator(ResponseSimulator):
 
     def _closed(self, model):
         key = id(model)
-        found = self._loops.get(key)
+        with _CACHE_LOCK:
+            found = self._loops.get(key)
         if found is None or found[0] is not model:
-            if len(self._loops) >= _LOOP_CACHE:
-                self._loops.pop(next(iter(self._loops)))
             found = (model, ClosedLoop(model, factors=self._factors, scale=self._scale))
-            self._loops[key] = found
+            with _CACHE_LOCK:
+                if len(self._loops) >= _LOOP_CACHE:
+                    self._loops.pop(next(iter(self._loops)))
+                self._loops[key] = found
         return found[1]
+
+    def prepare_model(self, model):
+        """
+        Close the loops of ``model`` and form their modal step ahead (any thread).
+
+        :meth:`reconfigure` to ``model`` then finds them ready: the integration does not
+        wait some 50 ms (Skylab) for the closed loop's modal form at its first step there.
+        """
+        loop = self._closed(model)
+        if self.modal and not (self.sampled or loop.is_open):
+            loop.modal_step()
 
     def _install(self, model, carried):
         """Close the loops of ``model``; controller states by name from ``carried``."""
@@ -98,15 +128,37 @@ class ClosedLoopSimulator(ResponseSimulator):
 
     def _adopt(self, x, v, xc):
         """Make ``[x; v; xc]`` the state (one vector; the parts are views of it)."""
-        n = self._n
-        big = np.concatenate([x, v, xc])
-        self._X, self._x, self._v, self._xc = big, big[:n], big[n:2 * n], big[2 * n:]
-        self._held, self._out, self._feed_ok = None, None, False
+        self._set_big(np.concatenate([x, v, xc]))
 
     def _set_big(self, big, held=None):
-        n = self._n
-        self._X, self._x, self._v, self._xc = big, big[:n], big[n:2 * n], big[2 * n:]
+        self._views(big)
+        self._form = None                   # the modal coordinates are stale
         self._held, self._out, self._feed_ok = held, None, False
+
+    def _views(self, big):
+        n = self._n
+        self._ahead = False
+        self._big, self._xs, self._vs, self._xcs = big, big[:n], big[n:2 * n], big[2 * n:]
+
+    def _fresh(self):
+        """Form the state vector from the modal coordinates if they are ahead of it."""
+        if self._ahead:
+            self._views(self._form.W @ self._s)
+
+    def _part(name):
+        def get(self):
+            if self._ahead:
+                self._fresh()
+            return getattr(self, name)
+
+        def put(self, value):       # the response simulator's writes (then _adopt)
+            if self._ahead:
+                self._fresh()
+            setattr(self, name, value)
+        return property(get, put)
+
+    _X, _x, _v, _xc = _part('_big'), _part('_xs'), _part('_vs'), _part('_xcs')
+    del _part
 
     def _inputs(self, u, dt):
         """Return the products of the held input (cached for the same ``u`` object and step)."""
@@ -117,13 +169,19 @@ class ClosedLoopSimulator(ResponseSimulator):
             found = {'r': r, 'Ur': loop.Ur @ r}
             self._cache = (u, None, found)
         if dt is not None and found.get('dt') != dt:
+            for key in ('phi', 'g', 'gs'):      # the step's products: for this dt when asked
+                found.pop(key, None)
             if self.sampled:
                 found['Yr'] = loop.Yr @ found['r']
-            else:
-                phi, gamma = loop.discretise(dt)
-                found['phi'], found['g'] = phi, gamma @ found['r']
             found['dt'] = dt
         return found
+
+    def _dense(self, found):
+        """Return ``(Phi, Gamma r)`` of the dense exact step of ``found`` (cached in it)."""
+        if 'phi' not in found:
+            phi, gamma = self.loop.discretise(found['dt'])
+            found['phi'], found['g'] = phi, gamma @ found['r']
+        return found['phi'], found['g']
 
     def _wrench(self):
         """Return the loops' wrench acting now (held over a sampled step, else the law's)."""
@@ -145,8 +203,16 @@ class ClosedLoopSimulator(ResponseSimulator):
         if self.loop.is_open:
             return super()._outputs()
         if self._out is None:
-            feed = self.held_input
-            self._out = self.model.recovery.apply(self._x, self._v, feed[self._n:])
+            if self._ahead:         # from the modal coordinates, the state not formed
+                found = self._inputs(self._ext, None)
+                feed = found.get('feed_s')
+                if feed is None:
+                    feed = found['feed_s'] = (self._ext[self._n:] + self.loop.input_columns[
+                        self._n:] @ found['Ur'])
+                self._out = self.loop.modal_recovery().apply(self._s, self._s, feed)
+            else:
+                feed = self.held_input
+                self._out = self.model.recovery.apply(self._x, self._v, feed[self._n:])
         return self._out
 
     @property
@@ -196,6 +262,15 @@ class ClosedLoopSimulator(ResponseSimulator):
 
     def health(self):
         """Return None when the state is physical, else why not (controller states too)."""
+        if self._ahead:
+            # The modal coordinates bound the state: |X| <= |W|_inf |s|_max.
+            for name, vec, gain in (('modal state', self._s, self._form.gain),
+                                    ('outputs', self._outputs(), 1.0)):
+                big = abs(vec).max() * gain if vec.size else 0.0
+                if not big <= STATE_LIMIT:      # NaN too
+                    return f'{name} beyond {STATE_LIMIT:g}' if big < np.inf else \
+                        f'{name} not finite'
+            return None
         found = super().health()
         if found is not None:
             return found
@@ -263,14 +338,27 @@ class ClosedLoopSimulator(ResponseSimulator):
             self._adopt(self._x, self._v, self._xc)
             return
         found = self._inputs(u, dt)
-        if self.sampled:
-            new, held = self._sampled_step(dt, u, found)
+        form = self.loop.modal_step() if self.modal and not self.sampled else None
+        if form is not None:
+            if self._form is not form:      # the coordinates of the state vector
+                self._s = form.Winv @ self._X
+                self._form = form
+            g = found.get('gs')
+            if g is None:
+                g = found['gs'] = form.step(dt)[2] @ found['r']
+            form.advance(self._s, dt, g)
+            self._ahead = True
+            self._held, self._out, self._feed_ok = None, None, False
         else:
-            new = found['phi'] @ self._X
-            new += found['g']
-            held = None
+            if self.sampled:
+                new, held = self._sampled_step(dt, u, found)
+            else:
+                phi, g = self._dense(found)
+                new = phi @ self._X
+                new += g
+                held = None
+            self._set_big(new, held)
         self._ext = u
-        self._set_big(new, held)
         self.time += dt
 
     # ------------------------------------------------------------------ batch runs
@@ -312,7 +400,7 @@ class ClosedLoopSimulator(ResponseSimulator):
                     states[i] = big
                 held = w[-1]
             else:
-                phi, g = found['phi'], found['g']
+                phi, g = self._dense(found)
                 for i in range(count):
                     big = phi @ big
                     big += g

@@ -24,6 +24,8 @@ _API = {
     'MAX_JOINT_POSITION': 'configuration',
     'MAX_TORQUE_NM': 'model',
     'POSE_REFERENCES': 'recovery',
+    'Recovery': 'recovery',
+    'RecoveryBlock': 'recovery',
     'ResponseModel': 'model',
     'ResponseSimulator': 'simulator',
     'RunResult': 'simulator',

@@ -166,6 +166,9 @@ class ResponseSimulator:
         self._x, self._v = x.copy(), v.copy()
         self._out = None
 
+    def prepare_model(self, model):
+        """Do ahead the work of continuing on ``model`` (any thread): none for the open loop."""
+
     def coordinates(self, drift=False):
         """
         Return the paper's generalised coordinates q = Phi x of the retained modes (n,).
