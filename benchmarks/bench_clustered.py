@@ -9,7 +9,9 @@ Stations (``benchmarks/synthetic.py``, written with the package's YAML writer, n
 * unclustered 20k: the synthetic family of issue 2 (random tree, 24-mode appendages, half
   in identical pairs);
 * 100k: 200 modules and 3,000 appendages of 32 modes (97,200 DOF), lowest 200 modes,
-  unclustered and clustered.
+  unclustered and clustered;
+* 1M (``--million``): 1,000 modules and 30,000 appendages of 32 modes (966,000 DOF), lowest
+  200 modes, unclustered and clustered (files of 163 and 188 MB; writing them takes minutes).
 
 For each, ``discus modes FILE --count N --json`` runs in a fresh process, alternately with
 the package as it is and with the package of a baseline commit (default: the commit before
@@ -150,7 +152,7 @@ def run_phases(tree, path, count, timeout):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def stations(quick):
+def stations(quick, million=False):
     """Yield (label, data, count) of the benchmark stations."""
     yield 'clustered 20k (600 identical beams)', clustered_station(40, 600, 32), 100
     yield ('identical modules 20k', clustered_station(40, 600, 32, identical_modules=True),
@@ -160,6 +162,11 @@ def stations(quick):
         yield ('unclustered 100k', synthetic_station(97200, modes_per_appendage=32,
                                                      n_modules=200), 200)
         yield 'clustered 100k (3,000 identical beams)', clustered_station(200, 3000, 32), 200
+    if million:
+        yield ('unclustered 1M', synthetic_station(966000, modes_per_appendage=32,
+                                                   n_modules=1000), 200)
+        yield ('clustered 1M (30,000 identical beams)', clustered_station(1000, 30000, 32),
+               200)
 
 
 def main():
@@ -172,12 +179,14 @@ def main():
                         help='runs of each 100k station (the path before takes minutes)')
     parser.add_argument('--only', help='run only the stations whose label contains this')
     parser.add_argument('--timeout', type=float, default=900.0)
+    parser.add_argument('--million', action='store_true',
+                        help='also the 1M-DOF stations (about 6 GiB each run)')
     args = parser.parse_args()
     print(f'# {machine()}; load average at start {load():.2f}', flush=True)
     tmp = Path(tempfile.mkdtemp(prefix='discus-clustered-'))
     trees = {'before': baseline_tree(args.baseline, tmp), 'now': ROOT}
     files = []
-    for label, data, count in stations(args.quick):
+    for label, data, count in stations(args.quick, args.million):
         if args.only and args.only not in label:
             continue
         path = tmp / (label.split(' (')[0].replace(' ', '_') + '.yaml')
