@@ -8,9 +8,9 @@ Writes into ``DIR`` (:func:`write_report`):
   the *p*-quantile at confidence *c* and the normal tolerance bound beside it
   (:mod:`~discus_ros.campaign.stats`; P99.73/90 by default), the modes over every run (tracked
   against the nominal modes by MAC, named after them; the runs whose MAC is below the
-  threshold counted and named, left out), the peak loads and deflections per case (with the
-  median time of each peak), and the strongest rank correlations of the quantities with the
-  sampled factors;
+  threshold counted and named, left out), the peak loads, internal loads and deflections per
+  case (with the median time of each interface load's peak), and the strongest rank
+  correlations of the quantities with the sampled factors;
 * ``frequencies.png`` -- histograms of the lowest (up to 6) tracked modes (a table of an
   earlier version, without them: of the sorted frequencies, said so);
 * ``envelope_<case>.png`` -- per interface and load component, the largest peak over the
@@ -141,8 +141,10 @@ class _Table:
         threshold = meta.get('mac_threshold', MAC_THRESHOLD)
         self.mac_threshold = float(threshold) if isinstance(threshold, (int, float)) \
             else MAC_THRESHOLD
-        self.peaks = [h for h in header if h.startswith('peak_') and
-                      not h.startswith('peak_time_')]
+        peaks = [h for h in header if h.startswith('peak_') and not h.startswith('peak_time_')]
+        # An interface child's name has no '.', an internal load '<appendage>.<load>' has.
+        self.peaks = [h for h in peaks if '.' not in h]
+        self.internal = [h for h in peaks if '.' in h]
         self.deflections = [h for h in header if h.startswith(('deflection_', 'rotation_'))]
         self.vibration = [h for h in header if h.startswith(('rms_', 'worst_margin_'))]
 
@@ -208,6 +210,11 @@ def write_report(directory, probability=0.9973, confidence=0.90):
             if _envelope(table, mask, case, probability, confidence, path):
                 written.append(path)
                 lines += ['', f'![envelope](envelope_{part}.png)']
+        if table.internal:
+            lines += ['', "Peak internal loads (N, N m or Pa, as the model file's quantity):",
+                      '']
+            lines += _stats_table([(n[len('peak_'):], n, table.values[n][mask])
+                                   for n in table.internal], probability, confidence, '')
         if table.deflections:
             lines += ['', 'Peak deflections (m, rad):', '']
             lines += _stats_table([(n, n, table.values[n][mask]) for n in table.deflections],
@@ -366,7 +373,8 @@ def _peak_table(table, mask, probability, confidence):
 def _sensitive_quantities(table, mask):
     """Return the quantities worth correlating: varying, present in the case."""
     out = []
-    for name in (table.modes or table.frequencies) + table.peaks + table.deflections:
+    for name in (table.modes or table.frequencies) + table.peaks + table.internal + \
+            table.deflections:
         x = table.values[name][mask]
         x = x[np.isfinite(x)]
         if len(x) > 2 and np.ptp(x) > 1e-12 * max(1.0, float(np.abs(x).max())):

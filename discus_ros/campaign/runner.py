@@ -18,6 +18,8 @@ Run *i* (:mod:`~discus_ros.campaign.sampling` for its seed and factors):
    the output grid (translation :math:`|\Delta p|` in m and rotation angle
    :math:`2\,\mathrm{atan2}(|v|, |w|)` of the relative quaternion
    :math:`q_0^{-1} q = (v, w)` in rad, the poses relative to the primary module's body);
+   with ``record.internal_loads``, the peak magnitude of each appendage internal load named
+   there over every step (and its time, with ``peak_times``);
 4. with ``record.random``, the RMS and worst-band margin of outputs to input PSDs on the
    dispersed model as read (:mod:`~discus_ros.campaign.vibration`).
 
@@ -88,7 +90,8 @@ def _quantities(campaign, case, station):
         freqs = modes.frequencies_hz
         out += [float(f) for f in freqs] + [None] * (record.frequencies - len(freqs))
         out += tracked_modes(campaign, modes)
-    if not record.interface_loads and not record.pose_deflections:
+    if not record.interface_loads and not record.pose_deflections and \
+            not record.internal_loads:
         return out
     sink = _Deflections(record.pose_deflections) if record.pose_deflections else None
     with np.errstate(over='ignore', invalid='ignore'):
@@ -112,6 +115,11 @@ def _quantities(campaign, case, station):
     if sink is not None:
         for frame in record.pose_deflections:
             out += sink.peaks.get(frame, [None, None])
+    if record.internal_loads:
+        found = [result.internal_load_peaks.get(n) for n in record.internal_loads]
+        out += [None if f is None else float(f[0]) for f in found]
+        if record.peak_times:
+            out += [None if f is None else float(f[1]) for f in found]
     return out
 
 

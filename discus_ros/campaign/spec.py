@@ -77,7 +77,8 @@ _TOP_KEYS = {'format_version', 'name', 'model', 'seed', 'samples', 'duration', '
              'modes', 'articulation_step', 'batch', 'dispersions', 'cases', 'record'}
 _TOP_REQUIRED = ('model', 'seed', 'samples', 'duration', 'dt', 'cases')
 _CASE_KEYS = {'name', 'scenario', 'events', 'grid'}
-_RECORD_KEYS = {'frequencies', 'interface_loads', 'peak_times', 'pose_deflections', 'random'}
+_RECORD_KEYS = {'frequencies', 'interface_loads', 'peak_times', 'pose_deflections', 'random',
+                'internal_loads'}
 _PLACEHOLDER = re.compile(r'\$\{([^}]*)\}')
 
 
@@ -147,6 +148,9 @@ class Record:
     random : RandomRecord or None
         RMS and worst-band margins of outputs to input PSDs
         (:mod:`~discus_ros.campaign.vibration`).
+    internal_loads : tuple of str
+        Appendage internal loads (``'<appendage>.<load>'``, from a load recovery matrix)
+        whose peak magnitude over the run (and its time, with ``peak_times``) is recorded.
 
     """
 
@@ -155,6 +159,7 @@ class Record:
     peak_times: bool = True
     pose_deflections: tuple = ()
     random: object = None
+    internal_loads: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -229,6 +234,9 @@ class Campaign:
                 cols += [f'peak_time_{c}_{x}' for c in self.interfaces for x in COMPONENTS]
         for frame in self.record.pose_deflections:
             cols += [f'deflection_{frame}_m', f'rotation_{frame}_rad']
+        cols += [f'peak_{name}' for name in self.record.internal_loads]
+        if self.record.peak_times:
+            cols += [f'peak_time_{name}' for name in self.record.internal_loads]
         if self.record.random is not None:
             cols += self.record.random.columns
         return cols
@@ -245,6 +253,7 @@ class Campaign:
             'frequencies': self.record.frequencies, 'interfaces': list(self.interfaces)
             if self.record.interface_loads else [],
             'pose_deflections': list(self.record.pose_deflections),
+            'internal_loads': list(self.record.internal_loads),
             'columns': self.columns, 'fingerprint': self.fingerprint,
         }
 
@@ -306,14 +315,14 @@ def campaign_from_dict(data, source='<dict>'):
         parameters = _resolve(resolve_parameters, station, dispersions, source)
     cases = _cases(data['cases'], top, base, station, samples, duration)
     record = _record(data.get('record') or {}, top)
-    interfaces, poses = _names(station, cases)
+    interfaces, poses, internal = _names(station, cases)
+    record = _internal_loads(data.get('record') or {}, record, internal, top)
     for k, frame in enumerate(record.pose_deflections):
         if frame not in poses:
             raise top.error(f'record.pose_deflections[{k}]',
                             f"unknown frame '{frame}' (pose frames: {', '.join(poses)})")
     if record.pose_deflections == ('*',):
-        record = Record(record.frequencies, record.interface_loads, record.peak_times,
-                        tuple(poses), record.random)
+        record = replace(record, pose_deflections=tuple(poses))
     if record.frequencies:
         _check_mode_count(station, record.frequencies, top)
     options = {'damping_ratio': damping, 'max_modes': modes, 'residual_correction': True,
@@ -533,6 +542,33 @@ def _record(data, top):
     return Record(freqs, loads, times, frames)
 
 
+def _internal_loads(data, record, known, top):
+    """Return ``record`` with the internal loads of ``record.internal_loads`` (true: all)."""
+    value = data.get('internal_loads', False)
+    field = 'record.internal_loads'
+    if value is True:
+        if not known:
+            raise top.error(field, 'no appendage of the model has internal loads (a load '
+                                   'recovery matrix, docs/fe-import.md)')
+        return replace(record, internal_loads=tuple(known))
+    if value is False or value is None:
+        return record
+    if not isinstance(value, list):
+        raise top.error(field, f'expected true, false or a list of internal loads, got '
+                               f'{schema.kind(value)}')
+    names = []
+    for k, name in enumerate(value):
+        text = schema.text(name, top, f'{field}[{k}]')
+        if text not in known:
+            shown = ', '.join(known[:8]) + (', ...' if len(known) > 8 else '')
+            raise top.error(f'{field}[{k}]', f"unknown internal load '{text[:80]}' "
+                                             f"(internal loads: {shown or 'none'})")
+        if text in names:
+            raise top.error(f'{field}[{k}]', f"'{text}' is given twice")
+        names.append(text)
+    return replace(record, internal_loads=tuple(names))
+
+
 def _frame(value, top, field):
     text = schema.text(value, top, field)
     if not all(schema.NAME_PATTERN.match(part) for part in text.split('/')):
@@ -541,12 +577,12 @@ def _frame(value, top, field):
 
 
 def _names(station, cases):
-    """Return (interface children, pose frames) of every configuration some case reaches."""
+    """Return (children, pose frames, internal loads) of every configuration some case reaches."""
     from ..core.response import Configuration, configured_station, initial_configuration
     from ..core.scenario import vehicles_in_order
 
     angles = initial_configuration(station).angles
-    children, frames = [], []
+    children, frames, internal = [], [], []
     for case in cases:
         union = configured_station(station, Configuration(
             tuple(vehicles_in_order(case.scenario)), angles))
@@ -555,7 +591,9 @@ def _names(station, cases):
                  + [f'{a.name}/{nd.name}' for a in union.appendages for nd in a.nodes])
         children += [c for c in kids if c not in children]
         frames += [f for f in poses if f not in frames]
-    return children, frames
+        internal += [n for n in (f'{a.name}.{ld.name}' for a in union.appendages
+                                 for ld in a.internal_loads) if n not in internal]
+    return children, frames, internal
 
 
 def _check_mode_count(station, count, top):
@@ -576,5 +614,7 @@ def _fingerprint(raw, seed, samples, duration, dt, options, step, dispersions, c
                       list(record.pose_deflections)]}
     if record.random is not None:
         doc['random'] = record.random.fingerprint()
+    if record.internal_loads:           # absent before: older tables keep their fingerprint
+        doc['internal_loads'] = list(record.internal_loads)
     text = json.dumps(doc, sort_keys=True, default=str, separators=(',', ':'))
     return hashlib.sha256(text.encode()).hexdigest()

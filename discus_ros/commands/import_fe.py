@@ -86,6 +86,16 @@ def add_fe_arguments(parser):
     fe.add_argument('--dtm-grids', metavar='FILE',
                     help='op4: the grids the DTM recovers (CSV or NASTRAN bulk data, output '
                          'frames read; 6 DTM rows per grid in increasing id)')
+    fe.add_argument('--ltm', metavar='NAME',
+                    help='op4: load recovery matrix in the same file (e.g. MEF1, element '
+                         'forces): its rows become named internal loads (simulate, campaign, '
+                         'plant, response_node)')
+    fe.add_argument('--ltm-rows', metavar='FILE',
+                    help='op4: the LTM rows: a CSV table name,quantity (force, moment, '
+                         'stress), or a NASTRAN punch file with its TEF1 table (--ltm-element)')
+    fe.add_argument('--ltm-element', metavar='TYPE',
+                    help="op4: the element type of a punch file's TEF1 items (CBAR: rows "
+                         'CBAR<id>_BM1A ... _TRQ)')
 
 
 def _check_options(args):
@@ -130,10 +140,9 @@ def fe_spec(args, source, file=None):
             spec['mass_name'] = args.mass_name
         if args.stiffness_name:
             spec['stiffness_name'] = args.stiffness_name
-        if args.dtm:
-            spec['dtm'] = args.dtm
-        if args.dtm_grids:
-            spec['dtm_grids'] = args.dtm_grids
+    for key in ('dtm', 'dtm_grids', 'ltm', 'ltm_rows', 'ltm_element'):
+        if getattr(args, key):              # with matrices: refused by the spec's check
+            spec[key] = getattr(args, key)
     if args.nodes is not None:
         spec['nodes'] = args.nodes
     if args.units is None:

@@ -61,20 +61,20 @@ def parse_wrench(text):
     return frame, out
 
 
-def _header(interfaces, poses):
+def _header(interfaces, poses, internal=()):
     cols = ['time', 'rigid_x', 'rigid_y', 'rigid_z', 'rigid_qx', 'rigid_qy', 'rigid_qz',
             'rigid_qw']
     for child in interfaces:
         cols += [f'{child}.{c}' for c in ('fx', 'fy', 'fz', 'tx', 'ty', 'tz')]
     for frame in poses:
         cols += [f'{frame}.{c}' for c in ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw')]
-    return cols
+    return cols + list(internal)         # internal loads: '<appendage>.<load>'
 
 
 class _CsvWriter:
     """The time series across configuration changes: a column for every child and frame."""
 
-    def __init__(self, handle, interfaces, poses, every):
+    def __init__(self, handle, interfaces, poses, every, internal=()):
         self.handle = handle
         self.every = every
         self.count = 0
@@ -83,8 +83,10 @@ class _CsvWriter:
         self.load_col = {c: 8 + 6 * i for i, c in enumerate(interfaces)}
         base = 8 + 6 * len(interfaces)
         self.pose_col = {f: base + 7 * i for i, f in enumerate(poses)}
-        self.width = base + 7 * len(poses)
-        handle.write(','.join(_header(interfaces, poses)) + '\n')
+        base += 7 * len(poses)
+        self.internal_col = {name: base + i for i, name in enumerate(internal)}
+        self.width = base + len(internal)
+        handle.write(','.join(_header(interfaces, poses, internal)) + '\n')
 
     def __call__(self, model, rec):
         import numpy as np
@@ -100,6 +102,8 @@ class _CsvWriter:
             c = self.pose_col[frame]
             rows[:, c:c + 3] = rec.positions[:, k]
             rows[:, c + 3:c + 7] = rec.quaternions[:, k]
+        for k, name in enumerate(rec.internal_load_names):
+            rows[:, self.internal_col[name]] = rec.internal_loads[:, k]
         keep = (self.count + np.arange(1, n + 1)) % self.every == 0
         self.count += n
         for row in rows[keep]:
@@ -206,8 +210,8 @@ def _simulate(args, station, scenario, duration, dt, options, step, every):
         writer = None
         if csv_file:
             from discus_ros.core.scenario import vehicles_in_order
-            names = _union_names(station, scenario, vehicles_in_order)
-            writer = _CsvWriter(csv_file, *names, every)
+            interfaces, poses, internal = _union_names(station, scenario, vehicles_in_order)
+            writer = _CsvWriter(csv_file, interfaces, poses, every, internal)
         sinks = [s for s in (writer, bag) if s is not None]
         result = run_scenario(station, scenario, duration, dt, options, step,
                               sink=(lambda m, r: [s(m, r) for s in sinks]) if sinks else None,
@@ -259,6 +263,10 @@ def _print_json(station, result):
         'events': [_plain(e) for e in result.events],
         'configuration': result.configuration.describe(),
     }
+    if result.internal_load_names:       # appendages with a load recovery matrix
+        doc['internal_loads'] = {n: float(v) for n, v in sim.internal_loads().items()}
+        doc['internal_load_peaks'] = {n: {'value': v, 'time_s': t} for n, (v, t) in
+                                      result.internal_load_peaks.items()}
     if station.control:
         doc['closed_loop'] = _closed_loops(sim)        # the loops active at the end
     print(json.dumps(doc, indent=2, allow_nan=False))
@@ -295,6 +303,36 @@ def _print_table(args, station, result):
     for frame, (p, q) in poses.items():
         print(f'{frame:<24} ' + ' '.join(f'{v:>11.6g}' for v in p) + ' '
               + ' '.join(f'{v:>11.6g}' for v in q))
+    _print_internal(result)
+
+
+#: Internal loads of each quantity the text table lists (the largest peaks; --json and --csv
+#: carry them all).
+TABLE_INTERNAL_LOADS = 6
+
+
+def _print_internal(result):
+    """Print the largest internal-load peaks of the run (N, N m or Pa by quantity)."""
+    peaks = result.internal_load_peaks
+    if not peaks:
+        return
+    final = result.simulator.internal_loads()
+    quantity = dict(zip(result.simulator.model.internal_load_names,
+                        result.simulator.model.internal_load_quantities))
+    units = {'force': 'N', 'moment': 'N m', 'stress': 'Pa'}
+    top = []
+    for q in units:                      # forces, moments and stresses are not compared
+        top += sorted(((n, pk) for n, pk in peaks.items() if quantity.get(n) == q),
+                      key=lambda kv: -kv[1][0])[:TABLE_INTERNAL_LOADS]
+    print('')
+    print(f'{"internal load":<32} {"unit":>5} {"final":>11} {"peak |.|":>11} {"at (s)":>9}')
+    for name, (value, t) in top:
+        unit = units.get(quantity.get(name), '')
+        now = f'{final[name]:>11.4g}' if name in final else f'{"-":>11}'
+        print(f'{name:<32} {unit:>5} {now} {value:>11.4g} {t:>9.4f}')
+    if len(peaks) > len(top):
+        print(f'  ... the largest {TABLE_INTERNAL_LOADS} peaks of each quantity, of {len(peaks)}; '
+              '--json or --csv gives all')
 
 
 def _written(args, writer, bag, every):
@@ -319,7 +357,8 @@ def _union_names(station, scenario, vehicles_in_order):
     interfaces = [m.name for m in union.modules[1:]] + [a.name for a in union.appendages]
     poses = ([m.name for m in union.modules] + [a.name for a in union.appendages]
              + [f'{a.name}/{nd.name}' for a in union.appendages for nd in a.nodes])
-    return interfaces, poses
+    internal = [f'{a.name}.{ld.name}' for a in union.appendages for ld in a.internal_loads]
+    return interfaces, poses, internal
 
 
 def _plain(entry):

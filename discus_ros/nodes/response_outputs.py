@@ -33,6 +33,12 @@ The running peaks of the loads (:meth:`ResponseOutputs.publish_peaks`) go on the
 when they changed, at most at ``load_peaks_rate_hz`` of grid time, and at least once a
 second of grid time.
 
+A model whose appendages have internal loads (a load recovery matrix, docs/fe-import.md)
+also has ``internal_loads`` (std_msgs/Float64MultiArray,
+:func:`~discus_ros.ros.convert.internal_loads_message`: the stamp, then every internal load),
+published with the per-child loads (every ``loads_every``-th output); a model without them
+has no such publisher.
+
 A model with ``sensors:`` also has, per sensor, ``sensors/<name>`` (sensor_msgs/Imu) and
 ``station_odometry`` (nav_msgs/Odometry, the primary's inertial motion), published at every
 ``sensors_every``-th output (offset 0: with the loads, what a controller reads at the same
@@ -55,6 +61,8 @@ from std_msgs.msg import Float64MultiArray
 
 #: Topic of the aggregated interface loads (``load_array``).
 LOAD_ARRAY_TOPIC = 'interface_loads_array'
+#: Topic of the appendages' internal loads (a model with a load recovery matrix).
+INTERNAL_LOADS_TOPIC = 'internal_loads'
 #: Topic of the running peaks of the interface loads (latched).
 PEAKS_TOPIC = 'interface_load_peaks'
 #: The peaks are published at least this often (ns of grid time), changed or not.
@@ -164,6 +172,8 @@ class ResponseOutputs:
         self._peaks_last_ns = None  # grid time of the last peaks published
         self._sensors = SensorOutputs(node, qos, self._create, self._destroy)
         self._sensors_every = 1
+        self._internal_pub = None   # made for the first model with internal loads
+        self._internal = None       # the serialized message of the model in service
 
     def configure(self, values):
         """
@@ -190,6 +200,9 @@ class ResponseOutputs:
             if child not in self._load_pubs:
                 self._load_pubs[child] = self._create(
                     WrenchStamped, f'interface_loads/{child}', self._qos)
+        if model.n_internal_rows and self._internal_pub is None:
+            self._internal_pub = self._create(Float64MultiArray, INTERNAL_LOADS_TOPIC,
+                                              self._qos)
         self._sensors.prepare(model)
 
     def install(self, model):
@@ -210,6 +223,10 @@ class ResponseOutputs:
         self._interfaces = list(model.interface_names)
         if self._array_pub is not None:
             self._array = load_array_serialized(self._interfaces)
+        self._internal = None
+        if model.n_internal_rows:
+            msg = ros_convert.internal_loads_message(model.internal_load_names, zero)
+            self._internal = SerializedMessage(msg, len(msg.data), stamped=False)
         self._sensors.install(model)
 
     def release(self, keep=()):
@@ -245,6 +262,11 @@ class ResponseOutputs:
                 wrench.stamp(sec, nanosec)
                 wrench.put(values)
                 pub.publish(wrench.data())
+            internal = self._internal
+            if internal is not None:
+                internal.put((sec, nanosec))
+                internal.put(sim.internal_load_array(), 2)
+                self._internal_pub.publish(internal.data())
         if poses_every and count % poses_every == poses_every // 3:
             positions, quaternions = sim.pose_arrays()
             block = np.concatenate((positions, quaternions), axis=1)   # a Pose: 7 float64

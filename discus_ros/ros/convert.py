@@ -348,6 +348,45 @@ def load_array_from_message(msg):
     return children, data[2:].reshape(-1, 6), stamp
 
 
+def internal_loads_message(names, stamp):
+    """
+    Return the ``internal_loads`` message of the internal loads ``names`` (values zero).
+
+    ``layout.data_offset = 2``: ``data[0]``, ``data[1]`` the stamp's ``sec`` and ``nanosec``;
+    one dimension labelled ``internal_load:<name>,<name>,...`` (``'<appendage>.<load>'`` in
+    ``ResponseModel.internal_load_names`` order), ``data[2 + i]`` load *i* (N, N m or Pa by
+    its quantity).
+    """
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='internal_load:' + ','.join(names),
+                                          size=len(names), stride=len(names))]
+    msg.layout.data_offset = 2
+    msg.data = [float(stamp.sec), float(stamp.nanosec)] + [0.0] * len(names)
+    return msg
+
+
+def internal_loads_from_message(msg):
+    """
+    Return (names, values (I,), stamp ns) of an ``internal_loads`` message.
+
+    Raises
+    ------
+    ValueError
+        A layout that is not the one of :func:`internal_loads_message`.
+
+    """
+    dims = msg.layout.dim
+    if len(dims) != 1 or not dims[0].label.startswith('internal_load:') or \
+            msg.layout.data_offset != 2:
+        raise ValueError('not an internal_loads layout')
+    label = dims[0].label[len('internal_load:'):]
+    names = label.split(',') if label else []
+    if len(names) != dims[0].size or len(msg.data) != 2 + len(names):
+        raise ValueError('internal_loads: sizes do not match the layout')
+    data = np.asarray(msg.data, dtype=np.float64)
+    return names, data[2:], int(data[0]) * 1000000000 + int(data[1])
+
+
 #: Columns of the ``peak`` dimension of ``interface_load_peaks``: 8 values, their 8 times.
 PEAK_COLUMNS = ('fx', 'fy', 'fz', 'tx', 'ty', 'tz', 'force', 'torque',
                 't_fx', 't_fy', 't_fz', 't_tx', 't_ty', 't_tz', 't_force', 't_torque')

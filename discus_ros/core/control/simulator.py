@@ -34,7 +34,8 @@ import numpy as np
 
 from .loop import ClosedLoop
 from ..errors import InputError
-from ..response import checked_dt, chunk_result, joined_result, ResponseSimulator, STATE_LIMIT
+from ..response import (checked_dt, chunk_result, InternalPeaks, joined_result,
+                        ResponseSimulator, STATE_LIMIT, track_peaks)
 
 __all__ = ['ClosedLoopSimulator', 'simulator_for']
 
@@ -385,6 +386,7 @@ class ClosedLoopSimulator(ResponseSimulator):
         loads_rec = m.recovery.select(0, n_loads).without_acceleration()
         rest_rec = m.recovery.select(n_loads, m.recovery.rows).without_acceleration()
         peaks, peak_times = np.zeros(n_loads), np.zeros(n_loads)
+        internal = InternalPeaks(m)
         kept = []
         t0 = self.time
         done = 0
@@ -411,18 +413,14 @@ class ClosedLoopSimulator(ResponseSimulator):
             index = np.arange(done + 1, done + count + 1)
             times = t0 + h * index
             loads = loads_rec.apply(xs, vs, feeds[:, :n_loads])
-            mag = np.abs(loads)
-            best = np.argmax(mag, axis=0)
-            top = mag[best, np.arange(n_loads)]
-            better = top > peaks
-            peaks[better] = top[better]
-            peak_times[better] = times[best[better]]
+            track_peaks(loads, times, peaks, peak_times)
+            values = internal.track(xs, vs, times, feeds)
             pick = index % every == 0
             if pick.any():
                 rest = rest_rec.apply(xs[pick], vs[pick], feeds[pick, n_loads:]) \
                     if poses else None
                 rec = chunk_result(m, times[pick], loads[pick], rest,
-                                   (xs[pick], vs[pick]) if poses else None)
+                                   (xs[pick], vs[pick]) if poses else None, values[pick])
                 if sink is not None:
                     sink(rec)
                 else:
@@ -431,4 +429,4 @@ class ClosedLoopSimulator(ResponseSimulator):
         self.time = t0 + h * steps
         self._ext = u
         self._set_big(big.copy(), held)
-        return joined_result(m, kept, peaks, peak_times, poses)
+        return joined_result(m, kept, peaks, peak_times, poses, internal)

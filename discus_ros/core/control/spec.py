@@ -155,6 +155,8 @@ class StationFrameNames:
         The wrench frames (actuators).
     children : set of str
         Interface children (``load:`` signals).
+    internal : set of str
+        Appendage internal loads ``'<appendage>.<load>'`` (``internal:`` signals).
     vehicle_of : dict
         Frame -> the vehicle it belongs to (frames that exist only while it is docked).
 
@@ -162,6 +164,7 @@ class StationFrameNames:
 
     def __init__(self, modules, appendages, load_points, vehicles):
         self.motion, self.wrench, self.children, self.vehicle_of = {}, set(), set(), {}
+        self.internal = set()
         for m in modules:
             self.motion[m.name] = 'module'
             self.wrench.add(m.name)
@@ -175,6 +178,7 @@ class StationFrameNames:
         for a in appendages:
             self.motion[a.name] = 'appendage mount'
             self.children.add(a.name)
+            self.internal.update(f'{a.name}.{ld.name}' for ld in a.internal_loads)
             for nd in a.nodes:
                 name = f'{a.name}/{nd.name}'
                 self.motion[name] = 'appendage node'
@@ -230,6 +234,8 @@ def _input_signal(value, ctx, field, frames):
                                + ', '.join(comps) + ')')
     if kind == 'load':
         _frame(name, ctx, field, frames.children, 'interface child', frames)
+    elif kind == 'internal':
+        _frame(name, ctx, field, frames.internal, 'internal load', frames)
     else:
         _frame(name, ctx, field, set(frames.pose_frames()), 'pose frame', frames)
     return kind, name, comps.index(comp)

@@ -13,8 +13,9 @@ One idea per module:
 * :mod:`~discus_ros.core.fe.labels` -- bending / twisting / axial labels;
 * :mod:`~discus_ros.core.fe.reduction` -- full matrices or a Craig-Bampton model
   to the cantilever description (participation, rigid mass, shapes);
-* :mod:`~discus_ros.core.fe.recovery` -- a displacement recovery matrix (DTM) of a
-  Craig-Bampton part turned into node shapes, with its rigid-body check;
+* :mod:`~discus_ros.core.fe.recovery` -- the recovery matrices of a Craig-Bampton part: a
+  displacement one (DTM) turned into node shapes, a load one (LTM) into named internal
+  loads, each with its rigid-body check;
 * :mod:`~discus_ros.core.fe.cbcheck` -- the checks of pyYeti's cbcheck on a
   Craig-Bampton form (determinacy, coordinates from the stiffness, rigid-body
   sets, grounding, free-free modes);

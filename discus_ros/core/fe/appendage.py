@@ -19,10 +19,12 @@ The ``fe:`` mapping (paths relative to the model file):
 optional ``mass_name``, ``stiffness_name``, ``dtm`` (the name of a displacement
 recovery matrix in the same file, e.g. ``MUG1``) with ``dtm_grids`` (its
 recovered grids, CSV or bulk data: they become the nodes,
-:mod:`discus_ros.core.fe.recovery`); both: ``units`` (required, no
-default: :data:`~discus_ros.core.fe.units.KNOWN`), ``reference_point`` (mount
-point in the FE frame, FE units), ``mode_count``, ``max_frequency_hz``,
-``nodes`` (grid ids), ``damping_ratio``.
+:mod:`discus_ros.core.fe.recovery`), ``ltm`` (a load recovery matrix, e.g. ``MEF1``) with
+``ltm_rows`` (its rows' names and quantities: CSV ``name,quantity``, or a NASTRAN punch
+file's TEF1 table with ``ltm_element``, e.g. ``CBAR``: they become the internal loads);
+both: ``units`` (required, no default: :data:`~discus_ros.core.fe.units.KNOWN`),
+``reference_point`` (mount point in the FE frame, FE units), ``mode_count``,
+``max_frequency_hz``, ``nodes`` (grid ids), ``damping_ratio``.
 """
 
 import math
@@ -40,11 +42,13 @@ from ..inputs import read_bytes, schema
 #: Keys of the ``fe:`` mapping.
 FE_KEYS = {'format', 'file', 'mass', 'stiffness', 'grids', 'boundary', 'boundary_grids',
            'mass_name', 'stiffness_name', 'units', 'reference_point', 'mode_count',
-           'max_frequency_hz', 'nodes', 'damping_ratio', 'dtm', 'dtm_grids'}
+           'max_frequency_hz', 'nodes', 'damping_ratio', 'dtm', 'dtm_grids', 'ltm', 'ltm_rows',
+           'ltm_element'}
 #: Appendage fields that an ``fe:`` source computes (they may not be given beside it).
-COMPUTED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes', 'beam')
+COMPUTED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes', 'internal_loads',
+                 'beam')
 #: The fields of an ``fe:`` appendage that are computed, as kept by :mod:`.cache`.
-CACHED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes')
+CACHED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes', 'internal_loads')
 _REQUIRED = {'matrices': ('mass', 'stiffness', 'grids', 'boundary'),
              'op4': ('file', 'boundary_grids')}
 #: The fields of an appendage's ``modes`` that :func:`appendage_entry` writes (and
@@ -124,7 +128,8 @@ def check_spec(spec, where=None):
             raise where.error(pre + key, f'missing (format {fmt} needs '
                                          f'{", ".join(_REQUIRED[fmt])})')
     out = {'format': fmt, 'files': {}}
-    for key in ('file', 'mass', 'stiffness', 'grids', 'boundary_grids', 'dtm_grids'):
+    for key in ('file', 'mass', 'stiffness', 'grids', 'boundary_grids', 'dtm_grids',
+                'ltm_rows'):
         if spec.get(key) is not None:
             out['files'][key] = _spec_text(spec[key], where, pre + key)
     names = []
@@ -161,8 +166,11 @@ def check_spec(spec, where=None):
     nodes = spec.get('nodes')
     out['nodes'] = None if nodes is None else _grid_ids(nodes, where, pre + 'nodes')
     out['dtm'] = None if spec.get('dtm') is None else _spec_text(spec['dtm'], where, pre + 'dtm')
+    out['ltm'] = None if spec.get('ltm') is None else _spec_text(spec['ltm'], where, pre + 'ltm')
+    out['ltm_element'] = None if spec.get('ltm_element') is None else \
+        _spec_text(spec['ltm_element'], where, pre + 'ltm_element')
     if fmt == 'matrices':
-        for key in ('dtm', 'dtm_grids'):
+        for key in ('dtm', 'dtm_grids', 'ltm', 'ltm_rows', 'ltm_element'):
             if spec.get(key) is not None:
                 raise where.error(pre + key, 'op4 only (a recovery matrix of a Craig-Bampton '
                                              'file)')
@@ -171,6 +179,13 @@ def check_spec(spec, where=None):
         missing = 'dtm_grids' if spec.get('dtm_grids') is None else 'dtm'
         raise where.error(pre + missing, 'missing (a recovery matrix needs both dtm, its name '
                                          'in the OP4 file, and dtm_grids, its grids)')
+    if (spec.get('ltm') is None) != (spec.get('ltm_rows') is None):
+        missing = 'ltm_rows' if spec.get('ltm_rows') is None else 'ltm'
+        raise where.error(pre + missing, 'missing (a load recovery matrix needs both ltm, its '
+                                         'name in the OP4 file, and ltm_rows, its rows)')
+    if spec.get('ltm_element') is not None and spec.get('ltm') is None:
+        raise where.error(pre + 'ltm_element', 'names the items of a load recovery matrix: '
+                                               'give ltm and ltm_rows')
     if nodes is not None and spec.get('dtm') is None:
         raise where.error(pre + 'nodes', 'op4 nodes are recovered grids: give dtm and '
                                          'dtm_grids')
@@ -220,8 +235,17 @@ def load_component(spec, base_dir=None, where=None, contents=None):
                     'name': name.upper(),
                     'grids': read_grid_table(files['dtm_grids'], data.get('dtm_grids')),
                     'nodes': checked['nodes']}
+    loads = None
+    if checked['ltm'] is not None:
+        from .readers import read_op4_matrix
+        from .recovery import read_load_rows
+        name = checked['ltm']
+        loads = {'ltm': read_op4_matrix(files['file'], name, data.get('file')),
+                 'name': name.upper(),
+                 'rows': read_load_rows(files['ltm_rows'], data.get('ltm_rows'),
+                                        checked['ltm_element'])}
     return reduce_craig_bampton(m, k, grids, units, ref, count, fmax, files['file'], used,
-                                recovery)
+                                recovery, loads)
 
 
 def _floats(values):
@@ -258,6 +282,9 @@ def appendage_entry(model, name, parent, position=(0.0, 0.0, 0.0), rpy=(0.0, 0.0
         entry['nodes'] = [{'name': n, 'position': _floats(pos),
                            'shapes': [_floats(row) for row in shapes]}
                           for n, _, pos, shapes in model.nodes]
+    if model.internal_loads:
+        entry['internal_loads'] = [{'name': n, 'quantity': q, 'modes': _floats(c)}
+                                   for n, q, c in model.internal_loads]
     if notes:
         entry['notes'] = notes
     return entry
@@ -351,7 +378,8 @@ def cached_fields_problem(fields, checked):
     ``g<grid id>``, those of ``nodes`` when given) with 3 finite numbers and ``n`` rows of
     6 shapes.
     """
-    if not isinstance(fields, dict) or not set(CACHED_KEYS) - {'nodes'} <= set(fields) or \
+    if not isinstance(fields, dict) or \
+            not set(CACHED_KEYS) - {'nodes', 'internal_loads'} <= set(fields) or \
             not set(fields) <= set(CACHED_KEYS):
         return 'not the fields of an appendage'
     mass = fields['mass']
@@ -379,6 +407,9 @@ def cached_fields_problem(fields, checked):
         return 'modes: modal_masses, participation or labels'
     if damping is not None and modes['damping_ratios'] != [damping] * n:
         return 'modes.damping_ratios'
+    problem = _internal_loads_problem(fields.get('internal_loads'), checked, n)
+    if problem:
+        return problem
     wanted = checked['nodes']
     nodes = fields.get('nodes')
     if nodes is None:
@@ -396,4 +427,23 @@ def cached_fields_problem(fields, checked):
             return f'nodes[{i}].name'
     if names and len(nodes) != len(names):
         return 'nodes'
+    return None
+
+
+def _internal_loads_problem(loads, checked, n):
+    """Return why cached internal loads do not fit the mapping (None: they do)."""
+    if loads is None:
+        return None if checked['ltm'] is None else 'internal_loads missing'
+    if checked['ltm'] is None or not isinstance(loads, list) or not loads:
+        return 'internal_loads'
+    from .recovery import QUANTITY_SCALE
+    from ..inputs.schema import NAME_PATTERN
+    names = set()
+    for i, item in enumerate(loads):
+        if not isinstance(item, dict) or set(item) != {'name', 'quantity', 'modes'} or \
+                not isinstance(item['name'], str) or not NAME_PATTERN.match(item['name']) or \
+                item['name'] in names or item['quantity'] not in QUANTITY_SCALE or \
+                not _finite(item['modes'], n):
+            return f'internal_loads[{i}]'
+        names.add(item['name'])
     return None

@@ -184,6 +184,13 @@ def component_checks(model):
             failures.append(f'{rec["name"]} does not move its recovered grids rigidly with the '
                             f'boundary (rigid-body error {rec["rigid_error"]:.3g} of the largest '
                             'term): wrong grids, grid order, output frames or units')
+    if model.load_check is not None:
+        rec = model.load_check
+        out['load_recovery'] = dict(rec)
+        if not rec['passed']:
+            failures.append(f'{rec["name"]} loads the component under a rigid motion of its '
+                            f'boundary (rigid-body error {rec["rigid_error"]:.3g} of the largest '
+                            'term): a load matrix of other DOF, another order or other units')
     failures += out.get('craig_bampton', {}).get('failures', [])
     out['failures'] = failures
     out['passed'] = not failures
@@ -225,6 +232,10 @@ def format_component(report):
         lines.append(f'  recovery matrix {rec["name"]}: {len(rec["grids"])} grids, nodes '
                      f'{", ".join(rec["nodes"]) or "none"}; rigid-body error '
                      f'{rec["rigid_error"]:.3g} (should be 0)')
+    if report.get('load_recovery'):
+        rec = report['load_recovery']
+        lines.append(f'  load recovery matrix {rec["name"]}: {rec["rows"]} internal loads; '
+                     f'rigid-body error {rec["rigid_error"]:.3g} (should be 0)')
     lines += [
         f'  modal mass off-diagonal ratio      {report["modal_mass_offdiagonal_ratio"]:10.3g}  '
         '(should be 0)',

@@ -73,8 +73,9 @@ class CantileverModel:
     tied to the mount (M_bb = R^T M R, M_qb = L, K_bb = R^T K R,
     K_qb = Phi^T K R). ``recovery_check`` is the rigid-body check of a
     displacement recovery matrix (:mod:`discus_ros.core.fe.recovery`) whose
-    recovered grids became the ``nodes``. ``extent`` (m) is the largest
-    distance of a known grid (every grid; of a Craig-Bampton file, its
+    recovered grids became the ``nodes``; ``internal_loads`` ``(name, quantity,
+    coefficients (k,))`` and ``load_check`` those of a load recovery matrix. ``extent``
+    (m) is the largest distance of a known grid (every grid; of a Craig-Bampton file, its
     boundary grids and the grids its DTM recovers) from the mount point.
     """
 
@@ -102,6 +103,8 @@ class CantileverModel:
     cb_stiffness: Optional[np.ndarray] = None
     cb_grids: tuple = ()
     recovery_check: Optional[dict] = None
+    internal_loads: tuple = ()
+    load_check: Optional[dict] = None
     boundary_positions: Optional[np.ndarray] = None
     boundary_rotations: Optional[np.ndarray] = None
     extent: float = 0.0
@@ -307,7 +310,7 @@ def _nodes(grids, rows, rel, shapes, node_ids):
 
 def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=None,
                          max_frequency_hz=None, source='<op4>', names=('MAA', 'KAA'),
-                         recovery=None):
+                         recovery=None, loads=None):
     """
     Return the :class:`CantileverModel` of a Craig-Bampton component.
 
@@ -334,6 +337,10 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         A displacement recovery matrix: ``{'dtm': ndarray, 'name': str, 'grids':
         GridTable of the recovered grids, 'nodes': grid ids or None}``; its
         recovered grids become the nodes (:func:`~discus_ros.core.fe.recovery.dtm_nodes`).
+    loads : dict, optional
+        A load recovery matrix: ``{'ltm': ndarray, 'name': str, 'rows': [(name,
+        quantity), ...]}``; its rows become the internal loads
+        (:func:`~discus_ros.core.fe.recovery.ltm_loads`).
 
     """
     import scipy.linalg as sla
@@ -390,6 +397,11 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         nodes, recovery_check = dtm_nodes(recovery['dtm'], recovery['grids'], grids, units,
                                           ref_fe, phi, recovery.get('nodes'), source,
                                           recovery.get('name', 'DTM'))
+    internal, load_check = (), None
+    if loads is not None:
+        from .recovery import ltm_loads
+        internal, load_check = ltm_loads(loads['ltm'], loads['rows'], grids, units, ref_fe, phi,
+                                         source, loads.get('name', 'LTM'))
     return CantileverModel(
         kind='op4', frequencies_hz=np.sqrt(lam) / (2.0 * np.pi), modal_masses=modal_masses,
         participation=part, rigid_mass=0.5 * (m6 + m6.T),
@@ -400,7 +412,8 @@ def reduce_craig_bampton(mass, stiffness, grids, units, reference=None, count=No
         method=f'Craig-Bampton {names[0]}/{names[1]}',
         sources={'op4': source, 'boundary_grids': grids.source}, modal_stiffness_matrix=kqq,
         mass_min_eigenvalue=m_min, cb_mass=m, cb_stiffness=k, nodes=nodes,
-        recovery_check=recovery_check, cb_grids=tuple(int(g) for g in grids.ids),
+        recovery_check=recovery_check, internal_loads=internal, load_check=load_check,
+        cb_grids=tuple(int(g) for g in grids.ids),
         boundary_positions=grids.positions * units.length_m, boundary_rotations=grids.rotations,
         extent=float(max([np.max(np.linalg.norm((grids.positions - ref_fe) * units.length_m,
                                                 axis=1))] +

@@ -404,6 +404,10 @@ def _explicit_appendage(entry, app):
         out['nodes'] = [{'name': nd.name, 'position': [float(v) for v in nd.position],
                          'shapes': [[float(v) for v in row] for row in nd.shapes]}
                         for nd in app.nodes]
+    if app.internal_loads:
+        out['internal_loads'] = [{'name': ld.name, 'quantity': ld.quantity,
+                                  'modes': [float(v) for v in ld.coefficients]}
+                                 for ld in app.internal_loads]
     return out
 
 
@@ -427,6 +431,10 @@ def _scale_mass(entry, s, appendage):
     modes['participation'] = [[float(v) * root for v in row] for row in modes['participation']]
     for nd in entry.get('nodes') or []:
         nd['shapes'] = [[float(v) / root for v in row] for row in nd['shapes']]
+    # The frequencies kept, the stiffness scales with the mass: a load per unit of the
+    # modal coordinate (whose shapes shrink by 1/root) grows by s / root.
+    for ld in entry.get('internal_loads') or []:
+        ld['modes'] = [float(v) * root for v in ld['modes']]
 
 
 def _scale_frequency(entry, n, sub, s):
@@ -443,6 +451,13 @@ def _scale_frequency(entry, n, sub, s):
         for i in idx:
             freqs[i] = float(freqs[i]) * s
         entry['modes']['frequencies_hz'] = freqs
+    # A frequency scaled is a modal stiffness scaled by s^2, the shape kept: a stiffness-based
+    # internal load per unit of that modal coordinate scales with it.
+    for ld in entry.get('internal_loads') or []:
+        coefficients = [float(v) for v in ld['modes']]
+        for i in idx:
+            coefficients[i] *= s * s
+        ld['modes'] = coefficients
 
 
 def _scale_stiffness(itf, sub, s):

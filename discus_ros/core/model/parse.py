@@ -25,8 +25,8 @@ import os
 import numpy as np
 
 from .geometry import parse_geometry
-from .station import (Appendage, Articulation, DampingSpec, Interface, LoadPoint, Node,
-                      RigidModule, Station)
+from .station import (Appendage, Articulation, DampingSpec, Interface, InternalLoad,
+                      LoadPoint, Node, RigidModule, Station)
 from ..errors import ModelError
 from ..frames import inertia_about_com, inertia_tensor, rigid_mass_matrix, rpy_to_matrix
 from ..inputs import collection_paused, FREE_KEYS, load_yaml, Location, schema
@@ -42,11 +42,14 @@ _MODULE_KEYS = {'name', 'group', 'parent', 'mass', 'center_of_mass', 'inertia',
 _INTERFACE_KEYS = {'position', 'rpy', 'stiffness', 'damping'}
 _APPENDAGE_KEYS = {'name', 'group', 'parent', 'mount', 'mass', 'center_of_mass', 'inertia',
                    'modes', 'nodes', 'geometry', 'beam', 'longitudinal_axis', 'articulation',
-                   'fe'}
+                   'fe', 'internal_loads'}
 _ARTICULATION_KEYS = {'axis', 'angle'}
 _MOUNT_KEYS = {'position', 'rpy'}
 _MODES_KEYS = {'frequencies_hz', 'modal_masses', 'participation', 'labels', 'damping_ratios'}
 _NODE_KEYS = {'name', 'position', 'shapes'}
+_INTERNAL_LOAD_KEYS = {'name', 'quantity', 'modes'}
+#: Quantities of an appendage's internal load, and their SI units.
+INTERNAL_LOAD_QUANTITIES = {'force': 'N', 'moment': 'N m', 'stress': 'Pa'}
 _LOAD_POINT_KEYS = {'name', 'parent', 'position', 'rpy'}
 _DAMPING_KEYS = {'ratio', 'modes'}
 
@@ -281,6 +284,7 @@ def _parse_appendage(data, ctx, checks=None):
         nodes.append(Node(nname, npos, shapes))
     if data.get('nodes') is not None and not isinstance(data['nodes'], list):
         raise ctx.error('nodes', 'expected a list')
+    internal = _internal_loads(data.get('internal_loads'), n, ctx)
 
     articulation = None
     if data.get('articulation') is not None:
@@ -300,7 +304,31 @@ def _parse_appendage(data, ctx, checks=None):
                      geometry=parse_geometry(data.get('geometry'), ctx),
                      longitudinal_axis=schema.axis(data.get('longitudinal_axis'), ctx,
                                                    'longitudinal_axis'),
-                     articulation=articulation)
+                     articulation=articulation, internal_loads=internal)
+
+
+def _internal_loads(value, n, ctx):
+    """Check an appendage's ``internal_loads`` (a list of {name, quantity, modes (n)})."""
+    if value is None:
+        return ()
+    if not isinstance(value, list):
+        raise ctx.error('internal_loads', f'expected a list, got {schema.kind(value)}')
+    out, seen = [], set()
+    for i, item in enumerate(value):
+        fld = f'internal_loads[{i}]'
+        _check_keys(item, _INTERNAL_LOAD_KEYS, ('name', 'quantity', 'modes'), ctx, fld + '.')
+        name = schema.name(item['name'], ctx, fld + '.name')
+        if name in seen:
+            raise ctx.error(fld + '.name', f"duplicate internal load name '{name}'")
+        seen.add(name)
+        quantity = item['quantity']
+        if quantity not in INTERNAL_LOAD_QUANTITIES:
+            raise ctx.error(fld + '.quantity', 'expected one of '
+                            + ', '.join(INTERNAL_LOAD_QUANTITIES) + f', got '
+                            f'{schema.quoted(quantity)}')
+        coefficients = schema.vector(item['modes'], n, ctx, fld + '.modes')
+        out.append(InternalLoad(name, quantity, coefficients))
+    return tuple(out)
 
 
 def _parse_load_point(data, ctx):

@@ -78,6 +78,22 @@ class Node:
 
 
 @dataclass(frozen=True)
+class InternalLoad:
+    """
+    A named internal load of an appendage: a load per unit of each cantilever modal coordinate.
+
+    ``quantity`` is ``force`` (N), ``moment`` (N m) or ``stress`` (Pa); ``coefficients`` (n,)
+    the load of each cantilever mode per unit of its modal coordinate (a load transformation
+    matrix's rows times the modes, :mod:`discus_ros.core.fe.recovery`). Loads are elastic:
+    the appendage's rigid motion with its mount strains nothing.
+    """
+
+    name: str
+    quantity: str
+    coefficients: np.ndarray
+
+
+@dataclass(frozen=True)
 class Appendage:
     """Flexible module cantilevered at a mount on a rigid module (appendage frame, SI)."""
 
@@ -99,6 +115,7 @@ class Appendage:
     geometry: Optional[dict] = None
     longitudinal_axis: Optional[int] = None
     articulation: Optional[Articulation] = None
+    internal_loads: tuple = ()
 
     @property
     def mode_count(self):

@@ -4,7 +4,8 @@ The signals of a plant: input and output names and their components.
 An input is ``FRAME[:COMPONENTS]`` (a wrench at a frame, the components among
 :data:`WRENCH_COMPONENTS`, all six by default); an output ``KIND:NAME[:COMPONENTS]``
 with the kinds of :data:`OUTPUT_KINDS` (``load`` at an interface, ``pose``,
-``velocity``, ``acceleration`` of a frame). :func:`parse_input` and
+``velocity``, ``acceleration`` of a frame, ``internal`` an appendage's internal load
+``'<appendage>.<load>'``, one component ``value``). :func:`parse_input` and
 :func:`parse_output` turn them into indices.
 """
 
@@ -20,17 +21,20 @@ POSE_COMPONENTS = ('x', 'y', 'z', 'rx', 'ry', 'rz')
 VELOCITY_COMPONENTS = ('vx', 'vy', 'vz', 'wx', 'wy', 'wz')
 #: Components of an acceleration output.
 ACCELERATION_COMPONENTS = ('ax', 'ay', 'az', 'alpha_x', 'alpha_y', 'alpha_z')
+#: The one component of an internal-load output (N, N m or Pa by the load's quantity).
+INTERNAL_COMPONENTS = ('value',)
 #: Output kinds and their components.
 OUTPUT_KINDS = {'load': WRENCH_COMPONENTS, 'pose': POSE_COMPONENTS,
-                'velocity': VELOCITY_COMPONENTS, 'acceleration': ACCELERATION_COMPONENTS}
+                'velocity': VELOCITY_COMPONENTS, 'acceleration': ACCELERATION_COMPONENTS,
+                'internal': INTERNAL_COMPONENTS}
 
 
 # ---------------------------------------------------------------------------- signal specs
 
 def _components(text, allowed, what):
-    """Return the indices of comma-separated component names (all six when empty)."""
+    """Return the indices of comma-separated component names (all of them when empty)."""
     if text is None or text == '':
-        return tuple(range(6))
+        return tuple(range(len(allowed)))
     out = []
     for part in str(text).split(','):
         name = part.strip()
@@ -124,10 +128,11 @@ def _component_indices(comps, allowed, what):
     for c in comps:
         if isinstance(c, str):
             out.extend(_components(c, allowed, what))
-        elif isinstance(c, (int, np.integer)) and 0 <= int(c) < 6:
+        elif isinstance(c, (int, np.integer)) and 0 <= int(c) < len(allowed):
             out.append(int(c))
         else:
-            raise InputError(f'{what}: component {c!r} is neither a name nor 0..5')
+            raise InputError(f'{what}: component {c!r} is neither a name nor 0..'
+                             f'{len(allowed) - 1}')
     if len(set(out)) != len(out):
         raise InputError(f'{what}: a component given twice')
     return tuple(out)

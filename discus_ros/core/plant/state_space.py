@@ -531,6 +531,16 @@ def _output_rows(rm, specs, inertial):
                                  + ', '.join(rm.interface_names) + ')') from None
             base = 6 * child
             transport = None
+        elif kind == 'internal':
+            try:
+                base = rm.internal_start + rm.internal_load_names.index(name)
+            except ValueError:
+                known = ', '.join(rm.internal_load_names[:8]) + (
+                    ', ...' if len(rm.internal_load_names) > 8 else '')
+                known = known or 'none: no appendage has a load recovery matrix'
+                raise InputError(f'output internal:{name}: unknown internal load (internal '
+                                 f'loads: {known})') from None
+            transport = None
         else:
             try:
                 p = rm.pose_names.index(name)

@@ -49,7 +49,8 @@ import numpy as np
 
 from .damping import modal_damping, modal_damping_ratios
 from .frame_maps import station_frames
-from .recovery import build_recovery, interface_load_maps, POSE_REFERENCES, residual_flexibility
+from .recovery import (build_recovery, interface_load_maps, internal_load_names, POSE_REFERENCES,
+                       residual_flexibility)
 from ..errors import InputError
 from ..frames import quaternion_left_matrices
 from ..modes import assemble, ModalResult, solve_modes, System
@@ -143,6 +144,9 @@ class ResponseModel:
     pose_names : list of str
         Frames whose pose is recovered: module frames, appendage mounts (named
         after the appendage), appendage nodes.
+    internal_load_names, internal_load_quantities : list of str
+        The appendages' internal loads, ``'<appendage>.<load>'`` in model order, and
+        their quantities (``force`` N, ``moment`` N m, ``stress`` Pa).
     mode_count : int
         Number of retained elastic modes.
     frequencies_hz : ndarray (k,)
@@ -158,7 +162,7 @@ class ResponseModel:
     frames : StationFrames
         The station's named frames and their maps.
     recovery : Recovery
-        The output maps: rows ``[loads | poses | rigid body]``.
+        The output maps: rows ``[loads | poses | rigid body | internal loads]``.
     input_maps : ndarray (F, N + rows, 6)
         Per wrench frame: its modal input :math:`\Phi^T J_F^T` and the outputs'
         feed-through.
@@ -212,6 +216,7 @@ class ResponseModel:
         self.frame_names = list(frames.wrench_names)
         self.pose_names = list(frames.pose_names)
         self.interface_names = list(frames.interface_names)
+        self.internal_load_names, self.internal_load_quantities = internal_load_names(station)
         self.nominal_rotations = frames.nominal_rotations
         self.nominal_positions = frames.nominal_positions
         self.nominal_quaternions = frames.nominal_quaternions
@@ -231,6 +236,8 @@ class ResponseModel:
         self.recovery_dtype = self.recovery.dtype
         self.n_load_rows = 6 * len(self.interface_names)
         self.n_pose_rows = 6 * len(self.pose_names)
+        self.n_internal_rows = len(self.internal_load_names)
+        self.internal_start = self.n_load_rows + self.n_pose_rows + 6
         n_frames = len(self.frame_names)
         full = np.vstack([self.basis.T @ unit_loads, feed])       # (N + rows) x 6F
         self.input_maps = np.ascontiguousarray(

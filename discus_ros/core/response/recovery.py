@@ -49,7 +49,14 @@ Poses of the pose frames, position (m, primary axes) and small rotation
   the elastic (and mechanism) modes only, :math:`J_F \Phi_{e} y_e`; the
   rigid-body output is then the drift along the 6 rigid-body modes.
 
-Output rows: ``[loads (6 per child) | poses (6 per pose frame) | rigid body (6)]``.
+Internal loads of the appendages (``Appendage.internal_loads``, read from a load
+transformation matrix, :mod:`discus_ros.core.fe.recovery`): :math:`\ell^T \eta`, linear in
+the appendage's cantilever modal coordinates :math:`\eta` (the displacement form of the
+matrix: its boundary part times a rigid motion is zero); with ``residual_correction`` the
+truncated modes add their static part, as for the poses.
+
+Output rows: ``[loads (6 per child) | poses (6 per pose frame) | rigid body (6) |
+internal loads (one per appendage internal load)]``.
 A :class:`Recovery` holds them as a few dense blocks and applies them in one
 routine (:meth:`Recovery.apply`), for one state or a batch of states.
 """
@@ -338,7 +345,7 @@ def build_recovery(station, system, frames, load_maps, shapes, omega_squared, da
     Returns
     -------
     recovery : Recovery
-        Output rows ``[loads | poses | rigid body]``.
+        Output rows ``[loads | poses | rigid body | internal loads]``.
     feed : ndarray (rows, 6F)
         Direct part of the outputs per unit wrench at each frame.
 
@@ -375,7 +382,13 @@ def build_recovery(station, system, frames, load_maps, shapes, omega_squared, da
         rigid_x[:, n6:] = 0.0
         rigid_w = np.zeros((6, y.shape[1]))
 
-    x_rows = np.vstack([lx, pose_x, rigid_x])
+    # Internal loads of the appendages: their coefficients on each one's modal coordinates.
+    internal = internal_load_map(station, system)
+    int_x = np.asarray(internal @ shapes)
+    int_w = (np.asarray(internal @ residual) if residual is not None
+             else np.zeros((internal.shape[0], y.shape[1])))
+
+    x_rows = np.vstack([lx, pose_x, rigid_x, int_x])
     n_rows = x_rows.shape[0]
     n_loads = lx.shape[0]
     # Rows that depend on the modules' coordinates only (rigid-interface loads, module and
@@ -385,7 +398,7 @@ def build_recovery(station, system, frames, load_maps, shapes, omega_squared, da
     on_modules = np.vstack([lm.displacement, phys])
     module_only = (np.any(on_modules[:, :n_r] != 0.0, axis=1)
                    & ~np.any(on_modules[:, n_r:] != 0.0, axis=1))
-    module_only = np.concatenate([module_only, np.zeros(6, dtype=bool)])
+    module_only = np.concatenate([module_only, np.zeros(6 + len(int_x), dtype=bool)])
     blocks = []
     if np.count_nonzero(module_only) > n_r:
         q_map = shapes[:n_r].copy()
@@ -410,8 +423,40 @@ def build_recovery(station, system, frames, load_maps, shapes, omega_squared, da
     blocks = tuple(replace(b, matrix=np.ascontiguousarray(b.matrix, dtype=dtype))
                    for b in blocks)
     recovery = Recovery(blocks, n_rows, np.asarray(omega_squared), np.asarray(damping), dtype)
-    feed = np.vstack([lw, pose_w, rigid_w])
+    feed = np.vstack([lw, pose_w, rigid_w, int_w])
     return recovery, feed
+
+
+def internal_load_names(station):
+    """Return (names ``'<appendage>.<load>'``, quantities) of the appendages' internal loads."""
+    names, quantities = [], []
+    for a in station.appendages:
+        for ld in a.internal_loads:
+            names.append(f'{a.name}.{ld.name}')
+            quantities.append(ld.quantity)
+    return names, quantities
+
+
+def internal_load_map(station, system):
+    r"""
+    Return the map (r, n) from the coordinates to the appendages' internal loads.
+
+    An appendage's internal load is :math:`\ell^T \eta` with :math:`\eta` its
+    cantilever modal coordinates and :math:`\ell` the load per unit of each
+    (``Appendage.internal_loads``); rows in the order of :func:`internal_load_names`.
+    """
+    import scipy.sparse as sp
+    data, rows, cols = [], [], []
+    for j, a in enumerate(station.appendages):
+        dofs = np.arange(system.dof)[system.components[system.n_modules + j].dofs]
+        for ld in a.internal_loads:
+            data.append(ld.coefficients)
+            cols.append(dofs)
+            rows.append(np.full(len(dofs), len(rows)))
+    if not rows:
+        return sp.csr_matrix((0, system.dof))
+    return sp.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(len(rows), system.dof))
 
 
 def _as_slice(rows):

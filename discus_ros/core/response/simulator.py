@@ -59,6 +59,12 @@ class RunResult:
     modal_states : ndarray (L, 2 (n0 + k)) or None
         The modal state at the samples, in the layout of
         :attr:`ResponseSimulator.modal_state` (with ``poses``).
+    internal_loads : ndarray (L, I)
+        The appendages' internal loads (N, N m or Pa), ``internal_load_names`` order.
+    internal_load_peaks, internal_load_peak_times : ndarray (I,)
+        Their largest magnitudes over every step of the run, and when.
+    internal_load_names : tuple of str
+        ``'<appendage>.<load>'`` (:attr:`ResponseModel.internal_load_names`).
 
     """
 
@@ -73,6 +79,10 @@ class RunResult:
     interface_names: tuple
     pose_names: tuple
     modal_states: Optional[np.ndarray] = None
+    internal_loads: Optional[np.ndarray] = None
+    internal_load_peaks: Optional[np.ndarray] = None
+    internal_load_peak_times: Optional[np.ndarray] = None
+    internal_load_names: tuple = ()
 
 
 class ResponseSimulator:
@@ -278,6 +288,15 @@ class ResponseSimulator:
         """Return (positions (P, 3), quaternions (P, 4)) in the order of pose_names."""
         return _poses(self.model, self._outputs())
 
+    def internal_load_array(self):
+        """Return the appendages' internal loads (I,), order of internal_load_names."""
+        start = self.model.internal_start
+        return self._outputs()[start:start + self.model.n_internal_rows]
+
+    def internal_loads(self):
+        """Return dict ``'<appendage>.<load>'`` -> internal load (N, N m or Pa)."""
+        return dict(zip(self.model.internal_load_names, self.internal_load_array()))
+
     def interface_loads(self):
         """Return dict child -> (6,) wrench the parent exerts on it (interface, child axes)."""
         return dict(zip(self.model.interface_names, self.interface_load_array()))
@@ -342,6 +361,7 @@ class ResponseSimulator:
         feed_loads, feed_rest = u[n:n + n_loads], u[n + n_loads:]
         peaks = np.zeros(n_loads)
         peak_times = np.zeros(n_loads)
+        internal = InternalPeaks(m, u[n:])
         kept = []
         t0 = self.time
         length = min(chunk, max(steps, 1))
@@ -361,18 +381,14 @@ class ResponseSimulator:
             index = np.arange(done + 1, done + count + 1)
             times = t0 + h * index
             loads = loads_rec.apply(xs, vs, feed_loads)
-            mag = np.abs(loads)
-            best = np.argmax(mag, axis=0)
-            top = mag[best, np.arange(n_loads)]
-            better = top > peaks
-            peaks[better] = top[better]
-            peak_times[better] = times[best[better]]
+            track_peaks(loads, times, peaks, peak_times)
+            values = internal.track(xs, vs, times)
             pick = index % every == 0
             if pick.any():
                 rec = chunk_result(m, times[pick], loads[pick],
                                    rest_rec.apply(xs[pick], vs[pick], feed_rest) if poses
                                    else None,
-                                   (xs[pick], vs[pick]) if poses else None)
+                                   (xs[pick], vs[pick]) if poses else None, values[pick])
                 if sink is not None:
                     sink(rec)
                 else:
@@ -382,7 +398,46 @@ class ResponseSimulator:
         self.time = t0 + h * steps
         self._feed = u
         self._out = None
-        return joined_result(m, kept, peaks, peak_times, poses)
+        return joined_result(m, kept, peaks, peak_times, poses, internal)
+
+
+def track_peaks(values, times, peaks, peak_times):
+    """Raise ``peaks`` (rows,) to the magnitudes of ``values`` (count, rows) at ``times``."""
+    if values.shape[-1] == 0 or len(values) == 0:
+        return
+    mag = np.abs(values)
+    best = np.argmax(mag, axis=0)
+    top = mag[best, np.arange(mag.shape[1])]
+    better = top > peaks
+    peaks[better] = top[better]
+    peak_times[better] = times[best[better]]
+
+
+class InternalPeaks:
+    """
+    The internal loads of a batch run: their values at every step and their peaks.
+
+    ``feed`` is the outputs' part of an input vector (``u[N:]``, or per step); the rows are
+    the model's last ``n_internal_rows`` (:mod:`discus_ros.core.response.recovery`).
+    """
+
+    def __init__(self, model, feed=None):
+        count, start = model.n_internal_rows, model.internal_start
+        self.start, self.stop = start, start + count
+        self.recovery = (model.recovery.select(start, start + count).without_acceleration()
+                         if count else None)
+        self.feed = None if feed is None else feed[start:start + count]
+        self.peaks = np.zeros(count)
+        self.peak_times = np.zeros(count)
+
+    def track(self, xs, vs, times, feeds=None):
+        """Return the internal loads (count, I) of the states; raise the peaks."""
+        if self.recovery is None:
+            return np.zeros((len(times), 0))
+        feed = self.feed if feeds is None else feeds[:, self.start:self.stop]
+        values = self.recovery.apply(xs, vs, feed)
+        track_peaks(values, times, self.peaks, self.peak_times)
+        return values
 
 
 def _poses(model, out):
@@ -396,16 +451,18 @@ def _poses(model, out):
 
 def _rigid(model, out):
     """Return (position, quaternion) (..., 3/4) of the rigid-body rows of the outputs."""
-    d = out[..., model.n_load_rows + model.n_pose_rows:]
+    start = model.n_load_rows + model.n_pose_rows
+    d = out[..., start:start + 6]
     quat = small_rotation_quaternions(_IDENTITY_QUATERNION, d[..., None, 3:])[..., 0, :]
     return d[..., :3].copy(), quat
 
 
-def chunk_result(model, times, loads, rest, states=None):
+def chunk_result(model, times, loads, rest, states=None, internal=None):
     """
     Return the samples of one chunk as a RunResult.
 
-    ``rest``: the pose and rigid rows, or None; ``states``: (x, v) of the samples, or None.
+    ``rest``: the pose and rigid rows, or None; ``states``: (x, v) of the samples, or None;
+    ``internal``: the internal loads (samples, I), or None (none).
     """
     names = (tuple(model.interface_names), tuple(model.pose_names))
     pos = quat = rpos = rquat = modal = None
@@ -417,14 +474,21 @@ def chunk_result(model, times, loads, rest, states=None):
         n0 = model.rigid_body_modes
         x, v = states
         modal = np.concatenate([x[:, :n0], v[:, :n0], x[:, n0:], v[:, n0:]], axis=1)
+    if internal is None:
+        internal = np.zeros((len(times), model.n_internal_rows))
     return RunResult(times, loads.reshape(len(times), -1, 6), pos, quat, rpos, rquat,
-                     None, None, *names, modal_states=modal)
+                     None, None, *names, modal_states=modal, internal_loads=internal,
+                     internal_load_names=tuple(model.internal_load_names))
 
 
-def joined_result(model, parts, peaks, peak_times, poses):
-    """Return one :class:`RunResult` from the chunks kept and the peaks."""
+def joined_result(model, parts, peaks, peak_times, poses, internal=None):
+    """
+    Return one :class:`RunResult` from the chunks kept and the peaks.
+
+    ``internal``: the run's :class:`InternalPeaks`, or None.
+    """
     def cat(attr, shape):
-        if not poses and attr not in ('times', 'interface_loads'):
+        if not poses and attr not in ('times', 'interface_loads', 'internal_loads'):
             return None
         if not parts:
             return np.zeros(shape)
@@ -436,7 +500,13 @@ def joined_result(model, parts, peaks, peak_times, poses):
                      cat('rigid_positions', (0, 3)), cat('rigid_quaternions', (0, 4)),
                      peaks.reshape(-1, 6), peak_times.reshape(-1, 6),
                      tuple(model.interface_names), tuple(model.pose_names),
-                     modal_states=cat('modal_states', (0, 2 * model.n_modal)))
+                     modal_states=cat('modal_states', (0, 2 * model.n_modal)),
+                     internal_loads=cat('internal_loads', (0, model.n_internal_rows)),
+                     internal_load_peaks=(internal.peaks if internal is not None
+                                          else np.zeros(model.n_internal_rows)),
+                     internal_load_peak_times=(internal.peak_times if internal is not None
+                                               else np.zeros(model.n_internal_rows)),
+                     internal_load_names=tuple(model.internal_load_names))
 
 
 def checked_dt(dt):

@@ -66,6 +66,10 @@ class ScenarioResult:
         build a new configuration's model, 0 when it was cached) and details.
     interface_names, pose_names : list of str
         Every child and pose frame that existed during the run (the CSV columns).
+    internal_load_peaks : dict
+        ``'<appendage>.<load>'`` -> (peak magnitude, its time), over every step.
+    internal_load_names : list of str
+        Every appendage internal load that existed during the run.
 
     """
 
@@ -75,6 +79,8 @@ class ScenarioResult:
     events: list = field(default_factory=list)
     interface_names: list = field(default_factory=list)
     pose_names: list = field(default_factory=list)
+    internal_load_peaks: dict = field(default_factory=dict)
+    internal_load_names: list = field(default_factory=list)
 
 
 class _Runner:
@@ -97,12 +103,14 @@ class _Runner:
         # the last sub-interval, within articulation_step / 2 of these).
         self.angles = dict(self.conf.angles)
         self.peaks = {}
+        self.internal_peaks = {}
         self.log = []
         self.input_key = None
         union = configured_station(station, self.conf.__class__(
             tuple(vehicles_in_order(scenario)), self.conf.angles))
         frames = _StationNames(union)
         self.interface_names, self.pose_names = frames.interfaces, frames.poses
+        self.internal_load_names = frames.internal_loads
 
     # -------------------------------------------------------------- configuration
 
@@ -219,6 +227,15 @@ class _Runner:
             better = mag > peaks
             peaks[better] = mag[better]
             times[better] = t
+        if self.model.n_internal_rows:
+            for name, value in zip(self.model.internal_load_names,
+                                   self.sim.internal_load_array()):
+                self._raise_internal(name, abs(float(value)), t)
+
+    def _raise_internal(self, name, value, t):
+        old = self.internal_peaks.get(name)
+        if old is None or value > old[0]:
+            self.internal_peaks[name] = (value, t)
 
     def merge_peaks(self, result):
         for child, peaks, times in zip(result.interface_names, result.load_peaks,
@@ -227,6 +244,9 @@ class _Runner:
             better = peaks > old
             old[better] = peaks[better]
             old_t[better] = times[better]
+        for name, value, t in zip(result.internal_load_names, result.internal_load_peaks,
+                                  result.internal_load_peak_times):
+            self._raise_internal(name, float(value), float(t))
 
 
 @dataclass
@@ -236,12 +256,15 @@ class _StationNames:
     station: object
     interfaces: list = field(init=False)
     poses: list = field(init=False)
+    internal_loads: list = field(init=False)
 
     def __post_init__(self):
         st = self.station
         self.interfaces = [m.name for m in st.modules[1:]] + [a.name for a in st.appendages]
         self.poses = ([m.name for m in st.modules] + [a.name for a in st.appendages]
                       + [f'{a.name}/{nd.name}' for a in st.appendages for nd in a.nodes])
+        self.internal_loads = [f'{a.name}.{ld.name}' for a in st.appendages
+                               for ld in a.internal_loads]
 
 
 def history_value(event, t):
@@ -381,7 +404,7 @@ def run_scenario(station, scenario, duration, dt, model_options=None,
         _integrate(run, t, c_next, poses)
         t = c_next
     result = ScenarioResult(run.sim, run.conf, run.peaks, run.log, run.interface_names,
-                            run.pose_names)
+                            run.pose_names, run.internal_peaks, run.internal_load_names)
     return result
 
 
@@ -493,7 +516,9 @@ def sink_state_of(sim, t, poses=True):
         pos, quat, rpos, rquat = p[None], q[None], r[None], rq[None]
     return RunResult(np.array([t]), loads, pos, quat, rpos, rquat, None, None,
                      tuple(sim.model.interface_names), tuple(sim.model.pose_names),
-                     modal_states=sim.modal_state[None] if poses else None)
+                     modal_states=sim.modal_state[None] if poses else None,
+                     internal_loads=sim.internal_load_array()[None].copy(),
+                     internal_load_names=tuple(sim.model.internal_load_names))
 
 
 def configuration_at(station, scenario, time):

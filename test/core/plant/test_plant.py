@@ -489,7 +489,7 @@ def test_names_and_modal_form(station):
     assert np.array_equal(p.B[1::2], p.modal_input) and not p.B[0::2].any()
     assert np.array_equal(p.C[:, 0::2], p.modal_output_displacement)
     assert np.array_equal(p.C[:, 1::2], p.modal_output_velocity)
-    assert set(OUTPUT_KINDS) == {'load', 'pose', 'velocity', 'acceleration'}
+    assert set(OUTPUT_KINDS) == {'load', 'pose', 'velocity', 'acceleration', 'internal'}
     flex = plant(station, ['Core'], ['load:Lab'], rigid_body=False)
     assert flex.rigid_body_modes == 0 and flex.state_names[:2] == ('q1', 'qd1')
     assert not flex.inertial_poses and p.inertial_poses
