@@ -17,6 +17,9 @@ namespace:
 * ``/modal_state``: std_msgs/msg/Float64MultiArray, one dimension ``state`` of size
   2 n0 + 2 k, ``[q (n0), q_dot (n0), eta (k), eta_dot (k)]`` (``ros_convert.state_message``);
   one message per sample (its size changes with the configuration's modes);
+* ``/internal_loads``: std_msgs/msg/Float64MultiArray, a model with internal loads only: the
+  layout of ``ros_convert.internal_loads_message`` (``data_offset`` 2, the stamp's ``sec`` and
+  ``nanosec``, then every ``'<appendage>.<load>'`` of the label), one message per sample;
 * ``/wrench``: geometry_msgs/msg/WrenchStamped, ``frame_id`` the frame the wrench acts at,
   the wrenches applied (:func:`applied_wrenches`): one message per frame each time its value
   changes -- at its start, at each sample of a held history and at every step of a linear
@@ -43,6 +46,7 @@ WRENCH_TOPIC = '/wrench'
 LOADS_TOPIC = '/interface_loads/'
 POSES_TOPIC = '/module_poses'
 STATE_TOPIC = '/modal_state'
+INTERNAL_TOPIC = '/internal_loads'
 
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
 POSES_TYPE = 'geometry_msgs/msg/PoseArray'
@@ -290,6 +294,18 @@ class BagWriter:
 
     # ------------------------------------------------------------------ samples
 
+    def write_internal(self, time_s, names, values):
+        """Write an ``internal_loads`` message (``ros_convert.internal_loads_message``)."""
+        stamp = seconds_nanoseconds(time_s)
+        sec, nanosec = divmod(stamp, 1000000000)
+        data = np.concatenate([[float(sec), float(nanosec)],
+                               np.asarray(values, dtype=np.float64).ravel()])
+        layout = self._layout(dim=[self._dimension(label='internal_load:' + ','.join(names),
+                                                   size=len(names), stride=len(names))],
+                              data_offset=2)
+        self._flush_wrenches(stamp)
+        self._write(INTERNAL_TOPIC, self._multiarray(layout=layout, data=data), stamp)
+
     def write_sample(self, time_s, model, loads, positions, quaternions):
         """
         Write the outputs at one sample: interface loads and module poses.
@@ -337,6 +353,8 @@ class BagWriter:
                               result.quaternions[j])
             if result.modal_states is not None:
                 self.write_state(t, result.modal_states[j])
+            if result.internal_load_names:
+                self.write_internal(t, result.internal_load_names, result.internal_loads[j])
 
     def finish(self, sim):
         """
@@ -355,6 +373,9 @@ class BagWriter:
             self.write_sample(sim.time, sim.model, sim.interface_load_array(), positions,
                               quaternions)
             self.write_state(sim.time, sim.modal_state)
+            if sim.model.n_internal_rows:
+                self.write_internal(sim.time, sim.model.internal_load_names,
+                                    sim.internal_load_array())
         self._flush_wrenches(seconds_nanoseconds(sim.time))
         self.finished = True
 

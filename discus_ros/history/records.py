@@ -126,6 +126,10 @@ class History:
         return min(a for a, _ in spans), max(b for _, b in spans)
 
 
+#: Other series (the rigid body's, internal loads) an error line lists by name; beyond, counted.
+LISTED_OTHER = 20
+
+
 def available_text(names):
     """
     Return the series ``names`` compactly, for one error line.
@@ -151,7 +155,9 @@ def available_text(names):
     if poses:
         parts.append(f'poses {", ".join(poses)} (.x .y .z .qx .qy .qz .qw)')
     if other:
-        parts.append(', '.join(other))
+        shown = other[:LISTED_OTHER]
+        parts.append(', '.join(shown) + (f', ... ({len(other) - len(shown)} more)'
+                                         if len(other) > len(shown) else ''))
     return '; '.join(parts) or 'none'
 
 

@@ -219,3 +219,12 @@ def test_errors_are_one_line_with_status_2(run, args, message, tmp_path, capsys)
     err = capsys.readouterr().err
     assert err.count('\n') == 1 and message.format(**fill) in err, err
     assert not (tmp_path / 'x.png').exists()
+
+
+def test_an_unknown_series_line_lists_at_most_twenty_other_names():
+    # 408 internal-load columns of a CSV would make a line of 15 kB: the first 20, then a count.
+    from discus_ros.history import available_text
+    names = ['rigid_x'] + [f'outboard.CBAR{k}_AF' for k in range(408)]
+    text = available_text(names)
+    assert text.startswith('rigid_x, outboard.CBAR0_AF, ') and text.endswith(', ... (389 more)')
+    assert 'outboard.CBAR18_AF' in text and 'outboard.CBAR19_AF' not in text

@@ -408,3 +408,32 @@ def test_import_writes_the_internal_loads_and_the_cache_keeps_them(tmp_path, mon
     path.write_text(text)
     d = load_model(path).appendages[0].internal_loads
     assert d[0].name == 'bar1_1' and np.array_equal(d[0].coefficients, c[0].coefficients)
+
+
+def test_a_bag_of_the_run_has_the_internal_loads_of_the_csv(tmp_path, capsys):
+    # discus simulate --bag: one internal_loads message per sample, in the layout of the
+    # node's topic, with the values the CSV file of the same run has (checked against pyYeti
+    # above).
+    import csv
+    from discus_ros.cli import main as cli_main
+    from discus_ros.recording import read_bag
+    path = station_file(tmp_path)
+    run = ['simulate', str(path), '--wrench', 'hub=0.3,-0.5,2.0,0.05,0.02,-0.04',
+           '--duration', '0.05', '--dt', '0.005', '--no-residual']
+    assert cli_main(run + ['--csv', str(tmp_path / 'run.csv'), '--bag',
+                           str(tmp_path / 'bag')]) == 0
+    capsys.readouterr()
+    with open(tmp_path / 'run.csv') as handle:
+        rows = list(csv.DictReader(handle))
+    messages = read_bag(str(tmp_path / 'bag'), {'/internal_loads'})['/internal_loads']
+    assert len(messages) == len(rows) == 10
+    for (log_ns, msg), row in zip(messages, rows):
+        dim = msg.layout.dim[0]
+        names = dim.label[len('internal_load:'):].split(',')
+        assert dim.label.startswith('internal_load:') and msg.layout.data_offset == 2
+        assert len(names) == dim.size == 408 == len(msg.data) - 2
+        assert log_ns == int(msg.data[0]) * 10 ** 9 + int(msg.data[1])
+        assert abs(log_ns * 1e-9 - float(row['time'])) < 1e-12
+        got = np.asarray(msg.data[2:])
+        want = np.array([float(row[n]) for n in names])
+        assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
