@@ -41,11 +41,6 @@ MAX_POINTS = 10 ** 7
 #: Bytes per frequency and input-output pair: the complex response, magnitude, phase and
 #: their copies (the frequencies themselves and the modal gains of a chunk besides).
 BYTES_PER_POINT_PAIR = 64
-_UNITS = {'load': ('N', 'N', 'N', 'N m', 'N m', 'N m'),
-          'pose': ('m', 'm', 'm', 'rad', 'rad', 'rad'),
-          'velocity': ('m/s', 'm/s', 'm/s', 'rad/s', 'rad/s', 'rad/s'),
-          'acceleration': ('m/s^2', 'm/s^2', 'm/s^2', 'rad/s^2', 'rad/s^2', 'rad/s^2')}
-_WRENCH_UNITS = {'fx': 'N', 'fy': 'N', 'fz': 'N', 'mx': 'N m', 'my': 'N m', 'mz': 'N m'}
 
 
 def add_arguments(parser):
@@ -137,14 +132,16 @@ def mode_labels(p, marked):
     return out
 
 
-def _unit(name):
-    """Return the unit of a signal name (``load:ATM.mx`` -> ``N m``, ``OWS.mx`` -> ``N m``)."""
-    from discus_ros.core.plant import OUTPUT_KINDS
-    base, _, comp = name.rpartition('.')
-    if ':' in base:
-        kind = base.split(':', 1)[0]
-        return _UNITS[kind][OUTPUT_KINDS[kind].index(comp)]
-    return _WRENCH_UNITS[comp]
+def _unit(name, p=None):
+    """
+    Return the unit of a signal name (``load:ATM.mx`` -> ``N m``, ``OWS.mx`` -> ``N m``).
+
+    ``p``: the plant, whose ``output_units`` name an internal load's by its quantity.
+    """
+    from discus_ros.core.plant.signals import signal_unit
+    if p is not None and name in p.output_names and getattr(p, 'output_units', ()):
+        return p.output_units[p.output_names.index(name)]
+    return signal_unit(name)
 
 
 def bode_figure(p, response, marked, size=(1200, 900), title=None, db=False):
@@ -191,7 +188,7 @@ def bode_figure(p, response, marked, size=(1200, 900), title=None, db=False):
                 ax_p.semilogx(f, phase[:, o, i], color=col, lw=1.1)
             in_units = sorted({_unit(n) for n in response.input_names})
             per = in_units[0] if len(in_units) == 1 else 'input'
-            unit = f'{_unit(out_name)}/{per}'
+            unit = f'{_unit(out_name, p)}/{per}'
             magnitude = f'|H| [dB re 1 {unit}]' if db else f'|H| [{unit}]'
             ax_m.set_ylabel(f'{out_name}\n{magnitude}')
             ax_p.set_ylabel('phase [deg]')

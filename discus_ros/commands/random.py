@@ -180,10 +180,10 @@ def scenario_route(args, station):
 
 # ---------------------------------------------------------------------------- report
 
-def unit_of(name):
-    """Return the SI unit of a plant output name."""
+def unit_of(name, p=None):
+    """Return the SI unit of a plant output name (``p``: the plant, for internal loads)."""
     from discus_ros.commands.bode import _unit
-    return _unit(name)
+    return _unit(name, p)
 
 
 def is_translation(name):
@@ -191,11 +191,11 @@ def is_translation(name):
     return name.startswith('acceleration:') and name.endswith(('.ax', '.ay', '.az'))
 
 
-def display(name, units):
+def display(name, units, p=None):
     """Return (factor, unit) to show output ``name`` in: ``units`` for accelerations."""
     if is_translation(name):
         return DISPLAY_UNITS[units]
-    return 1.0, unit_of(name)
+    return 1.0, unit_of(name, p)
 
 
 def _finite(v):
@@ -219,7 +219,7 @@ def report(result, p, margins=None, marked=()):
                             'margin_db': _finite(margins.margin_db[b, o]),
                             'meets': bool(margins.ratio[b, o] >= 1.0)})
             rows.append(row)
-        doc = {'unit': unit_of(name), 'rms': float(result.rms[o]),
+        doc = {'unit': unit_of(name, p), 'rms': float(result.rms[o]),
                'psd': {'frequency_hz': result.frequencies_hz.tolist(),
                        'value': result.psd[:, o].tolist()},
                'bands': rows}
@@ -262,7 +262,7 @@ def _print_text(result, p, margins, units):
     print(f'{p.station_name}: {len(result.output_names)} outputs, '
           f'{p.mode_count - p.rigid_body_modes} elastic modes; {how}')
     for o, name in enumerate(result.output_names):
-        fac, unit = display(name, units)
+        fac, unit = display(name, units, p)
         line = f'  {name}: RMS {result.rms[o] * fac:.4g} {unit}'
         if margins is not None and margins.worst[o] is not None:
             k = margins.worst[o]
@@ -280,14 +280,14 @@ def _print_text(result, p, margins, units):
     for b in range(len(result.bands)):
         line = f'{result.bands.nominal_hz[b]:>10g}'
         for o, name in enumerate(result.output_names):
-            fac, _ = display(name, units)
+            fac, _ = display(name, units, p)
             line += f' {result.band_rms[b, o] * fac:>11.4g}'
             if margins is not None:
                 r = margins.ratio[b, o]
                 line += f' {"" if math.isnan(r) else f"{r:.3g}":>8}'
         print(line)
     print('bands from {:.4g} to {:.4g} Hz; '.format(lo, hi) + '; '.join(
-        f'[{o + 1}] {name} ({display(name, units)[1]})'
+        f'[{o + 1}] {name} ({display(name, units, p)[1]})'
         for o, name in enumerate(result.output_names)))
 
 
@@ -305,7 +305,7 @@ def band_figure(result, p, margins=None, units='si', size=(1200, 900), title=Non
         fig = new_figure(size)
         axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
         for o, (ax, name) in enumerate(zip(axes, names)):
-            fac, unit = display(name, units)
+            fac, unit = display(name, units, p)
             rms = result.band_rms[:, o] * fac
             ax.stairs(np.where(rms > 0, rms, np.nan), edges, color=(0.1, 0.35, 0.7), lw=1.6,
                       label='response, band RMS')
@@ -351,7 +351,7 @@ def psd_figure(result, p, marked, units='si', size=(1200, 900), title=None):
         axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
         fig.subplots_adjust(right=0.7, top=0.86)
         for o, (ax, name) in enumerate(zip(axes, names)):
-            fac, unit = display(name, units)
+            fac, unit = display(name, units, p)
             ax.loglog(f, result.psd[:, o] * fac ** 2, color=(0.1, 0.35, 0.7), lw=1.1)
             ax.set_ylabel(f'PSD [{unit}$^2$/Hz]')
             ax.text(0.01, 0.04, name, transform=ax.transAxes, fontweight='bold', ha='left',

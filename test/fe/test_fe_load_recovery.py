@@ -245,6 +245,7 @@ def test_a_plant_with_internal_load_outputs_has_the_static_gain_of_the_direct_so
     p = plant(station, inputs=['hub'], outputs=[f'internal:{n}' for n in names],
               max_modes=4, rigid_body=False)
     assert p.output_names == tuple(f'internal:{n}.value' for n in names)
+    assert p.output_units == ('N', 'N m')                  # by each load's quantity
     gain = p.D - p.C @ np.linalg.solve(p.A, p.B)                     # (2, 6)
     full = ResponseModel(station)
     mass, stiff = full.system.mass.toarray(), full.system.stiffness.toarray()
@@ -437,3 +438,17 @@ def test_a_bag_of_the_run_has_the_internal_loads_of_the_csv(tmp_path, capsys):
         got = np.asarray(msg.data[2:])
         want = np.array([float(row[n]) for n in names])
         assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+def test_bode_of_an_internal_load_is_labelled_with_its_unit(tmp_path, capsys):
+    # The command line's frequency response of a bar force and a bar moment per hub force:
+    # written, with their SI units (N/N, N m/N) in the figure, the text and the CSV.
+    from discus_ros.cli import main as cli_main
+    path = station_file(tmp_path)
+    assert cli_main(['bode', str(path), '--input', 'hub:fz', '--output',
+                     'internal:outboard.CBAR66_AF', '--output', 'internal:outboard.CBAR72_BM1A',
+                     '--fmin', '0.5', '--fmax', '50', '-o', str(tmp_path / 'b.svg'),
+                     '--csv', str(tmp_path / 'b.csv')]) == 0
+    svg = (tmp_path / 'b.svg').read_text()
+    assert '[N/N]' in svg and '[N m/N]' in svg
+    assert 'wrote' in capsys.readouterr().out

@@ -29,6 +29,33 @@ OUTPUT_KINDS = {'load': WRENCH_COMPONENTS, 'pose': POSE_COMPONENTS,
                 'internal': INTERNAL_COMPONENTS}
 
 
+#: SI units of the components of each output kind (an internal load's: by its quantity).
+OUTPUT_UNITS = {'load': ('N', 'N', 'N', 'N m', 'N m', 'N m'),
+                'pose': ('m', 'm', 'm', 'rad', 'rad', 'rad'),
+                'velocity': ('m/s', 'm/s', 'm/s', 'rad/s', 'rad/s', 'rad/s'),
+                'acceleration': ('m/s^2', 'm/s^2', 'm/s^2', 'rad/s^2', 'rad/s^2', 'rad/s^2')}
+#: SI units of an internal load's quantity.
+QUANTITY_UNITS = {'force': 'N', 'moment': 'N m', 'stress': 'Pa'}
+#: SI units of the wrench components of an input.
+WRENCH_UNITS = {'fx': 'N', 'fy': 'N', 'fz': 'N', 'mx': 'N m', 'my': 'N m', 'mz': 'N m'}
+
+
+def signal_unit(name, quantities=None):
+    """
+    Return the SI unit of a signal name (``load:ATM.mx`` -> ``N m``, ``OWS.mx`` -> ``N m``).
+
+    ``quantities`` maps an internal load ``'<appendage>.<load>'`` to its quantity (without
+    it, or for a load it lacks: ``'N, N m or Pa'``).
+    """
+    base, _, comp = name.rpartition('.')
+    if ':' in base:
+        kind, _, rest = base.partition(':')
+        if kind == 'internal':
+            return QUANTITY_UNITS.get((quantities or {}).get(rest), 'N, N m or Pa')
+        return OUTPUT_UNITS[kind][OUTPUT_KINDS[kind].index(comp)]
+    return WRENCH_UNITS[comp]
+
+
 # ---------------------------------------------------------------------------- signal specs
 
 def _components(text, allowed, what):

@@ -117,6 +117,9 @@ class Plant:
         Pose kinds are inertial (rigid-body modes kept) or relative to the reference.
     station_name : str
         The model's name.
+    output_units : tuple of str
+        The SI unit of each output (``N``, ``N m``, ``m``, ``rad``, ``m/s^2``, ...; an internal
+        load's by its quantity).
 
     """
 
@@ -139,6 +142,7 @@ class Plant:
     pose_reference: str
     inertial_poses: bool
     station_name: str
+    output_units: tuple = ()
 
     @property
     def frequencies_hz(self):
@@ -455,7 +459,14 @@ def _state_space(rm, rigid_body, bm, cq, cqd, dmat, input_names, output_names):
         damping=damping.copy(), modal_input=bmk, modal_output_displacement=cqk,
         modal_output_velocity=cvk, rigid_body_modes=int(n0 - (0 if rigid_body else n6)),
         dt=None, pose_reference=rm.pose_reference, inertial_poses=bool(rigid_body),
-        station_name=rm.station.name)
+        station_name=rm.station.name, output_units=output_units(rm, output_names))
+
+
+def output_units(rm, names):
+    """Return the SI unit of each output signal name of a plant of ``rm``."""
+    from .signals import signal_unit
+    quantity = dict(zip(rm.internal_load_names, rm.internal_load_quantities))
+    return tuple(signal_unit(n, quantity) for n in names)
 
 
 def input_feedthrough(rm, outputs, rigid_body=True):
