@@ -86,6 +86,10 @@ def add_fe_arguments(parser):
     fe.add_argument('--dtm-grids', metavar='FILE',
                     help='op4: the grids the DTM recovers (CSV or NASTRAN bulk data, output '
                          'frames read; 6 DTM rows per grid in increasing id)')
+    fe.add_argument('--atm', metavar='NAME',
+                    help="op4, with --dtm: acceleration recovery matrix of the DTM's grids "
+                         '(e.g. MUG1 again): checked equal to the DTM, whose shapes give the '
+                         "nodes' accelerations")
     fe.add_argument('--ltm', metavar='NAME',
                     help='op4: load recovery matrix in the same file (e.g. MEF1, element '
                          'forces): its rows become named internal loads (simulate, campaign, '
@@ -140,7 +144,7 @@ def fe_spec(args, source, file=None):
             spec['mass_name'] = args.mass_name
         if args.stiffness_name:
             spec['stiffness_name'] = args.stiffness_name
-    for key in ('dtm', 'dtm_grids', 'ltm', 'ltm_rows', 'ltm_element'):
+    for key in ('dtm', 'dtm_grids', 'atm', 'ltm', 'ltm_rows', 'ltm_element'):
         if getattr(args, key):              # with matrices: refused by the spec's check
             spec[key] = getattr(args, key)
     if args.nodes is not None:

@@ -242,3 +242,27 @@ def test_the_cache_key_follows_the_recovered_grids_file(tmp_path):
     first = key()
     blk.write_text(blk.read_text().replace('600.', '601.', 1))
     assert first is not None and key() != first
+
+
+def test_an_atm_is_checked_against_the_dtm_of_its_grids(tmp_path):
+    # pyYeti's CLA data of the outboard recover accelerations with MUG1 itself (atm =
+    # mug1, prepare_4_cla.py): accepted and reported; an ATM of other rows is refused in one
+    # line naming both matrices, and an ATM without a DTM names the field.
+    from pyyeti.nastran import op4
+    from discus_ros.core.fe import format_component
+    report = component_checks(load_component(dict(SPEC, atm='MUG1')))
+    assert report['passed'] and report['recovery']['atm'] == 'MUG1'
+    assert 'acceleration recovery matrix MUG1: equal to MUG1' in format_component(report)
+    mats = op4.read(OP4)
+    path = tmp_path / 'atm.op4'
+    atm = mats['mug1'].copy()
+    atm[40, 30] += 1e-3 * np.abs(atm).max()
+    op4.write(str(path), {'mxx': mats['mxx'], 'kxx': mats['kxx'], 'mug1': mats['mug1'],
+                          'atm1': atm})
+    with pytest.raises(ModelError, match=r'atm.op4: ATM1 differs from MUG1 by 0.001 of its '
+                                         r"largest term: the nodes' accelerations"):
+        load_component(dict(SPEC, file=str(path), atm='ATM1'))
+    with pytest.raises(ModelError, match=r'atm: recovers the accelerations of the grids of a '
+                                         r'DTM: give dtm and dtm_grids'):
+        load_component({k: v for k, v in dict(SPEC, atm='MUG1').items()
+                        if k not in ('dtm', 'dtm_grids')})

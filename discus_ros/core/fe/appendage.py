@@ -19,9 +19,11 @@ The ``fe:`` mapping (paths relative to the model file):
 optional ``mass_name``, ``stiffness_name``, ``dtm`` (the name of a displacement
 recovery matrix in the same file, e.g. ``MUG1``) with ``dtm_grids`` (its
 recovered grids, CSV or bulk data: they become the nodes,
-:mod:`discus_ros.core.fe.recovery`), ``ltm`` (a load recovery matrix, e.g. ``MEF1``) with
-``ltm_rows`` (its rows' names and quantities: CSV ``name,quantity``, or a NASTRAN punch
-file's TEF1 table with ``ltm_element``, e.g. ``CBAR``: they become the internal loads);
+:mod:`discus_ros.core.fe.recovery`), ``atm`` (an acceleration recovery matrix of the same
+grids: checked equal to the DTM, whose node shapes give the nodes' accelerations),
+``ltm`` (a load recovery matrix, e.g. ``MEF1``) with ``ltm_rows`` (its rows' names and
+quantities: CSV ``name,quantity``, or a NASTRAN punch file's TEF1 table with
+``ltm_element``, e.g. ``CBAR``: they become the internal loads);
 both: ``units`` (required, no default: :data:`~discus_ros.core.fe.units.KNOWN`),
 ``reference_point`` (mount point in the FE frame, FE units), ``mode_count``,
 ``max_frequency_hz``, ``nodes`` (grid ids), ``damping_ratio``.
@@ -42,8 +44,8 @@ from ..inputs import read_bytes, schema
 #: Keys of the ``fe:`` mapping.
 FE_KEYS = {'format', 'file', 'mass', 'stiffness', 'grids', 'boundary', 'boundary_grids',
            'mass_name', 'stiffness_name', 'units', 'reference_point', 'mode_count',
-           'max_frequency_hz', 'nodes', 'damping_ratio', 'dtm', 'dtm_grids', 'ltm', 'ltm_rows',
-           'ltm_element'}
+           'max_frequency_hz', 'nodes', 'damping_ratio', 'dtm', 'dtm_grids', 'atm', 'ltm',
+           'ltm_rows', 'ltm_element'}
 #: Appendage fields that an ``fe:`` source computes (they may not be given beside it).
 COMPUTED_KEYS = ('mass', 'center_of_mass', 'inertia', 'modes', 'nodes', 'internal_loads',
                  'beam')
@@ -166,11 +168,12 @@ def check_spec(spec, where=None):
     nodes = spec.get('nodes')
     out['nodes'] = None if nodes is None else _grid_ids(nodes, where, pre + 'nodes')
     out['dtm'] = None if spec.get('dtm') is None else _spec_text(spec['dtm'], where, pre + 'dtm')
+    out['atm'] = None if spec.get('atm') is None else _spec_text(spec['atm'], where, pre + 'atm')
     out['ltm'] = None if spec.get('ltm') is None else _spec_text(spec['ltm'], where, pre + 'ltm')
     out['ltm_element'] = None if spec.get('ltm_element') is None else \
         _spec_text(spec['ltm_element'], where, pre + 'ltm_element')
     if fmt == 'matrices':
-        for key in ('dtm', 'dtm_grids', 'ltm', 'ltm_rows', 'ltm_element'):
+        for key in ('dtm', 'dtm_grids', 'atm', 'ltm', 'ltm_rows', 'ltm_element'):
             if spec.get(key) is not None:
                 raise where.error(pre + key, 'op4 only (a recovery matrix of a Craig-Bampton '
                                              'file)')
@@ -183,6 +186,9 @@ def check_spec(spec, where=None):
         missing = 'ltm_rows' if spec.get('ltm_rows') is None else 'ltm'
         raise where.error(pre + missing, 'missing (a load recovery matrix needs both ltm, its '
                                          'name in the OP4 file, and ltm_rows, its rows)')
+    if spec.get('atm') is not None and spec.get('dtm') is None:
+        raise where.error(pre + 'atm', 'recovers the accelerations of the grids of a DTM: give '
+                                       'dtm and dtm_grids')
     if spec.get('ltm_element') is not None and spec.get('ltm') is None:
         raise where.error(pre + 'ltm_element', 'names the items of a load recovery matrix: '
                                                'give ltm and ltm_rows')
@@ -235,6 +241,10 @@ def load_component(spec, base_dir=None, where=None, contents=None):
                     'name': name.upper(),
                     'grids': read_grid_table(files['dtm_grids'], data.get('dtm_grids')),
                     'nodes': checked['nodes']}
+        if checked['atm'] is not None:
+            recovery['atm'] = checked_atm(
+                read_op4_matrix(files['file'], checked['atm'], data.get('file')),
+                checked['atm'].upper(), recovery['dtm'], recovery['name'], files['file'])
     loads = None
     if checked['ltm'] is not None:
         from .readers import read_op4_matrix
@@ -244,8 +254,37 @@ def load_component(spec, base_dir=None, where=None, contents=None):
                  'name': name.upper(),
                  'rows': read_load_rows(files['ltm_rows'], data.get('ltm_rows'),
                                         checked['ltm_element'])}
-    return reduce_craig_bampton(m, k, grids, units, ref, count, fmax, files['file'], used,
-                                recovery, loads)
+    model = reduce_craig_bampton(m, k, grids, units, ref, count, fmax, files['file'], used,
+                                 recovery, loads)
+    if recovery is not None and recovery.get('atm'):
+        model.recovery_check['atm'] = recovery['atm']
+    return model
+
+
+#: Largest difference of an ATM from its DTM, over the DTM's largest term.
+ATM_TOLERANCE = 1e-9
+
+
+def checked_atm(atm, name, dtm, dtm_name, source):
+    """
+    Check an acceleration recovery matrix against the DTM of the same grids; return its name.
+
+    In the displacement form the accelerations of the recovered grids are the DTM applied to
+    the accelerations of the Craig-Bampton coordinates (pyYeti's CLA data of the outboard use
+    ``MUG1`` as both): the nodes' accelerations then follow from the DTM's node shapes, and
+    an ATM that differs (other rows, another form) is refused rather than ignored.
+    """
+    atm = np.asarray(atm, dtype=float)
+    if atm.shape != np.shape(dtm):
+        raise ModelError(f'{name} is {atm.shape[0]} x {atm.shape[1]}; an acceleration recovery '
+                         f'of the grids of {dtm_name} is {dtm.shape[0]} x {dtm.shape[1]}', source)
+    scale = max(float(np.max(np.abs(dtm))), 1e-300)
+    diff = float(np.max(np.abs(atm - dtm))) / scale if atm.size else 0.0
+    if not diff <= ATM_TOLERANCE:
+        raise ModelError(f'{name} differs from {dtm_name} by {diff:.3g} of its largest term: the '
+                         f"nodes' accelerations are recovered from {dtm_name}'s shapes, and an "
+                         'ATM of another form is not read', source)
+    return name
 
 
 def _floats(values):

@@ -232,6 +232,9 @@ def format_component(report):
         lines.append(f'  recovery matrix {rec["name"]}: {len(rec["grids"])} grids, nodes '
                      f'{", ".join(rec["nodes"]) or "none"}; rigid-body error '
                      f'{rec["rigid_error"]:.3g} (should be 0)')
+        if rec.get('atm'):
+            lines.append(f'  acceleration recovery matrix {rec["atm"]}: equal to {rec["name"]} '
+                         "(the nodes' accelerations from its shapes)")
     if report.get('load_recovery'):
         rec = report['load_recovery']
         lines.append(f'  load recovery matrix {rec["name"]}: {rec["rows"]} internal loads; '
