@@ -7,7 +7,8 @@ the cases (scenarios, or a grid over their parameters), the samples per case and
 record. The pieces, one module each, none of them importing ROS:
 
 * :mod:`~discus_ros.campaign.spec` -- the file format, checked in one place (one-line errors
-  naming the file and the field);
+  naming the file and the field); :mod:`~discus_ros.campaign.record` -- its ``record:``
+  mapping, what each run records;
 * :mod:`~discus_ros.campaign.sampling` -- the seed of each run and its sampled factors;
 * :mod:`~discus_ros.campaign.runner` -- one run: disperse the model, solve its frequencies,
   run the case's scenario, return a row of the table;

@@ -48,6 +48,7 @@ import json
 import os
 import re
 
+from .record import parse_record, Record, with_internal_loads
 from ..core.errors import DiscusError, ModelError
 from ..core.inputs import check_bytes, Location, schema
 from ..core.scenario import load_document
@@ -77,8 +78,6 @@ _TOP_KEYS = {'format_version', 'name', 'model', 'seed', 'samples', 'duration', '
              'modes', 'articulation_step', 'batch', 'dispersions', 'cases', 'record'}
 _TOP_REQUIRED = ('model', 'seed', 'samples', 'duration', 'dt', 'cases')
 _CASE_KEYS = {'name', 'scenario', 'events', 'grid'}
-_RECORD_KEYS = {'frequencies', 'interface_loads', 'peak_times', 'pose_deflections', 'random',
-                'internal_loads'}
 _PLACEHOLDER = re.compile(r'\$\{([^}]*)\}')
 
 
@@ -127,39 +126,6 @@ class Case:
     name: str
     scenario: object
     events: list
-
-
-@dataclass(frozen=True)
-class Record:
-    """
-    What each run records.
-
-    Attributes
-    ----------
-    frequencies : int
-        Lowest elastic frequencies of the dispersed model as read (nothing docked), Hz.
-    interface_loads : bool
-        Peak magnitude of each interface load component over the run.
-    peak_times : bool
-        The time of each of those peaks.
-    pose_deflections : tuple of str
-        Frames whose peak deflection (translation m, rotation rad) from their nominal pose
-        is recorded (on the output grid).
-    random : RandomRecord or None
-        RMS and worst-band margins of outputs to input PSDs
-        (:mod:`~discus_ros.campaign.vibration`).
-    internal_loads : tuple of str
-        Appendage internal loads (``'<appendage>.<load>'``, from a load recovery matrix)
-        whose peak magnitude over the run (and its time, with ``peak_times``) is recorded.
-
-    """
-
-    frequencies: int = 0
-    interface_loads: bool = True
-    peak_times: bool = True
-    pose_deflections: tuple = ()
-    random: object = None
-    internal_loads: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -314,9 +280,9 @@ def campaign_from_dict(data, source='<dict>'):
     if dispersions:
         parameters = _resolve(resolve_parameters, station, dispersions, source)
     cases = _cases(data['cases'], top, base, station, samples, duration)
-    record = _record(data.get('record') or {}, top)
+    record = parse_record(data.get('record') or {}, top)
     interfaces, poses, internal = _names(station, cases)
-    record = _internal_loads(data.get('record') or {}, record, internal, top)
+    record = with_internal_loads(data.get('record') or {}, record, internal, top)
     for k, frame in enumerate(record.pose_deflections):
         if frame not in poses:
             raise top.error(f'record.pose_deflections[{k}]',
@@ -519,61 +485,6 @@ def _substitute(value, point, where):
 
 def _text(value):
     return repr(value) if isinstance(value, float) else str(value)
-
-
-def _record(data, top):
-    schema.check_keys(data, _RECORD_KEYS, (), top, 'record.')
-    freqs = schema.integer(data.get('frequencies', 0), top, 'record.frequencies', lo=0)
-    loads = schema.boolean(data.get('interface_loads', True), top, 'record.interface_loads')
-    times = schema.boolean(data.get('peak_times', True), top, 'record.peak_times')
-    poses = data.get('pose_deflections', False)
-    if poses is True:
-        frames = ('*',)
-    elif poses is False or poses is None:
-        frames = ()
-    elif isinstance(poses, list):
-        frames = tuple(_frame(p, top, f'record.pose_deflections[{k}]')
-                       for k, p in enumerate(poses))
-        if len(set(frames)) != len(frames):
-            raise top.error('record.pose_deflections', 'a frame is given twice')
-    else:
-        raise top.error('record.pose_deflections',
-                        f'expected true, false or a list of frames, got {schema.kind(poses)}')
-    return Record(freqs, loads, times, frames)
-
-
-def _internal_loads(data, record, known, top):
-    """Return ``record`` with the internal loads of ``record.internal_loads`` (true: all)."""
-    value = data.get('internal_loads', False)
-    field = 'record.internal_loads'
-    if value is True:
-        if not known:
-            raise top.error(field, 'no appendage of the model has internal loads (a load '
-                                   'recovery matrix, docs/fe-import.md)')
-        return replace(record, internal_loads=tuple(known))
-    if value is False or value is None:
-        return record
-    if not isinstance(value, list):
-        raise top.error(field, f'expected true, false or a list of internal loads, got '
-                               f'{schema.kind(value)}')
-    names = []
-    for k, name in enumerate(value):
-        text = schema.text(name, top, f'{field}[{k}]')
-        if text not in known:
-            shown = ', '.join(known[:8]) + (', ...' if len(known) > 8 else '')
-            raise top.error(f'{field}[{k}]', f"unknown internal load '{text[:80]}' "
-                                             f"(internal loads: {shown or 'none'})")
-        if text in names:
-            raise top.error(f'{field}[{k}]', f"'{text}' is given twice")
-        names.append(text)
-    return replace(record, internal_loads=tuple(names))
-
-
-def _frame(value, top, field):
-    text = schema.text(value, top, field)
-    if not all(schema.NAME_PATTERN.match(part) for part in text.split('/')):
-        raise top.error(field, f'not a frame name: {text!r}')
-    return text
 
 
 def _names(station, cases):

@@ -12,7 +12,8 @@ the mount and about the centre of mass, modal mass, boundary-modal coupling,
 residual stiffness of the rigid tie, effective masses, residual mass, and the
 checks of pyYeti's cbcheck on its Craig-Bampton form); a model file per
 appendage, interface and vehicle, with the station's mass summary and its
-effective-mass table (:mod:`discus_ros.core.fe.checks`). Both warn of lengths,
+effective-mass table (:mod:`discus_ros.core.fe.checks`,
+:mod:`discus_ros.core.fe.station_checks`). Both warn of lengths,
 inertias or frequencies implausible for the mass (:mod:`discus_ros.core.fe.plausibility`).
 Exit status 0 when every check passes (warnings included, unless
 ``--strict``), 1 when one fails, 2 on an input error.

@@ -58,7 +58,8 @@ def publish_plan(node, publisher, plan, stop, end_offset=0, clock_ns=None):
     publisher : rclpy.publisher.Publisher
         WrenchStamped publisher.
     plan : sequence of (int, str, array_like)
-        :func:`discus_ros.recording.replay_plan`: offsets (ns) from the start, frames, values.
+        :func:`discus_ros.history.replay.replay_plan`: offsets (ns) from the start, frames,
+        values.
     stop : threading.Event
         Set to stop early.
     end_offset : int
@@ -126,11 +127,11 @@ def run(args):
     import time
 
     from discus_ros import recording
+    from discus_ros.history.replay import replay_plan
 
     check_timing(args.rate, args.hold)
     messages, start_ns, end_ns = recording.read_wrenches(args.bag, args.topic)
-    plan = recording.replay_plan(messages, start_ns, end_ns, args.rate,
-                                 int(round(args.hold * 1e9)))
+    plan = replay_plan(messages, start_ns, end_ns, args.rate, int(round(args.hold * 1e9)))
     import rclpy
     from rclpy.duration import Duration
     from rclpy.qos import QoSProfile, ReliabilityPolicy

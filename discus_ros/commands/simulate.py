@@ -313,13 +313,13 @@ TABLE_INTERNAL_LOADS = 6
 
 def _print_internal(result):
     """Print the largest internal-load peaks of the run (N, N m or Pa by quantity)."""
+    from discus_ros.core.model import INTERNAL_LOAD_UNITS as units
     peaks = result.internal_load_peaks
     if not peaks:
         return
     final = result.simulator.internal_loads()
     quantity = dict(zip(result.simulator.model.internal_load_names,
                         result.simulator.model.internal_load_quantities))
-    units = {'force': 'N', 'moment': 'N m', 'stress': 'Pa'}
     top = []
     for q in units:                      # forces, moments and stresses are not compared
         top += sorted(((n, pk) for n, pk in peaks.items() if quantity.get(n) == q),

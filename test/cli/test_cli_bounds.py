@@ -20,7 +20,8 @@ import tracemalloc
 from discus_ros.cli import main as cli_main
 from discus_ros.commands.replay import _wait_until, WAIT_PIECE_S
 from discus_ros.core.errors import InputError
-from discus_ros.recording import check_bag_files, read_wrenches, replay_plan
+from discus_ros.history.replay import replay_plan
+from discus_ros.recording import check_bag_files, read_wrenches
 import numpy as np
 import pytest
 from repo_paths import EXAMPLE

@@ -17,7 +17,8 @@ import threading
 
 from conftest import EXAMPLE_MODEL, stop_process, wait_for
 from discus_ros.cli import main as cli_main
-from discus_ros.recording import read_wrenches, replay_plan
+from discus_ros.history.replay import replay_plan
+from discus_ros.recording import read_wrenches
 import numpy as np
 import rosbags  # noqa: F401 - the bag extra is installed by the test command, never skipped
 

@@ -26,6 +26,7 @@ References, none of them discus_ros code:
 
 import os
 
+from cla_harness import cla_file, hub_outboard, pyyeti_step_run as cla_step_run, REF
 from discus_ros.core.errors import ModelError
 from discus_ros.core.fe import component_checks, load_component
 from discus_ros.core.model import load_model
@@ -34,11 +35,9 @@ import numpy as np
 import pytest
 
 pyyeti = pytest.importorskip('pyyeti')
-CLA = os.path.join(os.path.dirname(pyyeti.__file__), 'tests', 'cla_test_data')
-OP4 = os.path.join(CLA, 'outboard.op4')
-ASM = os.path.join(CLA, 'outboard.asm')
-BLK = os.path.join(CLA, 'outboard.blk')
-REF = [600.0, 150.0, 150.0]
+OP4 = cla_file('outboard.op4')
+ASM = cla_file('outboard.asm')
+BLK = cla_file('outboard.blk')
 SPEC = {'format': 'op4', 'file': OP4, 'boundary_grids': ASM, 'units': 'mm-kg-s',
         'dtm': 'MUG1', 'dtm_grids': BLK}
 
@@ -105,58 +104,13 @@ def test_a_dtm_that_does_not_belong_to_the_grids_is_caught(tmp_path):
 
 def station_file(tmp_path, hub_mass=5.0, hub_inertia=0.02):
     """Write a hub carrying the outboard (fe: source with its DTM); return the path."""
-    path = tmp_path / 'hub_outboard.yaml'
-    path.write_text(
-        'name: hub and outboard\nmodules:\n'
-        f'  - {{name: hub, mass: {hub_mass}, center_of_mass: [0, 0, 0], '
-        f'inertia: [{hub_inertia}, {hub_inertia}, {hub_inertia}, 0, 0, 0]}}\n'
-        'appendages:\n  - name: outboard\n    parent: hub\n    mount: {position: [0, 0, 0]}\n'
-        f'    fe: {{format: op4, file: {OP4}, boundary_grids: {ASM}, units: mm-kg-s, '
-        f'dtm: MUG1, dtm_grids: {BLK}}}\n')
-    return path
+    return hub_outboard(tmp_path, f'dtm: MUG1, dtm_grids: {BLK}', hub_mass, hub_inertia)
 
 
 def pyyeti_step_run(force_fe, hub_mass, hub_inertia, dt, steps):
     """Return (times, recovered relative displacements (156, L)) by pyYeti, FE units."""
-    import scipy.linalg as sla
-    from pyyeti import cla, ode
-    from pyyeti.nastran import n2p
-    mxx, kxx, mug1, ub, _ = pyyeti_data()
-    t = n2p.rbgeom_uset(ub, REF)                       # boundary DOF from the hub's motion
-    n = 6 + 22
-    mass = np.zeros((n, n))
-    hub = np.diag([hub_mass] * 3 + [hub_inertia * 1e6] * 3)       # kg, kg mm^2
-    mass[:6, :6] = hub + t.T @ mxx[:24, :24] @ t
-    mass[:6, 6:] = t.T @ mxx[:24, 24:]
-    mass[6:, :6] = mass[:6, 6:].T
-    mass[6:, 6:] = mxx[24:, 24:]
-    stiff = np.zeros((n, n))
-    stiff[6:, 6:] = kxx[24:, 24:]
-    lam, phi = sla.eigh(stiff, mass)
-    lam[:6] = 0.0                                      # the six rigid-body modes
-    force = np.zeros((n, steps + 1))
-    force[:6] = np.asarray(force_fe)[:, None]
-    sol = ode.SolveUnc(None, np.zeros(n), lam, dt).tsolve(phi.T @ force, static_ic=0)
-    drm = np.hstack([np.zeros((156, 6)), mug1[:, 24:]]) @ phi     # relative to the boundary
-    drdefs = cla.DR_Def({'se': 0})
-
-    @cla.DR_Def.addcat
-    def _():
-        name = 'dtm'
-        desc = 'Outboard displacements relative to its boundary'
-        units = 'mm, rad'
-        labels = [f'Row {i + 1}' for i in range(156)]
-        drms = {'dtm': drm}
-        drfunc = "Vars[se]['dtm'] @ sol.d"
-        histpv = 'all'
-        drdefs.add(**locals())
-
-    event = cla.DR_Event()
-    event.add(None, drdefs)
-    results = event.prepare_results('discus', 'step')
-    sol = event.apply_uf(sol, None, np.zeros(n), lam, 6, None)
-    results.time_data_recovery(sol, None, 'step', event, 1, 0, dosrs=False)
-    return sol[(1, 1, 1, 1)].t, results['dtm'].hist[0]
+    mug1 = pyyeti_data()[2]
+    return cla_step_run(mug1[:, 24:], force_fe, hub_mass, hub_inertia, dt, steps, 'mm, rad')
 
 
 def rotation_vectors(quat):

@@ -9,36 +9,24 @@ stepped with the same wrench from rest, to round-off. A model without internal l
 such topic.
 """
 
-import os
-
+from cla_harness import cla_file, hub_outboard
 from conftest import wait_for
 from node_harness import Recorder, Station
 import numpy as np
 import pytest
 
 pyyeti = pytest.importorskip('pyyeti')
-CLA = os.path.join(os.path.dirname(pyyeti.__file__), 'tests', 'cla_test_data')
 H = 0.005
 WRENCH = [0.3, -0.5, 2.0, 0.05, 0.02, -0.04]
-
-
-def hub_outboard(tmp_path):
-    path = tmp_path / 'hub_outboard.yaml'
-    path.write_text(
-        'name: hub and outboard\nmodules:\n'
-        '  - {name: hub, mass: 5.0, center_of_mass: [0, 0, 0], '
-        'inertia: [0.02, 0.02, 0.02, 0, 0, 0]}\n'
-        'appendages:\n  - name: outboard\n    parent: hub\n    mount: {position: [0, 0, 0]}\n'
-        f'    fe: {{format: op4, file: {CLA}/outboard.op4, boundary_grids: {CLA}/outboard.asm, '
-        f'units: mm-kg-s, ltm: MEF1, ltm_rows: {CLA}/outboard.pch, ltm_element: CBAR}}\n')
-    return str(path)
 
 
 def test_internal_loads_are_published_with_the_loads(ros, tmp_path):
     from std_msgs.msg import Float64MultiArray
     from discus_ros.core.response import ResponseSimulator
     from discus_ros.ros.convert import internal_loads_from_message
-    st = Station(ros, model_file=hub_outboard(tmp_path), rate_hz=200.0, publish_rate_hz=200.0)
+    rows = cla_file('outboard.pch')
+    path = hub_outboard(tmp_path, f'ltm: MEF1, ltm_rows: {rows}, ltm_element: CBAR')
+    st = Station(ros, model_file=str(path), rate_hz=200.0, publish_rate_hz=200.0)
     model = st.node.model
     assert model.n_internal_rows == 408
     got = Recorder(st.probe, Float64MultiArray, 'internal_loads',

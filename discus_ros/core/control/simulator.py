@@ -384,7 +384,7 @@ class ClosedLoopSimulator(ResponseSimulator):
         g_out = loop.input_columns[n:]
         n_loads = m.n_load_rows
         loads_rec = m.recovery.select(0, n_loads).without_acceleration()
-        rest_rec = m.recovery.select(n_loads, m.recovery.rows).without_acceleration()
+        rest_rec = m.recovery.select(n_loads, m.internal_start).without_acceleration()
         peaks, peak_times = np.zeros(n_loads), np.zeros(n_loads)
         internal = InternalPeaks(m)
         kept = []
@@ -417,8 +417,8 @@ class ClosedLoopSimulator(ResponseSimulator):
             values = internal.track(xs, vs, times, feeds)
             pick = index % every == 0
             if pick.any():
-                rest = rest_rec.apply(xs[pick], vs[pick], feeds[pick, n_loads:]) \
-                    if poses else None
+                rest = (rest_rec.apply(xs[pick], vs[pick], feeds[pick, n_loads:m.internal_start])
+                        if poses else None)
                 rec = chunk_result(m, times[pick], loads[pick], rest,
                                    (xs[pick], vs[pick]) if poses else None, values[pick])
                 if sink is not None:

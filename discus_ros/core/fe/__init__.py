@@ -23,8 +23,8 @@ One idea per module:
   matrix and of a whole station (NASTRAN's GPWG);
 * :mod:`~discus_ros.core.fe.plausibility` -- warnings of lengths, inertias and
   frequencies that do not fit the mass (unit slips);
-* :mod:`~discus_ros.core.fe.checks` -- the component and station reports built
-  from them;
+* :mod:`~discus_ros.core.fe.checks` -- the component report built from them;
+* :mod:`~discus_ros.core.fe.station_checks` -- the station's (``discus check MODEL``);
 * :mod:`~discus_ros.core.fe.appendage` -- the appendage entry of the model file
   and the ``fe:`` model-file source.
 
@@ -44,9 +44,9 @@ _API = {
     'component_checks': 'checks',
     'expand_fe': 'appendage',
     'format_component': 'checks',
-    'format_model': 'checks',
+    'format_model': 'station_checks',
     'load_component': 'appendage',
-    'model_checks': 'checks',
+    'model_checks': 'station_checks',
     'part_warnings': 'plausibility',
     'read_bytes_estimate': 'headers',
     'read_grid_table': 'readers',

@@ -25,8 +25,8 @@ import os
 import numpy as np
 
 from .geometry import parse_geometry
-from .station import (Appendage, Articulation, DampingSpec, Interface, InternalLoad,
-                      LoadPoint, Node, RigidModule, Station)
+from .station import (Appendage, Articulation, DampingSpec, Interface, INTERNAL_LOAD_UNITS,
+                      InternalLoad, LoadPoint, Node, RigidModule, Station)
 from ..errors import ModelError
 from ..frames import inertia_about_com, inertia_tensor, rigid_mass_matrix, rpy_to_matrix
 from ..inputs import collection_paused, FREE_KEYS, load_yaml, Location, schema
@@ -48,8 +48,6 @@ _MOUNT_KEYS = {'position', 'rpy'}
 _MODES_KEYS = {'frequencies_hz', 'modal_masses', 'participation', 'labels', 'damping_ratios'}
 _NODE_KEYS = {'name', 'position', 'shapes'}
 _INTERNAL_LOAD_KEYS = {'name', 'quantity', 'modes'}
-#: Quantities of an appendage's internal load, and their SI units.
-INTERNAL_LOAD_QUANTITIES = {'force': 'N', 'moment': 'N m', 'stress': 'Pa'}
 _LOAD_POINT_KEYS = {'name', 'parent', 'position', 'rpy'}
 _DAMPING_KEYS = {'ratio', 'modes'}
 
@@ -322,9 +320,9 @@ def _internal_loads(value, n, ctx):
             raise ctx.error(fld + '.name', f"duplicate internal load name '{name}'")
         seen.add(name)
         quantity = item['quantity']
-        if quantity not in INTERNAL_LOAD_QUANTITIES:
+        if quantity not in INTERNAL_LOAD_UNITS:
             raise ctx.error(fld + '.quantity', 'expected one of '
-                            + ', '.join(INTERNAL_LOAD_QUANTITIES) + f', got '
+                            + ', '.join(INTERNAL_LOAD_UNITS) + f', got '
                             f'{schema.quoted(quantity)}')
         coefficients = schema.vector(item['modes'], n, ctx, fld + '.modes')
         out.append(InternalLoad(name, quantity, coefficients))

@@ -2,7 +2,8 @@
 The flexible plant for control design: state space with named inputs and outputs.
 
 ``state_space`` builds the continuous or discrete :class:`Plant` (:func:`plant`);
-``signals`` parses the input and output signal names (docs/plant.md);
+``signals`` parses the input and output signal names (docs/plant.md); ``output_rows`` maps
+the outputs to the response model's recovery rows;
 ``frequency_response`` evaluates it at frequencies.
 """
 
@@ -17,7 +18,7 @@ _API = {
     'Plant': 'state_space',
     'VELOCITY_COMPONENTS': 'signals',
     'WRENCH_COMPONENTS': 'signals',
-    'input_feedthrough': 'state_space',
+    'input_feedthrough': 'output_rows',
     'parse_input': 'signals',
     'parse_output': 'signals',
     'plant': 'state_space',

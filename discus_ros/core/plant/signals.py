@@ -34,8 +34,6 @@ OUTPUT_UNITS = {'load': ('N', 'N', 'N', 'N m', 'N m', 'N m'),
                 'pose': ('m', 'm', 'm', 'rad', 'rad', 'rad'),
                 'velocity': ('m/s', 'm/s', 'm/s', 'rad/s', 'rad/s', 'rad/s'),
                 'acceleration': ('m/s^2', 'm/s^2', 'm/s^2', 'rad/s^2', 'rad/s^2', 'rad/s^2')}
-#: SI units of an internal load's quantity.
-QUANTITY_UNITS = {'force': 'N', 'moment': 'N m', 'stress': 'Pa'}
 #: SI units of the wrench components of an input.
 WRENCH_UNITS = {'fx': 'N', 'fy': 'N', 'fz': 'N', 'mx': 'N m', 'my': 'N m', 'mz': 'N m'}
 
@@ -51,7 +49,8 @@ def signal_unit(name, quantities=None):
     if ':' in base:
         kind, _, rest = base.partition(':')
         if kind == 'internal':
-            return QUANTITY_UNITS.get((quantities or {}).get(rest), 'N, N m or Pa')
+            from ..model.station import INTERNAL_LOAD_UNITS
+            return INTERNAL_LOAD_UNITS.get((quantities or {}).get(rest), 'N, N m or Pa')
         return OUTPUT_UNITS[kind][OUTPUT_KINDS[kind].index(comp)]
     return WRENCH_UNITS[comp]
 

@@ -357,8 +357,9 @@ class ResponseSimulator:
         u = m.input_vector(m.wrenches(wrenches))
         n, n_loads = self._n, m.n_load_rows
         loads_rec = m.recovery.select(0, n_loads).without_acceleration()
-        rest_rec = m.recovery.select(n_loads, m.recovery.rows).without_acceleration()
-        feed_loads, feed_rest = u[n:n + n_loads], u[n + n_loads:]
+        # The poses and the rigid body (the internal loads, after them, are InternalPeaks').
+        rest_rec = m.recovery.select(n_loads, m.internal_start).without_acceleration()
+        feed_loads, feed_rest = u[n:n + n_loads], u[n + n_loads:n + m.internal_start]
         peaks = np.zeros(n_loads)
         peak_times = np.zeros(n_loads)
         internal = InternalPeaks(m, u[n:])

@@ -103,7 +103,7 @@ class _Runner:
         # the last sub-interval, within articulation_step / 2 of these).
         self.angles = dict(self.conf.angles)
         self.peaks = {}
-        self.internal_peaks = {}
+        self.internal_peaks = NamedPeaks()
         self.log = []
         self.input_key = None
         union = configured_station(station, self.conf.__class__(
@@ -228,14 +228,8 @@ class _Runner:
             peaks[better] = mag[better]
             times[better] = t
         if self.model.n_internal_rows:
-            for name, value in zip(self.model.internal_load_names,
-                                   self.sim.internal_load_array()):
-                self._raise_internal(name, abs(float(value)), t)
-
-    def _raise_internal(self, name, value, t):
-        old = self.internal_peaks.get(name)
-        if old is None or value > old[0]:
-            self.internal_peaks[name] = (value, t)
+            self.internal_peaks.raise_to(self.model.internal_load_names,
+                                         np.abs(self.sim.internal_load_array()), t)
 
     def merge_peaks(self, result):
         for child, peaks, times in zip(result.interface_names, result.load_peaks,
@@ -244,9 +238,44 @@ class _Runner:
             better = peaks > old
             old[better] = peaks[better]
             old_t[better] = times[better]
-        for name, value, t in zip(result.internal_load_names, result.internal_load_peaks,
-                                  result.internal_load_peak_times):
-            self._raise_internal(name, float(value), float(t))
+        if result.internal_load_names:
+            self.internal_peaks.raise_to(result.internal_load_names, result.internal_load_peaks,
+                                         result.internal_load_peak_times)
+
+
+class NamedPeaks:
+    """
+    Peak magnitudes and their times by name, raised a model's names at a time (vectorised).
+
+    A configuration change changes the names (a vehicle's appendages come and go); each
+    name set's positions are found once.
+    """
+
+    def __init__(self):
+        self.names = []
+        self.values = np.zeros(0)
+        self.times = np.zeros(0)
+        self._positions = {}            # tuple of names -> their positions
+
+    def raise_to(self, names, values, times):
+        """Raise the peaks of ``names`` to ``values`` (>= 0) reached at ``times``."""
+        key = tuple(names)
+        pos = self._positions.get(key)
+        if pos is None:
+            known = {n: i for i, n in enumerate(self.names)}
+            new = [n for n in key if n not in known]
+            known.update((n, len(self.names) + i) for i, n in enumerate(new))
+            self.names += new
+            self.values = np.concatenate([self.values, np.full(len(new), -1.0)])
+            self.times = np.concatenate([self.times, np.zeros(len(new))])
+            pos = self._positions[key] = np.array([known[n] for n in key], dtype=int)
+        better = np.asarray(values) > self.values[pos]
+        self.values[pos[better]] = np.asarray(values)[better]
+        self.times[pos[better]] = np.broadcast_to(times, better.shape)[better]
+
+    def as_dict(self):
+        """Return name -> (peak magnitude, its time)."""
+        return {n: (float(v), float(t)) for n, v, t in zip(self.names, self.values, self.times)}
 
 
 @dataclass
@@ -404,7 +433,8 @@ def run_scenario(station, scenario, duration, dt, model_options=None,
         _integrate(run, t, c_next, poses)
         t = c_next
     result = ScenarioResult(run.sim, run.conf, run.peaks, run.log, run.interface_names,
-                            run.pose_names, run.internal_peaks, run.internal_load_names)
+                            run.pose_names, run.internal_peaks.as_dict(),
+                            run.internal_load_names)
     return result
 
 

@@ -11,6 +11,7 @@ import copy
 from discus_ros.core.errors import ModelError
 from discus_ros.core.model import model_from_dict
 from discus_ros.core.response import ResponseModel, ResponseSimulator
+import numpy as np
 import pytest
 
 BASE = {
@@ -72,3 +73,32 @@ def test_a_bad_internal_load_names_the_appendage_and_the_field(mutate, field, me
     text = str(err.value)
     assert "appendage 'Wing'" in text and field in text and message in text, text
     assert '\n' not in text
+
+
+def test_scenario_peaks_of_internal_loads_are_the_largest_samples(tmp_path):
+    # A linear wrench history (the scenario's step-by-step path) and a constant wrench after
+    # it (the vectorised run): the peaks the run reports equal the largest magnitude of the
+    # loads of every step, recorded through the sink, and their times, with one name set in
+    # both paths (the NamedPeaks merge).
+    from discus_ros.core.scenario import run_scenario, scenario_from_dict
+    station = model_from_dict(copy.deepcopy(BASE))
+    history = tmp_path / 'push.csv'
+    history.write_text('time,fx,fy,fz,mx,my,mz\n0,0,0,0,0,0,0\n0.4,0,0,800,0,0,0\n'
+                       '0.5,0,0,0,0,0,0\n')
+    scenario = scenario_from_dict({'events': [
+        {'time': 0.0, 'wrench': {'frame': 'Core', 'file': str(history)}},
+        {'time': 1.0, 'wrench': {'frame': 'Core', 'value': [0, 0, -300, 0, 0, 0]}}]},
+        str(tmp_path / 'scenario.yaml'))
+    times, values = [], []
+
+    def sink(model, rec):
+        times.extend(rec.times)
+        values.extend(rec.internal_loads)
+
+    result = run_scenario(station, scenario, 3.0, 0.01, {'damping_ratio': 0.0}, sink=sink)
+    values, times = np.abs(np.array(values)), np.array(times)
+    assert len(times) == 300 and values.shape == (300, 2)
+    for k, name in enumerate(['Wing.root_my', 'Wing.root_fz']):
+        peak, at = result.internal_load_peaks[name]
+        assert peak == pytest.approx(values[:, k].max(), rel=1e-12)
+        assert at == pytest.approx(times[values[:, k].argmax()], abs=1e-9)
