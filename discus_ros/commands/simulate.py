@@ -313,7 +313,7 @@ TABLE_INTERNAL_LOADS = 6
 
 def _print_internal(result):
     """Print the largest internal-load peaks of the run (N, N m or Pa by quantity)."""
-    from discus_ros.core.model import INTERNAL_LOAD_UNITS as units
+    from discus_ros.core.response import INTERNAL_LOAD_UNITS as units
     peaks = result.internal_load_peaks
     if not peaks:
         return

@@ -17,7 +17,6 @@ _API = {
     'DampingSpec': 'station',
     'FORMAT_VERSION': 'parse',
     'Interface': 'station',
-    'INTERNAL_LOAD_UNITS': 'station',
     'InternalLoad': 'station',
     'KINDS': 'parameters',
     'LoadPoint': 'station',

@@ -25,11 +25,12 @@ import os
 import numpy as np
 
 from .geometry import parse_geometry
-from .station import (Appendage, Articulation, DampingSpec, Interface, INTERNAL_LOAD_UNITS,
-                      InternalLoad, LoadPoint, Node, RigidModule, Station)
+from .station import (Appendage, Articulation, DampingSpec, Interface, InternalLoad,
+                      LoadPoint, Node, RigidModule, Station)
 from ..errors import ModelError
 from ..frames import inertia_about_com, inertia_tensor, rigid_mass_matrix, rpy_to_matrix
 from ..inputs import collection_paused, FREE_KEYS, load_yaml, Location, schema
+from ..response.recovery import INTERNAL_LOAD_UNITS
 
 FORMAT_VERSION = 1
 

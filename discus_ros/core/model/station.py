@@ -77,10 +77,6 @@ class Node:
     shapes: np.ndarray
 
 
-#: Quantities of an appendage's internal load and their SI units.
-INTERNAL_LOAD_UNITS = {'force': 'N', 'moment': 'N m', 'stress': 'Pa'}
-
-
 @dataclass(frozen=True)
 class InternalLoad:
     """

@@ -19,8 +19,8 @@ from ..frames import skew
 def output_units(rm, names):
     """Return the SI unit of each output signal name of a plant of ``rm``."""
     from .signals import signal_unit
-    quantity = dict(zip(rm.internal_load_names, rm.internal_load_quantities))
-    return tuple(signal_unit(n, quantity) for n in names)
+    units = dict(zip(rm.internal_load_names, rm.internal_load_units))
+    return tuple(signal_unit(n, units) for n in names)
 
 
 def input_feedthrough(rm, outputs, rigid_body=True):

@@ -38,19 +38,19 @@ OUTPUT_UNITS = {'load': ('N', 'N', 'N', 'N m', 'N m', 'N m'),
 WRENCH_UNITS = {'fx': 'N', 'fy': 'N', 'fz': 'N', 'mx': 'N m', 'my': 'N m', 'mz': 'N m'}
 
 
-def signal_unit(name, quantities=None):
+def signal_unit(name, internal_units=None):
     """
     Return the SI unit of a signal name (``load:ATM.mx`` -> ``N m``, ``OWS.mx`` -> ``N m``).
 
-    ``quantities`` maps an internal load ``'<appendage>.<load>'`` to its quantity (without
-    it, or for a load it lacks: ``'N, N m or Pa'``).
+    ``internal_units`` maps an internal load ``'<appendage>.<load>'`` to its unit
+    (``ResponseModel.internal_load_units``; without it, or for a load it lacks:
+    ``'N, N m or Pa'``).
     """
     base, _, comp = name.rpartition('.')
     if ':' in base:
         kind, _, rest = base.partition(':')
         if kind == 'internal':
-            from ..model.station import INTERNAL_LOAD_UNITS
-            return INTERNAL_LOAD_UNITS.get((quantities or {}).get(rest), 'N, N m or Pa')
+            return (internal_units or {}).get(rest, 'N, N m or Pa')
         return OUTPUT_UNITS[kind][OUTPUT_KINDS[kind].index(comp)]
     return WRENCH_UNITS[comp]
 

@@ -22,6 +22,7 @@ _API = {
     'MAX_ARTICULATION_SUBSTEPS': 'configuration',
     'MAX_FORCE_N': 'model',
     'MAX_JOINT_POSITION': 'configuration',
+    'INTERNAL_LOAD_UNITS': 'recovery',
     'InternalPeaks': 'simulator',
     'MAX_TORQUE_NM': 'model',
     'POSE_REFERENCES': 'recovery',

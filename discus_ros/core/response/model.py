@@ -49,8 +49,8 @@ import numpy as np
 
 from .damping import modal_damping, modal_damping_ratios
 from .frame_maps import station_frames
-from .recovery import (build_recovery, interface_load_maps, internal_load_names, POSE_REFERENCES,
-                       residual_flexibility)
+from .recovery import (build_recovery, interface_load_maps, internal_load_names,
+                       INTERNAL_LOAD_UNITS, POSE_REFERENCES, residual_flexibility)
 from ..errors import InputError
 from ..frames import quaternion_left_matrices
 from ..modes import assemble, ModalResult, solve_modes, System
@@ -144,9 +144,9 @@ class ResponseModel:
     pose_names : list of str
         Frames whose pose is recovered: module frames, appendage mounts (named
         after the appendage), appendage nodes.
-    internal_load_names, internal_load_quantities : list of str
-        The appendages' internal loads, ``'<appendage>.<load>'`` in model order, and
-        their quantities (``force`` N, ``moment`` N m, ``stress`` Pa).
+    internal_load_names, internal_load_quantities, internal_load_units : list of str
+        The appendages' internal loads, ``'<appendage>.<load>'`` in model order, their
+        quantities (``force``, ``moment``, ``stress``) and SI units (N, N m, Pa).
     mode_count : int
         Number of retained elastic modes.
     frequencies_hz : ndarray (k,)
@@ -217,6 +217,7 @@ class ResponseModel:
         self.pose_names = list(frames.pose_names)
         self.interface_names = list(frames.interface_names)
         self.internal_load_names, self.internal_load_quantities = internal_load_names(station)
+        self.internal_load_units = [INTERNAL_LOAD_UNITS[q] for q in self.internal_load_quantities]
         self.nominal_rotations = frames.nominal_rotations
         self.nominal_positions = frames.nominal_positions
         self.nominal_quaternions = frames.nominal_quaternions

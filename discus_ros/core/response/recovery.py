@@ -427,6 +427,11 @@ def build_recovery(station, system, frames, load_maps, shapes, omega_squared, da
     return recovery, feed
 
 
+#: Quantities of an appendage's internal load and their SI units (the model file's
+#: ``quantity``).
+INTERNAL_LOAD_UNITS = {'force': 'N', 'moment': 'N m', 'stress': 'Pa'}
+
+
 def internal_load_names(station):
     """Return (names ``'<appendage>.<load>'``, quantities) of the appendages' internal loads."""
     names, quantities = [], []
