@@ -25,6 +25,7 @@ the demo never hangs.
 import argparse
 import json
 import os
+import shutil
 import tempfile
 import time
 
@@ -333,7 +334,12 @@ def run(args):
     os.environ['ROS_DOMAIN_ID'] = str(domain)
     if private:
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='discus-demo-log-'))
+    # The nodes' ROS logs go to a directory of this run's, removed at the end (the node
+    # output shown on a failure is its tail), unless the user chose one with ROS_LOG_DIR.
+    own_log_dir = None
+    if not os.environ.get('ROS_LOG_DIR'):
+        own_log_dir = tempfile.mkdtemp(prefix='discus-demo-log-')
+        os.environ['ROS_LOG_DIR'] = own_log_dir
     print(f'discus demo: {station.name} ({model_file}), ROS_DOMAIN_ID={domain}')
     log = tempfile.TemporaryFile()
     # A namespace of its own too, in case another run picked the same domain id.
@@ -394,6 +400,8 @@ def run(args):
             demo.close()
         launch.stop(procs)
         log.close()
+        if own_log_dir is not None:
+            shutil.rmtree(own_log_dir, ignore_errors=True)
     print()
     print('Both nodes stopped.')
     return 0

@@ -494,13 +494,18 @@ def test_discus_run_arguments():
     assert done.returncode == 2 and 'no_such_node' in done.stderr
 
 
-def test_discus_demo_runs_and_stops_cleanly():
+def test_discus_demo_runs_and_stops_cleanly(tmp_path):
+    import os
     import subprocess
     from conftest import discus_command
+    # Without ROS_LOG_DIR the demo logs to a directory of its own in TMPDIR and removes it.
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    env.pop('ROS_LOG_DIR')
     done = subprocess.run(discus_command() + ['demo', EXAMPLE_MODEL, '--duration', '0.2',
                                               '--observe', '0.5', '--modes', '3'],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 0, done.stdout + done.stderr
+    assert not list(tmp_path.glob('discus-demo-log-*'))
     out = done.stdout
     assert 'Solar Wing Bending' in out and "frame 'docking_port'" in out
     lab = next(line for line in out.splitlines() if line.startswith('Lab '))

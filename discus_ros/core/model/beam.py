@@ -285,8 +285,11 @@ def _solve(length, mu, ei_out, ei_in, gj, ea, iyy, izz, tip_mass, tip_inertia, n
     kk = np.zeros((n, n))
     mm = np.zeros((n, n))
 
-    def put(mat, dofs, block):
-        mat[np.ix_(dofs, dofs)] += block
+    def put(mat, offsets, block):
+        # Every element's block at DOF 6 e + offsets, accumulated in element order.
+        dofs = 6 * np.arange(ne)[:, None] + np.asarray(offsets)
+        np.add.at(mat, (dofs[:, :, None], dofs[:, None, :]),
+                  np.broadcast_to(block, (ne,) + block.shape))
 
     kb_in, mb_in = _bending(ei_in or 0.0, mu, iyy, le)
     kb_out, mb_out = _bending(ei_out or 0.0, mu, izz, le)
@@ -294,16 +297,10 @@ def _solve(length, mu, ei_out, ei_in, gj, ea, iyy, izz, tip_mass, tip_inertia, n
     kb_out, mb_out = flip @ kb_out @ flip, flip @ mb_out @ flip
     ka, ma = _bar(ea or 0.0, mu, le)
     kt, mt = _bar(gj or 0.0, iyy + izz, le)
-    for e in range(ne):
-        a, b = 6 * e, 6 * (e + 1)
-        put(kk, [a, b], ka)
-        put(mm, [a, b], ma)
-        put(kk, [a + 3, b + 3], kt)
-        put(mm, [a + 3, b + 3], mt)
-        put(kk, [a + 1, a + 5, b + 1, b + 5], kb_in)
-        put(mm, [a + 1, a + 5, b + 1, b + 5], mb_in)
-        put(kk, [a + 2, a + 4, b + 2, b + 4], kb_out)
-        put(mm, [a + 2, a + 4, b + 2, b + 4], mb_out)
+    for offsets, k_e, m_e in (([0, 6], ka, ma), ([3, 9], kt, mt),
+                              ([1, 5, 7, 11], kb_in, mb_in), ([2, 4, 8, 10], kb_out, mb_out)):
+        put(kk, offsets, k_e)
+        put(mm, offsets, m_e)
     tip = 6 * ne
     mm[tip + 0, tip + 0] += tip_mass
     mm[tip + 1, tip + 1] += tip_mass
@@ -332,23 +329,17 @@ def _solve(length, mu, ei_out, ei_in, gj, ea, iyy, izz, tip_mass, tip_inertia, n
     phi[free] = phi_f
     freqs = np.sqrt(np.maximum(lam, 0.0)) / (2.0 * np.pi)
     # Deterministic sign: largest translation (else rotation) component positive.
-    for j in range(phi.shape[1]):
-        col = phi[:, j]
-        big = np.argmax(np.abs(col))
-        if col[big] < 0:
-            phi[:, j] = -col
+    columns = np.arange(phi.shape[1])
+    phi *= np.where(phi[np.argmax(np.abs(phi), axis=0), columns] < 0, -1.0, 1.0)
     part = phi.T @ mm @ r
 
-    # Label each mode by the deformation holding most of its strain energy.
-    kinds = []
-    for j in range(phi.shape[1]):
-        best, best_e = 'axial', -1.0
-        for kind in _KIND_ORDER:
-            sel = np.array([6 * i + d for i in range(nn) for d in kind_dofs[kind]])
-            e = phi[sel, j] @ kk[np.ix_(sel, sel)] @ phi[sel, j]
-            if e > best_e:
-                best, best_e = kind, e
-        kinds.append(best)
+    # Label each mode by the deformation holding most of its strain energy (the first kind
+    # of _KIND_ORDER on a tie).
+    energy = np.empty((len(_KIND_ORDER), phi.shape[1]))
+    for row, kind in enumerate(_KIND_ORDER):
+        sel = np.array([6 * i + d for i in range(nn) for d in kind_dofs[kind]])
+        energy[row] = np.einsum('ij,ij->j', phi[sel], kk[np.ix_(sel, sel)] @ phi[sel])
+    kinds = [_KIND_ORDER[i] for i in np.argmax(energy, axis=0)]
 
     node_shapes = [_interpolate(phi, x, le, ne) for x in stations]
     return freqs, part, m6, tuple(kinds), node_shapes

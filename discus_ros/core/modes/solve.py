@@ -32,9 +32,7 @@ import numpy as np
 
 from .assembly import assemble, System
 from .dense import DENSE_LIMIT, mass_orthonormalise, solve_dense
-from .lanczos import solve_lanczos
 from .naming import describe_modes
-from .slicing import solve_sparse
 from ..errors import InputError
 
 
@@ -164,7 +162,12 @@ def solve_modes(model, count=None, max_frequency_hz=None, method='auto'):
     elif method in ('sparse', 'lanczos'):
         if count is None and max_frequency_hz is None:
             n_elastic = min(n_elastic, 100)
-        solve = solve_sparse if method == 'sparse' else solve_lanczos
+        # Imported here: scipy.sparse.linalg (ARPACK, SuperLU) is not needed by a station of
+        # the dense path, and costs a command's start 30 ms.
+        if method == 'sparse':
+            from .slicing import solve_sparse as solve
+        else:
+            from .lanczos import solve_lanczos as solve
         lam, shapes, details = solve(system, n0, n_elastic, max_frequency_hz)
     else:
         raise InputError(f'unknown method {method!r}')
