@@ -59,7 +59,12 @@ system = assemble(station)
 t3 = time.perf_counter()
 result = solve_modes(system, count=int(sys.argv[2]))
 t4 = time.perf_counter()
-doc = result.to_dict()
+try:
+    from discus_ros.commands.modes import Shares      # the rows as the CLI writes them
+    doc = result.to_dict(shares=Shares)
+    result.descriptions()
+except ImportError:
+    doc = result.to_dict()
 t5 = time.perf_counter()
 out = io.StringIO()
 try:

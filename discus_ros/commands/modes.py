@@ -8,6 +8,8 @@ the open-loop mode each continues, with a stability verdict.
 
 from discus_ros.commands.common import (add_configuration_options, add_model_argument, configured,
                                         load, positive_float, positive_int)
+# The JSON writer (and its share rows), importable from here as before.
+from discus_ros.commands.json_text import Shares, write_json  # noqa: F401
 
 
 def add_arguments(parser):
@@ -39,9 +41,7 @@ def format_table(result):
              f'{"Mode":>4}  {"Frequency (Hz)":>14}  {"Description":<36}  {"KE %":>5}  '
              f'{"PE %":>5}']
     for d in result.descriptions():
-        group = [c.name for c in result.system.components if c.group == d.dominant]
-        ke = 100.0 * sum(d.kinetic_energy[c] for c in group)
-        pe = 100.0 * sum(d.strain_energy[c] for c in group)
+        ke, pe = 100.0 * d.kinetic_share, 100.0 * d.strain_share
         lines.append(f'{d.mode:>4}  {d.frequency_hz:>14.4f}  {d.description:<36}  {ke:>5.1f}  '
                      f'{pe:>5.1f}')
     lines.append('')
@@ -64,7 +64,7 @@ def run(args):
         print(f'discus: warning: {warning}', file=sys.stderr)
     closed = closed_loop_of(station, result) if args.closed_loop else None
     if args.json:
-        doc = result.to_dict()
+        doc = result.to_dict(shares=Shares)
         if closed is not None:
             doc['closed_loop'] = closed.to_dict()
         write_json(doc, sys.stdout)
@@ -114,96 +114,3 @@ def format_closed_loop(closed, result):
     lines.append('')
     lines.append(closed.verdict())
     return '\n'.join(lines)
-
-
-def write_json(document, stream, chunk=1 << 16):
-    """
-    Write ``document`` to ``stream`` as ``json.dumps(document, indent=2, allow_nan=False)``.
-
-    The same text, streamed: the modes are encoded one by one and written in chunks of
-    about ``chunk`` characters, and a mapping whose values are all floats (the energy split
-    of a mode over hundreds of components) is encoded in one join instead of one call per
-    item. NaN or infinity raises ValueError, as ``allow_nan=False`` does.
-    """
-    buffer, size = [], 0
-    for piece in _encode(document, 0):
-        buffer.append(piece)
-        size += len(piece)
-        if size >= chunk:
-            stream.write(''.join(buffer))
-            buffer, size = [], 0
-    stream.write(''.join(buffer))
-
-
-def _encode(value, level):
-    """Yield the ``indent=2`` JSON text of ``value`` (dict, list, str, int, float, bool, None)."""
-    import json.encoder
-    import math
-    key = json.encoder.encode_basestring_ascii
-    inner = '\n' + '  ' * (level + 1)
-    if isinstance(value, dict):
-        if not value:
-            yield '{}'
-            return
-        values = tuple(value.values())
-        if set(map(type, values)) == {float}:
-            if not all(map(math.isfinite, values)):
-                for v in values:
-                    _float(v)
-            # One %-format: float.__repr__ of each value (by %r), no call per item here.
-            yield _float_template(tuple(value), level) % values
-            return
-        yield '{'
-        first = True
-        for k, v in value.items():
-            if not isinstance(k, str):
-                raise TypeError(f'keys must be str, not {type(k).__name__}')
-            yield (inner if first else ',' + inner) + key(k) + ': '
-            first = False
-            yield from _encode(v, level + 1)
-        yield '\n' + '  ' * level + '}'
-    elif isinstance(value, (list, tuple)):
-        if not value:
-            yield '[]'
-            return
-        yield '['
-        for i, v in enumerate(value):
-            yield inner if i == 0 else ',' + inner
-            yield from _encode(v, level + 1)
-        yield '\n' + '  ' * level + ']'
-    elif isinstance(value, float):
-        yield _float(value)
-    else:
-        yield json.dumps(value)
-
-
-_TEMPLATES = {}
-
-
-def _float_template(keys, level):
-    """
-    Return the %-format of a mapping of floats at ``level`` (cached: modes share it).
-
-    ``%r`` for each value (``float.__repr__``, as the json module writes a float), the
-    keys' JSON text around them, ``%`` in a key doubled.
-    """
-    import json.encoder
-    found = _TEMPLATES.get((keys, level))
-    if found is None:
-        if not all(isinstance(k, str) for k in keys):
-            raise TypeError('keys must be str')
-        key = json.encoder.encode_basestring_ascii
-        inner = '\n' + '  ' * (level + 1)
-        found = ('{' + ','.join(inner + key(k).replace('%', '%%') + ': %r' for k in keys)
-                 + '\n' + '  ' * level + '}')
-        if len(_TEMPLATES) > 64:
-            _TEMPLATES.clear()
-        _TEMPLATES[(keys, level)] = found
-    return found
-
-
-def _float(value):
-    """Return the JSON text of a finite float (``float.__repr__``, as the json module)."""
-    if value != value or value in (float('inf'), float('-inf')):
-        raise ValueError(f'Out of range float values are not JSON compliant: {value!r}')
-    return float.__repr__(value)

@@ -16,6 +16,7 @@ _API = {
     'Arrowhead': 'arrowhead',
     'CONDITIONING_LIMIT': 'solve',
     'DENSE_LIMIT': 'dense',
+    'EnergyTable': 'naming',
     'ModalResult': 'solve',
     'ModeDescription': 'naming',
     'RESIDUAL_LIMIT': 'slicing',

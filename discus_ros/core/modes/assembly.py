@@ -56,6 +56,8 @@ import scipy.sparse as sp
 from ..frames import motion_transform
 
 RIGID_DOF_NAMES = ('x', 'y', 'z', 'rx', 'ry', 'rz')
+#: Numbers per stacked array of :meth:`System.component_energies` (a block of appendages).
+ENERGY_BLOCK = 1 << 21
 
 
 @dataclass(frozen=True)
@@ -413,18 +415,44 @@ class System:
             if i:
                 q = x[6 * i:6 * i + 6]
                 strain[i] = np.einsum('ik,ij,jk->k', q, m.interface.stiffness, q)
-        for j, a in enumerate(st.appendages):
-            c = self.n_modules + j
-            vm = self.mount_transform[j] @ v[self.appendage_parent[j]]
-            amp = x[self.components[c].dofs]
-            amp2 = amp ** 2
-            kin[c] = (np.einsum('ik,ij,jk->k', vm, self._mass_matrices[c], vm)
-                      + 2.0 * np.einsum('nk,nj,jk->k', amp, a.participation, vm)
-                      + np.einsum('n,nk->k', a.modal_masses, amp2))
-            strain[c] = np.einsum('n,nk->k', self.modal_stiffness[j], amp2)
+        self._appendage_energies(x, v, kin, strain)
         if single:
             return kin[:, 0], strain[:, 0]
         return kin, strain
+
+    def _appendage_energies(self, x, v, kin, strain):
+        r"""
+        Fill the appendages' rows of :meth:`component_energies`.
+
+        The appendages of one mode count at a time, stacked, in blocks of about
+        :data:`ENERGY_BLOCK` numbers per array (a station of 30,000 appendages: a few hundred
+        stacked products, not 120,000 small ones): ``v_m = X_j v_parent``, then
+        :math:`v_m^T M_j v_m + 2 q^T L_j v_m + \sum \mu_n q_n^2` and
+        :math:`\sum \mu_n \omega_n^2 q_n^2`.
+        """
+        st = self.station
+        by_count = {}
+        for j, a in enumerate(st.appendages):
+            by_count.setdefault(a.mode_count, []).append(j)
+        k = x.shape[1]
+        for n, members in by_count.items():
+            members = np.array(members)
+            step = max(1, ENERGY_BLOCK // max(1, (n + 6) * k))
+            for s in range(0, len(members), step):
+                js = members[s:s + step]
+                comps = self.n_modules + js
+                vm = self.mount_transform[js] @ v[self.appendage_parent[js]]       # (B, 6, k)
+                mass = np.array([self._mass_matrices[c] for c in comps])
+                rigid = np.einsum('bik,bik->bk', vm, mass @ vm)
+                starts = np.array([self.components[c].dofs.start for c in comps])
+                amp = x[starts[:, None] + np.arange(n)]                            # (B, n, k)
+                amp2 = amp * amp
+                part = np.array([st.appendages[j].participation for j in js])      # (B, n, 6)
+                mu = np.array([st.appendages[j].modal_masses for j in js])         # (B, n)
+                stiff = np.array([self.modal_stiffness[j] for j in js])
+                kin[comps] = (rigid + 2.0 * np.einsum('bnk,bnk->bk', amp, part @ vm)
+                              + np.einsum('bn,bnk->bk', mu, amp2))
+                strain[comps] = np.einsum('bn,bnk->bk', stiff, amp2)
 
     def component_mass(self, name):
         """Return component ``name``'s contribution M_c to M (sparse, paper coordinates)."""

@@ -10,7 +10,8 @@ interface strain energy (rigid modules: ``X-Translation``, ``Y-Translation``,
 ``Rotation`` about the others).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -21,15 +22,47 @@ _TRANSLATION_LABELS = ('X-Translation', 'Y-Translation', 'Z-Translation')
 
 
 @dataclass(frozen=True)
+class EnergyTable:
+    """
+    The energy split of every mode over every component, shared by a result's descriptions.
+
+    ``names`` (c,) are the components in coordinate order; ``kinetic`` and ``strain``
+    (k, c) the fractions of each mode's kinetic and strain energy (a row sums to 1, or is
+    all zero when the mode has none).
+    """
+
+    names: tuple
+    kinetic: np.ndarray
+    strain: np.ndarray
+
+
+@dataclass(frozen=True)
 class ModeDescription:
-    """Energy split and name of one elastic mode."""
+    """
+    Energy split and name of one elastic mode.
+
+    ``kinetic_energy`` and ``strain_energy`` (component -> fraction, each summing to 1) are
+    made on first use from the result's :class:`EnergyTable` (``table``, row ``mode - 1``):
+    a station of 30,000 appendages has 200 modes x 31,000 shares of each.
+    """
 
     mode: int                 # elastic mode number, from 1
     frequency_hz: float
     description: str
     dominant: str             # dominant group
-    kinetic_energy: dict      # component -> fraction (sums to 1)
-    strain_energy: dict       # component -> fraction (sums to 1)
+    kinetic_share: float      # share of the kinetic energy in the dominant group
+    strain_share: float       # share of the strain energy in the dominant group
+    table: EnergyTable = field(repr=False, compare=False)
+
+    @cached_property
+    def kinetic_energy(self):
+        """Return component -> fraction of the kinetic energy (sums to 1)."""
+        return dict(zip(self.table.names, self.table.kinetic[self.mode - 1].tolist()))
+
+    @cached_property
+    def strain_energy(self):
+        """Return component -> fraction of the strain energy (sums to 1)."""
+        return dict(zip(self.table.names, self.table.strain[self.mode - 1].tolist()))
 
 
 def _rigid_labels(module, weights):
@@ -106,18 +139,29 @@ def describe_modes(system, frequencies_hz, shapes):
     ssum[ssum == 0] = 1.0
     kfrac = kin / ksum
     sfrac = strain / ssum
-    names = system.component_names
+    table = EnergyTable(tuple(system.component_names), np.ascontiguousarray(kfrac.T),
+                        np.ascontiguousarray(sfrac.T))
     group_index = {group: g for g, group in enumerate(system.groups)}
     group_of = np.array([group_index[c.group] for c in system.components])
     n_groups = len(system.groups)
     motion = system.module_motion(shapes)
     # Strain energy of every (group, label) pair in every mode, in one product.
     weights, bounds, label_names = label_weights(system)
-    energy = np.asarray(weights @ (shapes * shapes)) / ssum
+    # (In blocks of columns: the squares of all the shapes of a big station at once would
+    # be one more array of their size.)
+    energy = np.empty((weights.shape[0], shapes.shape[1]))
+    step = max(1, (1 << 22) // max(1, shapes.shape[0]))
+    for s in range(0, shapes.shape[1], step):
+        block = shapes[:, s:s + step]
+        energy[:, s:s + step] = weights @ (block * block)
+    energy /= ssum
     score = np.zeros((n_groups, shapes.shape[1]))
     np.add.at(score, group_of, kfrac + sfrac)
     dominant = np.argmax(score, axis=0)
-    kin_lists, strain_lists = kfrac.T.tolist(), sfrac.T.tolist()
+    kin_groups = np.zeros_like(score)
+    strain_groups = np.zeros_like(score)
+    np.add.at(kin_groups, group_of, kfrac)
+    np.add.at(strain_groups, group_of, sfrac)
 
     out = []
     for k in range(shapes.shape[1]):
@@ -141,6 +185,6 @@ def describe_modes(system, frequencies_hz, shapes):
         description = f'{group} {label}'.strip()
         out.append(ModeDescription(
             mode=k + 1, frequency_hz=float(frequencies_hz[k]), description=description,
-            dominant=group, kinetic_energy=dict(zip(names, kin_lists[k])),
-            strain_energy=dict(zip(names, strain_lists[k]))))
+            dominant=group, kinetic_share=float(kin_groups[g, k]),
+            strain_share=float(strain_groups[g, k]), table=table))
     return out

@@ -96,8 +96,24 @@ class ModalResult:
             self._descriptions = describe_modes(self.system, self.frequencies_hz, self.shapes)
         return self._descriptions
 
-    def to_dict(self):
-        """Return the ``discus modes --json`` document."""
+    def to_dict(self, shares=None):
+        """
+        Return the ``discus modes --json`` document.
+
+        Each mode's ``kinetic_energy`` and ``strain_energy`` are dicts (component ->
+        fraction); given ``shares(names, fractions)``, the objects it returns for the
+        component names and the mode's row of the :class:`~.naming.EnergyTable` instead
+        (the JSON writer of ``discus modes`` writes the rows as those dicts without making
+        them: 12 million entries for a station of 30,000 appendages).
+        """
+        descriptions = self.descriptions()
+        if shares is None:
+            energies = [(d.kinetic_energy, d.strain_energy) for d in descriptions]
+        else:
+            table = descriptions[0].table if descriptions else None
+            energies = [(shares(table.names, table.kinetic[k]),
+                         shares(table.names, table.strain[k]))
+                        for k in range(len(descriptions))]
         return {
             'model': self.system.station.name,
             'dof': self.system.dof,
@@ -107,9 +123,9 @@ class ModalResult:
                 'frequency_hz': d.frequency_hz,
                 'description': d.description,
                 'dominant': d.dominant,
-                'kinetic_energy': d.kinetic_energy,
-                'strain_energy': d.strain_energy,
-            } for d in self.descriptions()],
+                'kinetic_energy': kinetic,
+                'strain_energy': strain,
+            } for d, (kinetic, strain) in zip(descriptions, energies)],
         }
 
 

@@ -320,6 +320,101 @@ def test_streamed_json_is_the_same_text(skylab_document):
     assert json.loads(out.getvalue()) == skylab_document
 
 
+def test_shares_are_written_as_the_dicts_they_stand_for(skylab_document):
+    from discus_ros.commands.modes import Shares
+    result = solve_modes(load_model(config_file('skylab.yaml')))
+    out = io.StringIO()
+    write_json(result.to_dict(shares=Shares), out, chunk=1000)
+    assert out.getvalue() == json.dumps(skylab_document, indent=2, allow_nan=False)
+    names = ('%r', '100%', 'é"%', 'x')
+    values = np.array([1e-300, -0.0, 0.1, 2.0 ** 70])
+    for level_doc in ({'a': Shares(names, values)}, [{'b': [Shares(names, values)]}],
+                      {'e': Shares((), np.zeros(0))}):
+        out = io.StringIO()
+        write_json(level_doc, out)
+        plain = json.loads(json.dumps(level_doc, default=lambda v: dict(
+            zip(v.names, v.values.tolist()))))
+        assert out.getvalue() == json.dumps(plain, indent=2)
+    with pytest.raises(ValueError, match='not JSON compliant'):
+        write_json({'a': Shares(names, np.array([0.0, np.nan, 1.0, 2.0]))}, io.StringIO())
+    with pytest.raises(ValueError, match='4 names for 3 values'):
+        write_json({'a': Shares(names, values[:3])}, io.StringIO())
+
+
+def _many_shares(rows=40, width=500, bad=None):
+    from discus_ros.commands.modes import Shares
+    rng = np.random.default_rng(11)
+    names = tuple(f'C{i}%' for i in range(width))
+    doc = {'modes': [{'mode': k, 'kinetic_energy': Shares(names, rng.random(width) ** 9),
+                      'strain_energy': Shares(names, rng.random(width))}
+                     for k in range(rows)], 'tail': [1.5]}
+    if bad is not None:
+        doc['modes'][bad]['strain_energy'].values[7] = np.inf
+    plain = json.loads(json.dumps(doc, default=lambda v: dict(zip(v.names, v.values.tolist()))))
+    return doc, plain
+
+
+def test_a_big_document_is_encoded_by_two_processes_as_by_one(monkeypatch):
+    from discus_ros.commands import json_text
+    monkeypatch.setattr(json_text, 'PARALLEL_SHARES', 1000)
+    doc, plain = _many_shares()
+    started = []
+    real_start = json_text._Elsewhere.start
+
+    def start(document, workers):
+        helper = real_start(document, workers)
+        started.append(helper.process is not None)
+        return helper
+    monkeypatch.setattr(json_text._Elsewhere, 'start', staticmethod(start))
+    texts = {}
+    for workers in (1, 2):
+        out = io.StringIO()
+        write_json(doc, out, chunk=5000, workers=workers)
+        texts[workers] = out.getvalue()
+    assert started == [False, True]
+    assert texts[1] == texts[2] == json.dumps(plain, indent=2)
+    # Below the threshold, one process.
+    monkeypatch.setattr(json_text, 'PARALLEL_SHARES', 40 * 2 * 500)
+    write_json(doc, io.StringIO(), workers=2)
+    assert started[-1] is False
+
+
+@pytest.mark.parametrize('bad', [3, 35])
+def test_a_non_finite_share_raises_in_either_half(monkeypatch, bad):
+    from discus_ros.commands import json_text
+    monkeypatch.setattr(json_text, 'PARALLEL_SHARES', 1000)
+    doc, _ = _many_shares(bad=bad)
+    with pytest.raises(ValueError, match='not JSON compliant'):
+        write_json(doc, io.StringIO(), workers=2)
+
+
+def test_rows_of_a_second_process_that_died_are_encoded_here(monkeypatch):
+    from discus_ros.commands import json_text
+    monkeypatch.setattr(json_text, 'PARALLEL_SHARES', 1000)
+    doc, plain = _many_shares()
+    helper = json_text._Elsewhere.start(doc, 2)
+    helper.process.kill()
+    helper.process.wait()
+    out = io.StringIO()
+    for piece in json_text._encode(doc, 0, helper):
+        out.write(piece)
+    helper.close()
+    assert out.getvalue() == json.dumps(plain, indent=2)
+
+
+def test_dominant_shares_are_the_group_sums_of_the_energy_split():
+    result = solve_modes(load_model(config_file('skylab.yaml')))
+    components = result.system.components
+    for d in result.descriptions():
+        group = [c.name for c in components if c.group == d.dominant]
+        assert d.kinetic_share == pytest.approx(sum(d.kinetic_energy[c] for c in group),
+                                                rel=1e-12)
+        assert d.strain_share == pytest.approx(sum(d.strain_energy[c] for c in group),
+                                               rel=1e-12)
+        assert sum(d.kinetic_energy.values()) == pytest.approx(1.0, rel=1e-12)
+        assert d.kinetic_energy is d.kinetic_energy       # made once
+
+
 def test_streamed_json_of_odd_values():
     odd = {'a': [], 'b': {}, 'c': [1, 2.5, True, None, 'é"\n'], 'd': {'x': 1.0, 'y': -0.0},
            'e': [[1.0], {'k': [{}]}], 'f': (1, 2),

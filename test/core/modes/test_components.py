@@ -32,6 +32,27 @@ def test_component_energies_are_quadratic_forms_of_component_matrices(system):
         assert np.linalg.eigvalsh(mc).min() > -1e-8 * np.abs(mc).max()
 
 
+@pytest.mark.parametrize('block', [1 << 21, 1])
+def test_appendage_energies_stacked_in_blocks_are_the_quadratic_forms(monkeypatch, block):
+    """Skylab (appendages of 2 to 8 modes on four modules), stacked whole or one by one."""
+    from discus_ros.core.modes import assembly
+    from repo_paths import SKYLAB
+    monkeypatch.setattr(assembly, 'ENERGY_BLOCK', block)
+    system = assemble(load_model(SKYLAB))
+    counts = {a.mode_count for a in system.station.appendages}
+    assert len(counts) > 1
+    x = np.random.default_rng(5).standard_normal((system.dof, 3))
+    kin, strain = system.component_energies(x)
+    kin1, strain1 = system.component_energies(x[:, 1])
+    for c, name in enumerate(system.component_names):
+        mc = system.component_mass(name).toarray()
+        kc = system.component_stiffness(name).toarray()
+        assert np.allclose(kin[c], np.einsum('ik,ij,jk->k', x, mc, x), rtol=1e-10, atol=0)
+        assert np.allclose(strain[c], np.einsum('ik,ij,jk->k', x, kc, x), rtol=1e-10, atol=0)
+        assert kin1[c] == pytest.approx(kin[c, 1], rel=1e-12)
+        assert strain1[c] == pytest.approx(strain[c, 1], rel=1e-12, abs=1e-300)
+
+
 def test_absolute_coordinates_are_a_congruence_with_the_paper_coordinates(system):
     g = system.kinematic_map
     assert np.allclose((g.T @ system.mass_absolute @ g).toarray(), system.mass.toarray())
