@@ -60,17 +60,21 @@ t3 = time.perf_counter()
 result = solve_modes(system, count=int(sys.argv[2]))
 t4 = time.perf_counter()
 try:
-    from discus_ros.commands.modes import Shares      # the rows as the CLI writes them
+    from discus_ros.commands.json_text import Shares, write_json  # as the CLI writes them
     doc = result.to_dict(shares=Shares)
-    result.descriptions()
 except ImportError:
+    Shares = write_json = None
     doc = result.to_dict()
 t5 = time.perf_counter()
 out = io.StringIO()
-try:
-    from discus_ros.commands.modes import write_json
+if write_json is None:
+    try:
+        from discus_ros.commands.modes import write_json
+    except ImportError:
+        write_json = None
+if write_json is not None:
     write_json(doc, out)
-except ImportError:
+else:
     out.write(json.dumps(doc, indent=2, allow_nan=False))
 t6 = time.perf_counter()
 print(json.dumps({'import': t1 - t0, 'load': t2 - t1, 'assemble': t3 - t2, 'solve': t4 - t3,

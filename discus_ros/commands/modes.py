@@ -8,8 +8,6 @@ the open-loop mode each continues, with a stability verdict.
 
 from discus_ros.commands.common import (add_configuration_options, add_model_argument, configured,
                                         load, positive_float, positive_int)
-# The JSON writer (and its share rows), importable from here as before.
-from discus_ros.commands.json_text import Shares, write_json  # noqa: F401
 
 
 def add_arguments(parser):
@@ -64,6 +62,7 @@ def run(args):
         print(f'discus: warning: {warning}', file=sys.stderr)
     closed = closed_loop_of(station, result) if args.closed_loop else None
     if args.json:
+        from discus_ros.commands.json_text import Shares, write_json
         doc = result.to_dict(shares=Shares)
         if closed is not None:
             doc['closed_loop'] = closed.to_dict()
@@ -114,3 +113,11 @@ def format_closed_loop(closed, result):
     lines.append('')
     lines.append(closed.verdict())
     return '\n'.join(lines)
+
+
+def __getattr__(name):
+    """``write_json`` and ``Shares`` (in :mod:`~discus_ros.commands.json_text`), as before."""
+    if name in ('write_json', 'Shares'):
+        from discus_ros.commands import json_text
+        return getattr(json_text, name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

@@ -13,7 +13,7 @@ import copy
 import io
 import json
 
-from discus_ros.commands.modes import write_json
+from discus_ros.commands.json_text import Shares, write_json
 from discus_ros.core.errors import ModelError
 from discus_ros.core.inputs import config_file, yamlio
 from discus_ros.core.model import load_model, model_from_dict
@@ -321,7 +321,6 @@ def test_streamed_json_is_the_same_text(skylab_document):
 
 
 def test_shares_are_written_as_the_dicts_they_stand_for(skylab_document):
-    from discus_ros.commands.modes import Shares
     result = solve_modes(load_model(config_file('skylab.yaml')))
     out = io.StringIO()
     write_json(result.to_dict(shares=Shares), out, chunk=1000)
@@ -342,7 +341,6 @@ def test_shares_are_written_as_the_dicts_they_stand_for(skylab_document):
 
 
 def _many_shares(rows=40, width=500, bad=None):
-    from discus_ros.commands.modes import Shares
     rng = np.random.default_rng(11)
     names = tuple(f'C{i}%' for i in range(width))
     doc = {'modes': [{'mode': k, 'kinetic_energy': Shares(names, rng.random(width) ** 9),
