@@ -29,8 +29,10 @@ the campaign scattered again first, up to :data:`MAX_RESUBMITS` times. An error 
 stops the campaign with its one-line message naming the run.
 
 ``distributed`` is imported only here and only for a Dask run (an optional extra:
-``pip install 'dask[distributed]'`` or the ``campaign`` extra). A LocalCluster spawns its
-worker processes, which import the main module again: start it from a module with an
+``pip install 'dask[distributed]'`` or the ``campaign`` extra). On Linux a local cluster's
+worker processes are forked from this one (:func:`worker_start_method`: they start at once,
+with everything imported); elsewhere, or with another start method configured, they are
+spawned and import the main module again: start the campaign from a module with an
 ``if __name__ == '__main__':`` guard (the ``discus`` command is one).
 """
 
@@ -321,7 +323,7 @@ class _Cluster:
             # The nannies read the settings when they are made (and keep them for a restart).
             # Its HTTP server on a free port (not 8787: no warning when another cluster
             # holds it), Dask's warnings left out (the campaign says what it does).
-            with dask.config.set(LOCAL_CLUSTER_CONFIG):
+            with dask.config.set({**LOCAL_CLUSTER_CONFIG, **worker_start_method(dask.config)}):
                 self.cluster = distributed.LocalCluster(
                     n_workers=workers, threads_per_worker=1, processes=True,
                     dashboard_address=':0', silence_logs=logging.ERROR)
@@ -373,6 +375,25 @@ def _on_dask(client, campaign, todo, table, bar, batch, log):
             raise rows
         bar.update(table.write(rows))
     return threads, resubmitted
+
+
+def worker_start_method(config):
+    """
+    Return the Dask setting of how a local cluster's nannies start their worker processes.
+
+    On Linux, ``fork`` when Dask's setting is its default ``spawn``: a worker is then a copy
+    of this process, with Python, NumPy, SciPy, ``distributed`` and the package already
+    imported, and starts in milliseconds instead of importing them all again (1-2 s of a
+    2-core machine per campaign, the difference between a local cluster and a process pool
+    of as many processes; docs/performance.md, issue 28). A start method set otherwise
+    (``distributed.worker.multiprocessing-method`` in a Dask configuration file or
+    ``DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD``) and other systems (macOS: fork is
+    not safe there) keep it.
+    """
+    key = 'distributed.worker.multiprocessing-method'
+    if sys.platform.startswith('linux') and config.get(key, 'spawn') == 'spawn':
+        return {key: 'fork'}
+    return {}
 
 
 def prepare_worker():

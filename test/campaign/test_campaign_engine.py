@@ -99,6 +99,17 @@ def test_prepare_worker_ends_the_page_faults_of_a_nanny_started_worker():
     assert got['mmap'] == str(WORKER_MMAP_THRESHOLD)
 
 
+def test_local_workers_are_forked_on_linux_unless_configured_otherwise(monkeypatch):
+    from discus_ros.campaign.execution import worker_start_method
+    key = 'distributed.worker.multiprocessing-method'
+    monkeypatch.setattr(sys, 'platform', 'linux')
+    assert worker_start_method({}) == {key: 'fork'}
+    assert worker_start_method({key: 'spawn'}) == {key: 'fork'}     # Dask's default
+    assert worker_start_method({key: 'forkserver'}) == {}
+    monkeypatch.setattr(sys, 'platform', 'darwin')
+    assert worker_start_method({key: 'spawn'}) == {}
+
+
 def test_prepare_worker_leaves_a_plain_process_alone():
     got = _python(FAULTS, _env())
     assert got['raised'] is False and got['again'] is False

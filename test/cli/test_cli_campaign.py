@@ -140,9 +140,15 @@ def test_a_killed_worker_loses_no_run(long, tmp_path, allowed_failures):
                      env=env)
         try:
             wait_rows(out / 'runs.csv', 3, proc)
-            workers = [p for p in psutil.Process(proc.pid).children(recursive=True)
-                       if 'spawn_main' in ' '.join(p.cmdline())]
+            # The worker processes: forked from the campaign's (its command line), or
+            # spawned (multiprocessing's spawn_main); not multiprocessing's resource tracker.
+            campaign = psutil.Process(proc.pid)
+            workers = [p for p in campaign.children(recursive=True)
+                       if p.cmdline() == campaign.cmdline()
+                       or 'spawn_main' in ' '.join(p.cmdline())]
             assert len(workers) == 2
+            if sys.platform.startswith('linux'):        # forked (worker_start_method)
+                assert all(p.cmdline() == campaign.cmdline() for p in workers)
             before = rows_in(out / 'runs.csv')
             os.kill(workers[0].pid, signal.SIGKILL)
             assert proc.wait(timeout=180) == 0
