@@ -15,6 +15,10 @@ the runs and the table), the way a user runs it:
 * ``sched2``: ``discus campaign --scheduler ADDRESS`` on a ``dask scheduler`` with two
   ``dask worker ADDRESS --nthreads 1`` processes started (untimed) just before, fresh for
   every repetition (their imports on the first task are timed);
+* ``schedt``: the same, the workers started as docs/campaigns.md recommends for campaigns
+  (``MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_THRESHOLD_=33554432
+  DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False dask worker ...``), the scheduler with work
+  stealing off (``DASK_DISTRIBUTED__SCHEDULER__WORK_STEALING=False``), as the local cluster;
 * with ``--baseline DIR`` (another source tree, e.g. ``git archive`` of an older commit),
   ``old1``, ``old2``: ``discus campaign --workers N`` of that tree.
 
@@ -51,6 +55,7 @@ LABELS = {
     'dask1': '`discus campaign --workers 1` (Dask local)',
     'dask2': '`discus campaign --workers 2` (Dask local)',
     'sched2': '`discus campaign --scheduler`: dask scheduler + 2 dask workers',
+    'schedt': '`discus campaign --scheduler`: the same, started as docs/campaigns.md says',
     'old1': '`discus campaign --workers 1`, baseline tree',
     'old2': '`discus campaign --workers 2`, baseline tree',
 }
@@ -101,8 +106,13 @@ def data_rows(path):
 class Cluster:
     """A ``dask scheduler`` and two ``dask worker`` processes (one thread each)."""
 
-    def __init__(self, folder, env):
+    def __init__(self, folder, env, tuned=False):
         self.procs = []
+        if tuned:
+            env = dict(env, MALLOC_TRIM_THRESHOLD_='1073741824',
+                       MALLOC_MMAP_THRESHOLD_='33554432',
+                       DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED='False',
+                       DASK_DISTRIBUTED__SCHEDULER__WORK_STEALING='False')
         self.logs = []
         sched_file = os.path.join(folder, 'scheduler.json')
         if os.path.exists(sched_file):
@@ -163,8 +173,8 @@ def run_way(way, spec, folder, rep, baseline):
         env['PYTHONPATH'] = tree
         command = [sys.executable, '-m', 'discus_ros.cli', 'campaign', spec, '-o', out,
                    '--quiet']
-        if way == 'sched2':
-            cluster = Cluster(folder, env)
+        if way in ('sched2', 'schedt'):
+            cluster = Cluster(folder, env, tuned=way == 'schedt')
             command += ['--scheduler', cluster.address]
         else:
             command += ['--workers', way[-1]]
@@ -243,8 +253,8 @@ def main():
               f'{statistics.median(cpus[way]) / runs:.3f} |')
     print('')
     pairs = [('pool2', 'pool1'), ('dask2', 'dask1'), ('sched2', 'dask1'), ('old2', 'old1'),
-             ('dask1', 'pool1'), ('dask2', 'pool2'), ('sched2', 'pool2'), ('dask1', 'old1'),
-             ('dask2', 'old2')]
+             ('dask1', 'pool1'), ('dask2', 'pool2'), ('sched2', 'pool2'), ('schedt', 'pool2'),
+             ('dask1', 'old1'), ('dask2', 'old2')]
     print('| ratio (within each repetition) | median | range |')
     print('| --- | ---: | ---: |')
     for fast, slow in pairs:
