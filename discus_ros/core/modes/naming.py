@@ -21,7 +21,7 @@ from ..frames import inertia_about_com
 _TRANSLATION_LABELS = ('X-Translation', 'Y-Translation', 'Z-Translation')
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class EnergyTable:
     """
     The energy split of every mode over every component, shared by a result's descriptions.
