@@ -15,10 +15,9 @@ the runs and the table), the way a user runs it:
 * ``sched2``: ``discus campaign --scheduler ADDRESS`` on a ``dask scheduler`` with two
   ``dask worker ADDRESS --nthreads 1`` processes started (untimed) just before, fresh for
   every repetition (their imports on the first task are timed);
-* ``schedt``: the same, the workers started as docs/campaigns.md recommends for campaigns
-  (``MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_THRESHOLD_=33554432
-  DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False dask worker ...``), the scheduler with work
-  stealing off (``DASK_DISTRIBUTED__SCHEDULER__WORK_STEALING=False``), as the local cluster;
+* ``schedt``: the same, started as docs/campaigns.md says for campaigns: the scheduler and
+  the workers given config/dask_campaign.yaml (``DASK_CONFIG=...``: the local cluster's
+  settings);
 * with ``--baseline DIR`` (another source tree, e.g. ``git archive`` of an older commit),
   ``old1``, ``old2``: ``discus campaign --workers N`` of that tree.
 
@@ -109,10 +108,7 @@ class Cluster:
     def __init__(self, folder, env, tuned=False):
         self.procs = []
         if tuned:
-            env = dict(env, MALLOC_TRIM_THRESHOLD_='1073741824',
-                       MALLOC_MMAP_THRESHOLD_='33554432',
-                       DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED='False',
-                       DASK_DISTRIBUTED__SCHEDULER__WORK_STEALING='False')
+            env = dict(env, DASK_CONFIG=os.path.join(ROOT, 'config', 'dask_campaign.yaml'))
         self.logs = []
         sched_file = os.path.join(folder, 'scheduler.json')
         if os.path.exists(sched_file):

@@ -99,6 +99,30 @@ def test_prepare_worker_ends_the_page_faults_of_a_nanny_started_worker():
     assert got['mmap'] == str(WORKER_MMAP_THRESHOLD)
 
 
+def test_the_packaged_dask_configuration_is_the_local_clusters():
+    """config/dask_campaign.yaml (for a cluster started by hand) says what the engine sets."""
+    import dask
+    import yaml
+    from discus_ros.campaign.execution import LOCAL_CLUSTER_CONFIG
+    from discus_ros.core.inputs import config_file
+    path = config_file('dask_campaign.yaml')
+
+    def flat(tree, prefix=''):
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                yield from flat(value, f'{prefix}{key}.')
+            else:
+                yield f'{prefix}{key}', value
+    assert dict(flat(yaml.safe_load(path.read_text()))) == LOCAL_CLUSTER_CONFIG
+    # Dask reads it as given by DASK_CONFIG (a file), over its defaults.
+    config = dask.config.collect(paths=[str(path)], env={})
+    for key, value in LOCAL_CLUSTER_CONFIG.items():
+        node = config
+        for part in key.split('.'):
+            node = node[part]
+        assert node == value, key
+
+
 def test_local_workers_are_forked_on_linux_unless_configured_otherwise(monkeypatch):
     from discus_ros.campaign.execution import worker_start_method
     key = 'distributed.worker.multiprocessing-method'

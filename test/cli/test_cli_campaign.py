@@ -194,15 +194,24 @@ def test_interrupted_campaign_resumes_to_the_same_table(long, tmp_path):
 
 
 def test_campaign_on_an_existing_cluster(short, tmp_path):
+    # Started as docs/campaigns.md says: the packaged Dask configuration given to both.
+    from discus_ros.core.inputs import config_file
     spec, reference = short
     scheduler_file = tmp_path / 'scheduler.json'
     procs = []
     logs = [open(tmp_path / f'dask{k}.log', 'w') for k in range(2)]
+    env = dict(os.environ, DASK_CONFIG=str(config_file('dask_campaign.yaml')))
+
+    def probe():            # (nested: sent by value, the worker cannot import this module)
+        import dask
+        return [os.environ.get('MALLOC_TRIM_THRESHOLD_'),
+                os.environ.get('MALLOC_MMAP_THRESHOLD_'),
+                dask.config.get('distributed.worker.profile.enabled')]
     try:
         procs.append(subprocess.Popen(
             [sys.executable, '-m', 'distributed.cli.dask_scheduler', '--no-dashboard',
              '--host', '127.0.0.1', '--port', '0', '--scheduler-file', str(scheduler_file)],
-            stdout=logs[0], stderr=subprocess.STDOUT, cwd=ROOT, env=dict(os.environ)))
+            stdout=logs[0], stderr=subprocess.STDOUT, cwd=ROOT, env=env))
 
         def address_written():
             assert procs[0].poll() is None, 'the scheduler ended'
@@ -215,9 +224,13 @@ def test_campaign_on_an_existing_cluster(short, tmp_path):
         procs.append(subprocess.Popen(
             [sys.executable, '-m', 'distributed.cli.dask_worker', address, '--nworkers', '1',
              '--nthreads', '1', '--no-dashboard'],
-            stdout=logs[1], stderr=subprocess.STDOUT, cwd=ROOT, env=dict(os.environ)))
+            stdout=logs[1], stderr=subprocess.STDOUT, cwd=ROOT, env=env))
         with distributed.Client(address, timeout='30s') as client:
             client.wait_for_workers(1, timeout=60)
+            assert list(client.run(probe).values()) == [
+                ['1073741824', '33554432', False]]
+            assert client.run_on_scheduler(
+                lambda dask_scheduler: 'stealing' in dask_scheduler.extensions) is False
         out = tmp_path / 'out'
         done = discus('campaign', spec, '-o', out, '--scheduler', address)
         assert done.returncode == 0, done.stderr
