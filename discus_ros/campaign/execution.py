@@ -396,29 +396,37 @@ def worker_start_method(config):
     return {}
 
 
+#: Whether :func:`prepare_worker` set this process's allocator thresholds.
+_PREPARED = []
+
+
 def prepare_worker():
     """
     Set up this worker process for the runs (done once; a no-op elsewhere than a worker).
 
-    When the environment sets glibc's trim threshold below :data:`WORKER_TRIM_THRESHOLD` (a
-    Dask nanny's ``MALLOC_TRIM_THRESHOLD_=65536``), the trim and mmap thresholds are raised
-    to :data:`WORKER_TRIM_THRESHOLD` and :data:`WORKER_MMAP_THRESHOLD` (``mallopt``; the
-    variables updated to say so). Return True if they were raised.
+    A process whose environment names glibc's trim threshold was started by a Dask nanny:
+    spawned with Dask's ``MALLOC_TRIM_THRESHOLD_=65536``, or forked with the local cluster's
+    settings (:data:`LOCAL_CLUSTER_CONFIG`), which the nanny sets after the fork, when glibc
+    has long read its environment. Its trim and mmap thresholds are set with ``mallopt`` to
+    :data:`WORKER_TRIM_THRESHOLD` (or the variable's value if larger) and
+    :data:`WORKER_MMAP_THRESHOLD`, the variables updated to say so. Return True if they were
+    set by this call.
     """
     value = os.environ.get('MALLOC_TRIM_THRESHOLD_')
-    try:
-        low = value is not None and int(value) < WORKER_TRIM_THRESHOLD
-    except ValueError:
-        low = False
-    if not low or platform.libc_ver()[0] != 'glibc':
+    if _PREPARED or value is None or platform.libc_ver()[0] != 'glibc':
         return False
+    try:
+        trim = max(int(value), WORKER_TRIM_THRESHOLD)
+    except ValueError:
+        trim = WORKER_TRIM_THRESHOLD
     import ctypes
     mallopt = ctypes.CDLL(None).mallopt
-    if not (mallopt(_M_MMAP_THRESHOLD, WORKER_MMAP_THRESHOLD) and
-            mallopt(_M_TRIM_THRESHOLD, WORKER_TRIM_THRESHOLD)):
+    if not (mallopt(_M_MMAP_THRESHOLD, WORKER_MMAP_THRESHOLD)
+            and mallopt(_M_TRIM_THRESHOLD, trim)):
         return False
     os.environ['MALLOC_MMAP_THRESHOLD_'] = str(WORKER_MMAP_THRESHOLD)
-    os.environ['MALLOC_TRIM_THRESHOLD_'] = str(WORKER_TRIM_THRESHOLD)
+    os.environ['MALLOC_TRIM_THRESHOLD_'] = str(trim)
+    _PREPARED.append(True)
     return True
 
 

@@ -134,6 +134,21 @@ def test_local_workers_are_forked_on_linux_unless_configured_otherwise(monkeypat
     assert worker_start_method({key: 'spawn'}) == {}
 
 
+def test_prepare_worker_sets_up_a_forked_worker_whose_variables_came_after_its_start():
+    # A forked worker: the nanny sets the local cluster's variables after the fork, which
+    # glibc never reads; prepare_worker applies them once.
+    code = ('import os\n'
+            f'os.environ["MALLOC_TRIM_THRESHOLD_"] = "{WORKER_TRIM_THRESHOLD}"\n'
+            f'os.environ["MALLOC_MMAP_THRESHOLD_"] = "{WORKER_MMAP_THRESHOLD}"\n' + FAULTS)
+    got = _python(code, _env())
+    assert got['raised'] is True and got['again'] is False
+    assert got['trim'] == str(WORKER_TRIM_THRESHOLD)
+    assert got['mmap'] == str(WORKER_MMAP_THRESHOLD)
+    # A larger trim threshold of the user's is kept.
+    got = _python(FAULTS, _env(MALLOC_TRIM_THRESHOLD_=str(4 * WORKER_TRIM_THRESHOLD)))
+    assert got['raised'] is True and got['trim'] == str(4 * WORKER_TRIM_THRESHOLD)
+
+
 def test_prepare_worker_leaves_a_plain_process_alone():
     got = _python(FAULTS, _env())
     assert got['raised'] is False and got['again'] is False
