@@ -377,7 +377,7 @@ def _on_dask(client, campaign, todo, table, bar, batch, log):
     return threads, resubmitted
 
 
-def worker_start_method(config):
+def worker_start_method(config, environ=os.environ):
     """
     Return the Dask setting of how a local cluster's nannies start their worker processes.
 
@@ -385,13 +385,15 @@ def worker_start_method(config):
     of this process, with Python, NumPy, SciPy, ``distributed`` and the package already
     imported, and starts in milliseconds instead of importing them all again (1-2 s of a
     2-core machine per campaign, the difference between a local cluster and a process pool
-    of as many processes; docs/performance.md, issue 28). A start method set otherwise
-    (``distributed.worker.multiprocessing-method`` in a Dask configuration file or
-    ``DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD``) and other systems (macOS: fork is
-    not safe there) keep it.
+    of as many processes; docs/performance.md, issue 28). Kept as it is: a method other
+    than ``spawn`` (``distributed.worker.multiprocessing-method`` in a Dask configuration
+    file), any method the environment names (``DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD``,
+    ``spawn`` included: a file's ``spawn`` cannot be told from Dask's default), and other
+    systems (macOS: fork is not safe there).
     """
     key = 'distributed.worker.multiprocessing-method'
-    if sys.platform.startswith('linux') and config.get(key, 'spawn') == 'spawn':
+    if (sys.platform.startswith('linux') and config.get(key, 'spawn') == 'spawn'
+            and 'DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD' not in environ):
         return {key: 'fork'}
     return {}
 

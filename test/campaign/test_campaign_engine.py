@@ -127,11 +127,13 @@ def test_local_workers_are_forked_on_linux_unless_configured_otherwise(monkeypat
     from discus_ros.campaign.execution import worker_start_method
     key = 'distributed.worker.multiprocessing-method'
     monkeypatch.setattr(sys, 'platform', 'linux')
-    assert worker_start_method({}) == {key: 'fork'}
-    assert worker_start_method({key: 'spawn'}) == {key: 'fork'}     # Dask's default
-    assert worker_start_method({key: 'forkserver'}) == {}
+    assert worker_start_method({}, {}) == {key: 'fork'}
+    assert worker_start_method({key: 'spawn'}, {}) == {key: 'fork'}     # Dask's default
+    assert worker_start_method({key: 'forkserver'}, {}) == {}
+    named = {'DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD': 'spawn'}
+    assert worker_start_method({key: 'spawn'}, named) == {}
     monkeypatch.setattr(sys, 'platform', 'darwin')
-    assert worker_start_method({key: 'spawn'}) == {}
+    assert worker_start_method({key: 'spawn'}, {}) == {}
 
 
 def test_prepare_worker_sets_up_a_forked_worker_whose_variables_came_after_its_start():
