@@ -9,7 +9,8 @@ it meets (a vehicle docking adds one, an undocking keeps it) and merges with ano
 :class:`~discus_ros.core.realtime.time_grid.GridIntegrator` passes, rebuilt from one state per
 run of periods under one input; the response node's peaks are so over every integration step,
 whatever the output rate and whether outputs were published late or skipped (docs/ros.md,
-``interface_load_peaks``).
+``interface_load_peaks``). :class:`NamedPeaks` keeps the peak magnitude and its time of each
+named signal (a scenario's internal loads), raised a model's names at a time.
 """
 
 from ..lazy import lazy_face
@@ -19,6 +20,7 @@ _API = {
     'COLUMNS': 'running',
     'LoadPeaks': 'running',
     'LoadSampler': 'sampling',
+    'NamedPeaks': 'named',
 }
 __all__ = sorted(_API)
 __getattr__, __dir__ = lazy_face(__name__, _API)

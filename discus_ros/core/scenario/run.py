@@ -32,6 +32,7 @@ import numpy as np
 from .file import check_against
 from ..errors import InputError
 from ..inputs import Location
+from ..peaks import NamedPeaks
 from ..response import (carry_state, ConfigurationCache, configured_station,
                         DEFAULT_ARTICULATION_STEP, initial_configuration,
                         MAX_ARTICULATION_SUBSTEPS, slew_impulse, substep_count)
@@ -241,41 +242,6 @@ class _Runner:
         if result.internal_load_names:
             self.internal_peaks.raise_to(result.internal_load_names, result.internal_load_peaks,
                                          result.internal_load_peak_times)
-
-
-class NamedPeaks:
-    """
-    Peak magnitudes and their times by name, raised a model's names at a time (vectorised).
-
-    A configuration change changes the names (a vehicle's appendages come and go); each
-    name set's positions are found once.
-    """
-
-    def __init__(self):
-        self.names = []
-        self.values = np.zeros(0)
-        self.times = np.zeros(0)
-        self._positions = {}            # tuple of names -> their positions
-
-    def raise_to(self, names, values, times):
-        """Raise the peaks of ``names`` to ``values`` (>= 0) reached at ``times``."""
-        key = tuple(names)
-        pos = self._positions.get(key)
-        if pos is None:
-            known = {n: i for i, n in enumerate(self.names)}
-            new = [n for n in key if n not in known]
-            known.update((n, len(self.names) + i) for i, n in enumerate(new))
-            self.names += new
-            self.values = np.concatenate([self.values, np.full(len(new), -1.0)])
-            self.times = np.concatenate([self.times, np.zeros(len(new))])
-            pos = self._positions[key] = np.array([known[n] for n in key], dtype=int)
-        better = np.asarray(values) > self.values[pos]
-        self.values[pos[better]] = np.asarray(values)[better]
-        self.times[pos[better]] = np.broadcast_to(times, better.shape)[better]
-
-    def as_dict(self):
-        """Return name -> (peak magnitude, its time)."""
-        return {n: (float(v), float(t)) for n, v, t in zip(self.names, self.values, self.times)}
 
 
 @dataclass
