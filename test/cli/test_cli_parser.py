@@ -5,6 +5,7 @@ The parser of one sub-command: the same arguments and messages as the whole pars
 other sub-commands' modules.
 """
 
+import ast
 import gc
 import subprocess
 import sys
@@ -61,6 +62,24 @@ def test_only_the_named_command_is_imported():
                          check=True).stdout
     assert out.strip().splitlines()[-1] == \
         "['discus_ros.commands.common', 'discus_ros.commands.modes']"
+
+
+def test_a_small_stations_modes_import_only_what_they_use():
+    # Skylab (96 DOF: the dense eigensolver) needs neither the sparse solvers, nor the
+    # response, control or plotting packages, nor ROS (issue 28: the CLI's start).
+    code = ('import contextlib, io, sys\n'
+            'from discus_ros.cli import main\n'
+            'with contextlib.redirect_stdout(io.StringIO()):\n'
+            f'    main(["modes", {str(config_file("skylab.yaml"))!r}, "--json"])\n'
+            'print(sorted(m for m in sys.modules))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout
+    loaded = set(ast.literal_eval(out.strip().splitlines()[-1]))
+    assert 'discus_ros.core.modes.dense' in loaded
+    unused = ('scipy.sparse.linalg', 'discus_ros.core.response', 'discus_ros.core.control',
+              'discus_ros.core.plant', 'discus_ros.scene', 'matplotlib', 'rclpy', 'dask')
+    assert not sorted(m for m in loaded if m.split('.')[0] in {'matplotlib', 'rclpy', 'dask'}
+                      or any(m == u or m.startswith(u + '.') for u in unused))
 
 
 def test_the_command_line_of_the_process_freezes_the_collector_at_the_end(capsys):

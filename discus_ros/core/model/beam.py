@@ -15,8 +15,10 @@ and the x-z plane (``EI_out_of_plane``, :math:`r_y = -w'`), all with
 consistent mass matrices, including the rotary inertia of the section
 (:math:`\int y^2 dm` per length for :math:`r_z`, :math:`\int z^2 dm` for
 :math:`r_y`, their sum for the twist). A stiffness that is not given makes
-that deformation rigid (its DOF follow the mount). The eigenproblem of the free
-DOF is solved with ``scipy.linalg.eigh``.
+that deformation rigid (its DOF follow the mount). The four deformations do not
+couple, so each one's eigenproblem on its free DOF is solved by itself with
+``scipy.linalg.eigh``; a mode is of the deformation it comes from, and the
+modes are ordered by frequency (a tie: axial, in-plane, out-of-plane, torsion).
 
 Participation factors. With *R* the rigid-body influence matrix (a mount
 motion ``[d; theta]`` moves the node at x by :math:`d + \theta \times x`),
@@ -318,31 +320,54 @@ def _solve(length, mu, ei_out, ei_in, gj, ea, iyy, izz, tip_mass, tip_inertia, n
     m6 = r.T @ mm @ r
     m6 = 0.5 * (m6 + m6.T)
 
-    # Free DOF: every node but the root, in the directions that have a stiffness.
+    # The four deformations do not couple (no element and no tip term joins their DOF), so
+    # each is its own eigenproblem on the free DOF (every node but the root) of its
+    # directions; a mode's kind is the problem it comes from. The modes are merged by
+    # frequency, a tie (to rounding) in _KIND_ORDER.
     kind_dofs = {'axial': [0], 'in_plane': [1, 5], 'out_of_plane': [2, 4], 'torsion': [3]}
     active = {'axial': ea, 'in_plane': ei_in, 'out_of_plane': ei_out, 'torsion': gj}
-    free = [6 * i + d for i in range(1, nn) for kind in _KIND_ORDER if active[kind]
-            for d in kind_dofs[kind]]
-    free = np.array(sorted(free))
-    lam, phi_f = sla.eigh(kk[np.ix_(free, free)], mm[np.ix_(free, free)])
-    phi = np.zeros((n, len(free)))
-    phi[free] = phi_f
+    lams, shapes, kinds = [], [], []
+    for kind in _KIND_ORDER:
+        if not active[kind]:
+            continue
+        free = (6 * np.arange(1, nn)[:, None] + np.array(kind_dofs[kind])).ravel()
+        lam_k, phi_k = sla.eigh(kk[np.ix_(free, free)], mm[np.ix_(free, free)])
+        full = np.zeros((n, len(free)))
+        full[free] = phi_k
+        lams.append(lam_k)
+        shapes.append(full)
+        kinds += [kind] * len(free)
+    lam = np.concatenate(lams)
+    order = _frequency_order(lam, [_KIND_ORDER.index(k) for k in kinds])
+    lam = lam[order]
+    phi = np.hstack(shapes)[:, order]
+    kinds = tuple(kinds[i] for i in order)
     freqs = np.sqrt(np.maximum(lam, 0.0)) / (2.0 * np.pi)
     # Deterministic sign: largest translation (else rotation) component positive.
     columns = np.arange(phi.shape[1])
     phi *= np.where(phi[np.argmax(np.abs(phi), axis=0), columns] < 0, -1.0, 1.0)
     part = phi.T @ mm @ r
 
-    # Label each mode by the deformation holding most of its strain energy (the first kind
-    # of _KIND_ORDER on a tie).
-    energy = np.empty((len(_KIND_ORDER), phi.shape[1]))
-    for row, kind in enumerate(_KIND_ORDER):
-        sel = np.array([6 * i + d for i in range(nn) for d in kind_dofs[kind]])
-        energy[row] = np.einsum('ij,ij->j', phi[sel], kk[np.ix_(sel, sel)] @ phi[sel])
-    kinds = [_KIND_ORDER[i] for i in np.argmax(energy, axis=0)]
-
     node_shapes = [_interpolate(phi, x, le, ne) for x in stations]
-    return freqs, part, m6, tuple(kinds), node_shapes
+    return freqs, part, m6, kinds, node_shapes
+
+
+def _frequency_order(lam, rank):
+    """
+    Return the order of eigenvalues ``lam`` by value, equal ones (to 1e-8) by ``rank``.
+
+    The deformations' eigenproblems are solved apart, so the two planes of a round section
+    give the same frequency to rounding only: a tie is ordered by kind, not by rounding.
+    """
+    order = np.argsort(lam, kind='stable')
+    rank = np.asarray(rank)
+    start = 0
+    for i in range(1, len(order) + 1):
+        if i == len(order) or lam[order[i]] - lam[order[start]] > 1e-8 * abs(lam[order[start]]):
+            group = order[start:i]
+            order[start:i] = group[np.argsort(rank[group], kind='stable')]
+            start = i
+    return order
 
 
 def hermite_basis(xi, length):

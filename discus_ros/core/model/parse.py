@@ -30,7 +30,6 @@ from .station import (Appendage, Articulation, DampingSpec, Interface, InternalL
 from ..errors import ModelError
 from ..frames import inertia_about_com, inertia_tensor, rigid_mass_matrix, rpy_to_matrix
 from ..inputs import collection_paused, FREE_KEYS, load_yaml, Location, schema
-from ..response.recovery import INTERNAL_LOAD_UNITS
 
 FORMAT_VERSION = 1
 
@@ -312,6 +311,7 @@ def _internal_loads(value, n, ctx):
         return ()
     if not isinstance(value, list):
         raise ctx.error('internal_loads', f'expected a list, got {schema.kind(value)}')
+    from ..response.recovery import INTERNAL_LOAD_UNITS     # (a model without any skips it)
     out, seen = [], set()
     for i, item in enumerate(value):
         fld = f'internal_loads[{i}]'
@@ -469,11 +469,14 @@ def _model_from_dict(data, source, copy_raw):
     _depths({m.name: m.parent for m in modules if m.parent},
             lambda n: ctx.sub(f"module '{n}'"), primary.name)
 
-    # The control loops and sensors name frames of any configuration (docs/model-format.md).
-    from ..control import parse_control, parse_sensors, StationFrameNames
-    frames = StationFrameNames(modules, appendages, load_points, vehicles)
-    control = parse_control(data.get('control'), ctx, frames)
-    sensors = parse_sensors(data.get('sensors'), ctx, frames)
+    # The control loops and sensors name frames of any configuration (docs/model-format.md);
+    # a model without them does not import the control package.
+    control = sensors = ()
+    if data.get('control') is not None or data.get('sensors') is not None:
+        from ..control import parse_control, parse_sensors, StationFrameNames
+        frames = StationFrameNames(modules, appendages, load_points, vehicles)
+        control = parse_control(data.get('control'), ctx, frames)
+        sensors = parse_sensors(data.get('sensors'), ctx, frames)
 
     ordered = [primary] + [m for m in modules if m is not primary]
     return Station(name=name, modules=tuple(ordered), appendages=tuple(appendages),

@@ -248,6 +248,8 @@ def _solve_slices(solver, count_reduced, points):
         if c == 0:
             start = b
             continue
+        if c < 0:
+            raise StructuredFailure('Sturm count: fewer eigenvalues below a higher shift')
         lam, vec, start = _solve_slice(solver, a, b, c, rng, count, last=i == len(points) - 2)
         slices += 1
         lams.append(lam)

@@ -139,6 +139,24 @@ def test_mode_count_per_kind_keeps_frequency_order():
     assert data['modes']['labels'].count('Bending') == 3
 
 
+def test_a_round_section_gives_each_plane_its_own_modes():
+    # Equal stiffness and rotary inertia in both planes: every bending frequency is double.
+    # The planes do not couple, so each mode of a pair is of one plane (an eigensolver of
+    # the whole beam may return any two combinations of the pair), and a count per kind
+    # takes one of each.
+    data = _expand(length=L, mass_per_length=MU, EI_out_of_plane=EI, EI_in_plane=EI,
+                   mass_moments_per_length=[1e-6, 1e-6], elements=30,
+                   mode_count={'in_plane': 3, 'out_of_plane': 3})
+    f = np.array(data['modes']['frequencies_hz'])
+    np.testing.assert_allclose(f, np.repeat(_closed_bending_hz(3), 2), rtol=1e-5)
+    # Tie: in-plane first (axial, in-plane, out-of-plane, torsion).
+    assert data['modes']['labels'] == ['In-Plane Bending', 'Bending'] * 3
+    part = np.array(data['modes']['participation'])
+    assert np.all(part[0::2, [0, 2, 3, 4]] == 0.0) and np.all(part[1::2, [0, 1, 3, 5]] == 0.0)
+    np.testing.assert_allclose(part[0::2, 1] ** 2 / (MU * L), EFFECTIVE[:3], atol=2e-4)
+    np.testing.assert_allclose(part[1::2, 2] ** 2 / (MU * L), EFFECTIVE[:3], atol=2e-4)
+
+
 def _pinned_station(modes):
     # MacLean, Huynh and Quiocho (ASME IDETC 2007-35511): beam pinned at one end with a tip
     # mass. The pin is a hub module on an interface free about z; the ground is a very heavy

@@ -167,10 +167,15 @@ def dense_reference(system, count):
     return np.sqrt(lam[6:6 + count]) / (2 * np.pi)
 
 
-def test_a_singular_factorisation_gives_way_to_lanczos(identical_appendages, monkeypatch):
+def test_a_singular_factorisation_gives_way_to_lanczos(monkeypatch):
     # SuperLU finds the Schur complement exactly singular at every shift (as at a shift on
     # an eigenvalue): the structured path gives way, the single-shift Lanczos answers and
-    # its result is certified (Sturm count, residuals) like the structured one's.
+    # its result is certified (Sturm count, residuals) like the structured one's. Nine
+    # modules: a reduced problem too large for the dense reduced solution, so the slices
+    # are solved by the shift-invert operator (which factorises).
+    station = clustered(n_modules=9)
+    arrow = modes_arrowhead.Arrowhead(solve_modes(station, count=1, method='dense').system)
+    assert arrow.dof > 2 * modes_sliced.DENSE_LIMIT // 4
     real = modes_arrowhead.spla
 
     def singular(*args, **kwargs):
@@ -178,7 +183,7 @@ def test_a_singular_factorisation_gives_way_to_lanczos(identical_appendages, mon
 
     monkeypatch.setattr(modes_arrowhead, 'spla', types.SimpleNamespace(
         splu=singular, LinearOperator=real.LinearOperator))
-    res = solve_modes(identical_appendages, count=30, method='sparse')
+    res = solve_modes(station, count=30, method='sparse')
     assert res.details['path'] == 'lanczos'
     assert res.details['fallback'] == 'sparse factorisation failed: Factor is exactly singular'
     assert res.details['max_residual'] <= RESIDUAL_LIMIT
