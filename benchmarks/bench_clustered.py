@@ -60,7 +60,7 @@ t3 = time.perf_counter()
 result = solve_modes(system, count=int(sys.argv[2]))
 t4 = time.perf_counter()
 try:
-    from discus_ros.commands.json_text import Shares, write_json  # as the CLI writes them
+    from discus_ros.core.modes.json_text import Shares, write_json  # as the CLI writes them
     doc = result.to_dict(shares=Shares)
 except ImportError:
     Shares = write_json = None

@@ -62,7 +62,7 @@ def run(args):
         print(f'discus: warning: {warning}', file=sys.stderr)
     closed = closed_loop_of(station, result) if args.closed_loop else None
     if args.json:
-        from discus_ros.commands.json_text import Shares, write_json
+        from discus_ros.core.modes.json_text import Shares, write_json
         doc = result.to_dict(shares=Shares)
         if closed is not None:
             doc['closed_loop'] = closed.to_dict()
@@ -116,8 +116,8 @@ def format_closed_loop(closed, result):
 
 
 def __getattr__(name):
-    """``write_json`` and ``Shares`` (in :mod:`~discus_ros.commands.json_text`), as before."""
+    """``write_json`` and ``Shares`` (in :mod:`~discus_ros.core.modes.json_text`), as before."""
     if name in ('write_json', 'Shares'):
-        from discus_ros.commands import json_text
+        from discus_ros.core.modes import json_text
         return getattr(json_text, name)
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

@@ -49,7 +49,7 @@ by a single reference assignment, so a service call never sees half of it.
 
 from collections import OrderedDict
 import functools
-import json
+import io
 import sys
 
 from builtin_interfaces.msg import Time
@@ -212,6 +212,7 @@ class ModalSnapshot:
                  station=None):
         from discus_ros.core.response import configured_station, initial_configuration
         from discus_ros.core.modes import solve_modes
+        from discus_ros.core.modes.json_text import Shares, write_json
         from discus_ros.scene import marker_data, Scene
         self.model_file = model_file
         station = load_station(model_file) if station is None else station
@@ -221,8 +222,11 @@ class ModalSnapshot:
             station = configured_station(station, self.configuration)
         self.result = solve_modes(station, count=max_modes or None,
                                   max_frequency_hz=max_frequency_hz or None)
-        # Byte for byte what `discus modes --json` prints (with --dock/--angle).
-        self.json = json.dumps(self.result.to_dict(), indent=2)
+        # Byte for byte what `discus modes --json` prints (with --dock/--angle), written as
+        # it writes it (a million-DOF station's energy split in seconds, not half a minute).
+        text = io.StringIO()
+        write_json(self.result.to_dict(shares=Shares), text)
+        self.json = text.getvalue()
         self.frequencies_msg = ros_convert.frequencies_message(self.result.frequencies_hz)
         self.shapes_msg = ros_convert.shapes_message(self.result.shapes)
         # Markers: zero stamp (RViz takes the latest transform), so the latched message stays

@@ -13,11 +13,11 @@ import copy
 import io
 import json
 
-from discus_ros.commands.json_text import Shares, write_json
 from discus_ros.core.errors import ModelError
 from discus_ros.core.inputs import config_file, yamlio
 from discus_ros.core.model import load_model, model_from_dict
 from discus_ros.core.modes import solve_modes
+from discus_ros.core.modes.json_text import Shares, write_json
 import numpy as np
 import pytest
 import yaml
@@ -353,7 +353,7 @@ def _many_shares(rows=40, width=500, bad=None):
 
 
 def test_a_big_document_is_encoded_by_two_processes_as_by_one(monkeypatch):
-    from discus_ros.commands import json_text
+    from discus_ros.core.modes import json_text
     monkeypatch.setattr(json_text, 'PARALLEL_SHARES', 1000)
     doc, plain = _many_shares()
     started = []
@@ -379,7 +379,7 @@ def test_a_big_document_is_encoded_by_two_processes_as_by_one(monkeypatch):
 
 @pytest.mark.parametrize('bad', [3, 35])
 def test_a_non_finite_share_raises_in_either_half(monkeypatch, bad):
-    from discus_ros.commands import json_text
+    from discus_ros.core.modes import json_text
     monkeypatch.setattr(json_text, 'PARALLEL_SHARES', 1000)
     doc, _ = _many_shares(bad=bad)
     with pytest.raises(ValueError, match='not JSON compliant'):
@@ -387,7 +387,7 @@ def test_a_non_finite_share_raises_in_either_half(monkeypatch, bad):
 
 
 def test_rows_of_a_second_process_that_died_are_encoded_here(monkeypatch):
-    from discus_ros.commands import json_text
+    from discus_ros.core.modes import json_text
     monkeypatch.setattr(json_text, 'PARALLEL_SHARES', 1000)
     doc, plain = _many_shares()
     helper = json_text._Elsewhere.start(doc, 2)
