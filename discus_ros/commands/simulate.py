@@ -267,6 +267,12 @@ def _print_json(station, result):
         doc['internal_loads'] = {n: float(v) for n, v in sim.internal_loads().items()}
         doc['internal_load_peaks'] = {n: {'value': v, 'time_s': t} for n, (v, t) in
                                       result.internal_load_peaks.items()}
+        # Their units (N, N m or Pa by quantity): what `discus plot history` labels them with.
+        from discus_ros.core.response import INTERNAL_LOAD_UNITS
+        unit = {f'{a.name}.{ld.name}': INTERNAL_LOAD_UNITS[ld.quantity]
+                for a in station.appendages for ld in a.internal_loads}
+        doc['internal_load_units'] = {n: unit[n] for n in result.internal_load_names
+                                      if n in unit}
     if station.control:
         doc['closed_loop'] = _closed_loops(sim)        # the loops active at the end
     print(json.dumps(doc, indent=2, allow_nan=False))

@@ -16,18 +16,28 @@ _ACTION_COLORS = {'dock': (0.1, 0.45, 0.1), 'undock': (0.65, 0.15, 0.1),
 
 def _scale(unit, peak):
     """Return (factor, unit text) of a panel: values divided by factor."""
-    if unit in ('N', 'N m'):
-        for factor, prefix in _PREFIXES:
+    if unit in ('N', 'N m', 'Pa'):
+        prefixes = ((1e9, 'G'),) + _PREFIXES if unit == 'Pa' else _PREFIXES
+        for factor, prefix in prefixes:
             if peak >= 10.0 * factor:
                 return factor, prefix + unit
     return 1.0, unit
+
+
+def _unit_label(unit, shown):
+    """Return a panel's y label: ``[kN m]``, ``[-]`` (a ratio), ``[unit not known]``."""
+    if unit == '1':
+        return '[-]'
+    if unit == '?':
+        return "[unit not known: give the run's --json]"
+    return f'[{shown}]'
 
 
 def history_figure(history, selected, size=(1200, 800), title=None, start=None, end=None):
     """
     Draw the ``selected`` series of ``history`` (:func:`~discus_ros.history.select`).
 
-    One panel per unit (N, N m, m, 1), stacked on one time axis; each series labelled with
+    One panel per unit (N, N m, Pa, m, 1), stacked on one time axis; each series labelled with
     its peak magnitude and the time of the peak; the configuration changes of
     ``history.marks`` as vertical lines (dashed: exact; dotted: inferred from the samples,
     within one sample before the line), named above the top panel.
@@ -42,7 +52,7 @@ def history_figure(history, selected, size=(1200, 800), title=None, start=None, 
     from ..plotting import check_size, new_figure, style
     from ..scene import group_color
     size = check_size(size)
-    units = list(dict.fromkeys(unit_of(name) for name, _, _ in selected))
+    units = list(dict.fromkeys(unit_of(name, history.units) for name, _, _ in selected))
     t0, t1 = history.time_range()
     lo = start if start is not None else t0
     hi = end if end is not None else t1
@@ -58,7 +68,7 @@ def history_figure(history, selected, size=(1200, 800), title=None, start=None, 
         for row, unit in enumerate(units):
             ax = fig.add_subplot(gs[row, 0], sharex=axes[0] if axes else None)
             axes.append(ax)
-            mine = [s for s in selected if unit_of(s[0]) == unit]
+            mine = [s for s in selected if unit_of(s[0], history.units) == unit]
             peak = max((float(np.max(np.abs(v))) for _, _, v in mine if len(v)), default=0.0)
             factor, shown = _scale(unit, peak)
             for k, (name, times, values) in enumerate(mine):
@@ -73,7 +83,7 @@ def history_figure(history, selected, size=(1200, 800), title=None, start=None, 
                                 drawstyle='steps-post' if name in history.held else 'default')
                 lines[name] = line
                 factors[name] = factor
-            ax.set_ylabel(f'[{shown}]' if unit != '1' else '[-]')
+            ax.set_ylabel(_unit_label(unit, shown))
             ax.grid(True, color=(0.92, 0.92, 0.92))
             ax.set_axisbelow(True)
             ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), frameon=False,

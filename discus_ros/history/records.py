@@ -46,8 +46,17 @@ CHANGES = ('dock', 'undock', 'articulate', 'articulation_end')
 WALL_CLOCK_S = 1.0e6
 
 
-def unit_of(name):
-    """Return the unit of a series name (``N``, ``N m``, ``m``, ``1``)."""
+def unit_of(name, units=None):
+    """
+    Return the unit of a series: ``units[name]`` where given, else by its name.
+
+    By name: ``N`` (``fx``, ``fy``, ``fz``), ``N m`` (``tx``, ``ty``, ``tz``), ``m``
+    (positions), ``1`` (quaternion components); ``?`` for any other name, such as an
+    appendage's internal load ``'<appendage>.<load>'`` read from a CSV file alone (its unit,
+    N, N m or Pa, is in the run's ``--json`` document, :attr:`History.units`).
+    """
+    if units and name in units:
+        return units[name]
     comp = name.rsplit('.', 1)[-1] if '.' in name else name
     if comp in ('fx', 'fy', 'fz'):
         return 'N'
@@ -55,7 +64,9 @@ def unit_of(name):
         return 'N m'
     if comp in ('x', 'y', 'z', 'rigid_x', 'rigid_y', 'rigid_z'):
         return 'm'
-    return '1'
+    if comp in POSE_COMPONENTS[3:] or comp in RIGID_COLUMNS[3:]:
+        return '1'
+    return '?'
 
 
 @dataclass(frozen=True)
@@ -105,6 +116,9 @@ class History:
         Configuration changes, in time order.
     title : str
         A name for the run (the model's, when known).
+    units : dict
+        Name -> unit of the series whose name does not tell it (:func:`unit_of`): the
+        appendages' internal loads, from the run's ``--json`` document or the model.
 
     """
 
@@ -113,6 +127,7 @@ class History:
     held: set = field(default_factory=set)
     marks: list = field(default_factory=list)
     title: str = ''
+    units: dict = field(default_factory=dict)
 
     def names(self):
         """Return the series names, in file order."""
@@ -370,6 +385,12 @@ def read_json_events(path):
 
     The configuration changes of its ``events`` (exact times).
     """
+    marks, model, _ = _read_json(path)
+    return marks, model
+
+
+def _read_json(path):
+    """Return ``(marks, model name, internal load units)`` of a ``discus simulate --json``."""
     source = os.fspath(path)
     try:
         with open(source, encoding='utf-8') as fh:
@@ -389,7 +410,9 @@ def read_json_events(path):
                              'target') from None
         if action in CHANGES and math.isfinite(time_s):
             marks.append(Mark(time_s, action, target))
-    return marks, str(doc.get('model', ''))
+    units = doc.get('internal_load_units')
+    units = {str(k): str(v) for k, v in units.items()} if isinstance(units, dict) else {}
+    return marks, str(doc.get('model', '')), units
 
 
 def marks_of_events(events):
@@ -423,9 +446,10 @@ def read_history(paths):
     else:
         raise InputError(f'{table}: no such file or bag directory')
     for doc in documents:
-        marks, model = read_json_events(doc)
+        marks, model, units = _read_json(doc)
         history.marks = sorted(marks, key=lambda m: m.time_s)
         history.title = model or history.title
+        history.units.update(units)
         history.source += f' + {os.fspath(doc)}'
     return history
 
@@ -440,10 +464,16 @@ class Collector:
 
     def __init__(self):
         self._parts = {}
+        self._units = {}
 
     def __call__(self, model, rec):
         """Store a chunk of samples of the run (the sink's signature)."""
         times = np.asarray(rec.times, dtype=float)
+        names = getattr(rec, 'internal_load_names', None) or ()
+        if names:
+            self._units.update(zip(model.internal_load_names, model.internal_load_units))
+            for k, name in enumerate(names):
+                self._parts.setdefault(name, []).append((times, rec.internal_loads[:, k]))
         if rec.rigid_positions is not None:
             rigid = np.hstack([rec.rigid_positions, rec.rigid_quaternions])
             for c, name in enumerate(RIGID_COLUMNS):
@@ -465,4 +495,5 @@ class Collector:
         for name, parts in self._parts.items():
             series[name] = (np.concatenate([t for t, _ in parts]),
                             np.concatenate([v for _, v in parts]))
-        return History(source, series, set(), sorted(marks, key=lambda m: m.time_s), title)
+        return History(source, series, set(), sorted(marks, key=lambda m: m.time_s), title,
+                       dict(self._units))
