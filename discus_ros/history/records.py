@@ -458,8 +458,9 @@ class Collector:
     """
     A ``sink`` of :func:`~discus_ros.core.scenario.run_scenario` keeping the series.
 
-    Names as :func:`read_csv` gives them (``rigid_x``, ``<child>.fx``, ``<frame>.x``); a
-    child or frame present in part of the run has the samples of that part.
+    Names as :func:`read_csv` gives them (``rigid_x``, ``<child>.fx``, ``<frame>.x``,
+    ``<appendage>.<load>``); a child or frame present in part of the run has the samples of
+    that part.
     """
 
     def __init__(self):
@@ -469,11 +470,6 @@ class Collector:
     def __call__(self, model, rec):
         """Store a chunk of samples of the run (the sink's signature)."""
         times = np.asarray(rec.times, dtype=float)
-        names = getattr(rec, 'internal_load_names', None) or ()
-        if names:
-            self._units.update(zip(model.internal_load_names, model.internal_load_units))
-            for k, name in enumerate(names):
-                self._parts.setdefault(name, []).append((times, rec.internal_loads[:, k]))
         if rec.rigid_positions is not None:
             rigid = np.hstack([rec.rigid_positions, rec.rigid_quaternions])
             for c, name in enumerate(RIGID_COLUMNS):
@@ -488,6 +484,11 @@ class Collector:
                 for c, comp in enumerate(POSE_COMPONENTS):
                     self._parts.setdefault(f'{frame}.{comp}', []).append(
                         (times, poses[:, k, c]))
+        names = getattr(rec, 'internal_load_names', None) or ()
+        if names:                       # the appendages' internal loads, in their units
+            self._units.update(zip(model.internal_load_names, model.internal_load_units))
+            for k, name in enumerate(names):
+                self._parts.setdefault(name, []).append((times, rec.internal_loads[:, k]))
 
     def history(self, source, marks=(), title=''):
         """Return the :class:`History` of the samples stored."""
