@@ -336,9 +336,13 @@ def read_bag(path):
                 _add_wrenches(history, f'wrench:{frame}', group, base, held=True)
         elif topic.endswith('/module_poses') and kind == 'geometry_msgs__msg__PoseArray':
             _add_poses(history, msgs, base)
+        elif (topic.endswith('/internal_loads')
+              and kind == 'std_msgs__msg__Float64MultiArray'):
+            _add_internal_loads(history, topic, msgs, base)
     if not history.series:
-        raise InputError(f'{source}: no interface_loads, module_poses or wrench topics in '
-                         f'the bag (topics: {", ".join(sorted(messages)) or "none"})')
+        raise InputError(f'{source}: no interface_loads, module_poses, internal_loads or '
+                         'wrench topics in the bag (topics: '
+                         f'{", ".join(sorted(messages)) or "none"})')
     history.marks = _inferred_marks(history)
     return history
 
@@ -364,6 +368,24 @@ def _add_wrenches(history, name, msgs, base, held=False):
         history.series[key] = (times[order], values[order, k])
         if held:
             history.held.add(key)
+
+
+def _add_internal_loads(history, topic, msgs, base):
+    """Add the series of an ``internal_loads`` topic (response_node's layout, docs/ros.md)."""
+    from ..ros.convert import internal_loads_from_message
+    parts = {}
+    for k, m in enumerate(msgs):
+        try:
+            names, values, stamp_ns = internal_loads_from_message(m)
+        except ValueError as exc:
+            raise InputError(f'{history.source}: {topic}, message {k}: {exc}') from None
+        for name, value in zip(names, values):
+            t = stamp_ns // 1000000000 + 1e-9 * (stamp_ns % 1000000000)    # as _stamp
+            parts.setdefault(name, []).append((t - base, float(value)))
+    for name, samples in parts.items():
+        samples.sort(key=lambda s: s[0])
+        history.series[name] = (np.array([t for t, _ in samples]),
+                                np.array([v for _, v in samples]))
 
 
 def _add_poses(history, msgs, base):

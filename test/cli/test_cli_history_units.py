@@ -6,7 +6,7 @@ A model whose WingA carries a root moment (N m), a root stress (Pa) and a root s
 ``plot history`` with that document draws each in the panel of its unit, with the CSV's
 numbers; from the CSV alone the panel says the unit is not known (not "[-]", a ratio);
 ``plot scenario`` collects the loads itself, with the model's units, and draws the same
-numbers as the CSV.
+numbers as the CSV; a ``--bag`` recording's ``/internal_loads`` gives them too.
 """
 
 import contextlib
@@ -42,11 +42,12 @@ def run(tmp_path_factory):
     scenario.write_text(yaml.safe_dump({'events': [
         {'time': 0.0, 'wrench': {'frame': 'WingA/tip', 'value': [0, 0, 800.0, 0, 0, 0]}}]}))
     paths = {'model': model, 'scenario': scenario, 'csv': tmp / 'run.csv',
-             'json': tmp / 'run.json'}
+             'json': tmp / 'run.json', 'bag': tmp / 'run_bag'}
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         assert cli_main(['simulate', str(model), '--scenario', str(scenario), '--duration',
-                         '2', '--dt', str(DT), '--csv', str(paths['csv']), '--json']) == 0
+                         '2', '--dt', str(DT), '--csv', str(paths['csv']), '--bag',
+                         str(paths['bag']), '--json']) == 0
     paths['json'].write_text(out.getvalue())
     return paths
 
@@ -117,4 +118,21 @@ def test_plot_scenario_collects_the_loads_with_the_models_units(run, tmp_path,
         scale = np.max(np.abs(values))
         np.testing.assert_allclose(np.asarray(line.get_ydata()) * fig.discus_factors[name],
                                    values, rtol=2e-9, atol=2e-9 * scale)
+    capsys.readouterr()
+
+
+def test_a_bags_internal_loads_are_the_csvs(run, tmp_path, monkeypatch, capsys):
+    # response_node's internal_loads layout in the bag (docs/recordings.md); with the run's
+    # JSON they are drawn in their units as from the CSV.
+    from discus_ros.history import read_history, select
+    from_bag = select(read_history([str(run['bag'])]), NAMES)
+    from_csv = select(read_history([str(run['csv'])]), NAMES)
+    for (name, t_bag, v_bag), (_, t_csv, v_csv) in zip(from_bag, from_csv):
+        np.testing.assert_allclose(t_bag, t_csv, rtol=1e-12)
+        # The CSV holds 10 significant digits.
+        np.testing.assert_allclose(v_bag, v_csv, rtol=2e-9, atol=2e-9 * np.max(np.abs(v_csv)))
+    figures = figures_of(monkeypatch)
+    assert cli_main(['plot', 'history', str(run['bag']), str(run['json']), '--series',
+                     NAMES[1], '-o', str(tmp_path / 'bag.png')]) == 0
+    assert figures[-1].discus_lines[NAMES[1]].axes.get_ylabel().endswith('Pa]')
     capsys.readouterr()
