@@ -247,3 +247,43 @@ def fe_reductions(tmp_path, monkeypatch):
         return real(*args, **kwargs)
     monkeypatch.setattr(fe_appendage, 'load_component', counted)
     return calls
+
+
+@pytest.fixture
+def saved_figures(monkeypatch):
+    """Return the list of the figures ``plotting.save_figure`` saves during the test, in order."""
+    from discus_ros import plotting
+    figures = []
+    save = plotting.save_figure
+
+    def keep(fig, path):
+        figures.append(fig)
+        return save(fig, path)
+
+    monkeypatch.setattr(plotting, 'save_figure', keep)
+    return figures
+
+
+def simulate_files(folder, model, events, dt, duration=2.0):
+    """
+    Write ``model`` (a dict) and a scenario of ``events``, run ``discus simulate`` once.
+
+    With ``--csv``, ``--bag`` and ``--json`` (its standard output kept as a file); return the
+    paths: ``model``, ``scenario``, ``csv``, ``bag``, ``json``.
+    """
+    import contextlib
+    import io
+
+    import yaml
+    from discus_ros.cli import main as cli_main
+    paths = {'model': folder / 'model.yaml', 'scenario': folder / 'scenario.yaml',
+             'csv': folder / 'run.csv', 'bag': folder / 'run_bag', 'json': folder / 'run.json'}
+    paths['model'].write_text(yaml.safe_dump(model))
+    paths['scenario'].write_text(yaml.safe_dump({'events': events}))
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli_main(['simulate', str(paths['model']), '--scenario', str(paths['scenario']),
+                         '--duration', f'{duration:g}', '--dt', str(dt), '--csv',
+                         str(paths['csv']), '--bag', str(paths['bag']), '--json']) == 0
+    paths['json'].write_text(out.getvalue())
+    return paths

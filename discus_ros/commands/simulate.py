@@ -268,9 +268,7 @@ def _print_json(station, result):
         doc['internal_load_peaks'] = {n: {'value': v, 'time_s': t} for n, (v, t) in
                                       result.internal_load_peaks.items()}
         # Their units (N, N m or Pa by quantity): what `discus plot history` labels them with.
-        from discus_ros.core.response import INTERNAL_LOAD_UNITS
-        unit = {f'{a.name}.{ld.name}': INTERNAL_LOAD_UNITS[ld.quantity]
-                for a in station.appendages for ld in a.internal_loads}
+        unit = dict(zip(sim.model.internal_load_names, sim.model.internal_load_units))
         doc['internal_load_units'] = {n: unit[n] for n in result.internal_load_names
                                       if n in unit}
     if station.control:

@@ -15,7 +15,7 @@ import glob
 import json
 import os
 
-from conftest import EXAMPLE_MODEL
+from conftest import EXAMPLE_MODEL, simulate_files
 from discus_ros.cli import main as cli_main
 import numpy as np
 import pytest
@@ -35,29 +35,14 @@ CARGO = {
 @pytest.fixture(scope='module')
 def run(tmp_path_factory):
     """Write the model and scenario, run discus simulate once; return the paths."""
-    tmp = tmp_path_factory.mktemp('history')
     with open(EXAMPLE_MODEL) as fh:
         doc = yaml.safe_load(fh)
     doc['vehicles'] = [copy.deepcopy(CARGO)]
-    model = tmp / 'model.yaml'
-    model.write_text(yaml.safe_dump(doc))
-    scenario = tmp / 'scenario.yaml'
-    scenario.write_text(yaml.safe_dump({'events': [
+    return simulate_files(tmp_path_factory.mktemp('history'), doc, [
         {'time': 0.0, 'wrench': {'frame': 'docking_port', 'value': [300.0, 0, 40.0, 0, 0, 5.0]}},
         {'time': 0.5, 'dock': 'Cargo', 'velocity': [-0.02, 0, 0, 0, 0, 0]},
         {'time': 1.2, 'undock': 'Cargo'},
-    ]}))
-    paths = {'model': model, 'scenario': scenario, 'csv': tmp / 'run.csv',
-             'bag': tmp / 'run_bag', 'json': tmp / 'run.json'}
-    import contextlib
-    import io
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        assert cli_main(['simulate', str(model), '--scenario', str(scenario), '--duration',
-                         '2', '--dt', str(DT), '--csv', str(paths['csv']), '--bag',
-                         str(paths['bag']), '--json']) == 0
-    paths['json'].write_text(out.getvalue())
-    return paths
+    ], DT)
 
 
 def csv_columns(path):
@@ -139,19 +124,11 @@ def test_bag_series_are_the_bags_numbers(run):
     assert 'wrench:docking_port.fx' in history.held
 
 
-def test_picture_written_and_its_lines_hold_the_series(run, tmp_path, capsys, monkeypatch):
+def test_picture_written_and_its_lines_hold_the_series(run, tmp_path, capsys, saved_figures):
     from matplotlib import image
 
-    from discus_ros import plotting
     from discus_ros.history import read_history, select
-    figures = []
-    save = plotting.save_figure
-
-    def keep(fig, path):
-        figures.append(fig)
-        return save(fig, path)
-
-    monkeypatch.setattr(plotting, 'save_figure', keep)
+    figures = saved_figures
     out = tmp_path / 'history.png'
     assert cli_main(['plot', 'history', str(run['csv']), str(run['json']), '--series',
                      'Cargo.fx,Lab.fz,Lab.mz', '--from', '0.2', '-o', str(out)]) == 0
@@ -173,17 +150,9 @@ def test_picture_written_and_its_lines_hold_the_series(run, tmp_path, capsys, mo
     assert 'Cargo.fx' in drawn and all('.' in n for n in drawn)
 
 
-def test_plot_scenario_draws_the_runs_series(run, tmp_path, capsys, monkeypatch):
-    from discus_ros import plotting
+def test_plot_scenario_draws_the_runs_series(run, tmp_path, capsys, saved_figures):
     from discus_ros.history import read_history, select
-    figures = []
-    save = plotting.save_figure
-
-    def keep(fig, path):
-        figures.append(fig)
-        return save(fig, path)
-
-    monkeypatch.setattr(plotting, 'save_figure', keep)
+    figures = saved_figures
     out = tmp_path / 'scenario.png'
     assert cli_main(['plot', 'scenario', str(run['scenario']), str(run['model']),
                      '--duration', '2', '--dt', str(DT), '--series', 'Cargo.fx,WingA.tz',

@@ -9,12 +9,10 @@ numbers; from the CSV alone the panel says the unit is not known (not "[-]", a r
 numbers as the CSV; a ``--bag`` recording's ``/internal_loads`` gives them too.
 """
 
-import contextlib
 import copy
-import io
 import json
 
-from conftest import EXAMPLE_MODEL
+from conftest import EXAMPLE_MODEL, simulate_files
 from discus_ros.cli import main as cli_main
 import numpy as np
 import pytest
@@ -31,38 +29,12 @@ UNITS = {'moment': 'N m', 'stress': 'Pa', 'force': 'N'}
 
 @pytest.fixture(scope='module')
 def run(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp('units')
     with open(EXAMPLE_MODEL) as fh:
         doc = yaml.safe_load(fh)
     wing = next(a for a in doc['appendages'] if a['name'] == 'WingA')
     wing['internal_loads'] = copy.deepcopy(LOADS)
-    model = tmp / 'model.yaml'
-    model.write_text(yaml.safe_dump(doc))
-    scenario = tmp / 'scenario.yaml'
-    scenario.write_text(yaml.safe_dump({'events': [
-        {'time': 0.0, 'wrench': {'frame': 'WingA/tip', 'value': [0, 0, 800.0, 0, 0, 0]}}]}))
-    paths = {'model': model, 'scenario': scenario, 'csv': tmp / 'run.csv',
-             'json': tmp / 'run.json', 'bag': tmp / 'run_bag'}
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        assert cli_main(['simulate', str(model), '--scenario', str(scenario), '--duration',
-                         '2', '--dt', str(DT), '--csv', str(paths['csv']), '--bag',
-                         str(paths['bag']), '--json']) == 0
-    paths['json'].write_text(out.getvalue())
-    return paths
-
-
-def figures_of(monkeypatch):
-    from discus_ros import plotting
-    figures = []
-    save = plotting.save_figure
-
-    def keep(fig, path):
-        figures.append(fig)
-        return save(fig, path)
-
-    monkeypatch.setattr(plotting, 'save_figure', keep)
-    return figures
+    return simulate_files(tmp_path_factory.mktemp('units'), doc, [
+        {'time': 0.0, 'wrench': {'frame': 'WingA/tip', 'value': [0, 0, 800.0, 0, 0, 0]}}], DT)
 
 
 NAMES = [f'WingA.{ld["name"]}' for ld in LOADS]
@@ -74,9 +46,9 @@ def test_the_json_gives_each_internal_load_its_unit(run):
                                           for ld in LOADS}
 
 
-def test_plot_history_draws_each_load_in_its_units_panel(run, tmp_path, monkeypatch, capsys):
+def test_plot_history_draws_each_load_in_its_units_panel(run, tmp_path, saved_figures, capsys):
     from discus_ros.history import read_history, select
-    figures = figures_of(monkeypatch)
+    figures = saved_figures
     out = tmp_path / 'loads.png'
     assert cli_main(['plot', 'history', str(run['csv']), str(run['json']), '--series',
                      ','.join(NAMES + ['WingA.fz']), '-o', str(out)]) == 0
@@ -103,9 +75,9 @@ def test_plot_history_draws_each_load_in_its_units_panel(run, tmp_path, monkeypa
 
 
 def test_plot_scenario_collects_the_loads_with_the_models_units(run, tmp_path,
-                                                                monkeypatch, capsys):
+                                                                saved_figures, capsys):
     from discus_ros.history import read_history, select
-    figures = figures_of(monkeypatch)
+    figures = saved_figures
     assert cli_main(['plot', 'scenario', str(run['scenario']), str(run['model']),
                      '--duration', '2', '--dt', str(DT), '--series', ','.join(NAMES),
                      '-o', str(tmp_path / 'scenario.png')]) == 0
@@ -121,7 +93,7 @@ def test_plot_scenario_collects_the_loads_with_the_models_units(run, tmp_path,
     capsys.readouterr()
 
 
-def test_a_bags_internal_loads_are_the_csvs(run, tmp_path, monkeypatch, capsys):
+def test_a_bags_internal_loads_are_the_csvs(run, tmp_path, saved_figures, capsys):
     # response_node's internal_loads layout in the bag (docs/recordings.md); with the run's
     # JSON they are drawn in their units as from the CSV.
     from discus_ros.history import read_history, select
@@ -131,7 +103,7 @@ def test_a_bags_internal_loads_are_the_csvs(run, tmp_path, monkeypatch, capsys):
         np.testing.assert_allclose(t_bag, t_csv, rtol=1e-12)
         # The CSV holds 10 significant digits.
         np.testing.assert_allclose(v_bag, v_csv, rtol=2e-9, atol=2e-9 * np.max(np.abs(v_csv)))
-    figures = figures_of(monkeypatch)
+    figures = saved_figures
     assert cli_main(['plot', 'history', str(run['bag']), str(run['json']), '--series',
                      NAMES[1], '-o', str(tmp_path / 'bag.png')]) == 0
     assert figures[-1].discus_lines[NAMES[1]].axes.get_ylabel().endswith('Pa]')

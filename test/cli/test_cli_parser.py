@@ -78,8 +78,7 @@ def test_a_small_stations_modes_import_only_what_they_use():
     assert 'discus_ros.core.modes.dense' in loaded
     unused = ('scipy.sparse.linalg', 'discus_ros.core.response', 'discus_ros.core.control',
               'discus_ros.core.plant', 'discus_ros.scene', 'matplotlib', 'rclpy', 'dask')
-    assert not sorted(m for m in loaded if m.split('.')[0] in {'matplotlib', 'rclpy', 'dask'}
-                      or any(m == u or m.startswith(u + '.') for u in unused))
+    assert not sorted(m for m in loaded if any(m == u or m.startswith(u + '.') for u in unused))
 
 
 def test_the_command_line_of_the_process_freezes_the_collector_at_the_end(capsys):

@@ -100,16 +100,8 @@ def test_the_advised_fix_shows_the_twist(tmp_path):
                          for m in twist)
 
 
-def test_plot_says_so_in_the_title_and_on_stderr(tmp_path, capsys, monkeypatch):
-    from discus_ros import plotting
-    figures = []
-    save = plotting.save_figure
-
-    def keep(fig, path):
-        figures.append(fig)
-        return save(fig, path)
-
-    monkeypatch.setattr(plotting, 'save_figure', keep)
+def test_plot_says_so_in_the_title_and_on_stderr(tmp_path, capsys, saved_figures):
+    figures = saved_figures
     out = tmp_path / 'm5.png'
     assert cli_main(['plot', EXAMPLE_MODEL, '--mode', '5', '-o', str(out)]) == 0
     captured = capsys.readouterr()
